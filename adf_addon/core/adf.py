@@ -1,0 +1,188 @@
+"""The ADF noun: a linear octree of leaves with shared corner samples.
+
+What is stored (and saved) is deliberately small:
+
+* ``leaf_level`` (N,) uint8 — the level of every leaf, in depth-first
+  (Morton) order. This sequence alone determines the octree: leaf ``i``
+  covers finest-level Morton codes ``[start_i, start_i + 8^(L - level_i))``
+  with ``start`` the running sum of those spans.
+* ``sample_value`` (S,) float32 — the signed distance at every distinct leaf
+  corner, ordered by sample key (see :mod:`.lattice`).
+* the domain: ``origin`` (3,) float64 and ``size`` (float) of the cube, and
+  ``max_level`` L, the depth of the lattice.
+
+Everything a query needs (leaf coordinates, corner indices, sample lattice
+points) is derived once, vectorised, on first use and cached. Derived arrays
+are never saved, so a file cannot hold an inconsistent copy of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from . import lattice
+from .errors import StorageError
+
+KINDS = ("global", "boundary", "surface")
+
+
+@dataclass(eq=False)
+class ADF:
+    """An adaptively sampled distance field.
+
+    Attributes:
+        origin: (3,) float64 minimum corner of the cubic domain (mesh units).
+        size: edge length of the cube (mesh units), > 0.
+        max_level: depth L of the lattice (leaves have level <= L).
+        kind: one of :data:`KINDS`.
+        leaf_level: (N,) uint8 leaf levels in depth-first order.
+        sample_value: (S,) float32 signed distances at distinct corners, sorted by key.
+        params: the build parameters (JSON-able dict).
+        info: build facts (JSON-able dict): timings, queries, error estimates.
+    """
+
+    origin: np.ndarray
+    size: float
+    max_level: int
+    kind: str
+    leaf_level: np.ndarray
+    sample_value: np.ndarray
+    params: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+    #: Optional ``(leaf_coord, sample_key, leaf_corner)`` the builder already
+    #: computed; seeds the caches of the derived arrays (still validated).
+    derived: tuple | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        self.origin = np.asarray(self.origin, dtype=np.float64).reshape(3)
+        self.size = float(self.size)
+        self.max_level = int(self.max_level)
+        self.leaf_level = np.ascontiguousarray(self.leaf_level, dtype=np.uint8)
+        self.sample_value = np.ascontiguousarray(self.sample_value, dtype=np.float32)
+        if self.derived is not None:
+            coord, keys, corner = self.derived
+            self.__dict__["leaf_coord"] = coord
+            self.__dict__["_corner_keys_and_inverse"] = (keys, corner)
+            self.derived = None
+        self.validate()
+
+    # ------------------------------------------------------------------ checks
+    def validate(self) -> None:
+        """Raise :class:`StorageError` unless the arrays describe a valid ADF."""
+        if self.kind not in KINDS:
+            raise StorageError(f"unknown ADF kind {self.kind!r} (expected one of {', '.join(KINDS)})")
+        if not (0 <= self.max_level <= 12):
+            raise StorageError(f"max_level {self.max_level} outside 0..12")
+        if not (np.all(np.isfinite(self.origin)) and np.isfinite(self.size) and self.size > 0):
+            raise StorageError("domain origin/size must be finite with size > 0")
+        lv = self.leaf_level
+        if lv.ndim != 1 or len(lv) == 0:
+            raise StorageError("leaf_level must be a non-empty 1-D array")
+        if int(lv.max()) > self.max_level:
+            raise StorageError(f"leaf level {int(lv.max())} deeper than max_level {self.max_level}")
+        span = self._leaf_span
+        total = int(span.sum())
+        if total != 8 ** self.max_level:
+            raise StorageError(
+                f"leaves cover {total} of {8 ** self.max_level} finest cells: the octree is truncated or corrupt"
+            )
+        if np.any(self.leaf_start % span):
+            raise StorageError("leaf sequence is not a valid depth-first octree (misaligned leaf)")
+        if self.sample_value.ndim != 1 or len(self.sample_value) != len(self.sample_key):
+            raise StorageError(
+                f"sample_value holds {self.sample_value.size} values but the octree has "
+                f"{len(self.sample_key)} distinct corners"
+            )
+        if not np.all(np.isfinite(self.sample_value)):
+            raise StorageError("sample_value contains NaN or infinite distances")
+
+    # ----------------------------------------------------------- derived data
+    @property
+    def leaf_count(self) -> int:
+        return int(len(self.leaf_level))
+
+    @property
+    def sample_count(self) -> int:
+        return int(len(self.sample_value))
+
+    @property
+    def finest_cell(self) -> float:
+        """Edge length of a level-L cell (mesh units)."""
+        return self.size / (1 << self.max_level)
+
+    @cached_property
+    def _leaf_span(self) -> np.ndarray:
+        """(N,) int64 number of finest cells each leaf covers: 8^(L - level)."""
+        return np.left_shift(np.int64(1), 3 * (self.max_level - self.leaf_level.astype(np.int64)))
+
+    @cached_property
+    def leaf_start(self) -> np.ndarray:
+        """(N,) int64 first finest-level Morton code of each leaf (ascending)."""
+        start = np.zeros(len(self.leaf_level), dtype=np.int64)
+        np.cumsum(self._leaf_span[:-1], out=start[1:])
+        return start
+
+    @cached_property
+    def leaf_coord(self) -> np.ndarray:
+        """(N, 3) int64 cell coordinate of each leaf at its own level."""
+        shift = (self.max_level - self.leaf_level.astype(np.int64))[:, None]
+        return lattice.morton_decode(self.leaf_start) >> shift
+
+    @cached_property
+    def _corner_keys_and_inverse(self):
+        return lattice.distinct_corners(self.leaf_level, self.leaf_coord, self.max_level)
+
+    @property
+    def sample_key(self) -> np.ndarray:
+        """(S,) int64 sorted keys of the distinct leaf corners."""
+        return self._corner_keys_and_inverse[0]
+
+    @property
+    def leaf_corner(self) -> np.ndarray:
+        """(N, 8) int32 index into :attr:`sample_value` of each leaf corner (corner = dx + 2dy + 4dz)."""
+        return self._corner_keys_and_inverse[1]
+
+    @cached_property
+    def sample_lattice(self) -> np.ndarray:
+        """(S, 3) int64 lattice point of every sample."""
+        return lattice.lattice_of_keys(self.sample_key, self.max_level)
+
+    def sample_positions(self) -> np.ndarray:
+        """(S, 3) float64 mesh-space position of every sample."""
+        return self.origin + self.sample_lattice * self.finest_cell
+
+    def leaf_corner_values(self) -> np.ndarray:
+        """(N, 8) float32 corner distances of every leaf."""
+        return self.sample_value[self.leaf_corner]
+
+    def leaves_per_level(self) -> list[int]:
+        """Leaf count of each level 0..L."""
+        return np.bincount(self.leaf_level, minlength=self.max_level + 1).tolist()
+
+    def cells_per_level(self) -> list[int]:
+        """Count of all cells (internal and leaves) of each level 0..L."""
+        counts = []
+        lv = self.leaf_level.astype(np.int64)
+        for level in range(self.max_level + 1):
+            deeper = lv >= level
+            # Ancestors at `level` of leaves at least that deep: their Morton prefix.
+            prefixes = self.leaf_start[deeper] >> (3 * (self.max_level - level))
+            counts.append(int(len(np.unique(prefixes))))
+        return counts
+
+    def stored_arrays(self) -> dict[str, np.ndarray]:
+        """The arrays a saved ADF holds (name → array)."""
+        return {
+            "domain": np.concatenate([self.origin, [self.size]]).astype(np.float64),
+            "leaf_level": self.leaf_level,
+            "sample_value": self.sample_value,
+        }
+
+    def bytes_stored(self) -> dict[str, int]:
+        """Bytes per stored array, plus ``total``."""
+        sizes = {name: int(a.nbytes) for name, a in self.stored_arrays().items()}
+        sizes["total"] = sum(sizes.values())
+        return sizes

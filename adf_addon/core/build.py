@@ -1,0 +1,279 @@
+"""Breadth-first, vectorised construction of global, boundary and surface ADFs.
+
+One level at a time, over whole arrays of cells:
+
+1. classify each cell: *crossing* if the surface may pass through it (a
+   corner sample changes sign, or the smallest |corner| is within half the
+   cell diagonal — the distance is 1-Lipschitz, so a farther cell cannot hold
+   the surface);
+2. choose the cells to *evaluate*: their 19 test points (centre, 6 face
+   centres, 12 edge midpoints — exactly the children's new corners, so no
+   exact query is wasted when the cell splits) are queried through the shared
+   sample cache, and the error estimate is the largest difference between the
+   exact distance and the cell's trilinear reconstruction there (Frisken et
+   al. 2000);
+3. split:
+
+   * ``global``: every cell whose estimate exceeds the threshold;
+   * ``boundary``: crossing cells whose estimate exceeds the threshold and
+     that have a crossing child; other cells stay leaves unevaluated;
+   * ``surface`` (the seed's variant): crossing cells as for ``boundary``; a
+     non-crossing cell stays a leaf only if its parent's estimate is below
+     ``surface_tolerance`` times its own smallest |sample|, otherwise it
+     splits, so the error anywhere is proportional to the distance.
+
+A memory budget is checked *before* each level's queries against the worst
+case of that level (every evaluated cell splitting); if it does not fit, only
+the cells with the largest parent error are evaluated and the rest stay
+leaves, and the ADF records that the budget, not the threshold, stopped it.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from . import lattice
+from .adf import ADF
+from .distance import SignedDistance
+from .errors import BudgetError
+from .mesh import Mesh
+from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BuildParams
+from .sample_cache import SampleCache
+from .tolerance import tol
+
+#: (27, 3) int64 points of a cell's 3x3x3 half-lattice, index a + 3b + 9c.
+_GRID27 = np.array([[a, b, c] for c in range(3) for b in range(3) for a in range(3)], dtype=np.int64)
+_IS_CORNER = np.all(_GRID27 != 1, axis=1)
+#: Indices into the 27 grid of the 8 corners (in corner order) and of the 19 test points.
+_CORNER27 = np.array([int(np.flatnonzero(np.all(_GRID27 == 2 * off, axis=1))[0]) for off in lattice.CORNER_OFFSETS])
+_TEST27 = np.flatnonzero(~_IS_CORNER)
+
+
+def _trilinear_matrix() -> np.ndarray:
+    """(19, 8) weights of a cell's corners reconstructing its 19 test points."""
+    t = _GRID27[_TEST27] / 2.0
+    w = np.ones((len(t), 8))
+    for c, off in enumerate(lattice.CORNER_OFFSETS):
+        for axis in range(3):
+            w[:, c] *= t[:, axis] if off[axis] else 1.0 - t[:, axis]
+    return w
+
+
+_PREDICT = _trilinear_matrix()
+#: (8 children, 8 corners) index into the 27 grid of each child's corner.
+_CHILD_CORNER27 = np.array(
+    [[int(np.flatnonzero(np.all(_GRID27 == co + cc, axis=1))[0]) for cc in lattice.CORNER_OFFSETS] for co in lattice.CORNER_OFFSETS]
+)
+
+ProgressFn = Callable[[str, float], None]
+
+
+def _crossing(corner_values: np.ndarray, half_diag: float) -> np.ndarray:
+    """(...,) bool: may the zero level cross cells with (..., 8) corner values?"""
+    absmin = np.abs(corner_values).min(axis=-1)
+    sign_change = (corner_values.min(axis=-1) < 0) & (corner_values.max(axis=-1) > 0)
+    return (absmin <= half_diag) | sign_change
+
+
+def leaf_crossing(adf) -> np.ndarray:
+    """(N,) bool: the builder's crossing test applied to every leaf of ``adf``."""
+    half_diag = np.sqrt(3.0) / 2.0 * adf.finest_cell * np.left_shift(1, adf.max_level - adf.leaf_level.astype(np.int64))
+    values = adf.leaf_corner_values().astype(np.float64)
+    absmin = np.abs(values).min(axis=1)
+    sign_change = (values.min(axis=1) < 0) & (values.max(axis=1) > 0)
+    return (absmin <= half_diag) | sign_change
+
+
+def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_half_diag):
+    """(m,) bool: must boundary/surface cells with 27-grid values (m, 27) and estimates (m,) split?
+
+    The children's corners are known from the 27 grid, so the decision is
+    taken per child and a cell splits if any child must be kept: a crossing
+    child when the parent's estimate exceeds the threshold (both kinds); for
+    surface ADFs also a non-crossing child unless the parent's estimate is
+    below ``surface_tolerance`` times that child's smallest |sample| (the
+    seed's rule, which makes the error proportional to the distance).
+    """
+    children = values27[:, _CHILD_CORNER27]  # (m, 8 children, 8 corners)
+    crossing = _crossing(children, child_half_diag)
+    e = err[:, None]
+    if kind == "boundary":
+        keep_child = crossing & (e > threshold)
+    else:
+        absmin = np.abs(children).min(axis=-1)
+        keep_child = np.where(crossing, e > threshold, e >= surface_tolerance * absmin)
+    return keep_child.any(axis=1)
+
+
+def cubic_domain(mesh: Mesh, padding: float) -> tuple[np.ndarray, float]:
+    """Cube around the mesh: ``(origin (3,) float64, size)``.
+
+    The largest extent, padded by ``padding`` on each side; a flat or
+    point-like mesh still gets a cube large enough for float32 cells.
+    """
+    lo, hi = mesh.bounds
+    extent = float((hi - lo).max())
+    magnitude = float(np.abs(np.concatenate([lo, hi])).max())
+    size = max(
+        extent * (1.0 + 2.0 * padding),
+        tol.min_domain_relative * magnitude,
+        tol.min_domain_absolute,
+    )
+    center = (lo + hi) / 2.0
+    return center - size / 2.0, size
+
+
+def build(
+    mesh: Mesh,
+    params: BuildParams | None = None,
+    progress: ProgressFn | None = None,
+    distance: SignedDistance | None = None,
+) -> ADF:
+    """Build an ADF of ``mesh``.
+
+    Args:
+        mesh: a validated :class:`Mesh`.
+        params: what to build (defaults: surface ADF, level 8).
+        progress: ``progress(phase, fraction)``; may raise to cancel — the
+            exception propagates and nothing is left half-built.
+        distance: a prebuilt oracle for ``mesh`` (reused across builds).
+
+    Raises:
+        BudgetError: when the budget cannot hold even the root cell.
+    """
+    params = params or BuildParams()
+    t_start = time.perf_counter()
+    if distance is None:
+        distance = SignedDistance(mesh)
+    t_tree = time.perf_counter() - t_start
+    origin, size = cubic_domain(mesh, params.padding)
+    L = params.level_ceiling
+    threshold = params.threshold(size)
+    budget = params.max_memory_bytes
+    step = size / (1 << L)
+    cache = SampleCache(distance, origin, step, L)
+
+    if BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > budget:
+        raise BudgetError(f"memory budget of {params.max_memory_mb} MiB cannot hold even one cell")
+
+    def report(phase: str, fraction: float) -> None:
+        if progress is not None:
+            progress(phase, min(max(fraction, 0.0), 1.0))
+
+    coords = np.zeros((1, 3), dtype=np.int64)
+    corner_values = cache.get(lattice.corner_lattice(np.zeros(1, np.int64), coords, L))
+    parent_err = np.full(1, np.inf)  # evaluation priority under a tight budget
+    leaf_levels, leaf_coords = [], []
+    max_leaf_estimate = 0.0  # largest error estimate among evaluated cells that stayed leaves
+    budget_limited = False
+    reached = 0
+    finished_cells = 0  # leaves emitted so far
+
+    for level in range(L + 1):
+        reached = level
+        n = len(coords)
+        report("build", level / (L + 1))
+        half_diag = np.sqrt(3.0) / 2.0 * size / (1 << level)
+        crossing = _crossing(corner_values, half_diag)
+        if level == L:
+            evaluate = np.zeros(n, dtype=bool)
+        elif params.kind == "global":
+            evaluate = np.ones(n, dtype=bool)
+        elif params.kind == "boundary":
+            evaluate = crossing.copy()
+        else:
+            evaluate = np.ones(n, dtype=bool)
+
+        # Budget: worst case for this level is every evaluated cell splitting.
+        idx = np.flatnonzero(evaluate)
+        per_cell = 19 * BYTES_PER_CACHED_SAMPLE + 7 * BYTES_PER_CELL
+        used = BYTES_PER_CACHED_SAMPLE * len(cache) + BYTES_PER_CELL * (finished_cells + n)
+        room = max(0, (budget - used) // per_cell)
+        if len(idx) > room:
+            budget_limited = True
+            priority = np.argsort(-parent_err[idx], kind="stable")[: int(room)]
+            keep = np.zeros(n, dtype=bool)
+            keep[idx[priority]] = True
+            evaluate = keep
+            idx = np.flatnonzero(evaluate)
+
+        split = np.zeros(n, dtype=bool)
+        err = np.zeros(len(idx))
+        values27 = None
+        if len(idx):
+            span = 1 << (L - level)
+            half = span // 2
+            grid = coords[idx][:, None, :] * span + _GRID27[None] * half  # (m, 27, 3)
+            values27 = np.empty((len(idx), 27))
+            values27[:, _CORNER27] = corner_values[idx]
+            values27[:, _TEST27] = cache.get(
+                grid[:, _TEST27], progress=lambda done, total: report("build", (level + done / total) / (L + 1))
+            )
+            predicted = corner_values[idx] @ _PREDICT.T
+            err = np.abs(values27[:, _TEST27] - predicted).max(axis=1)
+            if params.kind == "global":
+                split_local = err > threshold
+            else:
+                split_local = _split_by_children(
+                    params.kind, values27, err, threshold, params.surface_tolerance, half_diag / 2.0
+                )
+            split[idx] = split_local
+            stayed = ~split_local
+            if stayed.any():
+                max_leaf_estimate = max(max_leaf_estimate, float(err[stayed].max()))
+
+        leaf_levels.append(np.full(int((~split).sum()), level, dtype=np.uint8))
+        leaf_coords.append(coords[~split])
+        finished_cells += int((~split).sum())
+        if not split.any():
+            break
+        # Children of split cells, their corners read from the parent's 27 grid.
+        pos_in_eval = np.searchsorted(idx, np.flatnonzero(split))
+        parents27 = values27[pos_in_eval]  # (k, 27)
+        pcoords = coords[split]
+        perr = err[pos_in_eval]
+        coords = (pcoords[:, None, :] * 2 + lattice.CORNER_OFFSETS[None]).reshape(-1, 3)
+        corner_values = parents27[:, _CHILD_CORNER27].reshape(-1, 8)
+        parent_err = np.repeat(perr, 8)
+
+    t_build = time.perf_counter() - t_start - t_tree
+    report("assemble", 0.0)
+    t0 = time.perf_counter()
+    levels = np.concatenate(leaf_levels)
+    cell_coords = np.concatenate(leaf_coords)
+    starts = lattice.morton_encode(cell_coords << (L - levels.astype(np.int64))[:, None])
+    order = np.argsort(starts, kind="stable")
+    levels = levels[order]
+    cell_coords = cell_coords[order]
+    keys, corner_index = lattice.distinct_corners(levels, cell_coords, L)
+    values = cache.lookup(keys)
+    info = {
+        "threshold": threshold,
+        "level_reached": int(levels.max()),
+        "budget_limited": budget_limited,
+        "max_leaf_error_estimate": max_leaf_estimate,
+        "exact_queries": len(cache),
+        "seconds": {
+            "distance_tree": t_tree,
+            "distance_queries": cache.seconds,
+            "subdivision": t_build - cache.seconds,
+        },
+        "mesh": {
+            "vertices": int(len(mesh.vertices)),
+            "faces": int(len(mesh.faces)),
+            "area": mesh.area,
+            "hash": mesh.content_hash,
+            "repairs": mesh.repairs,
+        },
+    }
+    adf = ADF(
+        origin, size, L, params.kind, levels, values.astype(np.float32), params.to_dict(), info,
+        derived=(cell_coords, keys, corner_index),
+    )
+    info["seconds"]["assemble"] = time.perf_counter() - t0
+    info["seconds"]["total"] = time.perf_counter() - t_start
+    report("assemble", 1.0)
+    return adf

@@ -1,0 +1,88 @@
+"""Exact signed distance from points to a triangle mesh — the one owner of the sign.
+
+Sign convention (used by every other module): **negative inside**, positive
+outside, zero on the surface.
+
+Magnitude: the exact Euclidean distance to the nearest triangle, from
+libigl's ``AABB.squared_distance`` (float64, parallel inside libigl, both cores
+busy). Sign: inside where the generalized winding number from
+``FastWindingNumberBVH`` exceeds 0.5 (Jacobson et al. 2013; Barill et al. 2018).
+The winding number stays meaningful on open, non-manifold and multi-shell
+meshes — a hole is "filled" by the minimal-ish surface where w crosses 0.5 —
+which is why it is used instead of pseudonormals (wrong on open scans) or
+ray parity (wrong on non-watertight meshes). libigl's own ``signed_distance``
+in winding-number mode scales the magnitude by |1 - 2w|, so it is not used.
+
+Coordinates are shifted to the mesh's bounding-box centre before they reach
+libigl, so meshes far from the origin keep their float64 precision.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from .mesh import Mesh
+from .tolerance import tol
+
+#: Points per libigl call: bounds the temporary (N, 3) closest-point arrays and
+#: gives the progress callback a chance to run (and to cancel).
+CHUNK = 262_144
+
+
+class SignedDistance:
+    """Batch signed-distance oracle for one mesh.
+
+    Build once (``O(F log F)``), query many times. Thread-compatible for reads.
+    """
+
+    def __init__(self, mesh: Mesh):
+        import igl
+
+        self.mesh = mesh
+        self.center = mesh.bounds.mean(axis=0)
+        self._v = np.ascontiguousarray(mesh.vertices - self.center)
+        self._f = mesh.faces
+        self._tree = igl.AABB()
+        self._tree.init(self._v, self._f)
+        self._wn = igl.FastWindingNumberBVH()
+        self._wn.init(self._v, self._f)
+        #: Number of points evaluated so far (for stats).
+        self.queries = 0
+
+    def unsigned(self, points: np.ndarray) -> np.ndarray:
+        """(N,) float64 exact distance to the nearest triangle of (N, 3) ``points``."""
+        q = self._local(points)
+        d2, _, _ = self._tree.squared_distance(self._v, self._f, q)
+        return np.sqrt(d2)
+
+    def winding_number(self, points: np.ndarray) -> np.ndarray:
+        """(N,) float64 generalized winding number (about 1 inside, 0 outside)."""
+        return self._wn.winding_number(self._local(points))
+
+    def signed(
+        self,
+        points: np.ndarray,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> np.ndarray:
+        """(N,) float64 signed distance of (N, 3) float ``points``; negative inside.
+
+        ``progress(done, total)`` is called after each chunk; it may raise to
+        cancel (the exception propagates unchanged).
+        """
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        out = np.empty(len(pts), dtype=np.float64)
+        for start in range(0, len(pts), CHUNK):
+            q = self._local(pts[start : start + CHUNK])
+            d2, _, _ = self._tree.squared_distance(self._v, self._f, q)
+            w = self._wn.winding_number(q)
+            d = np.sqrt(d2)
+            out[start : start + len(q)] = np.where(w > tol.winding_inside, -d, d)
+            if progress is not None:
+                progress(start + len(q), len(pts))
+        self.queries += len(pts)
+        return out
+
+    def _local(self, points: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3) - self.center)

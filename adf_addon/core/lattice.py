@@ -1,0 +1,94 @@
+"""Integer addressing of octree cells and corner samples.
+
+An ADF of depth ``L`` lives on the integer lattice ``{0 .. 2^L}^3`` of its
+finest level. A cell of level ``l`` with integer coordinate ``c`` (each in
+``[0, 2^l)``) spans lattice points ``c * 2^(L-l)`` to ``(c + 1) * 2^(L-l)``.
+
+* **Sample keys** (int64) name lattice points: ``(x * (n+1) + y) * (n+1) + z``
+  with ``n = 2^L``. Neighbouring cells name a shared corner by the same key, so
+  each distinct point is evaluated and stored once.
+* **Morton codes** (int64) interleave the bits of a finest-level cell
+  coordinate. Leaves in depth-first order cover consecutive Morton ranges, so
+  the leaf holding a point is one ``searchsorted`` away, and the whole octree
+  is determined by the sequence of leaf levels alone.
+
+With ``L <= 12`` both fit in int64 (4097^3 < 2^37, 8^12 = 2^36).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: (8, 3) int64 corner offsets; corner index = dx + 2*dy + 4*dz.
+CORNER_OFFSETS = np.array([[i & 1, (i >> 1) & 1, (i >> 2) & 1] for i in range(8)], dtype=np.int64)
+
+
+def sample_keys(lattice: np.ndarray, max_level: int) -> np.ndarray:
+    """(...,) int64 keys of (..., 3) integer lattice points of an ADF of depth ``max_level``."""
+    n1 = (1 << max_level) + 1
+    lat = np.asarray(lattice, dtype=np.int64)
+    return (lat[..., 0] * n1 + lat[..., 1]) * n1 + lat[..., 2]
+
+
+def lattice_of_keys(keys: np.ndarray, max_level: int) -> np.ndarray:
+    """(..., 3) int64 lattice points of int64 sample ``keys`` (inverse of :func:`sample_keys`)."""
+    n1 = (1 << max_level) + 1
+    k = np.asarray(keys, dtype=np.int64)
+    z = k % n1
+    y = (k // n1) % n1
+    x = k // (n1 * n1)
+    return np.stack([x, y, z], axis=-1)
+
+
+def _spread_bits(v: np.ndarray) -> np.ndarray:
+    """Insert two zero bits between each of the low 21 bits of uint64 ``v``."""
+    v = v.astype(np.uint64) & np.uint64(0x1FFFFF)
+    v = (v | (v << np.uint64(32))) & np.uint64(0x1F00000000FFFF)
+    v = (v | (v << np.uint64(16))) & np.uint64(0x1F0000FF0000FF)
+    v = (v | (v << np.uint64(8))) & np.uint64(0x100F00F00F00F00F)
+    v = (v | (v << np.uint64(4))) & np.uint64(0x10C30C30C30C30C3)
+    v = (v | (v << np.uint64(2))) & np.uint64(0x1249249249249249)
+    return v
+
+
+def _compact_bits(v: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`_spread_bits`."""
+    v = v.astype(np.uint64) & np.uint64(0x1249249249249249)
+    v = (v | (v >> np.uint64(2))) & np.uint64(0x10C30C30C30C30C3)
+    v = (v | (v >> np.uint64(4))) & np.uint64(0x100F00F00F00F00F)
+    v = (v | (v >> np.uint64(8))) & np.uint64(0x1F0000FF0000FF)
+    v = (v | (v >> np.uint64(16))) & np.uint64(0x1F00000000FFFF)
+    v = (v | (v >> np.uint64(32))) & np.uint64(0x1FFFFF)
+    return v
+
+
+def morton_encode(coords: np.ndarray) -> np.ndarray:
+    """(...,) int64 Morton codes of (..., 3) non-negative integer cell coordinates (x lowest bit)."""
+    c = np.asarray(coords, dtype=np.int64)
+    m = _spread_bits(c[..., 0]) | (_spread_bits(c[..., 1]) << np.uint64(1)) | (_spread_bits(c[..., 2]) << np.uint64(2))
+    return m.astype(np.int64)
+
+
+def morton_decode(codes: np.ndarray) -> np.ndarray:
+    """(..., 3) int64 cell coordinates of int64 Morton ``codes``."""
+    m = np.asarray(codes, dtype=np.int64).astype(np.uint64)
+    return np.stack(
+        [_compact_bits(m), _compact_bits(m >> np.uint64(1)), _compact_bits(m >> np.uint64(2))], axis=-1
+    ).astype(np.int64)
+
+
+def corner_lattice(level: np.ndarray, coord: np.ndarray, max_level: int) -> np.ndarray:
+    """(N, 8, 3) int64 lattice points of the corners of cells (``level`` (N,), ``coord`` (N, 3))."""
+    span = (np.int64(1) << (max_level - np.asarray(level, dtype=np.int64)))[:, None, None]
+    return (np.asarray(coord, dtype=np.int64)[:, None, :] + CORNER_OFFSETS[None]) * span
+
+
+def distinct_corners(level: np.ndarray, coord: np.ndarray, max_level: int):
+    """Distinct corners of cells (``level`` (N,), ``coord`` (N, 3)).
+
+    Returns ``(keys, corner)``: (S,) int64 sorted sample keys and (N, 8) int32
+    index of each cell corner into ``keys``.
+    """
+    keys = sample_keys(corner_lattice(level, coord, max_level), max_level)
+    unique, inverse = np.unique(keys.ravel(), return_inverse=True)
+    return unique, inverse.reshape(-1, 8).astype(np.int32)

@@ -1,0 +1,144 @@
+"""Triangle meshes as the ADF builder receives them: validated and repaired.
+
+A :class:`Mesh` holds ``vertices`` (V, 3) float64 and ``faces`` (F, 3) int64.
+Everything that would crash the distance library (libigl segfaults on
+out-of-range indices) or silently give a wrong field is caught here:
+
+* empty meshes, wrong shapes, non-integer or out-of-range indices and
+  non-finite coordinates referenced by a face raise :class:`MeshError`;
+* documented repairs, counted in :attr:`Mesh.repairs`: faces that repeat a
+  vertex or have zero area are dropped (they carry no surface), and exact
+  duplicate faces with the same orientation are dropped (they would count
+  twice in the winding number and flip the sign around them). Unreferenced
+  vertices are kept: they cannot affect the field, even when non-finite.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import MeshError
+from .tolerance import tol
+
+#: File extensions read through trimesh.
+MESH_FILE_TYPES = ("obj", "ply", "stl", "off", "glb", "gltf")
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A validated triangle mesh.
+
+    Attributes:
+        vertices: (V, 3) float64, C-contiguous.
+        faces: (F, 3) int64, C-contiguous, every index in [0, V).
+        repairs: what :func:`Mesh.from_arrays` changed, e.g.
+            ``{"degenerate_faces": 3, "duplicate_faces": 0}``.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    repairs: dict = field(default_factory=dict)
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) float64: min and max corner of the referenced vertices."""
+        used = self.vertices[np.unique(self.faces)]
+        return np.stack([used.min(axis=0), used.max(axis=0)])
+
+    @property
+    def area(self) -> float:
+        """Total surface area (float)."""
+        return float(_face_double_areas(self.vertices, self.faces).sum() / 2.0)
+
+    @property
+    def content_hash(self) -> str:
+        """SHA-256 of the vertex and face bytes: equal meshes, equal hash."""
+        import hashlib
+
+        h = hashlib.sha256()
+        h.update(self.vertices.tobytes())
+        h.update(self.faces.tobytes())
+        return h.hexdigest()
+
+    @classmethod
+    def from_arrays(cls, vertices, faces) -> "Mesh":
+        """Validate ``vertices`` (V, 3) and ``faces`` (F, 3) and repair what is documented."""
+        try:
+            v = np.asarray(vertices, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise MeshError(f"vertices are not numeric: {exc}") from None
+        f_raw = np.asarray(faces)
+        if v.ndim != 2 or v.shape[1] != 3:
+            raise MeshError(f"vertices must have shape (V, 3), got {v.shape}")
+        if f_raw.ndim != 2 or f_raw.shape[1] != 3:
+            raise MeshError(f"faces must have shape (F, 3) (triangles), got {f_raw.shape}")
+        if len(v) == 0 or len(f_raw) == 0:
+            raise MeshError(f"mesh is empty ({len(v)} vertices, {len(f_raw)} faces): nothing to build")
+        if f_raw.dtype.kind == "f":
+            if not np.all(np.isfinite(f_raw)) or np.any(f_raw != np.round(f_raw)):
+                raise MeshError("face indices must be integers")
+        elif f_raw.dtype.kind not in "iu":
+            raise MeshError(f"face indices must be integers, got dtype {f_raw.dtype}")
+        f = f_raw.astype(np.int64)
+        bad = (f < 0) | (f >= len(v))
+        if bad.any():
+            raise MeshError(
+                f"{int(bad.any(axis=1).sum())} faces index vertices outside [0, {len(v)}); "
+                f"first bad index {int(f[bad][0])}"
+            )
+        used = np.unique(f)
+        finite = np.all(np.isfinite(v[used]), axis=1)
+        if not finite.all():
+            raise MeshError(
+                f"{int((~finite).sum())} vertices used by faces have NaN or infinite coordinates"
+            )
+        repairs = {}
+        repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
+        extent = float(np.ptp(v[used], axis=0).max()) if len(used) else 0.0
+        area_floor = tol.degenerate_area_relative * max(extent, tol.min_domain_absolute) ** 2
+        zero_area = _face_double_areas(v, f) <= area_floor
+        keep = ~(repeated | zero_area)
+        repairs["degenerate_faces"] = int((~keep).sum())
+        f = f[keep]
+        if len(f) == 0:
+            raise MeshError("every face has zero area: the mesh has no surface to measure distance to")
+        # Same-orientation duplicates: rotate each triangle so its smallest index comes first.
+        rot = np.argmin(f, axis=1)
+        canon = np.stack([f[np.arange(len(f)), (rot + k) % 3] for k in range(3)], axis=1)
+        _, first = np.unique(canon, axis=0, return_index=True)
+        first.sort()
+        repairs["duplicate_faces"] = int(len(f) - len(first))
+        f = f[first]
+        return cls(np.ascontiguousarray(v), np.ascontiguousarray(f), repairs)
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike) -> "Mesh":
+        """Read a mesh file (obj, ply, stl, off, glb, gltf) through trimesh.
+
+        Scenes are flattened with their transforms applied. Raises
+        :class:`MeshError` when the file is missing, unreadable or holds no triangles.
+        """
+        import trimesh
+
+        path = os.fspath(path)
+        ext = os.path.splitext(path)[1].lower().lstrip(".")
+        if not os.path.isfile(path):
+            raise MeshError(f"mesh file not found: {path}")
+        if ext not in MESH_FILE_TYPES:
+            raise MeshError(f"unsupported mesh file type '.{ext}' (supported: {', '.join(MESH_FILE_TYPES)})")
+        try:
+            loaded = trimesh.load(path, process=False, force="mesh")
+        except Exception as exc:  # trimesh raises many types for corrupt files
+            raise MeshError(f"cannot read {path}: {exc}") from None
+        if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+            raise MeshError(f"{path} contains no triangles")
+        return cls.from_arrays(loaded.vertices, loaded.faces)
+
+
+def _face_double_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(F,) float64: twice the area of each triangle."""
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    return np.linalg.norm(np.cross(b - a, c - a), axis=1)

@@ -1,0 +1,107 @@
+"""Build parameters of an ADF, validated in one place.
+
+Every check raises :class:`ParameterError` with a message that names the
+parameter, the value given and the range accepted, so the CLI and the Blender
+operator can show it as is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from .adf import KINDS
+from .errors import ParameterError
+from .tolerance import tol
+
+#: Resident bytes per leaf and per sample of a queryable ADF plus the build's
+#: sample cache (see docs/architecture.md, "Memory"): used by the budget.
+BYTES_PER_CELL = 73
+BYTES_PER_CACHED_SAMPLE = 28
+#: Default memory budget: generous on a desktop, finite so an unreachable
+#: target error cannot exhaust the machine.
+DEFAULT_MAX_MEMORY_MB = 2048.0
+#: Default error threshold as a fraction of the domain size when neither
+#: ``error`` nor ``target_error`` is given.
+DEFAULT_RELATIVE_ERROR = 1e-3
+DEFAULT_MAX_LEVEL = 8
+
+
+@dataclass(frozen=True)
+class BuildParams:
+    """What to build.
+
+    Attributes:
+        kind: ``global`` | ``boundary`` | ``surface``.
+        max_level: deepest octree level, 0..12 (with ``target_error`` it is
+            the ceiling; the builder stops at the coarsest level that meets it).
+        error: subdivision threshold in mesh units (None: 1e-3 of the domain).
+        target_error: desired reconstruction error in mesh units; picks the
+            coarsest maximum level that meets it (exclusive with ``error``).
+        surface_tolerance: surface ADFs: fraction of |d| tolerated as error
+            outside surface cells, in [0, 1].
+        max_memory_mb: memory budget in MiB for the ADF and the build's
+            sample cache; refinement stops where it would be exceeded.
+        padding: domain padding as a fraction of the mesh's largest extent.
+    """
+
+    kind: str = "surface"
+    max_level: int | None = None
+    error: float | None = None
+    target_error: float | None = None
+    surface_tolerance: float = tol.surface_tolerance
+    max_memory_mb: float = DEFAULT_MAX_MEMORY_MB
+    padding: float = tol.domain_padding
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ParameterError(f"kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.max_level is not None:
+            if isinstance(self.max_level, bool) or not isinstance(self.max_level, (int,)) and not (
+                isinstance(self.max_level, float) and self.max_level.is_integer()
+            ):
+                raise ParameterError(f"max_level must be an integer, got {self.max_level!r}")
+            if not 0 <= int(self.max_level) <= tol.max_level_ceiling:
+                raise ParameterError(
+                    f"max_level must be in 0..{tol.max_level_ceiling}, got {self.max_level} "
+                    f"(deeper levels overflow the 64-bit cell keys)"
+                )
+            object.__setattr__(self, "max_level", int(self.max_level))
+        if self.error is not None and self.target_error is not None:
+            raise ParameterError("give either error or target_error, not both")
+        for name in ("error", "target_error"):
+            value = getattr(self, name)
+            if value is not None:
+                _positive_finite(name, value)
+        if not (isinstance(self.surface_tolerance, (int, float)) and 0.0 <= self.surface_tolerance <= 1.0):
+            raise ParameterError(f"surface_tolerance must be in [0, 1], got {self.surface_tolerance!r}")
+        _positive_finite("max_memory_mb", self.max_memory_mb)
+        if not (isinstance(self.padding, (int, float)) and 0.0 <= self.padding <= 1.0):
+            raise ParameterError(f"padding must be in [0, 1], got {self.padding!r}")
+
+    @property
+    def level_ceiling(self) -> int:
+        """The deepest level the build may reach."""
+        if self.max_level is not None:
+            return self.max_level
+        return tol.max_level_ceiling if self.target_error is not None else DEFAULT_MAX_LEVEL
+
+    def threshold(self, domain_size: float) -> float:
+        """Subdivision error threshold in mesh units for a domain of ``domain_size``."""
+        if self.target_error is not None:
+            return float(self.target_error)
+        if self.error is not None:
+            return float(self.error)
+        return DEFAULT_RELATIVE_ERROR * domain_size
+
+    @property
+    def max_memory_bytes(self) -> int:
+        return int(self.max_memory_mb * 1024 * 1024)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _positive_finite(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ParameterError(f"{name} must be a positive finite number, got {value!r}")

@@ -1,0 +1,83 @@
+"""CPU reference reconstruction: the oracle the GPU code is checked against.
+
+``sample(adf, points)`` finds the leaf that holds each point (one
+``searchsorted`` over the leaves' Morton starts) and interpolates its 8 corner
+samples trilinearly; ``gradient`` differentiates that interpolant.
+
+Points outside the cube are clamped onto it and the distance to the cube is
+added: a value that stays a conservative step for a sphere tracer (it never
+exceeds the true distance to the surface by more than the field's own error)
+while keeping the function continuous.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import lattice
+from .adf import ADF
+
+
+def locate(adf: ADF, points: np.ndarray):
+    """Find the leaf of each point.
+
+    Args:
+        points: (N, 3) float, mesh coordinates.
+
+    Returns:
+        ``(leaf, t, outside)``: leaf index (N,) int64; local coordinates
+        ``t`` (N, 3) float64 in [0, 1] inside that leaf; ``outside`` (N,)
+        float64 distance from the point to the cube (0 inside).
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    n = 1 << adf.max_level
+    u = (p - adf.origin) / adf.finest_cell
+    uc = np.clip(u, 0.0, float(n))
+    outside = np.linalg.norm(u - uc, axis=1) * adf.finest_cell
+    fine = np.minimum(np.floor(uc).astype(np.int64), n - 1)
+    leaf = np.searchsorted(adf.leaf_start, lattice.morton_encode(fine), side="right") - 1
+    span = np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[leaf].astype(np.int64))
+    t = (uc - adf.leaf_coord[leaf] * span[:, None]) / span[:, None]
+    return leaf, np.clip(t, 0.0, 1.0), outside
+
+
+def _weights(t: np.ndarray) -> np.ndarray:
+    """(N, 8) trilinear weights of local coordinates (N, 3)."""
+    w = np.ones((len(t), 8))
+    for c in range(8):
+        for axis in range(3):
+            bit = lattice.CORNER_OFFSETS[c, axis]
+            w[:, c] *= t[:, axis] if bit else 1.0 - t[:, axis]
+    return w
+
+
+def sample(adf: ADF, points: np.ndarray) -> np.ndarray:
+    """(N,) float64 reconstructed signed distance at (N, 3) mesh-space ``points``."""
+    leaf, t, outside = locate(adf, points)
+    values = adf.sample_value[adf.leaf_corner[leaf]].astype(np.float64)
+    return np.einsum("nc,nc->n", _weights(t), values) + outside
+
+
+def gradient(adf: ADF, points: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 gradient (mesh units) of the leaf's trilinear interpolant at ``points``.
+
+    Not normalised: its length is about 1 near the surface of a good ADF.
+    """
+    leaf, t, _ = locate(adf, points)
+    v = adf.sample_value[adf.leaf_corner[leaf]].astype(np.float64)  # (N, 8)
+    g = np.zeros((len(t), 3))
+    for axis in range(3):
+        others = [a for a in range(3) if a != axis]
+        for c in range(8):
+            bits = lattice.CORNER_OFFSETS[c]
+            w = np.where(bits[axis], 1.0, -1.0) * np.ones(len(t))
+            for a in others:
+                w = w * (t[:, a] if bits[a] else 1.0 - t[:, a])
+            g[:, axis] += w * v[:, c]
+    cell = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[leaf].astype(np.int64))
+    return g / cell[:, None]
+
+
+def leaf_level_at(adf: ADF, points: np.ndarray) -> np.ndarray:
+    """(N,) int level of the leaf holding each point."""
+    return adf.leaf_level[locate(adf, points)[0]].astype(np.int64)

@@ -1,0 +1,120 @@
+"""What an ADF costs and how accurate it is.
+
+``measure_error`` compares the reconstruction with the exact signed distance
+at *fresh* random points (never the builder's test points), in the whole cube
+and in a narrow band within two finest cells of the surface. ``summary``
+gathers counts, bytes and timings into the JSON-able dict that the CLI and the
+Blender panel show.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .adf import ADF
+from .build import leaf_crossing
+from .distance import SignedDistance
+from .sampling import locate, sample
+from .tolerance import tol
+
+
+def _errors(e: np.ndarray) -> dict:
+    a = np.abs(e)
+    if len(a) == 0:
+        return {"points": 0, "max": None, "rms": None, "p99": None}
+    return {
+        "points": int(len(a)),
+        "max": float(a.max()),
+        "rms": float(np.sqrt(np.mean(a * a))),
+        "p99": float(np.percentile(a, 99)),
+    }
+
+
+def band_points(distance: SignedDistance, width: float, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(M, 3) float64 random points within ``width`` of the mesh surface (M <= n).
+
+    Area-weighted points on the triangles, jittered uniformly in a cube of
+    half-side ``width``, kept where the exact |d| <= width.
+    """
+    v, f = distance.mesh.vertices, distance.mesh.faces
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    tri = rng.choice(len(f), size=n, p=area / area.sum())
+    r1, r2 = rng.random(n), rng.random(n)
+    s = np.sqrt(r1)
+    pts = (1 - s)[:, None] * a[tri] + (s * (1 - r2))[:, None] * b[tri] + (s * r2)[:, None] * c[tri]
+    pts += rng.uniform(-width, width, size=(n, 3))
+    return pts
+
+
+def measure_error(adf: ADF, distance: SignedDistance, n_points: int = tol.error_points, seed: int = 0) -> dict:
+    """Reconstruction error at fresh random points.
+
+    Returns a dict with ``box`` and ``band`` entries (``points``, ``max``,
+    ``rms``, ``p99`` of |sample - exact| in mesh units) and, for surface ADFs,
+    ``relative_max``: the largest |error| / |d| at box points in leaves that
+    do not cross the surface.
+    """
+    rng = np.random.default_rng(seed)
+    box = adf.origin + rng.random((n_points, 3)) * adf.size
+    exact_box = distance.signed(box)
+    err_box = sample(adf, box) - exact_box
+    width = 2.0 * adf.finest_cell
+    band = band_points(distance, width, n_points, rng)
+    band = band[np.all((band >= adf.origin) & (band <= adf.origin + adf.size), axis=1)]
+    exact_band = distance.signed(band)
+    inside_band = np.abs(exact_band) <= width
+    err_band = sample(adf, band[inside_band]) - exact_band[inside_band]
+    out = {"box": _errors(err_box), "band": _errors(err_band), "seed": seed}
+    if adf.kind == "surface":
+        leaf, _, _ = locate(adf, box)
+        off_surface = ~leaf_crossing(adf)[leaf]
+        rel = np.abs(err_box[off_surface]) / np.maximum(np.abs(exact_box[off_surface]), 1e-300)
+        out["relative_max"] = float(rel.max()) if len(rel) else None
+    return out
+
+
+def dense_grid_bytes(max_level: int) -> int:
+    """Bytes of a dense float32 grid with the ADF's finest resolution ((2^L + 1)^3 samples)."""
+    return 4 * ((1 << max_level) + 1) ** 3
+
+
+def summary(adf: ADF) -> dict:
+    """Counts, bytes, timings and (if measured) errors of ``adf`` as a JSON-able dict."""
+    stored = adf.bytes_stored()
+    dense = dense_grid_bytes(adf.max_level)
+    info = adf.info
+    error = info.get("error") or {}
+    box = error.get("box") or {}
+    return {
+        "kind": adf.kind,
+        "max_level": adf.max_level,
+        "level_reached": int(adf.leaf_level.max()),
+        "domain": {"origin": adf.origin.tolist(), "size": adf.size, "finest_cell": adf.finest_cell},
+        "cells": int(sum(adf.cells_per_level())),
+        "cells_per_level": adf.cells_per_level(),
+        "leaves": adf.leaf_count,
+        "leaves_per_level": adf.leaves_per_level(),
+        "samples": adf.sample_count,
+        "bytes": stored,
+        "bytes_total": stored["total"],
+        "bytes_resident": resident_bytes(adf),
+        "dense_grid_bytes": dense,
+        "fraction_of_dense": stored["total"] / dense,
+        "build_seconds": (info.get("seconds") or {}).get("total"),
+        "seconds": info.get("seconds"),
+        "threshold": info.get("threshold"),
+        "budget_limited": info.get("budget_limited"),
+        "exact_queries": info.get("exact_queries"),
+        "max_error": box.get("max"),
+        "rms_error": box.get("rms"),
+        "error": error or None,
+        "params": adf.params,
+    }
+
+
+def resident_bytes(adf: ADF) -> int:
+    """Bytes of a queryable ADF in memory: stored arrays plus derived index arrays."""
+    n, s = adf.leaf_count, adf.sample_count
+    # leaf_level 1 + leaf_start 8 + span 8 + leaf_coord 24 + leaf_corner 32; per sample value 4 + key 8
+    return 73 * n + 12 * s + 32

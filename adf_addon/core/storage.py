@@ -1,0 +1,128 @@
+"""Versioned ``.npz`` files of ADFs — never pickled.
+
+A file holds the arrays of :meth:`ADF.stored_arrays` and ``header``, a JSON
+document in a 0-d unicode array::
+
+    {"format": "adf-npz", "version": 1, "kind": ..., "max_level": ...,
+     "params": {...}, "info": {...}}
+
+Loading checks every name, dtype, shape, the version and the octree's
+consistency, and raises :class:`StorageError` with what is wrong. Saving
+writes a temporary file and renames it, so a failed save never destroys the
+previous file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+
+import numpy as np
+
+from .adf import ADF
+from .errors import StorageError
+
+FORMAT = "adf-npz"
+VERSION = 1
+#: name → (dtype, ndim) of each stored array.
+SCHEMA = {
+    "domain": (np.dtype(np.float64), 1),
+    "leaf_level": (np.dtype(np.uint8), 1),
+    "sample_value": (np.dtype(np.float32), 1),
+}
+
+
+def header_of(adf: ADF) -> dict:
+    """The JSON-able header describing ``adf``."""
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "kind": adf.kind,
+        "max_level": adf.max_level,
+        "params": adf.params,
+        "info": adf.info,
+    }
+
+
+def save(adf: ADF, path: str | os.PathLike) -> None:
+    """Write ``adf`` to ``path`` (``.npz``) atomically."""
+    path = os.fspath(path)
+    tmp = f"{path}.tmp-{os.getpid()}"
+    arrays = adf.stored_arrays()
+    header = np.array(json.dumps(header_of(adf), sort_keys=True))
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, header=header, **arrays)
+        os.replace(tmp, path)
+    except OSError as exc:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise StorageError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def load(path: str | os.PathLike) -> ADF:
+    """Read an ADF written by :func:`save`; raises :class:`StorageError` on anything else."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise StorageError(f"ADF file not found: {path}")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            names = set(npz.files)
+            arrays = {name: npz[name] for name in names}
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as exc:
+        raise StorageError(f"{path} is not a readable ADF .npz file ({exc})") from None
+    return from_arrays(arrays, source=path)
+
+
+def from_arrays(arrays: dict, source: str = "data") -> ADF:
+    """Rebuild an ADF from ``header`` + stored arrays, checking everything."""
+    missing = ({"header"} | set(SCHEMA)) - set(arrays)
+    if missing:
+        raise StorageError(f"{source} lacks {', '.join(sorted(missing))}: not an ADF file or truncated")
+    header = parse_header(arrays["header"], source)
+    for name, (dtype, ndim) in SCHEMA.items():
+        a = np.asarray(arrays[name])
+        if a.dtype != dtype or a.ndim != ndim:
+            raise StorageError(f"{source}: array {name} is {a.dtype}{list(a.shape)}, expected {dtype} with {ndim} dim")
+    domain = np.asarray(arrays["domain"])
+    if domain.shape != (4,):
+        raise StorageError(f"{source}: domain must hold 4 values (origin xyz, size), got {domain.shape}")
+    try:
+        return ADF(
+            origin=domain[:3],
+            size=float(domain[3]),
+            max_level=header["max_level"],
+            kind=header["kind"],
+            leaf_level=arrays["leaf_level"],
+            sample_value=arrays["sample_value"],
+            params=header["params"],
+            info=header["info"],
+        )
+    except StorageError as exc:
+        raise StorageError(f"{source}: {exc}") from None
+
+
+def parse_header(raw, source: str = "data") -> dict:
+    """Decode and check the JSON header (format, version, field types)."""
+    a = np.asarray(raw)
+    if a.dtype.kind != "U" or a.ndim != 0:
+        raise StorageError(f"{source}: header is not a JSON string")
+    try:
+        header = json.loads(str(a))
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise StorageError(f"{source}: header is not valid JSON ({exc})") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise StorageError(f"{source}: not an ADF file (format {header.get('format') if isinstance(header, dict) else None!r})")
+    version = header.get("version")
+    if version != VERSION:
+        raise StorageError(f"{source}: ADF file version {version!r} is not supported (this build reads {VERSION})")
+    level = header.get("max_level")
+    if isinstance(level, bool) or not isinstance(level, int):
+        raise StorageError(f"{source}: max_level must be an integer, got {level!r}")
+    if not isinstance(header.get("kind"), str):
+        raise StorageError(f"{source}: kind must be a string")
+    for name in ("params", "info"):
+        if not isinstance(header.get(name), dict):
+            raise StorageError(f"{source}: {name} must be a JSON object")
+    return header

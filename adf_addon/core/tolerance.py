@@ -1,0 +1,39 @@
+"""The one place where the core's numerical tolerances and defaults live.
+
+Like trimesh's ``tol`` object: code that needs a tolerance reads it from
+:data:`tol` instead of writing a literal, so a reader can find every numerical
+assumption here and tests can reason about them.
+"""
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    #: Padding of the cubic domain around the mesh bounds, as a fraction of the
+    #: largest extent on each side. Keeps the surface away from the box faces so
+    #: rays entering the box start outside the surface.
+    domain_padding: float = 0.05
+    #: Smallest domain size relative to the mesh's coordinate magnitude: a
+    #: point-like mesh still gets a cube whose cells float32 can resolve.
+    min_domain_relative: float = 1e-6
+    #: Absolute floor of the domain size (for a mesh at the origin that is a
+    #: single point).
+    min_domain_absolute: float = 1e-9
+    #: Triangles whose doubled area is below this fraction of the squared
+    #: domain size are degenerate (zero area) and are dropped by the repair.
+    degenerate_area_relative: float = 1e-14
+    #: Generalized winding number above which a point is inside.
+    winding_inside: float = 0.5
+    #: Default fraction of the smallest |sample| a surface ADF tolerates as
+    #: reconstruction error outside surface cells (the seed's 10%).
+    surface_tolerance: float = 0.1
+    #: Deepest octree level the core accepts. 12 levels give 4097^3 lattice
+    #: keys (< 2^63) and 8^12 Morton codes (< 2^63); deeper would overflow the
+    #: int64 keys and no memory budget on a 24 GiB machine could hold it.
+    max_level_ceiling: int = 12
+    #: Default number of fresh random points used to measure the error.
+    error_points: int = 100_000
+
+
+tol = Tolerance()
