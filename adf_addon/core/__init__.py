@@ -13,6 +13,18 @@ from .sampling import gradient, sample
 from .tolerance import tol
 
 __all__ = [
-    "ADF", "KINDS", "build", "SignedDistance", "ADFError", "BudgetError", "MeshError",
-    "ParameterError", "StorageError", "Mesh", "BuildParams", "gradient", "sample", "tol",
+    "ADF",
+    "KINDS",
+    "build",
+    "SignedDistance",
+    "ADFError",
+    "BudgetError",
+    "MeshError",
+    "ParameterError",
+    "StorageError",
+    "Mesh",
+    "BuildParams",
+    "gradient",
+    "sample",
+    "tol",
 ]

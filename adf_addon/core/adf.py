@@ -85,9 +85,9 @@ class ADF:
             raise StorageError(f"leaf level {int(lv.max())} deeper than max_level {self.max_level}")
         span = self._leaf_span
         total = int(span.sum())
-        if total != 8 ** self.max_level:
+        if total != 8**self.max_level:
             raise StorageError(
-                f"leaves cover {total} of {8 ** self.max_level} finest cells: the octree is truncated or corrupt"
+                f"leaves cover {total} of {8**self.max_level} finest cells: the octree is truncated or corrupt"
             )
         if np.any(self.leaf_start % span):
             raise StorageError("leaf sequence is not a valid depth-first octree (misaligned leaf)")

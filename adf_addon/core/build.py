@@ -31,7 +31,7 @@ leaves, and the ADF records that the budget, not the threshold, stopped it.
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -65,7 +65,10 @@ def _trilinear_matrix() -> np.ndarray:
 _PREDICT = _trilinear_matrix()
 #: (8 children, 8 corners) index into the 27 grid of each child's corner.
 _CHILD_CORNER27 = np.array(
-    [[int(np.flatnonzero(np.all(_GRID27 == co + cc, axis=1))[0]) for cc in lattice.CORNER_OFFSETS] for co in lattice.CORNER_OFFSETS]
+    [
+        [int(np.flatnonzero(np.all(_GRID27 == co + cc, axis=1))[0]) for cc in lattice.CORNER_OFFSETS]
+        for co in lattice.CORNER_OFFSETS
+    ]
 )
 
 ProgressFn = Callable[[str, float], None]
@@ -145,10 +148,10 @@ def build(
         BudgetError: when the budget cannot hold even the root cell.
     """
     params = params or BuildParams()
-    t_start = time.perf_counter()
     if distance is None:
         distance = SignedDistance(mesh)
-    t_tree = time.perf_counter() - t_start
+    t_tree = distance.init_seconds  # counted once, even when the oracle is reused
+    t_start = time.perf_counter()
     origin, size = cubic_domain(mesh, params.padding)
     L = params.level_ceiling
     threshold = params.threshold(size)
@@ -169,11 +172,9 @@ def build(
     leaf_levels, leaf_coords = [], []
     max_leaf_estimate = 0.0  # largest error estimate among evaluated cells that stayed leaves
     budget_limited = False
-    reached = 0
     finished_cells = 0  # leaves emitted so far
 
     for level in range(L + 1):
-        reached = level
         n = len(coords)
         report("build", level / (L + 1))
         half_diag = np.sqrt(3.0) / 2.0 * size / (1 << level)
@@ -210,7 +211,7 @@ def build(
             values27 = np.empty((len(idx), 27))
             values27[:, _CORNER27] = corner_values[idx]
             values27[:, _TEST27] = cache.get(
-                grid[:, _TEST27], progress=lambda done, total: report("build", (level + done / total) / (L + 1))
+                grid[:, _TEST27], progress=lambda done, total, lv=level: report("build", (lv + done / total) / (L + 1))
             )
             predicted = corner_values[idx] @ _PREDICT.T
             err = np.abs(values27[:, _TEST27] - predicted).max(axis=1)
@@ -239,7 +240,7 @@ def build(
         corner_values = parents27[:, _CHILD_CORNER27].reshape(-1, 8)
         parent_err = np.repeat(perr, 8)
 
-    t_build = time.perf_counter() - t_start - t_tree
+    t_build = time.perf_counter() - t_start
     report("assemble", 0.0)
     t0 = time.perf_counter()
     levels = np.concatenate(leaf_levels)
@@ -270,10 +271,17 @@ def build(
         },
     }
     adf = ADF(
-        origin, size, L, params.kind, levels, values.astype(np.float32), params.to_dict(), info,
+        origin,
+        size,
+        L,
+        params.kind,
+        levels,
+        values.astype(np.float32),
+        params.to_dict(),
+        info,
         derived=(cell_coords, keys, corner_index),
     )
     info["seconds"]["assemble"] = time.perf_counter() - t0
-    info["seconds"]["total"] = time.perf_counter() - t_start
+    info["seconds"]["total"] = time.perf_counter() - t_start + t_tree
     report("assemble", 1.0)
     return adf

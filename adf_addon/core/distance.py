@@ -19,7 +19,8 @@ libigl, so meshes far from the origin keep their float64 precision.
 
 from __future__ import annotations
 
-from typing import Callable
+import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -40,6 +41,7 @@ class SignedDistance:
     def __init__(self, mesh: Mesh):
         import igl
 
+        t0 = time.perf_counter()
         self.mesh = mesh
         self.center = mesh.bounds.mean(axis=0)
         self._v = np.ascontiguousarray(mesh.vertices - self.center)
@@ -50,6 +52,8 @@ class SignedDistance:
         self._wn.init(self._v, self._f)
         #: Number of points evaluated so far (for stats).
         self.queries = 0
+        #: Seconds spent building the two trees.
+        self.init_seconds = time.perf_counter() - t0
 
     def unsigned(self, points: np.ndarray) -> np.ndarray:
         """(N,) float64 exact distance to the nearest triangle of (N, 3) ``points``."""

@@ -64,7 +64,7 @@ class Mesh:
         return h.hexdigest()
 
     @classmethod
-    def from_arrays(cls, vertices, faces) -> "Mesh":
+    def from_arrays(cls, vertices, faces) -> Mesh:
         """Validate ``vertices`` (V, 3) and ``faces`` (F, 3) and repair what is documented."""
         try:
             v = np.asarray(vertices, dtype=np.float64)
@@ -92,9 +92,7 @@ class Mesh:
         used = np.unique(f)
         finite = np.all(np.isfinite(v[used]), axis=1)
         if not finite.all():
-            raise MeshError(
-                f"{int((~finite).sum())} vertices used by faces have NaN or infinite coordinates"
-            )
+            raise MeshError(f"{int((~finite).sum())} vertices used by faces have NaN or infinite coordinates")
         repairs = {}
         repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
         extent = float(np.ptp(v[used], axis=0).max()) if len(used) else 0.0
@@ -115,7 +113,7 @@ class Mesh:
         return cls(np.ascontiguousarray(v), np.ascontiguousarray(f), repairs)
 
     @classmethod
-    def from_file(cls, path: str | os.PathLike) -> "Mesh":
+    def from_file(cls, path: str | os.PathLike) -> Mesh:
         """Read a mesh file (obj, ply, stl, off, glb, gltf) through trimesh.
 
         Scenes are flattened with their transforms applied. Raises

@@ -57,8 +57,10 @@ class BuildParams:
         if self.kind not in KINDS:
             raise ParameterError(f"kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
         if self.max_level is not None:
-            if isinstance(self.max_level, bool) or not isinstance(self.max_level, (int,)) and not (
-                isinstance(self.max_level, float) and self.max_level.is_integer()
+            if (
+                isinstance(self.max_level, bool)
+                or not isinstance(self.max_level, (int,))
+                and not (isinstance(self.max_level, float) and self.max_level.is_integer())
             ):
                 raise ParameterError(f"max_level must be an integer, got {self.max_level!r}")
             if not 0 <= int(self.max_level) <= tol.max_level_ceiling:

@@ -113,7 +113,9 @@ def parse_header(raw, source: str = "data") -> dict:
     except (json.JSONDecodeError, RecursionError) as exc:
         raise StorageError(f"{source}: header is not valid JSON ({exc})") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
-        raise StorageError(f"{source}: not an ADF file (format {header.get('format') if isinstance(header, dict) else None!r})")
+        raise StorageError(
+            f"{source}: not an ADF file (format {header.get('format') if isinstance(header, dict) else None!r})"
+        )
     version = header.get("version")
     if version != VERSION:
         raise StorageError(f"{source}: ADF file version {version!r} is not supported (this build reads {VERSION})")

@@ -1,0 +1,1 @@
+"""Command line of the ADF tools (``python -m adf_addon``)."""

@@ -1,0 +1,126 @@
+"""The build, sample and stats subcommands (pure core, no GL, no bpy)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..core import BuildParams, Mesh, SignedDistance, build, sample, storage
+from ..core.errors import ADFError, ParameterError
+from ..core.sampling import gradient
+from ..core.stats import measure_error, summary
+from .demo_shapes import demo_mesh
+from .progress import ProgressBar
+
+
+def load_mesh(spec: str) -> Mesh:
+    """A mesh file path, or ``demo:NAME`` for a built-in generated shape."""
+    if spec.startswith("demo:"):
+        return demo_mesh(spec[5:])
+    return Mesh.from_file(spec)
+
+
+def build_command(args) -> dict | None:
+    if args.error_points < 0:
+        raise ParameterError(f"--error-points must be >= 0, got {args.error_points}")
+    mesh = load_mesh(args.mesh)
+    kwargs = dict(
+        kind=args.kind,
+        max_level=args.max_level,
+        error=args.error,
+        target_error=args.target_error,
+        surface_tolerance=args.surface_tolerance,
+    )
+    if args.max_memory is not None:
+        kwargs["max_memory_mb"] = args.max_memory
+    params = BuildParams(**kwargs)
+    _check_writable(args.output)
+    bar = ProgressBar()
+    distance = SignedDistance(mesh)
+    try:
+        adf = build(mesh, params, progress=bar, distance=distance)
+        if args.error_points:
+            bar("measure", 0.0)
+            adf.info["error"] = measure_error(adf, distance, n_points=args.error_points)
+    finally:
+        bar.close()
+    storage.save(adf, args.output)
+    stats = summary(adf)
+    if args.json:
+        return stats
+    print(format_stats(stats))
+    return None
+
+
+def sample_command(args) -> None:
+    adf = storage.load(args.adf)
+    points = _load_points(args.points)
+    _check_writable(args.output)
+    if args.gpu:
+        from ..gl.gpu_sample import gpu_sample
+
+        distances, gradients = gpu_sample(adf, points)
+        out = gradients if args.gradient else distances
+    else:
+        out = gradient(adf, points) if args.gradient else sample(adf, points)
+    np.save(args.output, out)
+
+
+def stats_command(args) -> dict | None:
+    stats = summary(storage.load(args.adf))
+    if args.json:
+        return stats
+    print(format_stats(stats))
+    return None
+
+
+def format_stats(s: dict) -> str:
+    """Human-readable multi-line stats."""
+    lines = [
+        f"kind             {s['kind']}",
+        f"max level        {s['max_level']} (reached {s['level_reached']})",
+        f"domain           origin {s['domain']['origin']}, size {s['domain']['size']:.6g}",
+        f"cells            {s['cells']}  per level {s['cells_per_level']}",
+        f"leaves           {s['leaves']}  per level {s['leaves_per_level']}",
+        f"samples          {s['samples']}",
+        f"stored bytes     {s['bytes_total']} ({100 * s['fraction_of_dense']:.2f}% of a dense float32 grid)",
+        f"resident bytes   {s['bytes_resident']}",
+    ]
+    if s.get("build_seconds") is not None:
+        secs = ", ".join(f"{k} {v:.3f}" for k, v in s["seconds"].items())
+        lines.append(f"build seconds    {secs}")
+    if s.get("budget_limited"):
+        lines.append("budget           refinement stopped by the memory budget")
+    if s.get("max_error") is not None:
+        err = s["error"]
+        lines.append(
+            f"error (box)      max {s['max_error']:.3g}, rms {s['rms_error']:.3g}, p99 {err['box']['p99']:.3g}"
+        )
+        if err["band"]["max"] is not None:
+            lines.append(f"error (band)     max {err['band']['max']:.3g}, rms {err['band']['rms']:.3g}")
+        if err.get("relative_max") is not None:
+            lines.append(f"relative error   max {err['relative_max']:.3g} outside surface cells")
+    return "\n".join(lines)
+
+
+def _load_points(path: str) -> np.ndarray:
+    if not os.path.isfile(path):
+        raise ADFError(f"points file not found: {path}")
+    try:
+        pts = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as exc:
+        raise ADFError(f"cannot read points from {path}: {exc}") from None
+    if pts.ndim != 2 or pts.shape[1] != 3 or pts.dtype.kind not in "fiu":
+        raise ADFError(f"points must be a numeric (N, 3) array, got {pts.dtype}{list(pts.shape)}")
+    if not np.all(np.isfinite(pts)):
+        raise ADFError("points contain NaN or infinite coordinates")
+    return pts.astype(np.float64)
+
+
+def _check_writable(path: str) -> None:
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise ADFError(f"output folder does not exist: {folder}")
+    if not os.access(folder, os.W_OK):
+        raise ADFError(f"output folder is not writable: {folder}")

@@ -1,0 +1,42 @@
+"""Shared fixtures: real meshes from ../shared/meshes and generated analytic shapes."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+SHARED_MESHES = ROOT.parent / "shared" / "meshes"
+REAL_MESHES = ("stanford-bunny.obj", "spot.obj", "suzanne.obj", "teapot.obj")
+
+
+def shared_mesh_path(name: str) -> Path:
+    path = SHARED_MESHES / name
+    if not path.is_file():
+        pytest.fail(f"real test mesh missing: {path} (CI and developers have ../shared/meshes)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def real_meshes():
+    from adf_addon.core import Mesh
+
+    return {name: Mesh.from_file(shared_mesh_path(name)) for name in REAL_MESHES}
+
+
+@pytest.fixture(scope="session")
+def sphere_mesh():
+    """Unit icosphere (163842 vertices) and its tessellation error bound."""
+    import trimesh
+
+    from adf_addon.core import Mesh
+
+    tm = trimesh.creation.icosphere(subdivisions=7, radius=1.0)
+    mesh = Mesh.from_arrays(tm.vertices, tm.faces)
+    # Largest gap between the chord surface and the sphere: 1 - |centroid|, plus margin.
+    tess = float(1.0 - np.linalg.norm(tm.triangles_center, axis=1).min())
+    return mesh, tess
