@@ -1,0 +1,44 @@
+"""One ADF build in a fresh process, for the core benchmark: prints one JSON row.
+
+Usage: ``python -m benchmarks.core_run MESH KIND LEVEL ERROR`` where MESH is a
+file or ``demo:NAME``. Peak memory is the process's peak RSS minus its RSS
+after the mesh and the distance trees were loaded, so it is the build's own.
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import sys
+import time
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def main(argv: list[str]) -> None:
+    from adf_addon.cli.commands import load_mesh
+    from adf_addon.core import BuildParams, SignedDistance, build
+    from adf_addon.core.stats import measure_error, summary
+
+    spec, kind, level, error = argv[0], argv[1], int(argv[2]), float(argv[3])
+    mesh = load_mesh(spec)
+    distance = SignedDistance(mesh)
+    base = _rss_mb()
+    t0 = time.perf_counter()
+    adf = build(mesh, BuildParams(kind=kind, max_level=level, error=error), distance=distance)
+    wall = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    adf.info["error"] = measure_error(adf, distance, n_points=50_000)
+    row = summary(adf)
+    row.update(mesh=spec, build_wall_seconds=wall, peak_build_mb=peak - base, faces=int(len(mesh.faces)))
+    print(json.dumps(row))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
