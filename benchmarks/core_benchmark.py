@@ -190,6 +190,20 @@ def report(data: dict) -> str:
             f"- What each reproduces: our ADF's zero level is a closed surface everywhere (the winding number fills"
             f" the scan's holes); Mesh to SDF Grid's meshed zero level has {100 * peer['area_ratio']:.3g}% of the"
             f" input area (Hausdorff {peer['hausdorff']:.3g}).",
+            "",
+            "## Notes",
+            "",
+            f"- Where the build time goes: {bunny8['exact_queries']} exact signed-distance queries"
+            f" ({bunny8['seconds']['distance_queries']:.2f} s in libigl, both cores busy:"
+            f" {bunny8['exact_queries'] / bunny8['seconds']['distance_queries']:,.0f} queries/s) and"
+            f" {bunny8['seconds']['subdivision']:.2f} s of vectorised subdivision logic."
+            f" The ADF stores {bunny8['samples']} samples; the rest of the queries are the Frisken test points of"
+            " cells that then stayed leaves, which the subdivision test needs.",
+            "- Mesh to SDF Grid rasterises triangles into a 3-voxel band and never computes a global inside/outside:"
+            " it does less work and, on an open scan, gets the sign wrong almost everywhere. Each exact query here"
+            " pays for a BVH descent (AABB) and a Barnes-Hut winding number; about 70% of the time is libigl.",
+            "- Timings on this 2-core machine vary by up to 2x with background load; both sides of each ratio are"
+            " measured in the same run.",
         ]
     return "\n".join(lines) + "\n"
 

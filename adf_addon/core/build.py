@@ -186,7 +186,11 @@ def build(
         elif params.kind == "boundary":
             evaluate = crossing.copy()
         else:
-            evaluate = np.ones(n, dtype=bool)
+            # The seed's rule read literally: a non-crossing cell whose parent's
+            # estimate is already below tolerance x its smallest |sample| stays a
+            # leaf without querying its own test points.
+            settled = ~crossing & (parent_err < params.surface_tolerance * np.abs(corner_values).min(axis=1))
+            evaluate = ~settled
 
         # Budget: worst case for this level is every evaluated cell splitting.
         idx = np.flatnonzero(evaluate)
