@@ -12,7 +12,7 @@ TET_F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
 def test_valid_tetrahedron_passes_untouched():
     m = Mesh.from_arrays(TRI_V, TET_F)
     assert m.faces.dtype == np.int64 and m.vertices.dtype == np.float64
-    assert m.repairs == {"degenerate_faces": 0, "duplicate_faces": 0}
+    assert m.repairs == {"degenerate_faces": 0, "duplicate_faces": 0, "inverted_orientation": False}
     assert len(m.faces) == 4
 
 
@@ -42,7 +42,7 @@ def test_bad_meshes_raise_clear_errors(vertices, faces, message):
 def test_degenerate_and_duplicate_faces_are_repaired_and_counted():
     faces = np.vstack([TET_F, [[0, 0, 1]], [TET_F[1][[1, 2, 0]]], [TET_F[2]]])
     m = Mesh.from_arrays(TRI_V, faces)
-    assert m.repairs == {"degenerate_faces": 1, "duplicate_faces": 2}
+    assert m.repairs == {"degenerate_faces": 1, "duplicate_faces": 2, "inverted_orientation": False}
     assert len(m.faces) == 4
 
 

@@ -155,6 +155,14 @@ def build(
     origin, size = cubic_domain(mesh, params.padding)
     L = params.level_ceiling
     threshold = params.threshold(size)
+    warnings = []
+    # Samples are float32: a threshold below their resolution cannot be met.
+    resolution = float(np.spacing(np.float32(size)))
+    if threshold < resolution:
+        warnings.append(
+            f"error threshold {threshold:.3g} is below the float32 resolution of the samples ({resolution:.3g}):"
+            " every candidate cell is refined to max_level"
+        )
     budget = params.max_memory_bytes
     step = size / (1 << L)
     cache = SampleCache(distance, origin, step, L)
@@ -259,6 +267,7 @@ def build(
         "threshold": threshold,
         "level_reached": int(levels.max()),
         "budget_limited": budget_limited,
+        "warnings": warnings,
         "max_leaf_error_estimate": max_leaf_estimate,
         "exact_queries": len(cache),
         "seconds": {

@@ -9,7 +9,8 @@ out-of-range indices) or silently give a wrong field is caught here:
 * documented repairs, counted in :attr:`Mesh.repairs`: faces that repeat a
   vertex or have zero area are dropped (they carry no surface), and exact
   duplicate faces with the same orientation are dropped (they would count
-  twice in the winding number and flip the sign around them). Unreferenced
+  twice in the winding number and flip the sign around them); an inside-out
+  mesh (clearly negative enclosed volume) has every face flipped. Unreferenced
   vertices are kept: they cannot affect the field, even when non-finite.
 """
 
@@ -110,6 +111,16 @@ class Mesh:
         first.sort()
         repairs["duplicate_faces"] = int(len(f) - len(first))
         f = f[first]
+        # Inside-out meshes (every face wound clockwise) would make the winding
+        # number about -1 inside, i.e. "outside": flip them when the enclosed
+        # signed volume is clearly negative. Mixed orientation is left alone.
+        centre = v[used].mean(axis=0)
+        a, b, c = v[f[:, 0]] - centre, v[f[:, 1]] - centre, v[f[:, 2]] - centre
+        volume = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+        inverted = volume < -tol.inverted_volume_relative * max(extent, tol.min_domain_absolute) ** 3
+        repairs["inverted_orientation"] = bool(inverted)
+        if inverted:
+            f = f[:, ::-1]
         return cls(np.ascontiguousarray(v), np.ascontiguousarray(f), repairs)
 
     @classmethod

@@ -35,7 +35,10 @@ class BuildParams:
         kind: ``global`` | ``boundary`` | ``surface``.
         max_level: deepest octree level, 0..12 (with ``target_error`` it is
             the ceiling; the builder stops at the coarsest level that meets it).
-        error: subdivision threshold in mesh units (None: 1e-3 of the domain).
+        error: subdivision threshold in mesh units (None: 1e-3 of the domain;
+            0: refine every candidate cell to ``max_level``). Thresholds below
+            the float32 resolution of the samples cannot be met and act as 0
+            (the build records a warning).
         target_error: desired reconstruction error in mesh units; picks the
             coarsest maximum level that meets it (exclusive with ``error``).
         surface_tolerance: surface ADFs: fraction of |d| tolerated as error
@@ -71,10 +74,11 @@ class BuildParams:
             object.__setattr__(self, "max_level", int(self.max_level))
         if self.error is not None and self.target_error is not None:
             raise ParameterError("give either error or target_error, not both")
-        for name in ("error", "target_error"):
-            value = getattr(self, name)
-            if value is not None:
-                _positive_finite(name, value)
+        if self.error is not None:
+            # 0 is allowed: "no tolerance", refine every candidate cell to max_level.
+            _positive_finite("error", self.error, allow_zero=True)
+        if self.target_error is not None:
+            _positive_finite("target_error", self.target_error)
         if not (isinstance(self.surface_tolerance, (int, float)) and 0.0 <= self.surface_tolerance <= 1.0):
             raise ParameterError(f"surface_tolerance must be in [0, 1], got {self.surface_tolerance!r}")
         _positive_finite("max_memory_mb", self.max_memory_mb)
@@ -104,6 +108,8 @@ class BuildParams:
         return asdict(self)
 
 
-def _positive_finite(name: str, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ParameterError(f"{name} must be a positive finite number, got {value!r}")
+def _positive_finite(name: str, value, allow_zero: bool = False) -> None:
+    ok = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+    if not ok or value < 0 or (value == 0 and not allow_zero):
+        what = "a finite number >= 0" if allow_zero else "a positive finite number"
+        raise ParameterError(f"{name} must be {what}, got {value!r}")

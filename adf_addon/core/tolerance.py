@@ -23,6 +23,8 @@ class Tolerance:
     #: Triangles whose doubled area is below this fraction of the squared
     #: domain size are degenerate (zero area) and are dropped by the repair.
     degenerate_area_relative: float = 1e-14
+    #: An enclosed signed volume below -this x extent^3 marks an inside-out mesh.
+    inverted_volume_relative: float = 1e-3
     #: Generalized winding number above which a point is inside.
     winding_inside: float = 0.5
     #: Default fraction of the smallest |sample| a surface ADF tolerates as
