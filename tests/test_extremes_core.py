@@ -43,10 +43,11 @@ def test_far_from_origin_keeps_precision(offset):
 
 
 def test_small_object_far_from_origin():
-    """Expectation: a 1e-3 sphere at 1e6 still gets a domain float32 can resolve and a finite field."""
+    """Expectation: a 1e-3 sphere at 1e6 is as accurate, relative to its size, as a unit sphere at 0."""
+    ref, _ = _relative_band_error(_sphere(1.0))
     rel, adf = _relative_band_error(_sphere(1e-3, offset=(1e6, 0, 0)))
-    assert rel < 0.01
-    assert adf.size >= 1e-6 * 1e6 * 0.999  # the domain floor relative to the coordinates' magnitude
+    assert rel == pytest.approx(ref, rel=1e-2)
+    assert adf.size < 0.01
 
 
 def _plane():

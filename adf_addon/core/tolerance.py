@@ -15,8 +15,10 @@ class Tolerance:
     #: rays entering the box start outside the surface.
     domain_padding: float = 0.05
     #: Smallest domain size relative to the mesh's coordinate magnitude: a
-    #: point-like mesh still gets a cube whose cells float32 can resolve.
-    min_domain_relative: float = 1e-6
+    #: point-like mesh still gets a cube whose finest cells float64 positions
+    #: can resolve (2^-12 of it is still 4000x the float64 spacing). Positions
+    #: are never float32: the GPU works relative to the ADF origin.
+    min_domain_relative: float = 1e-12
     #: Absolute floor of the domain size (for a mesh at the origin that is a
     #: single point).
     min_domain_absolute: float = 1e-9
