@@ -1,0 +1,183 @@
+"""The normal texture (seed section 4.4.2): smooth normals without shading seams.
+
+1. Every sample gets a normal by central differences of the reconstructed
+   field at its nearest lattice neighbours ``P +- h e_i``, ``h`` the edge of the
+   smallest leaf touching the sample (one-sided on the box faces).
+2. Top-down, level by level, every sample lying on an edge or face of a leaf
+   (a T-junction: it is a corner of finer leaves only) is re-estimated by
+   interpolating that leaf's corner normals (linear on edges, bilinear on
+   faces). Coarser leaves go first, so a coarse leaf's corners are final when
+   its samples are fixed; the finer leaf across the face then interpolates
+   exactly the coarse leaf's bilinear normal there, and the trilinear normal
+   the shader reconstructs is continuous across coarse/fine boundaries.
+
+Storage is per leaf corner, like the distances in ``adf_leaves`` (8 per leaf):
+
+* ``rgb8`` (seed, default): each normal quantised to 8 bits per channel,
+  ``q = round(127 n) + 128`` in 1..255, packed as the exact float
+  ``qx + 256 qy + 65536 qz`` (24 bits); 4 normals per RGBA32F texel, 2 texels
+  per leaf. Logical 24 bytes per leaf (+75 % over the 32 bytes of distances,
+  as in the seed); continuity holds up to the quantisation (~1/127).
+* ``float``: float32 xyz (w = 0), 8 RGBA32F texels per leaf; continuity is
+  exact up to float32 rounding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import lattice
+from ..core.adf import ADF
+from ..core.sampling import sample
+from . import query_model
+from .texture_layout import fetch
+
+NORMAL_FORMATS = ("rgb8", "float")
+#: ``adf_normal_mode`` uniform: 0 no normal texture, then one per format.
+NORMAL_MODE = {"none": 0, "rgb8": 1, "float": 2}
+#: RGBA32F texels per leaf of each format.
+TEXELS_PER_LEAF = {"rgb8": 2, "float": 8}
+#: Logical bytes per leaf-corner normal of each format (rgb8: the seed's 24-bit texel).
+LOGICAL_BYTES_PER_NORMAL = {"rgb8": 3, "float": 12}
+
+
+def _lattice_adf(adf: ADF) -> ADF:
+    """The same octree on the domain [0, 2^L]^3, where lattice points are exact mesh points."""
+    return ADF(
+        origin=np.zeros(3), size=float(1 << adf.max_level), max_level=adf.max_level, kind=adf.kind,
+        leaf_level=adf.leaf_level, sample_value=adf.sample_value,
+        derived=(adf.leaf_coord, adf.sample_key, adf.leaf_corner),
+    )
+
+
+def central_difference_normals(adf: ADF) -> np.ndarray:
+    """(S, 3) float64 unit normals of every sample by central differences (step 1)."""
+    n = 1 << adf.max_level
+    span = np.left_shift(np.int64(1), adf.max_level - adf.leaf_level.astype(np.int64))
+    h = np.full(adf.sample_count, n, dtype=np.int64)
+    np.minimum.at(h, adf.leaf_corner.ravel(), np.repeat(span, 8))
+    p = adf.sample_lattice
+    unit = _lattice_adf(adf)
+    g = np.zeros((len(p), 3))
+    for axis in range(3):
+        hi, lo = p.copy(), p.copy()
+        hi[:, axis] = np.minimum(p[:, axis] + h, n)
+        lo[:, axis] = np.maximum(p[:, axis] - h, 0)
+        g[:, axis] = (sample(unit, hi) - sample(unit, lo)) / (hi[:, axis] - lo[:, axis])
+    return _normalise(g)
+
+
+def _normalise(g: np.ndarray) -> np.ndarray:
+    """Unit rows of (N, 3) ``g``; a zero row (a flat field) becomes +z rather than NaN."""
+    norm = np.linalg.norm(g, axis=1, keepdims=True)
+    out = np.divide(g, norm, out=np.zeros_like(g), where=norm > 0)
+    out[norm[:, 0] == 0] = (0.0, 0.0, 1.0)
+    return out
+
+
+def _leaf_of_cells(adf: ADF, level: int, coord: np.ndarray) -> np.ndarray:
+    """(K,) int64 index of the leaf equal to each level-``level`` cell (K, 3), or -1 if it is not a leaf."""
+    start = lattice.morton_encode(coord << (adf.max_level - level))
+    leaf = np.searchsorted(adf.leaf_start, start, side="right") - 1
+    return np.where(adf.leaf_level[leaf] == level, leaf, -1)
+
+
+def smooth_sample_normals(adf: ADF) -> np.ndarray:
+    """(S, 3) float64 sample normals after the top-down T-junction re-estimation (step 2).
+
+    Not renormalised after interpolation: the interpolated value is what keeps
+    the two sides of a face equal; the shader normalises after its trilinear.
+    """
+    normal = central_difference_normals(adf)
+    p = adf.sample_lattice
+    span_leaf = np.left_shift(np.int64(1), adf.max_level - adf.leaf_level.astype(np.int64))
+    finest = np.full(adf.sample_count, 1 << adf.max_level, dtype=np.int64)
+    np.minimum.at(finest, adf.leaf_corner.ravel(), np.repeat(span_leaf, 8))
+    for level in range(adf.max_level):
+        s = 1 << (adf.max_level - level)
+        aligned = p % s == 0
+        # On a level-l cell's boundary but not its corner, and a corner of finer leaves only.
+        cand = np.flatnonzero(aligned.any(axis=1) & ~aligned.all(axis=1) & (finest < s))
+        if not len(cand):
+            continue
+        found = np.full(len(cand), -1, dtype=np.int64)
+        cell = np.zeros((len(cand), 3), dtype=np.int64)
+        limit = (1 << level) - 1
+        for combo in lattice.CORNER_OFFSETS:
+            # The up-to-8 cells sharing the point: one step back on each aligned axis.
+            c = p[cand] // s - combo[None, :] * aligned[cand]
+            ok = np.all((c >= 0) & (c <= limit), axis=1) & (found < 0)
+            leaf = np.full(len(cand), -1, dtype=np.int64)
+            leaf[ok] = _leaf_of_cells(adf, level, c[ok])
+            take = leaf >= 0
+            found[take], cell[take] = leaf[take], c[take]
+        hit = found >= 0
+        t = (p[cand[hit]] - cell[hit] * s) / s
+        corners = normal[adf.leaf_corner[found[hit]]]  # (K, 8, 3), already final: coarser levels went first
+        w = _trilinear_weights(t)
+        normal[cand[hit]] = np.einsum("kc,kcj->kj", w, corners)
+    return normal
+
+
+def _trilinear_weights(t: np.ndarray) -> np.ndarray:
+    """(N, 8) weights of local coordinates (N, 3); corner = dx + 2dy + 4dz."""
+    w = np.ones((len(t), 8))
+    for c, off in enumerate(lattice.CORNER_OFFSETS):
+        for axis in range(3):
+            w[:, c] *= t[:, axis] if off[axis] else 1.0 - t[:, axis]
+    return w
+
+
+def encode_rgb8(n: np.ndarray) -> np.ndarray:
+    """(...,) float32 exact 24-bit packing of (..., 3) normals in [-1, 1]: qx + 256 qy + 65536 qz."""
+    q = (np.clip(np.rint(np.asarray(n, dtype=np.float64) * 127.0), -127, 127) + 128).astype(np.int64)
+    return (q[..., 0] + 256 * q[..., 1] + 65536 * q[..., 2]).astype(np.float32)
+
+
+def decode_rgb8(v: np.ndarray) -> np.ndarray:
+    """(..., 3) float64 normals of packed (...,) values (inverse of :func:`encode_rgb8` up to rounding)."""
+    v = np.asarray(v).astype(np.int64)
+    q = np.stack([v & 255, (v >> 8) & 255, v >> 16], axis=-1)
+    return (q - 128) / 127.0
+
+
+def leaf_normal_texels(adf: ADF, fmt: str) -> np.ndarray:
+    """(N * TEXELS_PER_LEAF[fmt], 4) float32 texels of every leaf's 8 corner normals, leaf order."""
+    if fmt not in NORMAL_FORMATS:
+        raise ValueError(f"normal_format must be one of {', '.join(NORMAL_FORMATS)}, got {fmt!r}")
+    corner = smooth_sample_normals(adf)[adf.leaf_corner]  # (N, 8, 3)
+    if fmt == "rgb8":
+        return encode_rgb8(corner).reshape(-1, 4)
+    texels = np.zeros((adf.leaf_count * 8, 4), dtype=np.float32)
+    texels[:, :3] = corner.reshape(-1, 3)
+    return texels
+
+
+def corner_normals(pack, leaf: np.ndarray) -> np.ndarray:
+    """(K, 8, 3) float64 corner normals of leaves, decoded from ``adf_normals`` as the shader does."""
+    mode = int(pack.uniforms["adf_normal_mode"])
+    tex = pack.textures["adf_normals"]
+    leaf = np.asarray(leaf, dtype=np.int64)
+    if mode == NORMAL_MODE["rgb8"]:
+        packed = np.concatenate([fetch(tex, 2 * leaf), fetch(tex, 2 * leaf + 1)], axis=1)  # (K, 8)
+        return decode_rgb8(packed)
+    if mode == NORMAL_MODE["float"]:
+        return fetch(tex, 8 * leaf[:, None] + np.arange(8)[None, :])[..., :3].astype(np.float64)
+    raise ValueError("this pack has no normal texture (pack(..., normals=True))")
+
+
+def smooth_normal(adf: ADF, pack, points: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 unit smooth normals at (N, 3) mesh-space ``points``: the ``adf_smooth_normal`` reference.
+
+    The leaf comes from the GPU query model (a fresh query per point, resume
+    level 1); the normal is the trilinear blend of its 8 corner normals,
+    normalised. Without a normal texture it is the normalised field gradient,
+    as in the shader.
+    """
+    u = (np.asarray(points, dtype=np.float64).reshape(-1, 3) - adf.origin) / adf.size
+    if int(pack.uniforms["adf_normal_mode"]) == NORMAL_MODE["none"]:
+        return _normalise(query_model.gradient(pack, u, 1, adf.size)[0])
+    res = query_model.query(pack, u, 1)
+    t = query_model.local_coords(u, res, adf.max_level)
+    blended = np.einsum("nc,ncj->nj", query_model.trilinear_weights(t), corner_normals(pack, res.leaf))
+    return _normalise(blended)

@@ -1,0 +1,138 @@
+"""``pack(adf)``: the float textures and integer uniforms the GLSL query library reads.
+
+Layouts (see docs/gpu-layout.md):
+
+* ``hash`` — the seed's (Algorithm 4.1): every octree cell, interior and leaf,
+  in one spatial hash keyed by (level, coordinate); QUERY walks up/down from
+  the level where the ray's previous query stopped.
+* ``hash_opt`` — the same table with per-home probe bounds (absent cells
+  usually cost one probe) and interior jump hints (descend straight to the
+  shallowest leaf level below).
+* ``grid`` — a (2^G)^3 index texture resolves every point whose leaf has
+  level <= G in one fetch; only the cells deeper than G are hashed (with the
+  ``hash_opt`` features). About one probe per query.
+
+Every pack carries all four samplers (1-texel dummies where a layout or option
+does not use one) and all uniforms, so one shader interface serves all packs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.adf import ADF
+from .cells import all_cells
+from .grid import DEFAULT_GRID_LEVEL, grid_texture
+from .hash_table import DEFAULT_LOAD_FACTOR, build_table
+from .normals import LOGICAL_BYTES_PER_NORMAL, NORMAL_FORMATS, NORMAL_MODE, TEXELS_PER_LEAF, leaf_normal_texels
+from .texture_layout import DEFAULT_WIDTH, MAX_EXACT_INT, TextureLimitError, check_exact, wrap_rows
+
+#: layout -> (coarse grid, interior jump hints, per-home probe bounds).
+LAYOUT_FEATURES = {
+    "hash": (False, False, False),
+    "hash_opt": (False, True, True),
+    "grid": (True, True, True),
+}
+LAYOUTS = tuple(LAYOUT_FEATURES)
+#: Sampler names, equal to ``shaders/lib/adf_query.interface.json``.
+TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid")
+#: Uniform names the pack sets (the host adds ``adf_size``).
+UNIFORM_NAMES = (
+    "adf_max_level", "adf_hash_size", "adf_hash_width", "adf_hash_max_probes", "adf_leaves_width",
+    "adf_grid_level", "adf_normal_mode", "adf_normals_width",
+)
+
+
+@dataclass
+class GPUPack:
+    """Textures and uniforms of one ADF for the GPU.
+
+    Attributes:
+        textures: name -> float32 array, 2D as (H, W, C), 3D as (D, H, W, C), C in {1, 2, 4}.
+        uniforms: name -> int, everything the shader needs except ``adf_size`` (and the origin).
+        bytes: GPU bytes per texture, plus ``total``.
+        layout: one of :data:`LAYOUTS`.
+        logical_bytes: bytes of the information content (the normals as 24-bit texels), plus ``total``.
+        stats: facts for reports: leaf/cell counts, load factor, probes of stored keys, bytes per leaf.
+    """
+
+    textures: dict[str, np.ndarray]
+    uniforms: dict[str, int | float]
+    bytes: dict[str, int]
+    layout: str
+    logical_bytes: dict[str, int] = field(default_factory=dict)
+    stats: dict = field(default_factory=dict)
+
+
+def pack(adf: ADF, normals: bool = False, layout: str = "hash", *, normal_format: str = "rgb8",
+         load_factor: float = DEFAULT_LOAD_FACTOR, grid_level: int | None = None,
+         texture_width: int = DEFAULT_WIDTH) -> GPUPack:
+    """Pack ``adf`` for the GPU.
+
+    Args:
+        normals: also build the smooth-normal texture (seed section 4.4.2).
+        layout: ``hash`` (seed baseline), ``hash_opt`` (same table with probe bounds and jump
+            hints) or ``grid`` (coarse index grid + hash of the deeper cells; fewest probes).
+        normal_format: ``rgb8`` (24-bit, seed) or ``float`` (exact continuity, 4x the bytes).
+        load_factor: fraction of hash slots used.
+        grid_level: G of the ``grid`` layout (default min(L, 6)).
+        texture_width: row width of the wrapped 2D textures (multiple of 8).
+
+    Raises:
+        TextureLimitError: the ADF does not fit the float textures' exactness or size limits.
+    """
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {layout!r}")
+    if normal_format not in NORMAL_FORMATS:
+        raise ValueError(f"normal_format must be one of {', '.join(NORMAL_FORMATS)}, got {normal_format!r}")
+    if adf.leaf_count > MAX_EXACT_INT:
+        # Leaf indices are stored as floats in the hash and the grid; texel indices are GLSL ints.
+        raise TextureLimitError(f"{adf.leaf_count} leaves: leaf indices would not be exact in float32 (limit 2^24)")
+    use_grid, jump_hints, per_home_bound = LAYOUT_FEATURES[layout]
+    if use_grid:
+        g = min(adf.max_level, DEFAULT_GRID_LEVEL) if grid_level is None else int(grid_level)
+        grid = grid_texture(adf, g)
+    else:
+        g, grid = -1, np.full((1, 1, 1, 2), -1.0, dtype=np.float32)
+
+    cells = all_cells(adf, min_level=g + 1, jump_hints=jump_hints)
+    table = build_table(cells, load_factor, per_home_bound=per_home_bound)
+    check_exact("adf_hash", table.slots)
+    hash_tex = wrap_rows(table.slots, texture_width, fill=-1.0, name="adf_hash")
+    leaves = wrap_rows(adf.leaf_corner_values().reshape(-1, 4), texture_width, name="adf_leaves")
+
+    if normals:
+        normal_tex = wrap_rows(leaf_normal_texels(adf, normal_format), texture_width, name="adf_normals")
+        mode = NORMAL_MODE[normal_format]
+    else:
+        normal_tex, mode = np.zeros((1, 1, 4), dtype=np.float32), NORMAL_MODE["none"]
+
+    textures = {"adf_hash": hash_tex, "adf_leaves": leaves, "adf_normals": normal_tex, "adf_grid": grid}
+    uniforms = {
+        "adf_max_level": adf.max_level,
+        "adf_hash_size": table.size,
+        "adf_hash_width": int(hash_tex.shape[1]),
+        "adf_hash_max_probes": table.max_probes,
+        "adf_leaves_width": int(leaves.shape[1]),
+        "adf_grid_level": g,
+        "adf_normal_mode": mode,
+        "adf_normals_width": int(normal_tex.shape[1]),
+    }
+    nbytes = {name: int(t.nbytes) for name, t in textures.items()}
+    nbytes["total"] = sum(nbytes.values())
+    logical = dict(nbytes)
+    if normals:
+        logical["adf_normals"] = adf.leaf_count * 8 * LOGICAL_BYTES_PER_NORMAL[normal_format]
+    logical["total"] = sum(v for k, v in logical.items() if k != "total")
+    stats = {
+        "leaves": adf.leaf_count,
+        "hashed_cells": len(cells),
+        "hash_load_factor": table.load_factor,
+        "stored_key_mean_probes": float(table.probes.mean()) if len(table.probes) else 0.0,
+        "normal_texels_per_leaf": TEXELS_PER_LEAF[normal_format] if normals else 0,
+        "bytes_per_leaf": nbytes["total"] / adf.leaf_count,
+        "logical_bytes_per_leaf": logical["total"] / adf.leaf_count,
+    }
+    return GPUPack(textures, uniforms, nbytes, layout, logical, stats)

@@ -1,0 +1,170 @@
+"""Vectorised numpy emulation of the GLSL QUERY in ``shaders/lib/adf_query.glsl``.
+
+Reads only a :class:`~.pack.GPUPack`'s textures and uniforms, with the same
+hash, probing, level resume and float32 cell arithmetic as the shader, and
+counts the probes (texel fetches of ``adf_hash`` and ``adf_grid``) of every
+query. It is the executable specification of the shader and the instrument
+that measures probes per query.
+
+QUERY(level, u): start at the resume level clamped to 0..L; look up the cell of
+that level containing ``u``: a leaf ends the query, an interior cell sends it
+down to the level its payload names (the next level, or with jump hints the
+shallowest leaf level below it), an absent cell one level up. With a grid (``adf_grid_level``
+G >= 0) a level <= G reads the grid instead: a leaf of level <= G ends the
+query, otherwise it continues in the hash at level G+1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .hash_table import cell_hash, key_pair
+from .texture_layout import fetch
+
+#: Lookup result of an absent cell; a leaf gives its index (>= 0), an interior cell ``-next`` (-1..-L).
+ABSENT = -64
+
+
+@dataclass(frozen=True)
+class QueryResult:
+    """Per query: ``leaf`` (N,) int64 leaf index, ``level`` (N,) int64 where it stopped
+    (the next resume level), ``probes`` (N,) int64 texel fetches of hash and grid."""
+
+    leaf: np.ndarray
+    level: np.ndarray
+    probes: np.ndarray
+
+
+def fine_cell(u: np.ndarray, max_level: int) -> np.ndarray:
+    """(N, 3) int64 finest-level cell of (N, 3) normalised points, as the shader computes it.
+
+    float32 like the GPU: ``u`` is rounded to float32, clamped to [0, 1],
+    scaled by 2^L (exact), floored and clamped to 2^L - 1, so a point on the
+    far box face u = 1 lands in the last cell exactly as ``core.sampling.locate``.
+    """
+    n = 1 << max_level
+    uc = np.clip(np.asarray(u, dtype=np.float32).reshape(-1, 3), np.float32(0), np.float32(1))
+    return np.minimum(np.floor(uc * np.float32(n)).astype(np.int64), n - 1)
+
+
+def hash_lookup(pack, level: np.ndarray, coord: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Look cells up in ``adf_hash``: (payload (K,) int64 — leaf index, -next or ABSENT; probes (K,))."""
+    table = pack.textures["adf_hash"]
+    size = int(pack.uniforms["adf_hash_size"])
+    ka, kb = key_pair(level, coord)
+    slot = (cell_hash(level, coord) % np.uint32(size)).astype(np.int64)
+    result = np.full(len(slot), ABSENT, dtype=np.int64)
+    probes = np.zeros(len(slot), dtype=np.int64)
+    bound = np.ones(len(slot), dtype=np.int64)
+    active = np.arange(len(slot))
+    for k in range(int(pack.uniforms["adf_hash_max_probes"])):
+        if not len(active):
+            break
+        entry = fetch(table, slot[active])
+        probes[active] += 1
+        if k == 0:  # the home slot carries the probe bound of its keys
+            bound[:] = np.minimum(entry[:, 3].astype(np.int64), int(pack.uniforms["adf_hash_max_probes"]))
+        a = entry[:, 0].astype(np.int64)
+        hit = (a == ka[active]) & (entry[:, 1].astype(np.int64) == kb[active])
+        result[active[hit]] = entry[hit, 2].astype(np.int64)
+        # An empty slot, or the home's bound reached, ends the probe sequence: absent.
+        going = ~hit & (a >= 0) & (k + 1 < bound[active])
+        active = active[going]
+        slot[active] = (slot[active] + 1) % size
+    return result, probes
+
+
+def query(pack, u: np.ndarray, level) -> QueryResult:
+    """QUERY of (N, 3) normalised points ``u`` from resume ``level`` (int or (N,) ints)."""
+    max_level = int(pack.uniforms["adf_max_level"])
+    grid_level = int(pack.uniforms["adf_grid_level"])
+    fine = fine_cell(u, max_level)
+    count = len(fine)
+    lv = np.clip(np.broadcast_to(np.asarray(level, dtype=np.int64), (count,)), 0, max_level).copy()
+    leaf = np.full(count, -1, dtype=np.int64)
+    probes = np.zeros(count, dtype=np.int64)
+    active = np.arange(count)
+    for _ in range(max_level + 3):  # the shader's loop bound: a walk visits at most L + 2 levels
+        if not len(active):
+            break
+        in_grid = lv[active] <= grid_level
+        g = active[in_grid]
+        if len(g):
+            gc = fine[g] >> (max_level - grid_level)
+            texel = pack.textures["adf_grid"][gc[:, 2], gc[:, 1], gc[:, 0]]
+            probes[g] += 1
+            found = texel[:, 0] >= 0
+            leaf[g[found]] = texel[found, 0].astype(np.int64)
+            lv[g[found]] = texel[found, 1].astype(np.int64)
+            lv[g[~found]] = grid_level + 1
+        h = active[~in_grid]
+        done_h = np.zeros(len(h), dtype=bool)
+        if len(h):
+            res, p = hash_lookup(pack, lv[h], fine[h] >> (max_level - lv[h])[:, None])
+            probes[h] += p
+            done_h = res >= 0
+            leaf[h[done_h]] = res[done_h]
+            miss = h[~done_h]
+            lv[miss] = np.where(res[~done_h] == ABSENT, lv[miss] - 1, -res[~done_h])
+        done = np.zeros(count, dtype=bool)
+        done[leaf >= 0] = True
+        active = active[~done[active]]
+    return QueryResult(leaf, lv, probes)
+
+
+def local_coords(u: np.ndarray, result: QueryResult, max_level: int) -> np.ndarray:
+    """(N, 3) float64 coordinates in [0, 1] inside the found leaf (the shader's ``t``)."""
+    uc = np.clip(np.asarray(u, dtype=np.float32).reshape(-1, 3), 0, 1).astype(np.float64)
+    scale = np.left_shift(1, result.level).astype(np.float64)[:, None]
+    cell = fine_cell(u, max_level) >> (max_level - result.level)[:, None]
+    return np.clip(uc * scale - cell, 0.0, 1.0)
+
+
+def corner_values(pack, leaf: np.ndarray) -> np.ndarray:
+    """(N, 8) float32 corner distances of leaves, read from ``adf_leaves`` (2 texels per leaf)."""
+    tex = pack.textures["adf_leaves"]
+    leaf = np.asarray(leaf, dtype=np.int64)
+    return np.concatenate([fetch(tex, 2 * leaf), fetch(tex, 2 * leaf + 1)], axis=1)
+
+
+def trilinear_weights(t: np.ndarray) -> np.ndarray:
+    """(N, 8) trilinear weights of local coordinates (N, 3); corner = dx + 2dy + 4dz."""
+    tx, ty, tz = (t[:, i : i + 1] for i in range(3))
+    wx = np.concatenate([1 - tx, tx], axis=1)
+    wy = np.concatenate([1 - ty, ty], axis=1)
+    wz = np.concatenate([1 - tz, tz], axis=1)
+    return (wz[:, :, None, None] * wy[:, None, :, None] * wx[:, None, None, :]).reshape(-1, 8)
+
+
+def distance(pack, u: np.ndarray, level, size: float) -> tuple[np.ndarray, QueryResult]:
+    """(N,) float64 distance in mesh units (what ``adf_distance`` returns) and the query result."""
+    u = np.asarray(u, dtype=np.float64).reshape(-1, 3)
+    res = query(pack, u, level)
+    t = local_coords(u, res, int(pack.uniforms["adf_max_level"]))
+    d = np.einsum("nc,nc->n", trilinear_weights(t), corner_values(pack, res.leaf).astype(np.float64))
+    outside = np.linalg.norm(u - np.clip(u, 0, 1), axis=1) * size
+    return d + outside, res
+
+
+def gradient(pack, u: np.ndarray, level, size: float) -> tuple[np.ndarray, QueryResult]:
+    """(N, 3) float64 gradient in mesh units of the leaf's trilinear interpolant (``adf_gradient``)."""
+    u = np.asarray(u, dtype=np.float64).reshape(-1, 3)
+    res = query(pack, u, level)
+    t = local_coords(u, res, int(pack.uniforms["adf_max_level"]))
+    v = corner_values(pack, res.leaf).astype(np.float64).reshape(-1, 2, 2, 2)  # [dz, dy, dx]
+    g = np.stack([
+        _lerp2(v[:, :, :, 1] - v[:, :, :, 0], t[:, 1], t[:, 2]),
+        _lerp2(v[:, :, 1, :] - v[:, :, 0, :], t[:, 0], t[:, 2]),
+        _lerp2(v[:, 1, :, :] - v[:, 0, :, :], t[:, 0], t[:, 1]),
+    ], axis=1)
+    cell = size / np.left_shift(1, res.level).astype(np.float64)
+    return g / cell[:, None], res
+
+
+def _lerp2(face: np.ndarray, s: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Bilinear value of (N, 2, 2) ``face[:, r_index, s_index]`` at (s, r)."""
+    low = face[:, 0, 0] * (1 - s) + face[:, 0, 1] * s
+    high = face[:, 1, 0] * (1 - s) + face[:, 1, 1] * s
+    return low * (1 - r) + high * r

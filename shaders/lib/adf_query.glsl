@@ -1,0 +1,191 @@
+// ADF point queries on the textures of adf_addon.gpu.pack (see docs/gpu-layout.md).
+//
+// GLSL 3.30 body: it declares nothing. The host declares, from
+// adf_query.interface.json, the samplers adf_hash, adf_leaves, adf_normals
+// (sampler2D) and adf_grid (sampler3D) and the int uniforms adf_max_level,
+// adf_hash_size, adf_hash_width, adf_hash_max_probes, adf_leaves_width,
+// adf_grid_level, adf_normal_mode, adf_normals_width, plus float adf_size.
+//
+// Points are ADF-local normalised coordinates u = (p - origin) / size, the
+// domain being [0,1]^3. `level` is the resume level of the seed's Algorithm
+// 4.1: start each ray at 1 and pass the same variable to all its queries.
+// `probes` is incremented once per texel fetch of adf_hash or adf_grid.
+// adf_addon/gpu/query_model.py is the numpy emulation
+// of exactly this code: change both together.
+
+const int ADF_ABSENT = -64;       // hash lookup result of a missing cell
+const int ADF_KEY_BASE = 4096;    // coordinates and levels are packed base 2^12
+
+ivec2 adf_texel(int index, int width)
+{
+    return ivec2(index % width, index / width);
+}
+
+// 32-bit spatial hash of cell (level, c): Teschner primes, then the
+// MurmurHash3 finaliser. uint arithmetic wraps mod 2^32, like numpy uint32.
+uint adf_cell_hash(int level, ivec3 c)
+{
+    uint h = (uint(c.x) * 73856093u) ^ (uint(c.y) * 19349663u) ^ (uint(c.z) * 83492791u)
+           ^ (uint(level) * 2654435761u);
+    h ^= h >> 16;
+    h *= 0x85EBCA6Bu;
+    h ^= h >> 13;
+    h *= 0xC2B2AE35u;
+    h ^= h >> 16;
+    return h;
+}
+
+// Linear probing from the home slot. Returns the leaf index (>= 0), -next for
+// an interior cell (next = level to descend to), or ADF_ABSENT. The home
+// slot's A channel bounds the probe sequence of the keys homed there.
+int adf_hash_lookup(int level, ivec3 c, inout int probes)
+{
+    int key_a = c.x + ADF_KEY_BASE * c.y;
+    int key_b = c.z + ADF_KEY_BASE * level;
+    int slot = int(adf_cell_hash(level, c) % uint(adf_hash_size));
+    int bound = 1;
+    for (int k = 0; k < bound; ++k) {
+        vec4 e = texelFetch(adf_hash, adf_texel(slot, adf_hash_width), 0);
+        probes += 1;
+        if (k == 0) {
+            bound = min(int(e.a), adf_hash_max_probes);
+        }
+        if (e.r < 0.0) {
+            return ADF_ABSENT;  // empty slot: the probe sequence ends here
+        }
+        if (int(e.r) == key_a && int(e.g) == key_b) {
+            return int(e.b);
+        }
+        slot = (slot + 1 == adf_hash_size) ? 0 : slot + 1;
+    }
+    return ADF_ABSENT;
+}
+
+// Finest-level cell of u: floor, then clamp to 2^L - 1 so u = 1 lands in the
+// last cell, as core.sampling.locate does. u * 2^L is exact in float32.
+ivec3 adf_fine_cell(vec3 u)
+{
+    int n = 1 << adf_max_level;
+    return min(ivec3(floor(clamp(u, 0.0, 1.0) * float(n))), ivec3(n - 1));
+}
+
+// QUERY(level, u) of Algorithm 4.1: the leaf holding u. Walks from the resume
+// level: a leaf ends the walk, an interior cell sends it down, an absent cell
+// up; levels <= adf_grid_level are answered by the grid. On return `level`
+// is the leaf's level (the next resume level). At most L + 2 levels are
+// visited, so the loop bound never cuts a valid walk.
+int adf_query(vec3 u, inout int level, inout int probes)
+{
+    ivec3 fine = adf_fine_cell(u);
+    int lv = clamp(level, 0, adf_max_level);
+    for (int i = 0; i < adf_max_level + 3; ++i) {
+        if (lv <= adf_grid_level) {
+            vec2 g = texelFetch(adf_grid, fine >> (adf_max_level - adf_grid_level), 0).rg;
+            probes += 1;
+            if (g.r >= 0.0) {
+                level = int(g.g);
+                return int(g.r);
+            }
+            lv = adf_grid_level + 1;  // deeper than the grid: continue in the hash
+            continue;
+        }
+        int r = adf_hash_lookup(lv, fine >> (adf_max_level - lv), probes);
+        if (r >= 0) {
+            level = lv;
+            return r;
+        }
+        lv = (r == ADF_ABSENT) ? lv - 1 : -r;
+    }
+    level = 0;
+    return 0;  // unreachable for a valid pack
+}
+
+// Local coordinates of u in the leaf of `leaf_level` (exact in float32).
+vec3 adf_local(vec3 u, int leaf_level)
+{
+    ivec3 c = adf_fine_cell(u) >> (adf_max_level - leaf_level);
+    return clamp(clamp(u, 0.0, 1.0) * float(1 << leaf_level) - vec3(c), 0.0, 1.0);
+}
+
+// Corner distances of a leaf: lo = corners 0..3 (z = 0), hi = corners 4..7;
+// within each, corner = dx + 2 dy.
+void adf_corners(int leaf, out vec4 lo, out vec4 hi)
+{
+    lo = texelFetch(adf_leaves, adf_texel(2 * leaf, adf_leaves_width), 0);
+    hi = texelFetch(adf_leaves, adf_texel(2 * leaf + 1, adf_leaves_width), 0);
+}
+
+float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes)
+{
+    int leaf = adf_query(u, level, probes);
+    leaf_level = level;
+    vec3 t = adf_local(u, level);
+    vec4 lo, hi;
+    adf_corners(leaf, lo, hi);
+    vec4 z = mix(lo, hi, t.z);          // (x, y) corners 00, 10, 01, 11
+    vec2 y = mix(z.xy, z.zw, t.y);
+    float d = mix(y.x, y.y, t.x);
+    // Outside the cube: distance to the cube added, like core.sampling.sample.
+    return d + length(u - clamp(u, 0.0, 1.0)) * adf_size;
+}
+
+vec3 adf_gradient(vec3 u, inout int level, inout int probes)
+{
+    int leaf = adf_query(u, level, probes);
+    vec3 t = adf_local(u, level);
+    vec4 lo, hi;
+    adf_corners(leaf, lo, hi);
+    vec4 z = mix(lo, hi, t.z);
+    vec4 dz = hi - lo;
+    vec3 g = vec3(
+        mix(z.y - z.x, z.w - z.z, t.y),
+        mix(z.z - z.x, z.w - z.y, t.x),
+        mix(mix(dz.x, dz.y, t.x), mix(dz.z, dz.w, t.x), t.y));
+    return g * (float(1 << level) / adf_size);
+}
+
+// 24-bit packed normal: qx + 256 qy + 65536 qz, q = round(127 n) + 128.
+vec3 adf_unpack_normal(float v)
+{
+    uint q = uint(v);
+    return (vec3(float(q & 255u), float((q >> 8) & 255u), float(q >> 16)) - 128.0) / 127.0;
+}
+
+// The 8 corner normals of a leaf (adf_normal_mode 1: 2 texels of 4 packed
+// normals; 2: 8 texels of float xyz).
+void adf_corner_normals(int leaf, out vec3 c[8])
+{
+    if (adf_normal_mode == 1) {
+        vec4 a = texelFetch(adf_normals, adf_texel(2 * leaf, adf_normals_width), 0);
+        vec4 b = texelFetch(adf_normals, adf_texel(2 * leaf + 1, adf_normals_width), 0);
+        for (int k = 0; k < 4; ++k) {
+            c[k] = adf_unpack_normal(a[k]);
+            c[k + 4] = adf_unpack_normal(b[k]);
+        }
+    } else {
+        for (int k = 0; k < 8; ++k) {
+            c[k] = texelFetch(adf_normals, adf_texel(8 * leaf + k, adf_normals_width), 0).xyz;
+        }
+    }
+}
+
+// Unit normal: trilinear blend of the leaf's 8 corner normals, which the
+// normal texture makes continuous across coarse/fine leaf faces. Without a
+// normal texture (adf_normal_mode 0) the normalised field gradient.
+vec3 adf_smooth_normal(vec3 u, inout int level, inout int probes)
+{
+    if (adf_normal_mode == 0) {
+        vec3 g = adf_gradient(u, level, probes);
+        return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
+    }
+    int leaf = adf_query(u, level, probes);
+    vec3 t = adf_local(u, level);
+    vec3 c[8];
+    adf_corner_normals(leaf, c);
+    vec3 x0 = mix(c[0], c[1], t.x);
+    vec3 x1 = mix(c[2], c[3], t.x);
+    vec3 x2 = mix(c[4], c[5], t.x);
+    vec3 x3 = mix(c[6], c[7], t.x);
+    vec3 n = mix(mix(x0, x1, t.y), mix(x2, x3, t.y), t.z);
+    return dot(n, n) > 0.0 ? normalize(n) : vec3(0.0, 0.0, 1.0);
+}
