@@ -1,0 +1,196 @@
+"""ADF builds as jobs that run in the caller's thread or a worker thread — no bpy.
+
+The operator extracts the geometry on the main thread (bpy is not thread
+safe), hands plain arrays to a :class:`BuildJob`, and writes the results back
+on the main thread. The worker touches nothing but numpy/libigl, which release
+the GIL for much of their work, so Blender's UI keeps drawing (with stalls of
+at most ~0.15 s, see :class:`ResponsiveDistance`).
+
+Cancelling sets an event that the core's progress callback checks; it raises
+:class:`BuildCancelled` inside the worker, the core lets it propagate and
+nothing half-built survives. A failed build of one object (an ADFError) is a
+result with a message, not an exception, so the others still finish.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core import Mesh, SignedDistance, build
+from ..core.errors import ADFError
+from ..core.stats import measure_error, summary
+from .settings import BuildSettings
+
+#: Where each phase sits on a task's progress bar. The core reports a
+#: fraction per phase ("build", then "assemble"), so they are mapped here.
+_CORE_PHASES = {"build": (0.0, 0.85), "assemble": (0.85, 0.9)}
+_MEASURE_AT = 0.9
+_PACK_AT = 0.96
+
+
+class ResponsiveDistance(SignedDistance):
+    """The core's oracle, queried in small slices so the UI thread keeps running.
+
+    Measured (2 cores, Stanford bunny, level 8): with the core's 262,144-point
+    calls the main thread stalled up to 0.45 s at a time while the worker ran
+    (libigl keeps the GIL for part of each call), with 32,768-point slices at
+    most 0.15 s, at the same total time. Slices also make Esc take effect
+    sooner, since progress (and so cancellation) is checked after each one.
+    """
+
+    slice_points = 32_768
+
+    def signed(self, points, progress=None):
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        out = np.empty(len(pts), dtype=np.float64)
+        for start in range(0, len(pts), self.slice_points):
+            part = pts[start:start + self.slice_points]
+            out[start:start + len(part)] = super().signed(part)
+            if progress is not None:
+                progress(start + len(part), len(pts))
+        return out
+
+
+def _core_progress(progress):
+    def report(phase, fraction):
+        lo, hi = _CORE_PHASES.get(phase, (0.0, _MEASURE_AT))
+        progress(phase, lo + (hi - lo) * fraction)
+    return report
+
+
+class BuildCancelled(Exception):
+    """Raised inside a build when the user cancelled it."""
+
+
+@dataclass
+class BuildTask:
+    """One mesh to build: plain data captured on the main thread.
+
+    Attributes:
+        name: the mesh data-block's name (to find it again and for messages).
+        vertices: (V, 3) float32 object-space positions of the evaluated mesh.
+        triangles: (T, 3) int32 loop-triangle vertex indices.
+        settings: what to build.
+        geometry_hash, source_hash: see :mod:`.settings`.
+        error_points: random points for the error measurement (0: skip).
+        pack_fn: ``pack_fn(adf, normals=bool)`` -> GPU pack, or None.
+    """
+
+    name: str
+    vertices: np.ndarray
+    triangles: np.ndarray
+    settings: BuildSettings
+    geometry_hash: str
+    source_hash: str
+    error_points: int = 0
+    pack_fn: Callable | None = None
+
+
+@dataclass
+class BuildResult:
+    task: BuildTask
+    adf: object | None = None
+    stats: dict | None = None
+    pack: object | None = None
+    error: str | None = None
+    seconds: float = 0.0
+
+
+def run_task(task: BuildTask, progress: Callable[[str, float], None]) -> BuildResult:
+    """Build one task; ADFErrors become ``result.error``, BuildCancelled propagates."""
+    t0 = time.perf_counter()
+    try:
+        mesh = Mesh.from_arrays(task.vertices, task.triangles)
+        params = task.settings.params()
+        progress("distance tree", 0.0)
+        distance = ResponsiveDistance(mesh)
+        adf = build(mesh, params, progress=_core_progress(progress), distance=distance)
+        if task.error_points:
+            progress("measure error", _MEASURE_AT)
+            adf.info["error"] = measure_error(adf, distance, n_points=task.error_points)
+        pack = None
+        if task.pack_fn is not None:
+            progress("GPU pack", _PACK_AT)
+            pack = task.pack_fn(adf, normals=task.settings.normals)
+        stats = summary(adf)
+        progress("done", 1.0)
+    except ADFError as exc:
+        return BuildResult(task, error=str(exc), seconds=time.perf_counter() - t0)
+    return BuildResult(task, adf=adf, stats=stats, pack=pack, seconds=time.perf_counter() - t0)
+
+
+@dataclass
+class BuildJob:
+    """Tasks built one after another, synchronously (:meth:`run`) or in a thread (:meth:`start`)."""
+
+    tasks: list
+    results: list = field(default_factory=list)
+    #: An unexpected exception of the worker (a bug), re-raised by the caller.
+    exception: BaseException | None = None
+    cancelled: bool = False
+    phase: str = "starting"
+    fraction: float = 0.0
+
+    def __post_init__(self):
+        self._cancel = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # ------------------------------------------------------------- control
+    def run(self, progress: Callable[[str, float], None] | None = None) -> list:
+        """Build every task in this thread; returns the results (empty when cancelled).
+
+        ``progress(phase, fraction of the whole job)`` may raise
+        :class:`BuildCancelled` to stop, as :meth:`cancel` does from another thread.
+        """
+        self.results = []
+        n = max(len(self.tasks), 1)
+        try:
+            for i, task in enumerate(self.tasks):
+                def report(phase, f, i=i, task=task):
+                    if self._cancel.is_set():
+                        raise BuildCancelled()
+                    self.phase, self.fraction = f"{task.name}: {phase}", (i + f) / n
+                    if progress is not None:
+                        progress(self.phase, self.fraction)
+
+                self.results.append(run_task(task, report))
+        except BuildCancelled:
+            self.cancelled = True
+            self.results = []
+        return self.results
+
+    def start(self) -> None:
+        """Run :meth:`run` in a daemon worker thread."""
+        self._thread = threading.Thread(target=self._worker, name="adf-build", daemon=True)
+        self._thread.start()
+
+    def _worker(self) -> None:
+        try:
+            self.run()
+        except BaseException as exc:  # noqa: BLE001 - handed to the main thread, which reports it
+            self.exception = exc
+            self.results = []
+
+    def cancel(self) -> None:
+        """Ask the build to stop at its next progress report."""
+        self._cancel.set()
+
+    @property
+    def cancel_requested(self) -> bool:
+        return self._cancel.is_set()
+
+    @property
+    def done(self) -> bool:
+        """Whether the worker has finished (always True for :meth:`run`)."""
+        return self._thread is None or not self._thread.is_alive()
+
+    def join(self, timeout: float | None = None) -> bool:
+        """Wait for the worker; whether it has finished."""
+        if self._thread is not None:
+            self._thread.join(timeout)
+        return self.done

@@ -1,0 +1,325 @@
+"""Build ADF and Delete ADF operators.
+
+Build, per selected mesh object: read the evaluated triangles on the main
+thread, skip meshes whose stored ADF has the same source hash ("up to
+date"), build the rest — synchronously in :meth:`execute` (scripts,
+background mode, redo) or in a worker thread polled by a timer in
+:meth:`modal` (interactive; Esc cancels) — and write the results to the mesh
+data-blocks on the main thread at the very end, as one undo step. A failure
+or a cancel writes nothing for the objects concerned, so a previous ADF stays
+intact.
+
+Settings: a property given explicitly to the operator wins; the others come
+from the mesh's own settings (``Mesh.adf_build``, written by every build) or,
+for a mesh never built, from the add-on preferences.
+"""
+
+import traceback
+from dataclasses import dataclass, field
+
+import bpy
+
+from ..core.errors import ADFError, StorageError
+from . import status, store
+from .geometry import evaluated_triangles
+from .job import BuildJob, BuildTask
+from .prefs import get_prefs
+from .props import BuildSettingsProps, skip_save
+from .settings import BuildSettings, geometry_hash, source_hash
+
+#: Events passed on to Blender during a modal build: view navigation only, so
+#: the scene cannot change under the build.
+NAVIGATION_EVENTS = {
+    "MOUSEMOVE", "INBETWEEN_MOUSEMOVE", "MIDDLEMOUSE", "WHEELUPMOUSE", "WHEELDOWNMOUSE",
+    "TRACKPADPAN", "TRACKPADZOOM", "MOUSEROTATE", "MOUSESMARTZOOM", "NDOF_MOTION",
+}
+
+
+def gpu_pack_function(prefs):
+    """The GPU packer to run after each build, or None (disabled or not available)."""
+    if not prefs.store_gpu_pack:
+        return None
+    try:
+        from ..gpu.pack import pack
+    except ImportError:
+        return None
+    return pack
+
+
+def _safe_pack(pack_fn):
+    """Wrap the packer so that its failure costs the stored pack, not the ADF.
+
+    The pack is a cache: without it the preview packs at draw time. An
+    ADFError (e.g. the texture limits) is expected and only printed; anything
+    else is a bug and gets a traceback.
+    """
+    def run(adf, normals=False):
+        try:
+            return pack_fn(adf, normals=normals)
+        except ADFError as exc:
+            print(f"ADF: GPU pack not stored: {exc}")
+        except Exception:  # noqa: BLE001
+            traceback.print_exc()
+        return None
+    return run
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n:,} {word}{'' if n == 1 else 's'}"
+
+
+def _mib(n: int) -> str:
+    return f"{n / 2**20:.2f} MiB" if n >= 2**20 else f"{n / 1024:.1f} KiB"
+
+
+@dataclass
+class Prepared:
+    tasks: list = field(default_factory=list)
+    up_to_date: list = field(default_factory=list)
+    #: One-line messages of objects that cannot be built.
+    errors: list = field(default_factory=list)
+
+
+class OBJECT_OT_adf_build(bpy.types.Operator):
+    """Build adaptively sampled distance fields of the selected mesh objects (Esc cancels)"""
+
+    bl_idname = "object.adf_build"
+    bl_label = "Build ADF"
+    bl_options = {"REGISTER", "UNDO"}
+    __annotations__ = skip_save(BuildSettingsProps.__annotations__)
+
+    @classmethod
+    def poll(cls, context):
+        if context.mode != "OBJECT":
+            # Edit-mode undo would not restore the mesh's custom properties.
+            cls.poll_message_set("Switch to Object Mode to build ADFs")
+            return False
+        return True
+
+    # ---------------------------------------------------------- preparation
+    def _overrides(self) -> dict:
+        return {n: getattr(self, n) for n in BuildSettings.field_names() if self.properties.is_property_set(n)}
+
+    def _prepare(self, context) -> Prepared | None:
+        """Tasks for the selected meshes; None (after an error report) when there is nothing to build."""
+        objects = list(context.selected_objects)
+        if not objects:
+            self.report({"ERROR"}, "Select one or more mesh objects to build ADFs of")
+            return None
+        others = [o.name for o in objects if o.type != "MESH"]
+        meshes = [o for o in objects if o.type == "MESH"]
+        if not meshes:
+            self.report({"ERROR"}, f"Build ADF needs mesh objects; not a mesh: {', '.join(others)}")
+            return None
+        if others:
+            self.report({"WARNING"}, f"Skipped objects that are not meshes: {', '.join(others)}")
+        prefs = get_prefs(context)
+        overrides = self._overrides()
+        depsgraph = context.evaluated_depsgraph_get()
+        pack_fn = gpu_pack_function(prefs)
+        prepared, seen = Prepared(), {}
+        for obj in meshes:
+            mesh = obj.data
+            if mesh.as_pointer() in seen:
+                self.report({"WARNING"}, f"'{obj.name}' shares its mesh with '{seen[mesh.as_pointer()]}': built once")
+                continue
+            seen[mesh.as_pointer()] = obj.name
+            try:
+                task = self._task(obj, depsgraph, prefs, overrides, pack_fn)
+            except ADFError as exc:
+                prepared.errors.append(f"{obj.name}: {exc}")
+                continue
+            if task is None:
+                prepared.up_to_date.append(obj.name)
+            else:
+                prepared.tasks.append(task)
+        if not prepared.tasks and not prepared.up_to_date:
+            for message in prepared.errors:
+                self.report({"ERROR"}, message)
+            return None
+        if len(prepared.tasks) == 1 and not overrides:
+            # Show what is actually used in the redo panel (and make redo repeat it).
+            prepared.tasks[0].settings.to_rna(self)
+        return prepared
+
+    def _task(self, obj, depsgraph, prefs, overrides, pack_fn) -> BuildTask | None:
+        mesh = obj.data
+        if mesh.library is not None or mesh.override_library is not None:
+            raise StorageError(f"mesh '{mesh.name}' is linked from a library; make it local to build its ADF")
+        owner = mesh.adf_build if mesh.adf_build.use_mesh_settings else prefs
+        settings = BuildSettings.from_rna(owner, overrides)
+        settings.params()  # ParameterError now, before any work
+        vertices, triangles = evaluated_triangles(obj, depsgraph)
+        if len(triangles) == 0:
+            raise StorageError(f"'{obj.name}' has no faces to build an ADF of")
+        geometry = geometry_hash(vertices, triangles)
+        status.remember(obj, geometry)
+        digest = source_hash(geometry, settings)
+        if self._up_to_date(mesh, digest):
+            return None
+        return BuildTask(
+            name=mesh.name, vertices=vertices, triangles=triangles, settings=settings,
+            geometry_hash=geometry, source_hash=digest, error_points=int(prefs.error_points),
+            pack_fn=_safe_pack(pack_fn) if pack_fn is not None else None,
+        )
+
+    @staticmethod
+    def _up_to_date(mesh, digest: str) -> bool:
+        """Whether the stored ADF was built from exactly this source and is intact.
+
+        The full validation (not just the header) runs only when the hash
+        matches, so damaged arrays under an intact header still get rebuilt.
+        """
+        try:
+            header = store.read_header(mesh)
+            if header is None or header.get("source_hash") != digest:
+                return False
+            store.load_adf(mesh, copy=False)  # validated, then dropped at once
+        except StorageError:
+            return False  # damaged data is simply replaced by the build
+        return True
+
+    # ---------------------------------------------------------------- finish
+    def _finish(self, context, prepared: Prepared, results: list) -> set:
+        """Write successful results (main thread), report, and say whether anything changed."""
+        built = []
+        errors = list(prepared.errors) + [f"{r.task.name}: {r.error}" for r in results if r.error]
+        for r in results:
+            if r.error:
+                continue
+            mesh = bpy.data.meshes.get((r.task.name, None))
+            if mesh is None:
+                self.report({"WARNING"}, f"mesh '{r.task.name}' disappeared during the build; result discarded")
+                continue
+            store.write_adf(
+                mesh, r.adf, geometry_hash=r.task.geometry_hash, settings=r.task.settings.canonical(),
+                source_hash=r.task.source_hash, stats=r.stats, pack=r.pack,
+            )
+            mesh.adf_build.apply(r.task.settings)
+            built.append(r)
+        for r in built:
+            s = r.stats
+            self.report({"INFO"}, f"Built ADF of '{r.task.name}': {_plural(s['leaves'], 'cell')}, "
+                                  f"{_plural(s['samples'], 'sample')}, {_mib(s['bytes_total'])}, {r.seconds:.2f} s")
+        for name in prepared.up_to_date:
+            self.report({"INFO"}, f"ADF of '{name}' is up to date")
+        # Failures are errors only when nothing else succeeded: in background
+        # mode an ERROR report makes bpy.ops raise, which a partial success
+        # should not do.
+        ok = bool(built or prepared.up_to_date)
+        for message in errors:
+            self.report({"WARNING" if ok else "ERROR"}, message)
+        return {"FINISHED"} if ok else {"CANCELLED"}
+
+    # ------------------------------------------------------------ execution
+    def execute(self, context):
+        prepared = self._prepare(context)
+        if prepared is None:
+            return {"CANCELLED"}
+        results = BuildJob(prepared.tasks).run()
+        return self._finish(context, prepared, results)
+
+    def invoke(self, context, event):
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        prepared = self._prepare(context)
+        if prepared is None:
+            return {"CANCELLED"}
+        if not prepared.tasks:
+            return self._finish(context, prepared, [])
+        self._prepared = prepared
+        self._job = BuildJob(prepared.tasks)
+        self._job.start()
+        wm = context.window_manager
+        wm.progress_begin(0.0, 1.0)
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.modal_handler_add(self)
+        self._status(context, "Building ADF… (Esc to cancel)")
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        job = self._job
+        if event.type == "ESC" and event.value == "PRESS" and not job.cancel_requested:
+            job.cancel()
+            self._status(context, "Cancelling ADF build…")
+        if event.type == "TIMER":
+            context.window_manager.progress_update(job.fraction)
+            if not job.cancel_requested:
+                self._status(context, f"ADF {job.phase}: {job.fraction:.0%} (Esc to cancel)")
+            if job.done:
+                self._end_modal(context)
+                if job.exception is not None:
+                    traceback.print_exception(job.exception)
+                    self.report({"ERROR"}, f"ADF build failed: {job.exception!r} (details in the console)")
+                    return {"CANCELLED"}
+                if job.cancel_requested or job.cancelled:
+                    self.report({"INFO"}, "ADF build cancelled; nothing changed")
+                    return {"CANCELLED"}
+                return self._finish(context, self._prepared, job.results)
+        if event.type in NAVIGATION_EVENTS:
+            return {"PASS_THROUGH"}
+        return {"RUNNING_MODAL"}
+
+    def cancel(self, context):
+        """Blender aborts the modal operator (file load, window closed): stop the worker, change nothing."""
+        job = getattr(self, "_job", None)
+        if job is not None:
+            job.cancel()
+            job.join(timeout=10.0)
+        self._end_modal(context)
+
+    def _end_modal(self, context):
+        wm = context.window_manager
+        timer = getattr(self, "_timer", None)
+        if timer is not None:
+            wm.event_timer_remove(timer)
+            self._timer = None
+            wm.progress_end()
+        self._status(context, None)
+
+    @staticmethod
+    def _status(context, text):
+        workspace = getattr(context, "workspace", None)
+        if workspace is not None:
+            workspace.status_text_set(text)
+
+
+class OBJECT_OT_adf_delete(bpy.types.Operator):
+    """Delete the ADFs stored on the meshes of the selected objects"""
+
+    bl_idname = "object.adf_delete"
+    bl_label = "Delete ADF"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        if context.mode != "OBJECT":
+            cls.poll_message_set("Switch to Object Mode to delete ADFs")
+            return False
+        return True
+
+    def execute(self, context):
+        deleted, seen = [], set()
+        for obj in context.selected_objects:
+            mesh = obj.data if obj.type == "MESH" else None
+            if mesh is None or mesh.as_pointer() in seen:
+                continue
+            seen.add(mesh.as_pointer())
+            if mesh.library is not None:
+                self.report({"WARNING"}, f"mesh '{mesh.name}' is linked from a library; its ADF cannot be deleted")
+                continue
+            if store.delete(mesh):
+                deleted.append(mesh.name)
+        if not deleted:
+            self.report({"INFO"}, "No ADF to delete on the selected objects")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Deleted the ADF of {', '.join(repr(n) for n in deleted)}")
+        return {"FINISHED"}
+
+
+def draw_object_menu(self, context):
+    """Object menu entries (appended to VIEW3D_MT_object)."""
+    layout = self.layout
+    layout.separator()
+    layout.operator(OBJECT_OT_adf_build.bl_idname, icon="MOD_REMESH")
+    layout.operator(OBJECT_OT_adf_delete.bl_idname)

@@ -1,0 +1,171 @@
+"""View3D › Sidebar › ADF: status, build settings, stats, display settings of the active object."""
+
+import bpy
+
+from . import status
+from .prefs import DEFAULTS, get_prefs
+from .settings import BuildSettings
+from .store import pack_info
+
+ICONS = {status.NONE: "INFO", status.OK: "CHECKMARK", status.STALE: "ERROR", status.CORRUPT: "CANCEL"}
+
+
+def _active_mesh_object(context):
+    obj = context.active_object
+    return obj if obj is not None and obj.type == "MESH" else None
+
+
+def _status(context, obj) -> status.Status:
+    # A panel must never raise: it would print a traceback on every redraw.
+    try:
+        return status.object_status(obj, context.evaluated_depsgraph_get(), get_prefs(context))
+    except Exception as exc:  # noqa: BLE001
+        return status.Status(status.CORRUPT, f"Cannot check the ADF: {exc}")
+
+
+def _length(context, value) -> str:
+    units = context.scene.unit_settings
+    try:
+        return bpy.utils.units.to_string(units.system, "LENGTH", value * units.scale_length, precision=4)
+    except Exception:  # noqa: BLE001 - unit formatting is cosmetic
+        return f"{value:.5g}"
+
+
+def _bytes(n) -> str:
+    if n is None:
+        return "-"
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.2f} {unit}"
+        n /= 1024
+
+
+class _ADFPanel:
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "ADF"
+
+
+class VIEW3D_PT_adf(_ADFPanel, bpy.types.Panel):
+    bl_label = "ADF"
+
+    def draw(self, context):
+        layout = self.layout
+        obj = _active_mesh_object(context)
+        if obj is None:
+            layout.label(text="The active object is not a mesh", icon="INFO")
+            return
+        st = _status(context, obj)
+        row = layout.row()
+        row.alert = st.state in (status.STALE, status.CORRUPT)
+        row.label(text=st.message, icon=ICONS[st.state])
+        row = layout.row(align=True)
+        row.operator("object.adf_build", text="Build" if st.state == status.NONE else "Rebuild", icon="FILE_REFRESH")
+        row.operator("object.adf_delete", text="", icon="TRASH")
+
+
+class VIEW3D_PT_adf_build(_ADFPanel, bpy.types.Panel):
+    bl_label = "Build Settings"
+    bl_parent_id = "VIEW3D_PT_adf"
+
+    @classmethod
+    def poll(cls, context):
+        return _active_mesh_object(context) is not None
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        mesh = _active_mesh_object(context).data
+        settings = mesh.adf_build
+        layout.prop(settings, "use_mesh_settings")
+        prefs = get_prefs(context)
+        owner = settings if settings.use_mesh_settings else prefs
+        col = layout.column()
+        col.enabled = settings.use_mesh_settings and mesh.library is None
+        if owner is DEFAULTS:  # not enabled through the preferences: nothing to draw props of
+            for name, value in vars(BuildSettings.from_rna(DEFAULTS)).items():
+                col.label(text=f"{name}: {value}")
+            return
+        col.prop(owner, "kind")
+        col.prop(owner, "max_level")
+        col.prop(owner, "error_mode")
+        sub = col.column()
+        sub.active = owner.error_mode != "AUTO"
+        sub.prop(owner, "error")
+        sub = col.column()
+        sub.active = owner.kind == "SURFACE"
+        sub.prop(owner, "surface_tolerance")
+        col.prop(owner, "max_memory_mb")
+        col.prop(owner, "normals")
+
+
+class VIEW3D_PT_adf_stats(_ADFPanel, bpy.types.Panel):
+    bl_label = "Statistics"
+    bl_parent_id = "VIEW3D_PT_adf"
+
+    @classmethod
+    def poll(cls, context):
+        return _active_mesh_object(context) is not None
+
+    def draw(self, context):
+        layout = self.layout
+        obj = _active_mesh_object(context)
+        st = _status(context, obj)
+        stats = (st.header or {}).get("stats") or {}
+        if not stats:
+            layout.label(text="No statistics (no valid ADF)")
+            return
+        col = layout.column(align=True)
+
+        def line(label, value):
+            row = col.row()
+            row.label(text=label)
+            row.label(text=str(value))
+
+        line("Kind", str(stats.get("kind", "-")).title())
+        line("Level", f"{stats.get('level_reached', '-')} of {stats.get('max_level', '-')}")
+        line("Leaves", f"{stats.get('leaves', 0):,}")
+        line("Cells (all levels)", f"{stats.get('cells', 0):,}")
+        line("Samples", f"{stats.get('samples', 0):,}")
+        line("Stored", _bytes(stats.get("bytes_total")))
+        line("In memory", _bytes(stats.get("bytes_resident")))
+        pack = pack_info(obj.data)
+        if pack is not None:
+            line("GPU pack", f"{len(pack.get('textures') or {})} textures")
+        seconds = stats.get("build_seconds")
+        line("Build time", f"{seconds:.2f} s" if isinstance(seconds, (int, float)) else "-")
+        err = stats.get("max_error")
+        line("Max error (measured)", _length(context, err) if isinstance(err, (int, float)) else "not measured")
+        band = ((stats.get("error") or {}).get("band") or {}).get("max")
+        if isinstance(band, (int, float)):
+            line("Max error near surface", _length(context, band))
+        if stats.get("budget_limited"):
+            col.label(text="Stopped by the memory budget", icon="ERROR")
+
+
+class VIEW3D_PT_adf_display(_ADFPanel, bpy.types.Panel):
+    bl_label = "Display"
+    bl_parent_id = "VIEW3D_PT_adf"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return _active_mesh_object(context) is not None
+
+    def draw_header(self, context):
+        self.layout.prop(context.active_object.adf_display, "show", text="")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        display = context.active_object.adf_display
+        layout.active = display.show
+        layout.prop(display, "mode")
+        layout.prop(display, "view")
+        layout.prop(display, "normals")
+        col = layout.column(align=True)
+        col.prop(display, "iso")
+        col.prop(display, "eps")
+        col = layout.column(align=True)
+        col.prop(display, "max_iterations")
+        col.prop(display, "safety_factor")

@@ -1,0 +1,59 @@
+"""Add-on preferences: build defaults, error measurement, GPU budget.
+
+``bl_idname`` must be the add-on's top-level package: ``adf_addon`` from a
+checkout, ``bl_ext.<repo>.adf_preview`` when installed as an extension.
+"""
+
+from types import SimpleNamespace
+
+import bpy
+from bpy.props import BoolProperty, FloatProperty, IntProperty
+
+from .props import BuildSettingsProps
+from .settings import BuildSettings
+
+ROOT_PACKAGE = __package__.rpartition(".")[0]
+DEFAULT_GPU_MEMORY_MB = 1024.0
+DEFAULT_ERROR_POINTS = 20_000
+
+
+class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
+    bl_idname = ROOT_PACKAGE
+
+    gpu_memory_mb: FloatProperty(name="GPU Memory Budget (MiB)", min=16.0, default=DEFAULT_GPU_MEMORY_MB,
+                                 description="Largest GPU pack the viewport preview uploads")
+    error_points: IntProperty(name="Error Samples", min=0, max=10_000_000, default=DEFAULT_ERROR_POINTS,
+                              description="Random points at which a build measures its reconstruction error "
+                                          "(0: do not measure)")
+    store_gpu_pack: BoolProperty(name="Store GPU Pack", default=True,
+                                 description="Save the packed GPU textures with the ADF in the .blend "
+                                             "(faster preview after loading, larger files)")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        col = layout.column(heading="Build Defaults")
+        for name in BuildSettings.field_names():
+            col.prop(self, name)
+        col = layout.column(heading="Build")
+        col.prop(self, "error_points")
+        col.prop(self, "store_gpu_pack")
+        layout.column(heading="Preview").prop(self, "gpu_memory_mb")
+
+
+#: What :func:`get_prefs` returns when the add-on was registered without the
+#: preferences system (e.g. ``adf_addon.register()`` from a checkout).
+DEFAULTS = SimpleNamespace(
+    **{k: (v.upper() if isinstance(v, str) else v) for k, v in vars(BuildSettings()).items()},
+    gpu_memory_mb=DEFAULT_GPU_MEMORY_MB,
+    error_points=DEFAULT_ERROR_POINTS,
+    store_gpu_pack=True,
+)
+
+
+def get_prefs(context=None):
+    """The add-on preferences, or :data:`DEFAULTS` when the add-on is not enabled as such."""
+    context = context or bpy.context
+    addon = context.preferences.addons.get(ROOT_PACKAGE)
+    prefs = getattr(addon, "preferences", None)
+    return prefs if prefs is not None else DEFAULTS

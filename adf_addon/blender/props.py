@@ -1,0 +1,138 @@
+"""Property definitions: build settings (shared), per-mesh build settings, per-object display settings.
+
+:class:`BuildSettingsProps` is a mixin whose annotations the Build operator,
+the per-mesh :class:`ADFBuildSettings` and the add-on preferences all get,
+so the three can never disagree on names, ranges or defaults (the defaults
+are :class:`.settings.BuildSettings`'s).
+
+:class:`ADFDisplaySettings` (``Object.adf_display``) holds what the GPU
+preview overlay reads; it lives on the object so instances sharing one mesh
+(and one ADF) can be shown differently.
+"""
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
+
+from .settings import BuildSettings
+
+_D = BuildSettings()
+
+KIND_ITEMS = [
+    ("SURFACE", "Surface", "Error bounded near the surface, relative to the distance elsewhere"),
+    ("BOUNDARY", "Boundary", "Refine only cells the surface crosses"),
+    ("GLOBAL", "Global", "Error bounded everywhere in the domain"),
+]
+ERROR_MODE_ITEMS = [
+    ("AUTO", "Automatic", "Subdivision threshold of 1/1000 of the domain size"),
+    ("ERROR", "Threshold", "Subdivide cells whose estimated error exceeds this distance"),
+    ("TARGET", "Target", "Use the coarsest level whose error is below this distance (Max Level is the ceiling)"),
+]
+
+
+class BuildSettingsProps:
+    """Build parameters (mixin of the operator, the mesh settings and the preferences)."""
+
+    kind: EnumProperty(name="Kind", items=KIND_ITEMS, default=_D.kind.upper(),
+                       description="Which cells are refined")
+    max_level: IntProperty(name="Max Level", min=0, max=12, soft_max=10, default=_D.max_level,
+                           description="Deepest octree level (the finest cell is the domain / 2^level)")
+    error_mode: EnumProperty(name="Error", items=ERROR_MODE_ITEMS, default=_D.error_mode.upper(),
+                             description="How the subdivision error is chosen")
+    error: FloatProperty(name="Distance", subtype="DISTANCE", min=1e-9, default=_D.error, precision=5, step=0.01,
+                         description="Error threshold or target, in the object's local space")
+    surface_tolerance: FloatProperty(name="Surface Tolerance", subtype="FACTOR", min=0.0, max=1.0,
+                                     default=_D.surface_tolerance,
+                                     description="Surface ADFs: tolerated error as a fraction of the distance "
+                                                 "away from the surface")
+    max_memory_mb: FloatProperty(name="Memory Budget (MiB)", min=1.0, soft_max=65536.0, default=_D.max_memory_mb,
+                                 description="Refinement stops where the ADF and its build cache would exceed this")
+    normals: BoolProperty(name="Normals", default=_D.normals,
+                          description="Also pack a normals texture for the GPU preview's smooth shading")
+
+
+# Set while the operator writes settings back, so the update below does not
+# overwrite them with the preferences.
+_applying = False
+
+
+def _start_from_defaults(self, context):
+    """Turning per-mesh settings on starts them from the add-on preferences."""
+    if self.use_mesh_settings and not _applying:
+        from .prefs import get_prefs
+
+        BuildSettings.from_rna(get_prefs(context)).to_rna(self)
+
+
+class ADFBuildSettings(BuildSettingsProps, bpy.types.PropertyGroup):
+    """``Mesh.adf_build``: the settings this mesh's ADF is (re)built with."""
+
+    use_mesh_settings: BoolProperty(
+        name="Per-Mesh Settings", default=False, update=_start_from_defaults,
+        description="Build this mesh with its own settings instead of the add-on defaults "
+                    "(set by every build, so a rebuild repeats the last one)",
+    )
+
+    def apply(self, settings: BuildSettings) -> None:
+        """Store ``settings`` and switch to them (without the update copying defaults)."""
+        global _applying
+        _applying = True
+        try:
+            settings.to_rna(self)
+            self.use_mesh_settings = True
+        finally:
+            _applying = False
+
+
+def _redraw(self, context):
+    screen = getattr(context, "screen", None)
+    for area in getattr(screen, "areas", ()):
+        if area.type == "VIEW_3D":
+            area.tag_redraw()
+
+
+class ADFDisplaySettings(bpy.types.PropertyGroup):
+    """``Object.adf_display``: how the GPU preview overlay shows this object's ADF."""
+
+    show: BoolProperty(name="Show ADF", default=False, update=_redraw,
+                       description="Draw the ADF preview of this object in the viewport")
+    mode: EnumProperty(name="Mode", update=_redraw, default="OVER", items=[
+        ("OVER", "Over", "Draw the ADF in place of the mesh, over it"),
+        ("BESIDE", "Beside", "Draw the ADF next to the mesh"),
+        ("ALONE", "Alone", "Draw only the ADF (the mesh is hidden by the overlay)"),
+    ])
+    view: EnumProperty(name="View", update=_redraw, default="SHADED", items=[
+        ("SHADED", "Shaded", "Lit surface of the level set"),
+        ("ITERATIONS", "Iterations", "Heat map of sphere-tracing steps per pixel"),
+        ("LEVELS", "Levels", "Octree level of the cell each ray hit"),
+        ("NORMALS", "Normals", "Surface normals as colours"),
+        ("OCTREE", "Octree", "Cell boundaries of the octree"),
+    ])
+    iso: FloatProperty(name="Iso Value", subtype="DISTANCE", default=0.0, update=_redraw,
+                       description="Draw the level set distance = iso (an offset surface)")
+    eps: FloatProperty(name="Hit Epsilon", subtype="DISTANCE", default=1e-4, min=1e-8, precision=6, update=_redraw,
+                       description="A ray hits the surface when the distance is below this")
+    max_iterations: IntProperty(name="Max Iterations", default=256, min=1, max=4096, update=_redraw,
+                                description="Sphere-tracing steps per ray before giving up")
+    safety_factor: FloatProperty(name="Safety Factor", subtype="FACTOR", default=0.9, min=0.05, max=1.0,
+                                 update=_redraw,
+                                 description="Fraction of the sampled distance each step advances "
+                                             "(below 1 compensates the ADF's reconstruction error)")
+    normals: EnumProperty(name="Normals", update=_redraw, default="GRADIENT", items=[
+        ("GRADIENT", "Gradient", "Gradient of the trilinear field in the cell hit (faceted across cells)"),
+        ("SMOOTH", "Smooth", "Interpolated packed normals (needs Normals at build time)"),
+    ])
+
+
+def skip_save(annotations: dict) -> dict:
+    """Copies of bpy property definitions with ``SKIP_SAVE`` added.
+
+    For the operator: otherwise Blender would pre-set every property from the
+    last run, and an unset property is how the operator knows to use the
+    mesh's own settings.
+    """
+    out = {}
+    for name, deferred in annotations.items():
+        keywords = dict(deferred.keywords)
+        keywords["options"] = set(keywords.get("options", set())) | {"SKIP_SAVE"}
+        out[name] = deferred.function(**keywords)
+    return out

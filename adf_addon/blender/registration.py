@@ -1,0 +1,107 @@
+"""The one registration list, registered in order and unregistered in reverse.
+
+Everything the add-on adds to Blender is in the four tables below, so
+:func:`unregister` cannot forget anything and calling it after a partial
+:func:`register` (an exception half-way) still removes what was added.
+"""
+
+import bpy
+from bpy.app.handlers import persistent
+
+from ..core.errors import StorageError
+from . import status, store
+from .operators import OBJECT_OT_adf_build, OBJECT_OT_adf_delete, draw_object_menu
+from .panel import VIEW3D_PT_adf, VIEW3D_PT_adf_build, VIEW3D_PT_adf_display, VIEW3D_PT_adf_stats
+from .prefs import ADFPreferences
+from .props import ADFBuildSettings, ADFDisplaySettings
+
+#: Classes in registration order (property groups before what points to them,
+#: parent panels before their children).
+CLASSES = (
+    ADFBuildSettings,
+    ADFDisplaySettings,
+    ADFPreferences,
+    OBJECT_OT_adf_build,
+    OBJECT_OT_adf_delete,
+    VIEW3D_PT_adf,
+    VIEW3D_PT_adf_build,
+    VIEW3D_PT_adf_stats,
+    VIEW3D_PT_adf_display,
+)
+
+
+@persistent
+def check_loaded_adfs(*_args):
+    """After a file loads: report damaged or foreign ADF data in the console; never raise.
+
+    An exception here would not stop the load, but it would hide the real
+    cause behind a traceback; the panel shows the same messages per object.
+    """
+    status.clear_cache()
+    try:
+        for mesh in bpy.data.meshes:
+            try:
+                store.read_header(mesh)
+            except StorageError as exc:
+                print(f"ADF: {exc}")
+    except Exception as exc:  # noqa: BLE001 - see the docstring
+        print(f"ADF: could not check the loaded ADFs: {exc!r}")
+
+
+def _pointers():
+    return (
+        (bpy.types.Mesh, "adf_build", ADFBuildSettings),
+        (bpy.types.Object, "adf_display", ADFDisplaySettings),
+    )
+
+
+def _menus():
+    return ((bpy.types.VIEW3D_MT_object, draw_object_menu),)
+
+
+def _handlers():
+    h = bpy.app.handlers
+    return (
+        (h.depsgraph_update_post, status.on_depsgraph_update),
+        (h.load_post, check_loaded_adfs),
+        (h.undo_post, status.clear_cache),
+        (h.redo_post, status.clear_cache),
+    )
+
+
+def _same_function(a, b) -> bool:
+    """Equal, or the same function of a reloaded module (add-on disable/enable reloads it)."""
+    return a is b or (getattr(a, "__module__", None), getattr(a, "__qualname__", None)) == (
+        getattr(b, "__module__", None), getattr(b, "__qualname__", None))
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    for owner, name, group in _pointers():
+        setattr(owner, name, bpy.props.PointerProperty(type=group))
+    for menu, fn in _menus():
+        menu.append(fn)
+    for handlers, fn in _handlers():
+        _remove_handler(handlers, fn)
+        handlers.append(fn)
+
+
+def unregister():
+    for handlers, fn in reversed(_handlers()):
+        _remove_handler(handlers, fn)
+    for menu, fn in reversed(_menus()):
+        menu.remove(fn)
+    for owner, name, _group in reversed(_pointers()):
+        if hasattr(owner, name):
+            delattr(owner, name)
+    for cls in reversed(CLASSES):
+        if getattr(cls, "is_registered", False):
+            bpy.utils.unregister_class(cls)
+    status.clear_cache()
+
+
+def _remove_handler(handlers, fn):
+    for existing in list(handlers):
+        if _same_function(existing, fn):
+            handlers.remove(existing)

@@ -1,0 +1,128 @@
+"""Build settings as plain data (no bpy): defaults, conversion to core parameters, hashing.
+
+The operator, the per-mesh settings and the add-on preferences all share the
+fields of :class:`BuildSettings` (see :mod:`.props`); whatever holds them is
+read with :meth:`BuildSettings.from_rna`. Distances are in the object's local
+space, the space the ADF is built in (like modifier distances), and Blender
+shows them in scene units.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from ..core import BuildParams
+from ..core.params import DEFAULT_MAX_MEMORY_MB
+from ..core.tolerance import tol
+
+ERROR_MODES = ("auto", "error", "target")
+#: Version of what :func:`source_hash` covers; bump when it changes meaning.
+HASH_VERSION = b"adf-blender-source-1"
+
+
+@dataclass(frozen=True)
+class BuildSettings:
+    """What the Build ADF operator builds for one mesh.
+
+    Attributes:
+        kind: ``surface`` | ``global`` | ``boundary``.
+        max_level: deepest octree level (the ceiling with ``error_mode='target'``).
+        error_mode: ``auto`` (1/1000 of the domain), ``error`` (subdivision
+            threshold) or ``target`` (coarsest level meeting a target error).
+        error: the distance used by ``error`` and ``target`` modes (local units).
+        surface_tolerance: surface ADFs' relative error away from the surface.
+        max_memory_mb: build memory budget in MiB.
+        normals: also pack a normals texture for the GPU preview.
+    """
+
+    kind: str = "surface"
+    max_level: int = 7
+    error_mode: str = "auto"
+    error: float = 1e-3
+    surface_tolerance: float = tol.surface_tolerance
+    max_memory_mb: float = DEFAULT_MAX_MEMORY_MB
+    normals: bool = False
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def from_rna(cls, owner, overrides: dict | None = None) -> BuildSettings:
+        """Read the fields from ``owner`` (an operator, property group or preferences).
+
+        Enum values are Blender-style upper case there; ``overrides`` wins per field.
+        """
+        values = {}
+        for name in cls.field_names():
+            value = (overrides or {}).get(name, getattr(owner, name))
+            values[name] = value.lower() if isinstance(value, str) else value
+        return cls(**values)
+
+    def to_rna(self, owner) -> None:
+        """Write the fields to ``owner`` (upper-case enum values)."""
+        for name, value in asdict(self).items():
+            setattr(owner, name, value.upper() if isinstance(value, str) else value)
+
+    def params(self) -> BuildParams:
+        """The core's :class:`BuildParams` (raises ParameterError when out of range)."""
+        if self.error_mode not in ERROR_MODES:
+            from ..core import ParameterError
+
+            raise ParameterError(f"error mode must be one of {', '.join(ERROR_MODES)}, got {self.error_mode!r}")
+        c = self.canonical()  # float32-rounded: equal hashes build equal ADFs
+        return BuildParams(
+            kind=self.kind,
+            max_level=c["max_level"],
+            error=c["error"] if self.error_mode == "error" else None,
+            target_error=c["error"] if self.error_mode == "target" else None,
+            surface_tolerance=_f32(self.surface_tolerance),
+            max_memory_mb=c["max_memory_mb"],
+        )
+
+    def canonical(self) -> dict:
+        """JSON-able dict that is equal for equal builds.
+
+        Floats are rounded to float32 because Blender stores float properties
+        in single precision: a value typed in a script and the same value read
+        back from a property must hash alike. ``error`` only counts in the
+        modes that use it.
+        """
+        d = asdict(self)
+        for name in ("error", "surface_tolerance", "max_memory_mb"):
+            d[name] = _f32(d[name])
+        if self.error_mode == "auto":
+            d["error"] = None
+        if self.kind != "surface":
+            d["surface_tolerance"] = None
+        d["max_level"] = int(d["max_level"])
+        d["normals"] = bool(d["normals"])
+        return d
+
+
+def _f32(value) -> float:
+    """``value`` as Blender stores it in a float property (single precision)."""
+    return float(np.float32(value))
+
+
+def geometry_hash(vertices: np.ndarray, triangles: np.ndarray) -> str:
+    """SHA-256 of the evaluated geometry (float32 positions, int32 triangle indices)."""
+    v = np.ascontiguousarray(vertices, dtype=np.float32)
+    t = np.ascontiguousarray(triangles, dtype=np.int32)
+    h = hashlib.sha256()
+    h.update(np.array([v.shape[0], t.shape[0]], dtype=np.int64).tobytes())
+    h.update(v.tobytes())
+    h.update(t.tobytes())
+    return h.hexdigest()
+
+
+def source_hash(geometry: str, settings: BuildSettings) -> str:
+    """Hash of everything that determines a stored ADF: geometry hash plus settings."""
+    h = hashlib.sha256(HASH_VERSION)
+    h.update(geometry.encode())
+    h.update(json.dumps(settings.canonical(), sort_keys=True).encode())
+    return h.hexdigest()

@@ -1,0 +1,75 @@
+"""The installed-zip path: install the built extension into bpy's user repository and use it."""
+
+import importlib
+import importlib.abc
+import importlib.machinery
+import os
+import sys
+from pathlib import Path
+
+BUNDLED_TOP_LEVEL = ("igl", "scipy", "trimesh")
+
+
+class _OnlyFromExtensionWheels(importlib.abc.MetaPathFinder):
+    """Import the bundled dependencies from the extension's site-packages, never from the venv.
+
+    The test venv has libigl, scipy and trimesh too; without this the case
+    would pass even if the zip's wheels were missing or broken.
+    """
+
+    def __init__(self, site: Path):
+        self.site = str(site)
+
+    def find_spec(self, name, path=None, target=None):
+        if name not in BUNDLED_TOP_LEVEL:
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(name, [self.site])
+        if spec is None:
+            raise ImportError(f"{name} is not installed in the extension's site-packages {self.site}")
+        return spec
+
+
+def case_installed_zip(tmp):
+    import bpy
+
+    zip_path = os.environ.get("ADF_TEST_ZIP")
+    assert zip_path and Path(zip_path).is_file(), "set ADF_TEST_ZIP to a zip from scripts/build_extension.py"
+    extensions = Path(bpy.utils.user_resource("EXTENSIONS"))
+    assert extensions.resolve().is_relative_to(tmp.resolve()), f"refusing to install outside {tmp}: {extensions}"
+    assert not any(m.split(".")[0] in BUNDLED_TOP_LEVEL for m in sys.modules), "imported too early"
+
+    result = bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
+    assert result == {"FINISHED"}, result
+    module = "bl_ext.user_default.adf_preview"
+    assert module in bpy.context.preferences.addons, list(bpy.context.preferences.addons.keys())
+    site = extensions / ".local" / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
+    assert (site / "igl").is_dir() and (site / "scipy").is_dir() and (site / "trimesh").is_dir(), site
+    sys.meta_path.insert(0, _OnlyFromExtensionWheels(site))
+
+    prefs = bpy.context.preferences.addons[module].preferences
+    assert prefs is not None and type(prefs).__name__ == "ADFPreferences"
+    from stub_layout import OwnLayout
+
+    drawn = OwnLayout(prefs)
+    type(prefs).draw(drawn, bpy.context)
+    assert ("prop", "gpu_memory_mb") in drawn.layout.calls and ("prop", "max_level") in drawn.layout.calls
+    resources = importlib.import_module(f"{module}.resources")
+    shaders = resources.shaders_dir()
+    assert shaders.resolve().is_relative_to((extensions / "user_default" / "adf_preview").resolve()), shaders
+    assert not (extensions / "user_default" / "adf_preview" / "tests").exists()
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    bpy.ops.mesh.primitive_monkey_add()
+    obj = bpy.context.active_object
+    assert bpy.ops.object.adf_build(max_level=5) == {"FINISHED"}
+    assert "adf" in obj.data.keys()
+    store = sys.modules[f"{module}.blender.store"]
+    assert store.load_adf(obj.data).leaf_count > 0
+    import igl
+
+    assert Path(igl.__file__).resolve().is_relative_to(site.resolve()), igl.__file__
+
+    bpy.ops.preferences.addon_disable(module=module)
+    assert not hasattr(bpy.types.Mesh, "adf_build") and "adf_build" not in dir(bpy.ops.object)
+    bpy.ops.preferences.addon_enable(module=module)
+    assert "adf_build" in dir(bpy.ops.object)

@@ -1,0 +1,70 @@
+"""Run one background-mode bpy test case in this process.
+
+    python tests/blender/run_case.py CASE [TMPDIR]
+    blender -b --python tests/blender/run_case.py -- CASE [TMPDIR]
+
+``CASE`` is the name of a ``case_*`` function in one of the ``cases_*.py``
+modules (with or without the ``case_`` prefix); ``list`` prints them all.
+Prints ``CASE OK <name>`` and exits 0 on success; a failure prints the
+traceback and exits 1. pytest runs every case in its own subprocess
+(test_blender_cases.py), so a crash in bpy cannot take the suite down.
+
+Run as a plain script, ``BLENDER_USER_RESOURCES`` defaults to ``TMPDIR/res``
+so nothing touches your Blender configuration (bpy reads it on import, which
+is why the cases import bpy lazily).
+"""
+
+import importlib
+import os
+import sys
+import tempfile
+import traceback
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+CASE_MODULES = ("cases_registration", "cases_build", "cases_storage", "cases_install")
+
+
+def all_cases() -> dict:
+    cases = {}
+    for module_name in CASE_MODULES:
+        module = importlib.import_module(module_name)
+        for name, fn in vars(module).items():
+            if name.startswith("case_") and callable(fn):
+                cases[name] = fn
+    return cases
+
+
+def main(argv) -> int:
+    args = argv[argv.index("--") + 1:] if "--" in argv else argv[1:]
+    if not args:
+        print(__doc__)
+        return 2
+    tmp = Path(args[1]) if len(args) > 1 else Path(tempfile.mkdtemp(prefix="adf-case-"))
+    tmp.mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("BLENDER_USER_RESOURCES", str(tmp / "res"))
+    for p in (str(ROOT), str(HERE)):
+        if p not in sys.path:
+            sys.path.insert(0, p)
+    cases = all_cases()
+    if args[0] == "list":
+        print("\n".join(sorted(cases)))
+        return 0
+    name = args[0] if args[0].startswith("case_") else f"case_{args[0]}"
+    if name not in cases:
+        print(f"unknown case {args[0]!r}; known: {', '.join(sorted(cases))}")
+        return 2
+    try:
+        cases[name](tmp)
+    except BaseException:  # noqa: BLE001 - report any failure as a failed case
+        traceback.print_exc()
+        sys.stdout.flush()
+        return 1
+    print(f"CASE OK {name}")
+    sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

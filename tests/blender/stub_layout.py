@@ -1,0 +1,46 @@
+"""A stand-in for ``UILayout`` that records draw calls and checks the names they use."""
+
+import bpy
+
+
+class StubLayout:
+    """Records a panel's draw calls and checks every prop and operator it names exists."""
+
+    def __init__(self):
+        self.calls = []
+
+    def __getattr__(self, name):
+        if name in ("row", "column", "box", "split", "column_flow", "grid_flow"):
+            return lambda *a, **k: self._child(name)
+        raise AttributeError(name)
+
+    def _child(self, name):
+        self.calls.append(name)
+        return self
+
+    def label(self, text="", **_kw):
+        self.calls.append(("label", text))
+
+    def separator(self, **_kw):
+        pass
+
+    def prop(self, owner, name, **_kw):
+        assert name in owner.bl_rna.properties, f"{type(owner).__name__} has no property {name!r}"
+        self.calls.append(("prop", name))
+
+    def operator(self, idname, **_kw):
+        category, _, op = idname.partition(".")
+        assert op in dir(getattr(bpy.ops, category)), f"no operator {idname}"
+        self.calls.append(("operator", idname))
+        return type("OperatorProps", (), {})()
+
+
+class OwnLayout:
+    """``self`` for a draw method that draws its own properties (preferences): a stub layout, real props."""
+
+    def __init__(self, owner):
+        self.layout = StubLayout()
+        self._owner = owner
+
+    def __getattr__(self, name):
+        return getattr(self._owner, name)

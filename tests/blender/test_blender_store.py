@@ -1,0 +1,213 @@
+"""ADF and GPU-pack storage in ID properties, exercised with plain dicts (no bpy).
+
+The bpy-specific behaviour (memcpy, buffer protocol, save/reload) is covered
+by the background-mode cases; this checks the format and every error path.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from adf_addon.blender import store
+from adf_addon.core import BuildParams, Mesh, build
+from adf_addon.core.errors import StorageError
+
+
+class FakeID(dict):
+    """A dict with a ``name``, like a mesh data-block."""
+
+    name = "Cube"
+
+
+@pytest.fixture(scope="module")
+def adf():
+    import trimesh
+
+    box = trimesh.creation.box(extents=(1.0, 0.6, 0.4))
+    return build(Mesh.from_arrays(box.vertices, box.faces), BuildParams(max_level=4))
+
+
+def _write(idp, adf, pack=None):
+    store.write_adf(idp, adf, geometry_hash="g", settings={"max_level": 4}, source_hash="s",
+                    stats={"leaves": adf.leaf_count}, pack=pack)
+
+
+@pytest.mark.parametrize("dtype", ["float32", "float64", "int32", "uint8", "int8", "bool", "uint16", "int64",
+                                   "float16", "uint32"])
+@pytest.mark.parametrize("shape", [(0,), (1,), (7,), (3, 5), (2, 3, 4, 2)])
+def test_encode_decode_roundtrip(dtype, shape):
+    rng = np.random.default_rng(1)
+    a = (rng.random(shape) * 100).astype(dtype)
+    stored, meta = store.encode(a)
+    assert stored.dtype in store.RAW_DTYPES and stored.ndim == 1
+    assert meta["encoding"] == ("raw" if np.dtype(dtype) in store.RAW_DTYPES else "bytes-in-int32")
+    back = store.decode(stored, json.loads(json.dumps(meta)), "x", "test")
+    assert back.dtype == a.dtype and back.shape == a.shape and back.tobytes() == a.tobytes()
+
+
+def test_encode_packs_bytes_without_widening():
+    stored, meta = store.encode(np.arange(10, dtype=np.uint8))
+    assert stored.dtype == np.int32 and stored.size == 3  # 10 bytes -> 3 int32 words, not 10
+    stored, _ = store.encode(np.arange(12, dtype=np.int32).reshape(3, 4)[:, ::2])  # non-contiguous
+    assert stored.flags.c_contiguous
+    big = np.arange(5, dtype=">f4")
+    stored, meta = store.encode(big)
+    assert meta["dtype"] == "float32" and np.array_equal(store.decode(stored, meta, "x", "t"), big)
+
+
+def test_encode_rejects_non_numeric():
+    with pytest.raises(StorageError, match="numeric"):
+        store.encode(np.array(["a"]))
+
+
+def test_adf_roundtrip_bit_for_bit(adf):
+    idp = FakeID()
+    _write(idp, adf)
+    header = store.read_header(idp)
+    assert header["format"] == store.FORMAT and header["source_hash"] == "s"
+    assert idp["adf"]["leaf_level"].dtype == np.int32  # uint8 stored as packed bytes
+    back = store.load_adf(idp)
+    for name, a in adf.stored_arrays().items():
+        b = back.stored_arrays()[name]
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+    assert back.params == adf.params and back.kind == adf.kind and back.max_level == adf.max_level
+    assert store.has_adf(idp) and store.delete(idp) and not store.has_adf(idp) and not store.delete(idp)
+    assert store.read_header(idp) is None and store.load_adf(idp) is None and store.load_pack(idp) is None
+
+
+def test_load_copies_unless_asked(adf):
+    idp = FakeID()
+    _write(idp, adf)
+    assert not np.shares_memory(store.load_adf(idp).sample_value, idp["adf"]["sample_value"])
+    assert np.shares_memory(store.load_adf(idp, copy=False).sample_value, idp["adf"]["sample_value"])
+
+
+def _damage(idp, how):
+    g = idp["adf"]
+    h = json.loads(g["header"])
+    if how == "not a group":
+        idp["adf"] = 3
+    elif how == "no header":
+        del g["header"]
+    elif how == "bad json":
+        g["header"] = "{"
+    elif how == "foreign":
+        h["format"] = "x"
+    elif how == "version":
+        h["version"] = 2
+    elif how == "array list":
+        del h["arrays"]["domain"]
+    elif how == "array dtype":
+        h["arrays"]["sample_value"]["dtype"] = "float64"
+    elif how == "missing":
+        del g["sample_value"]
+    elif how == "wrong type":
+        g["sample_value"] = g["sample_value"].astype(np.float64)
+    elif how == "short":
+        g["sample_value"] = g["sample_value"][:-1]
+    elif how == "not array":
+        g["sample_value"] = "text"
+    elif how == "encoding":
+        h["arrays"]["leaf_level"]["encoding"] = "zip"
+    elif how == "octree":
+        g["leaf_level"] = g["leaf_level"].copy()
+        g["leaf_level"].view(np.uint8)[0] = 9
+    if how in ("foreign", "version", "array list", "array dtype", "encoding"):
+        g["header"] = json.dumps(h)
+
+
+DAMAGE = {
+    "not a group": "not ADF data", "no header": "no ADF header", "bad json": "not valid JSON",
+    "foreign": "foreign format", "version": "version 2", "array list": "expected", "array dtype": "dtype",
+    "missing": "missing", "wrong type": "float32", "short": "holds", "not array": "not an array",
+    "encoding": "unknown encoding", "octree": "deeper than max_level",
+}
+
+
+@pytest.mark.parametrize("how", sorted(DAMAGE))
+def test_damaged_data_raises_one_clear_line(adf, how):
+    idp = FakeID()
+    _write(idp, adf)
+    _damage(idp, how)
+    with pytest.raises(StorageError) as info:
+        store.load_adf(idp)
+    message = str(info.value)
+    assert DAMAGE[how] in message and message.startswith("mesh 'Cube'") and "\n" not in message, message
+
+
+def _synthetic_pack():
+    rng = np.random.default_rng(2)
+    return {
+        "textures": {
+            "adf_hash": rng.random((3, 8, 4)).astype(np.float32),
+            "adf_grid": rng.random((2, 2, 2, 2)).astype(np.float32),
+            "bytes8": rng.integers(0, 255, (5, 3), dtype=np.uint8),
+        },
+        "uniforms": {"adf_max_level": np.int64(4), "scale": np.float32(0.5), "vec": np.arange(3)},
+        "layout": "hash",
+        "bytes": {"total": 1},
+    }
+
+
+def test_pack_roundtrip(adf):
+    idp = FakeID()
+    _write(idp, adf)
+    assert store.load_pack(idp) is None  # built without one
+    pack = _synthetic_pack()
+    store.store_pack(idp, pack)
+    back = store.load_pack(idp)
+    assert set(back.textures) == set(pack["textures"])
+    for name, tex in pack["textures"].items():
+        assert back.textures[name].dtype == tex.dtype and back.textures[name].tobytes() == tex.tobytes()
+    assert back.uniforms == {"adf_max_level": 4, "scale": 0.5, "vec": [0, 1, 2]}
+    assert back.extra == {"layout": "hash", "bytes": {"total": 1}}
+    # Default reads are zero-copy views (for an immediate upload); copy=True detaches them.
+    assert np.shares_memory(back.textures["adf_hash"], idp["adf"]["pack"]["adf_hash"])
+    assert not np.shares_memory(store.load_pack(idp, copy=True).textures["adf_hash"], idp["adf"]["pack"]["adf_hash"])
+    assert store.pack_info(idp)["textures"]["adf_grid"]["shape"] == [2, 2, 2, 2]
+
+
+def test_pack_written_with_the_adf_and_dropped_by_a_rebuild(adf):
+    idp = FakeID()
+    _write(idp, adf, pack=_synthetic_pack())
+    assert store.load_pack(idp) is not None
+    _write(idp, adf)
+    assert store.load_pack(idp) is None
+
+
+def test_pack_of_another_adf_is_ignored(adf):
+    idp = FakeID()
+    _write(idp, adf, pack=_synthetic_pack())
+    h = json.loads(idp["adf"]["header"])
+    h["source_hash"] = "other"
+    idp["adf"]["header"] = json.dumps(h)
+    assert store.load_pack(idp) is None
+
+
+def test_pack_errors(adf):
+    idp = FakeID()
+    with pytest.raises(StorageError, match="no ADF"):
+        store.store_pack(idp, _synthetic_pack())
+    _write(idp, adf)
+    with pytest.raises(StorageError, match="not usable"):
+        store.store_pack(idp, {"textures": {"x" * 64: np.zeros(2, np.float32)}})
+    with pytest.raises(StorageError, match="not usable"):
+        store.store_pack(idp, {"textures": {"header": np.zeros(2, np.float32)}})
+    store.store_pack(idp, _synthetic_pack())
+    idp["adf"]["pack"]["header"] = "{"
+    with pytest.raises(StorageError, match="damaged"):
+        store.load_pack(idp)
+    assert store.pack_info(idp) is None
+
+
+def test_real_gpu_pack_roundtrip(adf):
+    gpu_pack = pytest.importorskip("adf_addon.gpu.pack")
+    pack = gpu_pack.pack(adf, normals=True)
+    idp = FakeID()
+    _write(idp, adf, pack=pack)
+    back = store.load_pack(idp)
+    for name, tex in pack.textures.items():
+        assert back.textures[name].shape == tex.shape and back.textures[name].tobytes() == tex.tobytes()
+    assert back.uniforms == json.loads(json.dumps(pack.uniforms))
+    assert back.extra["layout"] == pack.layout
