@@ -1,0 +1,103 @@
+"""Trace an ADF with Blender's ``gpu`` module from the recipe: a check, and a reference for the viewport glue.
+
+Everything a Blender draw handler needs, in order: compile the recipe, upload
+the pack's textures (``RGBA32F`` / ``RG32F``), fill the ``TraceParams`` UBO
+(std140 bytes from :mod:`.ubo`), set push constants, choose the box proxy
+(:func:`camera.proxy_mode`) and draw. Imports ``gpu`` lazily; run it inside
+Blender (or ``import bpy`` after :func:`blender_info.init_gpu_background`).
+
+``python -m adf_addon.shading.blender_trace ADF.npz W H OUT.npy`` writes the
+(H, W, 4) float32 colour of an iso view (row 0 = top) for comparison with
+the moderngl renderer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import camera as cam
+from .blender_info import create_shader
+from .interface import load_program
+from .trace_settings import TraceSettings, trace_block, trace_uniforms
+from .ubo import pack_block
+
+#: Texture formats by channel count (Blender uploads FLOAT buffers only).
+_FORMATS = {1: "R32F", 2: "RG32F", 4: "RGBA32F"}
+_CUBE = np.array([[i & 1, (i >> 1) & 1, (i >> 2) & 1] for i in range(8)], dtype=np.float32)
+_CUBE_TRIS = [(0, 2, 3), (0, 3, 1), (4, 5, 7), (4, 7, 6), (0, 1, 5), (0, 5, 4),
+              (2, 6, 7), (2, 7, 3), (0, 4, 6), (0, 6, 2), (1, 3, 7), (1, 7, 5)]
+
+
+def gpu_texture(array: np.ndarray):
+    """A ``gpu.types.GPUTexture`` of a float32 (H, W, C) or (D, H, W, C) array."""
+    import gpu
+
+    a = np.ascontiguousarray(array, dtype=np.float32)
+    size = (a.shape[1], a.shape[0]) if a.ndim == 3 else (a.shape[2], a.shape[1], a.shape[0])
+    buf = gpu.types.Buffer("FLOAT", a.size, a.ravel().tolist())
+    return gpu.types.GPUTexture(size, format=_FORMATS[a.shape[-1]], data=buf)
+
+
+def _column_major(m) -> list[float]:
+    return np.asarray(m, dtype=np.float64).T.reshape(-1).tolist()
+
+
+def trace_offscreen(adf, camera: cam.Camera, size, settings: TraceSettings | None = None, pack=None) -> np.ndarray:
+    """(H, W, 4) float32 colour of one traced frame drawn by Blender, row 0 = top."""
+    import gpu
+    from gpu_extras.batch import batch_for_shader
+
+    from ..gpu import pack as make_pack
+
+    settings = settings or TraceSettings()
+    w, h = size
+    iface = load_program("trace")
+    shader = create_shader(iface)
+    pack = pack or make_pack(adf, normals=settings.normals == "smooth")
+    textures = {name: gpu_texture(a) for name, a in pack.textures.items()}
+    block = iface.block("params")
+    ubo = gpu.types.GPUUniformBuf(pack_block(block, trace_block(settings, camera, adf, (0, 0, w, h))))
+
+    proxy = cam.proxy_mode(camera, adf.origin, adf.size)
+    if proxy == "screen":
+        quad = cam.screen_quad_u(camera, adf.origin, adf.size)
+        batch = batch_for_shader(shader, "TRI_STRIP", {"pos": quad.tolist()})
+    else:
+        batch = batch_for_shader(shader, "TRIS", {"pos": _CUBE.tolist()}, indices=_CUBE_TRIS)
+
+    offscreen = gpu.types.GPUOffScreen(w, h, format="RGBA32F")
+    with offscreen.bind():
+        fb = gpu.state.active_framebuffer_get()
+        fb.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)
+        gpu.state.depth_test_set("LESS_EQUAL")
+        gpu.state.depth_mask_set(True)
+        gpu.state.face_culling_set("NONE" if proxy == "screen" else ("BACK" if proxy == "front" else "FRONT"))
+        u2c = cam.u_to_clip(camera, adf.origin, adf.size)
+        gpu.state.front_facing_set(bool(np.linalg.det(u2c) > 0))  # True: clockwise front faces (mirroring camera)
+        shader.bind()
+        for name, value in {**pack.uniforms, "adf_size": adf.size}.items():
+            kind = iface.uniform(name).type
+            (shader.uniform_int if kind.is_integer else shader.uniform_float)(name, value)
+        shader.uniform_float("u_to_clip", _column_major(trace_uniforms(camera, adf.origin, adf.size)["u_to_clip"]))
+        for name, tex in textures.items():
+            shader.uniform_sampler(name, tex)
+        shader.uniform_block("params", ubo)
+        batch.draw(shader)
+        pixels = np.array(fb.read_color(0, 0, w, h, 4, 0, "FLOAT").to_list(), dtype=np.float32)
+        gpu.state.face_culling_set("NONE")
+        gpu.state.depth_test_set("NONE")
+    offscreen.free()
+    return pixels.reshape(h, w, 4)[::-1]
+
+
+if __name__ == "__main__":
+    import sys
+
+    from ..core import storage
+    from .blender_info import init_gpu_background
+
+    init_gpu_background()
+    path, width, height, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+    adf = storage.load(path)
+    frame = cam.frame_box(adf.origin, adf.size, "iso", aspect=width / height)
+    np.save(out, trace_offscreen(adf, frame, (width, height)))
