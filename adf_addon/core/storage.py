@@ -67,12 +67,42 @@ def load(path: str | os.PathLike) -> ADF:
     if not os.path.isfile(path):
         raise StorageError(f"ADF file not found: {path}")
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            names = set(npz.files)
-            arrays = {name: npz[name] for name in names}
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as exc:
-        raise StorageError(f"{path} is not a readable ADF .npz file ({exc})") from None
+        arrays = _read_members(path)
+    except StorageError:
+        raise
+    except Exception as exc:  # a damaged zip/npy can fail in many ways; all mean "unreadable"
+        raise StorageError(f"{path} is not a readable ADF .npz file ({type(exc).__name__}: {exc})") from None
     return from_arrays(arrays, source=path)
+
+
+def _read_members(path: str) -> dict[str, np.ndarray]:
+    """The arrays of an .npz, refusing any whose header claims more data than the member holds.
+
+    Checking first means a damaged header cannot make numpy allocate an
+    absurd array (or wait on it) before failing.
+    """
+    arrays = {}
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+            if name not in SCHEMA and name != "header":
+                continue  # unknown members are ignored, never parsed
+            with archive.open(info) as fh:
+                version = np.lib.format.read_magic(fh)
+                if version == (1, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+                elif version == (2, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+                else:
+                    raise StorageError(f"{path}: array {name} uses .npy format {version}, which is not supported")
+                if dtype.hasobject:
+                    raise StorageError(f"{path}: array {name} holds Python objects (pickled): refused")
+                count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+                if count < 0 or count * max(dtype.itemsize, 1) > info.file_size:
+                    raise StorageError(f"{path}: array {name} claims {shape} {dtype} but the file holds less")
+            with archive.open(info) as fh:
+                arrays[name] = np.lib.format.read_array(fh, allow_pickle=False)
+    return arrays
 
 
 def from_arrays(arrays: dict, source: str = "data") -> ADF:
