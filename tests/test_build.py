@@ -136,7 +136,8 @@ def test_memory_budget_stops_refinement_and_reports(real_meshes):
     assert limited.leaf_count < free.leaf_count
     # The builder's own accounting: 73 B per resident leaf, 28 B per cached exact sample
     # (which also covers the 12 B of each resident sample).
-    assert 73 * limited.leaf_count + 28 * limited.info["exact_queries"] <= budget_mb * 2**20
+    trees = 400 * len(mesh.faces)
+    assert trees + 73 * limited.leaf_count + 28 * limited.info["exact_queries"] <= budget_mb * 2**20
     assert resident_bytes(limited) <= budget_mb * 2**20
     with pytest.raises(BudgetError):
         build(mesh, BuildParams(kind="global", max_level=7, max_memory_mb=1e-4))

@@ -171,3 +171,35 @@ def test_surface_tolerance_extremes(tolerance):
         assert adf.leaf_count == 8**4
     else:
         assert adf.leaf_count < build(mesh, BuildParams(kind="surface", max_level=4)).leaf_count
+
+
+@pytest.fixture(scope="module")
+def million_triangles():
+    import trimesh
+
+    tm = trimesh.creation.icosphere(subdivisions=8)  # 1,310,720 triangles
+    return Mesh.from_arrays(tm.vertices, tm.faces)
+
+
+def test_million_triangle_mesh_refused_when_the_budget_cannot_hold_its_trees(million_triangles):
+    """Expectation: a clear BudgetError before any tree is built (no allocation past the budget)."""
+    from adf_addon.core import BudgetError
+
+    with pytest.raises(BudgetError, match="1,310,720 triangles"):
+        build(million_triangles, BuildParams(kind="surface", max_level=6, max_memory_mb=256))
+
+
+def test_million_triangle_mesh_builds_with_progress_within_budget(million_triangles):
+    """Expectation: progress reported, monotone, ending at 1; the budget holds trees + cache + ADF."""
+    seen = []
+    budget_mb = 600
+    adf = build(
+        million_triangles,
+        BuildParams(kind="surface", max_level=6, max_memory_mb=budget_mb),
+        progress=lambda phase, f: seen.append((phase, f)),
+    )
+    fractions = [f for phase, f in seen if phase == "build"]
+    assert fractions == sorted(fractions) and seen[-1] == ("assemble", 1.0)
+    used = 400 * len(million_triangles.faces) + 73 * adf.leaf_count + 28 * adf.info["exact_queries"]
+    assert used <= budget_mb * 2**20
+    assert np.abs(sample(adf, np.zeros((1, 3))) + 1.0).max() < 0.01

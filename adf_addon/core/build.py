@@ -40,7 +40,7 @@ from .adf import ADF
 from .distance import SignedDistance
 from .errors import BudgetError
 from .mesh import Mesh
-from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BuildParams
+from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BYTES_PER_FACE, BuildParams
 from .sample_cache import SampleCache
 from .tolerance import tol
 
@@ -148,6 +148,12 @@ def build(
         BudgetError: when the budget cannot hold even the root cell.
     """
     params = params or BuildParams()
+    tree_bytes = BYTES_PER_FACE * len(mesh.faces)
+    if tree_bytes > params.max_memory_bytes:
+        raise BudgetError(
+            f"a mesh of {len(mesh.faces):,} triangles needs about {tree_bytes / 2**20:.0f} MiB for its distance"
+            f" trees, more than the {params.max_memory_mb:g} MiB memory budget: raise the budget or decimate the mesh"
+        )
     if distance is None:
         distance = SignedDistance(mesh)
     t_tree = distance.init_seconds  # counted once, even when the oracle is reused
@@ -167,7 +173,7 @@ def build(
     step = size / (1 << L)
     cache = SampleCache(distance, origin, step, L)
 
-    if BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > budget:
+    if tree_bytes + BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > budget:
         raise BudgetError(f"memory budget of {params.max_memory_mb} MiB cannot hold even one cell")
 
     def report(phase: str, fraction: float) -> None:
@@ -203,7 +209,7 @@ def build(
         # Budget: worst case for this level is every evaluated cell splitting.
         idx = np.flatnonzero(evaluate)
         per_cell = 19 * BYTES_PER_CACHED_SAMPLE + 7 * BYTES_PER_CELL
-        used = BYTES_PER_CACHED_SAMPLE * len(cache) + BYTES_PER_CELL * (finished_cells + n)
+        used = tree_bytes + BYTES_PER_CACHED_SAMPLE * len(cache) + BYTES_PER_CELL * (finished_cells + n)
         room = max(0, (budget - used) // per_cell)
         if len(idx) > room:
             budget_limited = True

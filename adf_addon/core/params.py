@@ -18,6 +18,9 @@ from .tolerance import tol
 #: sample cache (see docs/architecture.md, "Memory"): used by the budget.
 BYTES_PER_CELL = 73
 BYTES_PER_CACHED_SAMPLE = 28
+#: libigl's AABB and fast-winding-number trees plus the mesh arrays, per
+#: triangle (measured: 351 B/face on a 1.3M-triangle sphere).
+BYTES_PER_FACE = 400
 #: Default memory budget: generous on a desktop, finite so an unreachable
 #: target error cannot exhaust the machine.
 DEFAULT_MAX_MEMORY_MB = 2048.0
@@ -43,8 +46,10 @@ class BuildParams:
             coarsest maximum level that meets it (exclusive with ``error``).
         surface_tolerance: surface ADFs: fraction of |d| tolerated as error
             outside surface cells, in [0, 1].
-        max_memory_mb: memory budget in MiB for the ADF and the build's
-            sample cache; refinement stops where it would be exceeded.
+        max_memory_mb: memory budget in MiB for the build: the distance
+            trees of the mesh, the sample cache and the ADF. A mesh whose trees
+            alone exceed it is refused before they are built; refinement stops
+            where the next level would exceed it.
         padding: domain padding as a fraction of the mesh's largest extent.
     """
 
