@@ -212,7 +212,7 @@ def test_palette_matches_glsl():
 # ------------------------------------------------------------------ settings and cameras
 @pytest.mark.parametrize(
     "kwargs",
-    [{"mode": "xray"}, {"normals": "flat"}, {"eps": 0.0}, {"eps": float("nan")}, {"max_iter": 0},
+    [{"mode": "xray"}, {"normals": "flat"}, {"eps": -1.0}, {"eps": float("nan")}, {"max_iter": 0},
      {"max_iter": 10**6}, {"safety": 0.0}, {"safety": 1.5}, {"omega": 2.0}, {"iso": float("inf")}],
 )
 def test_trace_settings_reject_bad_values(kwargs):

@@ -63,8 +63,9 @@ class TraceSettings:
             raise ParameterError(f"normals must be one of {', '.join(NORMAL_MODES)}, got {self.normals!r}")
         if not _finite(self.iso):
             raise ParameterError(f"iso must be a finite number, got {self.iso!r}")
-        if self.eps is not None and not (_finite(self.eps) and self.eps > 0):
-            raise ParameterError(f"eps must be a positive finite number (mesh units), got {self.eps!r}")
+        # eps = 0 is accepted and raised to the float32 floor by eps_mesh(), so no ray can stall.
+        if self.eps is not None and not (_finite(self.eps) and self.eps >= 0):
+            raise ParameterError(f"eps must be a finite number >= 0 (mesh units), got {self.eps!r}")
         if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or not (
             1 <= self.max_iter <= MAX_ITER_LIMIT
         ):
