@@ -14,6 +14,7 @@ from the mesh's own settings (``Mesh.adf_build``, written by every build) or,
 for a mesh never built, from the add-on preferences.
 """
 
+import time
 import traceback
 from dataclasses import dataclass, field
 
@@ -70,6 +71,37 @@ def _plural(n: int, word: str) -> str:
 
 def _mib(n: int) -> str:
     return f"{n / 2**20:.2f} MiB" if n >= 2**20 else f"{n / 1024:.1f} KiB"
+
+
+def sync_progress(context, interval: float = 2.0):
+    """``progress(phase, fraction)`` for a synchronous build (scripts, background mode, redo).
+
+    With a window it drives the window manager's progress cursor. In
+    background mode (no UI at all) it prints ``ADF build: <mesh>: <phase> NN%``
+    when the phase changes, at every 10% and at least every ``interval``
+    seconds, so a long scripted build is not silent. Returns ``(progress, end)``.
+    """
+    wm = context.window_manager if getattr(context, "window", None) is not None else None
+    background = bpy.app.background
+    last = {"phase": None, "step": -1, "t": time.monotonic()}
+    if wm is not None:
+        wm.progress_begin(0.0, 1.0)
+
+    def progress(phase, fraction):
+        if wm is not None:
+            wm.progress_update(fraction)
+        if not background:
+            return
+        step, now = int(fraction * 10), time.monotonic()
+        if phase != last["phase"] or step != last["step"] or now - last["t"] >= interval:
+            print(f"ADF build: {phase} {fraction:.0%}", flush=True)
+            last.update(phase=phase, step=step, t=now)
+
+    def end():
+        if wm is not None:
+            wm.progress_end()
+
+    return progress, end
 
 
 @dataclass
@@ -168,13 +200,15 @@ class OBJECT_OT_adf_build(bpy.types.Operator):
         """Whether the stored ADF was built from exactly this source and is intact.
 
         The full validation (not just the header) runs only when the hash
-        matches, so damaged arrays under an intact header still get rebuilt.
+        matches, so damaged arrays under an intact header still get rebuilt;
+        so does a damaged GPU pack (its error message says "rebuild the ADF").
         """
         try:
             header = store.read_header(mesh)
             if header is None or header.get("source_hash") != digest:
                 return False
             store.load_adf(mesh, copy=False)  # validated, then dropped at once
+            store.load_pack(mesh)  # size checks only; the views are dropped at once
         except StorageError:
             return False  # damaged data is simply replaced by the build
         return True
@@ -201,6 +235,10 @@ class OBJECT_OT_adf_build(bpy.types.Operator):
             s = r.stats
             self.report({"INFO"}, f"Built ADF of '{r.task.name}': {_plural(s['leaves'], 'cell')}, "
                                   f"{_plural(s['samples'], 'sample')}, {_mib(s['bytes_total'])}, {r.seconds:.2f} s")
+            if s.get("budget_limited"):
+                self.report({"WARNING"}, f"ADF of '{r.task.name}' stopped at level {s.get('level_reached')} of "
+                                         f"{s.get('max_level')}: the {r.task.settings.max_memory_mb:g} MiB memory "
+                                         "budget cannot hold more; raise it for a finer ADF")
         for name in prepared.up_to_date:
             self.report({"INFO"}, f"ADF of '{name}' is up to date")
         # Failures are errors only when nothing else succeeded: in background
@@ -216,7 +254,11 @@ class OBJECT_OT_adf_build(bpy.types.Operator):
         prepared = self._prepare(context)
         if prepared is None:
             return {"CANCELLED"}
-        results = BuildJob(prepared.tasks).run()
+        progress, end = sync_progress(context)
+        try:
+            results = BuildJob(prepared.tasks).run(progress=progress)
+        finally:
+            end()
         return self._finish(context, prepared, results)
 
     def invoke(self, context, event):

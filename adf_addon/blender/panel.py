@@ -3,6 +3,7 @@
 import bpy
 
 from . import status
+from .overlay.cache import CACHE as OVERLAY_CACHE
 from .prefs import DEFAULTS, get_prefs
 from .settings import BuildSettings
 from .store import pack_info
@@ -115,6 +116,13 @@ class VIEW3D_PT_adf_stats(_ADFPanel, bpy.types.Panel):
         if not stats:
             layout.label(text="No statistics (no valid ADF)")
             return
+        try:
+            VIEW3D_PT_adf_stats.draw_stats(layout, context, obj, stats)
+        except Exception as exc:  # noqa: BLE001 - damaged stats in a valid header must not break the panel
+            layout.label(text=f"Statistics unreadable: {exc}", icon="ERROR")
+
+    @staticmethod
+    def draw_stats(layout, context, obj, stats):
         col = layout.column(align=True)
 
         def line(label, value):
@@ -169,3 +177,10 @@ class VIEW3D_PT_adf_display(_ADFPanel, bpy.types.Panel):
         col = layout.column(align=True)
         col.prop(display, "max_iterations")
         col.prop(display, "safety_factor")
+        if display.show:
+            # What the overlay made of it: GPU memory used, or why nothing is drawn (budget, damage).
+            report = OVERLAY_CACHE.report(context.active_object.data)
+            if report is not None:
+                row = layout.row()
+                row.alert = report[0] == "ERROR"
+                row.label(text=report[1], icon=report[0])

@@ -11,7 +11,7 @@ preview overlay reads; it lives on the object so instances sharing one mesh
 """
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
 from .settings import BuildSettings
 
@@ -90,22 +90,30 @@ def _redraw(self, context):
             area.tag_redraw()
 
 
+def _display_changed(self, context):
+    """Show/Mode changed: the Alone mode hides the mesh's own drawing (overlay/visibility.py)."""
+    from .overlay import visibility
+
+    visibility.sync(self.id_data)
+    _redraw(self, context)
+
+
 class ADFDisplaySettings(bpy.types.PropertyGroup):
     """``Object.adf_display``: how the GPU preview overlay shows this object's ADF."""
 
-    show: BoolProperty(name="Show ADF", default=False, update=_redraw,
+    show: BoolProperty(name="Show ADF", default=False, update=_display_changed,
                        description="Draw the ADF preview of this object in the viewport")
-    mode: EnumProperty(name="Mode", update=_redraw, default="OVER", items=[
+    mode: EnumProperty(name="Mode", update=_display_changed, default="OVER", items=[
         ("OVER", "Over", "Draw the ADF in place of the mesh, over it"),
         ("BESIDE", "Beside", "Draw the ADF next to the mesh"),
-        ("ALONE", "Alone", "Draw only the ADF (the mesh is hidden by the overlay)"),
+        ("ALONE", "Alone", "Draw only the ADF (the mesh is displayed as its bounds meanwhile)"),
     ])
     view: EnumProperty(name="View", update=_redraw, default="SHADED", items=[
         ("SHADED", "Shaded", "Lit surface of the level set"),
         ("ITERATIONS", "Iterations", "Heat map of sphere-tracing steps per pixel"),
         ("LEVELS", "Levels", "Octree level of the cell each ray hit"),
         ("NORMALS", "Normals", "Surface normals as colours"),
-        ("OCTREE", "Octree", "Cell boundaries of the octree"),
+        ("OCTREE", "Octree", "Shaded surface with the edges of the octree cells it passes through"),
     ])
     iso: FloatProperty(name="Iso Value", subtype="DISTANCE", default=0.0, update=_redraw,
                        description="Draw the level set distance = iso (an offset surface)")
@@ -121,6 +129,9 @@ class ADFDisplaySettings(bpy.types.PropertyGroup):
         ("GRADIENT", "Gradient", "Gradient of the trilinear field in the cell hit (faceted across cells)"),
         ("SMOOTH", "Smooth", "Interpolated packed normals (needs Normals at build time)"),
     ])
+    # Alone mode's bookkeeping (overlay/visibility.py): the object's own Display As, restored later.
+    mesh_hidden: BoolProperty(options={"HIDDEN"}, default=False)
+    saved_display_type: StringProperty(options={"HIDDEN"}, default="")
 
 
 def skip_save(annotations: dict) -> dict:

@@ -1,6 +1,6 @@
 """The one registration list, registered in order and unregistered in reverse.
 
-Everything the add-on adds to Blender is in the four tables below, so
+Everything the add-on adds to Blender is in the five tables below, so
 :func:`unregister` cannot forget anything and calling it after a partial
 :func:`register` (an exception half-way) still removes what was added.
 """
@@ -11,6 +11,10 @@ from bpy.app.handlers import persistent
 from ..core.errors import StorageError
 from . import status, store
 from .operators import OBJECT_OT_adf_build, OBJECT_OT_adf_delete, draw_object_menu
+from .overlay import handlers as overlay_handlers
+from .overlay import programs as overlay_programs
+from .overlay.cache import CACHE as OVERLAY_CACHE
+from .overlay.draw import draw_callback
 from .panel import VIEW3D_PT_adf, VIEW3D_PT_adf_build, VIEW3D_PT_adf_display, VIEW3D_PT_adf_stats
 from .prefs import ADFPreferences
 from .props import ADFBuildSettings, ADFDisplaySettings
@@ -66,7 +70,22 @@ def _handlers():
         (h.load_post, check_loaded_adfs),
         (h.undo_post, status.clear_cache),
         (h.redo_post, status.clear_cache),
+        (h.depsgraph_update_post, overlay_handlers.sweep_cache),
+        (h.undo_post, overlay_handlers.sweep_cache),
+        (h.redo_post, overlay_handlers.sweep_cache),
+        (h.load_pre, overlay_handlers.clear_cache),
+        (h.load_post, overlay_handlers.clear_cache),
     )
+
+
+def _draw_handlers():
+    """``(space type, callback, region type, draw type)``: nothing GPU-related happens until a draw."""
+    space, region, kind = overlay_handlers.DRAW_HANDLER
+    return ((getattr(bpy.types, space), draw_callback, region, kind),)
+
+
+#: Handles of the draw handlers added by :func:`register` (a draw handler is removed by its handle).
+_DRAW_HANDLES: list = []
 
 
 def _same_function(a, b) -> bool:
@@ -85,9 +104,13 @@ def register():
     for handlers, fn in _handlers():
         _remove_handler(handlers, fn)
         handlers.append(fn)
+    _remove_draw_handlers()  # a second register() must not draw twice
+    for space, fn, region, kind in _draw_handlers():
+        _DRAW_HANDLES.append((space, space.draw_handler_add(fn, (), region, kind), region))
 
 
 def unregister():
+    _remove_draw_handlers()
     for handlers, fn in reversed(_handlers()):
         _remove_handler(handlers, fn)
     for menu, fn in reversed(_menus()):
@@ -99,6 +122,14 @@ def unregister():
         if getattr(cls, "is_registered", False):
             bpy.utils.unregister_class(cls)
     status.clear_cache()
+    OVERLAY_CACHE.clear()  # the textures go with their last reference
+    overlay_programs.clear()
+
+
+def _remove_draw_handlers():
+    while _DRAW_HANDLES:
+        space, handle, region = _DRAW_HANDLES.pop()
+        space.draw_handler_remove(handle, region)
 
 
 def _remove_handler(handlers, fn):

@@ -65,6 +65,8 @@ RAW_DTYPES = (np.dtype(np.float32), np.dtype(np.float64), np.dtype(np.int32))
 _BUFFER_FORMATS = {"float32": {"f"}, "float64": {"d"}, "int32": {"i", "l"}}
 #: ID property names are limited to 63 bytes.
 MAX_NAME = 63
+#: Header fields besides the format's own, with the type their readers rely on.
+_HEADER_FIELDS = {"geometry_hash": str, "source_hash": str, "settings": dict, "stats": dict}
 
 
 @dataclass
@@ -112,7 +114,7 @@ def decode(stored, meta, name: str, source: str, copy: bool = True) -> np.ndarra
         dtype = np.dtype(meta["dtype"])
         shape = tuple(int(n) for n in meta["shape"])
         encoding = meta["encoding"]
-    except (TypeError, KeyError, ValueError) as exc:
+    except (TypeError, KeyError, ValueError, OverflowError) as exc:
         raise StorageError(f"{where} has unreadable metadata ({exc})") from None
     if any(n < 0 for n in shape) or dtype.kind not in "biuf":
         raise StorageError(f"{where} has an invalid shape {list(shape)} or dtype {dtype}")
@@ -128,6 +130,8 @@ def decode(stored, meta, name: str, source: str, copy: bool = True) -> np.ndarra
         view = memoryview(stored)
     except TypeError:
         raise StorageError(f"{where} is a {type(stored).__name__}, not an array") from None
+    if not view.c_contiguous:  # only plain-dict callers can pass these; ID property arrays are contiguous
+        raise StorageError(f"{where} is not a contiguous array")
     if view.itemsize != storage_dtype.itemsize or view.format.lstrip("<=@") not in _BUFFER_FORMATS[storage_dtype.name]:
         raise StorageError(f"{where} is stored as {view.format!r} items, expected {storage_dtype.name}")
     flat = np.frombuffer(view, dtype=storage_dtype) if view.nbytes else np.zeros(0, dtype=storage_dtype)
@@ -219,8 +223,12 @@ def read_header(idp) -> dict | None:
     core_storage.parse_header(np.array(_json(header.get("adf"))), source)
     arrays = header.get("arrays")
     if not isinstance(arrays, dict) or set(arrays) != set(core_storage.SCHEMA):
-        raise StorageError(f"{source}: ADF header lists arrays {sorted(arrays or [])}, expected "
-                           f"{sorted(core_storage.SCHEMA)}")
+        listed = sorted(arrays) if isinstance(arrays, dict) else repr(arrays)[:60]
+        raise StorageError(f"{source}: ADF header lists arrays {listed}, expected {sorted(core_storage.SCHEMA)}")
+    # What the operator, the status and the panel read without further checks.
+    for name, kind in _HEADER_FIELDS.items():
+        if not isinstance(header.get(name), kind):
+            raise StorageError(f"{source}: ADF header field {name!r} is missing or damaged; rebuild the ADF")
     for name, meta in arrays.items():
         if name not in group.keys():
             raise StorageError(f"{source}: ADF array {name} is missing")
@@ -317,6 +325,8 @@ def load_pack(idp, copy: bool = False) -> StoredPack | None:
     metas = pack_header.get("textures")
     if not isinstance(metas, dict):
         raise StorageError(f"{source}: the stored GPU pack has no texture list; rebuild the ADF")
+    if not all(isinstance(pack_header.get(k, {}), dict) for k in ("uniforms", "extra")):
+        raise StorageError(f"{source}: the stored GPU pack's uniforms are damaged; rebuild the ADF")
     textures = {}
     for name, meta in metas.items():
         if name not in group.keys():
@@ -329,6 +339,7 @@ def pack_info(idp) -> dict | None:
     """The stored GPU pack's header (texture shapes, uniforms), or None; never raises."""
     try:
         group = idp[KEY][PACK_KEY]
-        return json.loads(group[HEADER_KEY])
+        header = json.loads(group[HEADER_KEY])
     except Exception:  # noqa: BLE001 - informative only (panel); load_pack does the checking
         return None
+    return header if isinstance(header, dict) else None

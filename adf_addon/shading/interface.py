@@ -38,12 +38,14 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..resources import shaders_dir
 from . import glsl_types as gt
 from .errors import ShaderInterfaceError
 from .glsl_scan import defines_main, scan_body
 
 #: The repository's shader directory.
-SHADER_DIR = Path(__file__).resolve().parents[2] / "shaders"
+# Installed (shaders/ inside the package) or from a checkout (beside it): one owner decides.
+SHADER_DIR = shaders_dir()
 
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _GLSL_RESERVED = frozenset(

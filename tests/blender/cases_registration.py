@@ -5,16 +5,18 @@ def _footprint():
     """Everything the add-on can leave in Blender, as comparable counts."""
     import bpy
 
+    from adf_addon.blender import registration
     from adf_addon.blender.operators import draw_object_menu
 
     def ours(fn):
         return (getattr(fn, "__module__", "") or "").startswith("adf_addon")
 
     h = bpy.app.handlers
+    lists = (h.depsgraph_update_post, h.load_pre, h.load_post, h.undo_post, h.redo_post)
     menu_funcs = getattr(bpy.types.VIEW3D_MT_object.draw, "_draw_funcs", None) or []
     return {
-        "handlers": sum(ours(fn) for lst in (h.depsgraph_update_post, h.load_post, h.undo_post, h.redo_post)
-                        for fn in lst),
+        "handlers": sum(ours(fn) for lst in lists for fn in lst),
+        "draw_handlers": len(registration._DRAW_HANDLES),
         "menu": sum(1 for fn in menu_funcs if fn is draw_object_menu or ours(fn)),
         "types": sorted(n for n in dir(bpy.types) if "adf" in n.lower()),
         "pointers": [hasattr(bpy.types.Mesh, "adf_build"), hasattr(bpy.types.Object, "adf_display")],
@@ -26,18 +28,21 @@ def case_register_cycle_50(tmp):
     import bpy
 
     import adf_addon
+    from adf_addon.blender import registration
 
     before = _footprint()
     assert before["handlers"] == 0 and before["menu"] == 0 and not before["types"], before
     for i in range(50):
         adf_addon.register()
         on = _footprint()
-        assert on["handlers"] == 4 and on["menu"] == 1 and all(on["pointers"]), (i, on)
+        assert on["handlers"] == len(registration._handlers()) == 9 and on["menu"] == 1, (i, on)
+        assert on["draw_handlers"] == 1 and all(on["pointers"]), (i, on)
         assert {"OBJECT_OT_adf_build", "OBJECT_OT_adf_delete", "VIEW3D_PT_adf"} <= set(on["types"]), on
         assert bpy.ops.object.adf_build.poll()
         adf_addon.unregister()
         off = _footprint()
         assert off["handlers"] == 0 and off["menu"] == 0 and not off["types"] and not any(off["pointers"]), (i, off)
+        assert off["draw_handlers"] == 0, (i, off)
     # Still usable after all that.
     adf_addon.register()
     bpy.ops.mesh.primitive_monkey_add()

@@ -1,0 +1,327 @@
+"""Overlay cases: the add-on's draw function in an offscreen, against Blender's own renders.
+
+Each case prints its measurements (``OVERLAY ...`` lines) so a run by hand
+(``python tests/blender/run_case.py overlay_silhouettes_level8``) shows the
+numbers behind the thresholds.
+"""
+
+SIZE = (512, 512)
+#: Where the test camera looks at Suzanne from (about 6.5 units away: she fills ~40% of the frame).
+EYE = (2.6, -5.6, 2.0)
+
+
+def _print(*parts):
+    print("OVERLAY", *parts, flush=True)
+
+
+def case_overlay_silhouettes_level8(tmp):
+    """Level-8 Suzanne: IoU >= 0.99 against Workbench, unscaled, non-uniformly scaled, mirrored."""
+    import bpy
+    import numpy as np
+    from overlay_scene import add_camera, overlay, save_png, start_with_monkey, view_depth, workbench_mask
+
+    from adf_addon.blender.overlay import reference
+    from adf_addon.blender.overlay.cache import CACHE
+
+    obj = start_with_monkey(8)
+    cam = add_camera(EYE)
+    transforms = {
+        "unit": ((1.0, 1.0, 1.0), (0.0, 0.0, 0.0)),
+        "non-uniform": ((1.6, 0.7, 1.25), (0.3, 0.0, 0.5)),
+        # Suzanne is symmetric in x: mirror y (she then faces away) to make the mirroring visible.
+        "negative": ((1.0, -1.0, 1.0), (0.0, 0.0, 0.6)),
+        "negative non-uniform": ((-1.3, 0.8, -0.9), (0.0, 0.4, -0.3)),
+    }
+    for name, (scale, rotation) in transforms.items():
+        obj.scale, obj.rotation_euler = scale, rotation
+        obj.adf_display.show = False
+        bpy.context.view_layer.update()
+        reference_mask = workbench_mask(cam, SIZE, tmp / f"workbench-{name.replace(' ', '-')}.png")
+        obj.adf_display.show = True
+        obj.adf_display.mode = "ALONE"
+        frame = overlay([obj], cam, SIZE)
+        save_png(tmp / f"overlay-{name.replace(' ', '-')}.png", frame.color)
+        score = reference.iou(reference_mask, frame.drawn)
+        _print(f"iou level 8 {name}: {score:.4f} ({np.count_nonzero(reference_mask)} px)")
+        assert np.count_nonzero(reference_mask) > 20_000, name
+        assert score >= 0.99, (name, score)
+        if name == "unit":
+            from overlay_scene import matrices, meshes_only
+
+            mesh = meshes_only([obj], cam, SIZE)
+            both = mesh.drawn & frame.drawn
+            projection = matrices(cam, SIZE)[1]
+            error = np.abs(view_depth(frame.depth[both], projection) - view_depth(mesh.depth[both], projection))
+            finest = CACHE.entry_for(obj.data, 2**40).finest_cell
+            p50, p99 = np.percentile(error / finest, [50, 99])
+            _print(f"depth ADF vs mesh raster, finest cells: p50 {p50:.3f} p99 {p99:.3f} (cell {finest:.5f})")
+            assert reference.iou(reference_mask, mesh.drawn) > 0.999  # the mesh raster matches Workbench
+            assert p99 < 2.0, p99
+
+
+def case_overlay_depth_composite(tmp):
+    """ADF and meshes occlude each other: the composite holds the nearer of the two, both ways round."""
+    import bpy
+    import numpy as np
+    from overlay_scene import add_camera, aim, is_red, matrices, meshes_only, overlay, start_with_monkey, view_depth
+
+    from adf_addon.blender.overlay.cache import CACHE
+
+    obj = start_with_monkey(6)
+    obj.adf_display.show = True
+    obj.adf_display.mode = "BESIDE"
+    cam = add_camera((9.0, -4.0, 1.5), target=(1.6, 0.0, 0.0))
+    size = (320, 320)
+    for eye, nearer in (((9.0, -4.0, 1.5), "adf"), ((-6.0, -4.0, 1.5), "mesh")):
+        aim(cam, eye, target=(1.6, 0.0, 0.0))
+        adf = overlay([obj], cam, size)
+        mesh = meshes_only([obj], cam, size)
+        both = overlay([obj], cam, size, meshes=[obj])
+        drawn = adf.drawn | mesh.drawn
+        assert np.array_equal(both.drawn, drawn)
+        assert np.allclose(both.depth[drawn], np.minimum(adf.depth, mesh.depth)[drawn], atol=1e-7)
+        overlap = adf.drawn & mesh.drawn
+        adf_front = overlap & (adf.depth < mesh.depth)
+        mesh_front = overlap & (mesh.depth < adf.depth)
+        assert not np.any(is_red(both) & adf_front) and np.all(is_red(both)[mesh_front])
+        _print(f"beside copy {nearer} nearer: overlap {np.count_nonzero(overlap)} px, ADF in front "
+               f"{np.count_nonzero(adf_front)}, mesh in front {np.count_nonzero(mesh_front)}")
+        winners = adf_front if nearer == "adf" else mesh_front
+        assert np.count_nonzero(winners) > 0.95 * np.count_nonzero(overlap) > 500, nearer
+
+    # Over: the ADF covers its own mesh (depth bias) but a nearer mesh still hides it.
+    obj.adf_display.mode = "OVER"
+    bpy.ops.mesh.primitive_plane_add(size=1.2, location=(0.9, -1.6, 0.0), rotation=(1.5708, 0.0, 0.0))
+    plane = bpy.context.active_object
+    aim(cam, (0.0, -6.5, 0.0))
+    own = meshes_only([obj], cam, size)
+    occluder = meshes_only([plane], cam, size)
+    obj.adf_display.mode = "ALONE"  # the same ADF without the bias: its true depth
+    alone = overlay([obj], cam, size)
+    obj.adf_display.mode = "OVER"
+    both = overlay([obj], cam, size, meshes=[obj, plane])
+    red = is_red(both)
+    hidden = occluder.drawn & alone.drawn
+    # Where the ADF competes with its own mesh only and both show the same surface (depths within a
+    # finest cell; near silhouettes the ADF may show a farther surface than the mesh's edge does).
+    projection = matrices(cam, size)[1]
+    gap = np.abs(view_depth(own.depth, projection) - view_depth(alone.depth, projection))
+    same = own.drawn & alone.drawn & ~occluder.drawn & (gap < CACHE.entry_for(obj.data, 2**40).finest_cell)
+    assert np.all(red[occluder.drawn]), "the plane in front must hide the ADF"
+    covered = np.count_nonzero(~red[same]) / np.count_nonzero(same)
+    _print(f"over: plane hides {np.count_nonzero(hidden)} ADF px; the ADF covers {covered:.4f} of "
+           f"{np.count_nonzero(same)} px where it and its mesh show the same surface")
+    assert np.count_nonzero(hidden) > 1000 and covered > 0.999, covered
+
+
+def case_overlay_views_and_settings(tmp):
+    """Every view draws, and the display properties (iso, ε, cap, safety, normals) act on the next draw."""
+    import numpy as np
+    from overlay_scene import add_camera, overlay, start_with_monkey
+
+    from adf_addon.blender.overlay import visibility
+    from adf_addon.blender.overlay.cache import CACHE
+    from adf_addon.shading import palette
+
+    obj = start_with_monkey(5, normals=True)
+    cam = add_camera(EYE)
+    size = (192, 192)
+    display = obj.adf_display
+    before = obj.display_type
+    display.show = True
+    display.mode = "ALONE"
+    assert obj.display_type == visibility.HIDDEN_DISPLAY and display.mesh_hidden
+    display.mode = "OVER"
+    assert obj.display_type == before and not display.mesh_hidden
+
+    pictures = {}
+    for view in ("SHADED", "ITERATIONS", "LEVELS", "NORMALS", "OCTREE"):
+        display.view = view
+        frame = overlay([obj], cam, size)
+        assert np.count_nonzero(frame.drawn) > 2000, view
+        pictures[view] = frame.color
+    names = list(pictures)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            assert not np.allclose(pictures[a], pictures[b], atol=0.02), (a, b)
+
+    display.view = "SHADED"
+    area = {}
+    for iso in (-0.05, 0.0, 0.05):
+        display.iso = iso
+        area[iso] = np.count_nonzero(overlay([obj], cam, size).drawn)
+    _print(f"iso offset surface areas: {area}")
+    assert area[-0.05] < area[0.0] < area[0.05]
+    display.iso = 0.0
+
+    def mean_iterations():
+        frame = overlay([obj], cam, size)
+        c = frame.color[frame.drawn][:, :3]
+        capped = np.all(np.abs(c - palette.CAPPED_COLOR) < 1e-3, axis=1)
+        ramp = palette.ITER_LAST - palette.ITER_FIRST
+        t = np.clip((c - palette.ITER_FIRST) @ ramp / (ramp @ ramp), 0.0, 1.0)
+        return 1 + t * (display.max_iterations - 1), capped
+
+    display.view = "ITERATIONS"
+    base, _ = mean_iterations()
+    display.safety_factor = 0.5
+    slow, _ = mean_iterations()
+    display.safety_factor = 0.9
+    display.eps = 0.02
+    loose, _ = mean_iterations()
+    display.eps = 1e-4
+    display.max_iterations = 3
+    _, capped = mean_iterations()
+    _print(f"mean iterations: default {base.mean():.2f}, safety 0.5 {slow.mean():.2f}, eps 0.02 "
+           f"{loose.mean():.2f}; cap 3: {capped.mean():.3f} capped")
+    assert slow.mean() > base.mean() > loose.mean() and capped.mean() > 0.5
+    display.max_iterations = 256
+
+    display.view = "SHADED"
+    display.normals = "GRADIENT"
+    gradient = overlay([obj], cam, size).color
+    display.normals = "SMOOTH"
+    smooth = overlay([obj], cam, size).color
+    assert not np.allclose(gradient, smooth, atol=0.01)
+    assert CACHE.report(obj.data)[0] == "CHECKMARK", CACHE.report(obj.data)
+
+
+def case_overlay_cache_lifecycle(tmp):
+    """Shared entries for linked duplicates, sweeps on delete, budget refusals, clears on load and unregister."""
+    import bpy
+    from bpy_helpers import draw_panels, select_only
+    from overlay_scene import add_camera, aim, overlay, start_with_monkey
+
+    import adf_addon
+    from adf_addon.blender import prefs, registration
+    from adf_addon.blender.overlay import cache
+
+    CACHE = cache.CACHE
+    obj = start_with_monkey(4)
+    cam = add_camera(EYE)
+    size = (96, 96)
+    obj.adf_display.show = True
+    twin = obj.copy()  # a linked duplicate: same mesh data-block
+    bpy.context.scene.collection.objects.link(twin)
+    twin.location.x += 3.0
+    twin.adf_display.show = True
+    bpy.ops.mesh.primitive_cube_add(location=(0.0, 3.0, 0.0))
+    cube = bpy.context.active_object
+    select_only(cube)
+    assert bpy.ops.object.adf_build(max_level=4) == {"FINISHED"}
+    cube.adf_display.show = True
+    uploads = cache.COUNTERS["uploads"]
+    overlay([obj, twin, cube], cam, size)
+    assert len(CACHE) == 2 and cache.COUNTERS["uploads"] == uploads + 2, CACHE.keys()
+    overlay([obj, twin, cube], cam, size)
+    assert cache.COUNTERS["uploads"] == uploads + 2  # cached: nothing uploaded again
+
+    bpy.data.objects.remove(obj)
+    bpy.context.view_layer.update()  # depsgraph_update_post sweeps
+    assert len(CACHE) == 2  # the twin still shows the shared mesh
+    bpy.data.objects.remove(cube)
+    bpy.context.view_layer.update()
+    assert len(CACHE) == 1 and CACHE.live_entries() == 1
+    aim(cam, (EYE[0] + 3.0, EYE[1], EYE[2]), target=twin.location)
+
+    # A rebuild replaces the mesh's entry instead of adding one.
+    select_only(twin)
+    assert bpy.ops.object.adf_build(max_level=3) == {"FINISHED"}
+    overlay([twin], cam, size)
+    assert len(CACHE) == 1 and CACHE.live_entries() == 1
+
+    # Over the budget: not drawn, and the panel says why.
+    saved = prefs.DEFAULTS.gpu_memory_mb
+    prefs.DEFAULTS.gpu_memory_mb = 0.01
+    CACHE.clear()
+    frame = overlay([twin], cam, size)
+    assert not frame.drawn.any() and len(CACHE) == 0
+    icon, text = CACHE.report(twin.data)
+    assert icon == "ERROR" and "budget" in text, text
+    bpy.context.view_layer.objects.active = twin
+    assert any(text in str(call) for call in draw_panels()), "the Display panel must show the refusal"
+    prefs.DEFAULTS.gpu_memory_mb = saved
+    frame = overlay([twin], cam, size)
+    assert frame.drawn.any() and len(CACHE) == 1, (frame.drawn.sum(), CACHE.keys(), CACHE.report(twin.data))
+
+    # File load clears everything.
+    names = twin.name, cam.name
+    path = tmp / "lifecycle.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    assert len(CACHE) == 0 and CACHE.live_entries() == 0
+
+    # Register/unregister cycles free every cached texture.
+    for _ in range(5):
+        twin, cam = (bpy.data.objects[n] for n in names)
+        assert overlay([twin], cam, size).drawn.any()
+        assert len(CACHE) == 1 and len(registration._DRAW_HANDLES) == 1
+        adf_addon.unregister()
+        assert len(CACHE) == 0 and CACHE.live_entries() == 0 and not registration._DRAW_HANDLES
+        adf_addon.register()
+        assert len(registration._DRAW_HANDLES) == 1
+    _print(f"lifecycle: {cache.COUNTERS['uploads']} uploads in all, none alive after unregister")
+
+
+def case_overlay_save_reload_no_rebuild(tmp):
+    """After save and reload the overlay draws from the stored pack: no build, no packing, same pixels."""
+    import importlib
+
+    import bpy
+    import numpy as np
+    from overlay_scene import add_camera, overlay, start_with_monkey
+
+    from adf_addon.blender import job, prefs, store
+    from adf_addon.blender.overlay import cache
+
+    obj = start_with_monkey(5)
+    obj.adf_display.show = True
+    cam = add_camera(EYE)
+    size = (160, 160)
+    before = overlay([obj], cam, size)
+    stats_before = store.read_header(obj.data)["stats"]
+    path = tmp / "reload.blend"
+    names = obj.name, cam.name
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+
+    calls = {"build": 0, "pack": 0}
+    pack_module = importlib.import_module("adf_addon.gpu.pack")  # adf_addon.gpu.pack is also the function
+    real_run_task, real_pack = job.run_task, pack_module.pack
+
+    def counting_run_task(*args, **kwargs):
+        calls["build"] += 1
+        return real_run_task(*args, **kwargs)
+
+    def counting_pack(*args, **kwargs):
+        calls["pack"] += 1
+        return real_pack(*args, **kwargs)
+
+    job.run_task, pack_module.pack = counting_run_task, counting_pack
+    try:
+        bpy.ops.wm.open_mainfile(filepath=str(path))
+        assert len(cache.CACHE) == 0
+        obj, cam = (bpy.data.objects[n] for n in names)
+        packs = cache.COUNTERS["packs"]
+        after = overlay([obj], cam, size)
+        entry = cache.CACHE.entry_for(obj.data, 2**40)
+        assert entry.source == "stored pack" and cache.COUNTERS["packs"] == packs
+        assert calls == {"build": 0, "pack": 0}, calls
+        assert store.read_header(obj.data)["stats"] == stats_before  # build time stat unchanged
+        assert np.array_equal(before.color, after.color) and np.array_equal(before.depth, after.depth)
+
+        # Without a stored pack the overlay packs once at draw time — still no build.
+        prefs.DEFAULTS.store_gpu_pack = False
+        bpy.ops.mesh.primitive_cube_add(location=(0.0, 0.0, 3.0))
+        cube = bpy.context.active_object
+        assert bpy.ops.object.adf_build(max_level=3) == {"FINISHED"}
+        assert store.load_pack(cube.data) is None
+        calls["build"] = 0
+        cube.adf_display.show = True
+        overlay([cube], cam, size)
+        overlay([cube], cam, size)
+        assert cache.CACHE.entry_for(cube.data, 2**40).source == "packed at draw time"
+        assert calls == {"build": 0, "pack": 1}, calls
+    finally:
+        job.run_task, pack_module.pack = real_run_task, real_pack
+        prefs.DEFAULTS.store_gpu_pack = True
+    _print("reload: drawn from the stored pack, pixel-identical, no build and no packing")
