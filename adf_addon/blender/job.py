@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core import Mesh, SignedDistance, build
-from ..core.errors import ADFError, BudgetError
-from ..core.params import BYTES_PER_FACE
+from ..core.build import check_tree_budget
+from ..core.errors import ADFError
 from ..core.stats import measure_error, summary
 from .settings import BuildSettings
 
@@ -62,22 +62,6 @@ def _core_progress(progress):
         lo, hi = _CORE_PHASES.get(phase, (0.0, _MEASURE_AT))
         progress(phase, lo + (hi - lo) * fraction)
     return report
-
-
-def check_tree_budget(faces: int, params) -> None:
-    """BudgetError when the distance trees alone would exceed the memory budget.
-
-    The core's :func:`build` makes the same check, but only after receiving
-    the oracle, and the job builds the oracle (``ResponsiveDistance``) itself:
-    without this the trees of a refused mesh (~400 B per triangle, seconds for
-    a million triangles) would be built first and only then refused.
-    """
-    tree_bytes = BYTES_PER_FACE * faces
-    if tree_bytes > params.max_memory_bytes:
-        raise BudgetError(
-            f"a mesh of {faces:,} triangles needs about {tree_bytes / 2**20:.0f} MiB for its distance"
-            f" trees, more than the {params.max_memory_mb:g} MiB memory budget: raise the budget or decimate the mesh"
-        )
 
 
 class BuildCancelled(Exception):

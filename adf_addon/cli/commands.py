@@ -7,6 +7,7 @@ import os
 import numpy as np
 
 from ..core import BuildParams, Mesh, SignedDistance, build, sample, storage
+from ..core.build import check_tree_budget
 from ..core.errors import ADFError, ParameterError
 from ..core.sampling import gradient
 from ..core.stats import measure_error, summary
@@ -36,6 +37,7 @@ def build_command(args) -> dict | None:
         kwargs["max_memory_mb"] = args.max_memory
     params = BuildParams(**kwargs)
     _check_writable(args.output)
+    check_tree_budget(len(mesh.faces), params)
     bar = ProgressBar()
     distance = SignedDistance(mesh)
     try:

@@ -78,6 +78,8 @@ class ADF:
             raise StorageError(f"max_level {self.max_level} outside 0..12")
         if not (np.all(np.isfinite(self.origin)) and np.isfinite(self.size) and self.size > 0):
             raise StorageError("domain origin/size must be finite with size > 0")
+        if not self.size / (1 << self.max_level) >= np.finfo(np.float64).tiny:
+            raise StorageError(f"domain size {self.size!r} is too small: its finest cell underflows")
         lv = self.leaf_level
         if lv.ndim != 1 or len(lv) == 0:
             raise StorageError("leaf_level must be a non-empty 1-D array")

@@ -111,6 +111,21 @@ def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_
     return keep_child.any(axis=1)
 
 
+def check_tree_budget(faces: int, params: BuildParams) -> int:
+    """Bytes the distance trees of ``faces`` triangles need; BudgetError if the budget cannot hold them.
+
+    Call it before building a :class:`SignedDistance` (seconds and hundreds of
+    MiB for a million triangles) so a refused mesh costs nothing.
+    """
+    tree_bytes = BYTES_PER_FACE * faces
+    if tree_bytes > params.max_memory_bytes:
+        raise BudgetError(
+            f"a mesh of {faces:,} triangles needs about {tree_bytes / 2**20:.0f} MiB for its distance"
+            f" trees, more than the {params.max_memory_mb:g} MiB memory budget: raise the budget or decimate the mesh"
+        )
+    return tree_bytes
+
+
 def cubic_domain(mesh: Mesh, padding: float) -> tuple[np.ndarray, float]:
     """Cube around the mesh: ``(origin (3,) float64, size)``.
 
@@ -148,12 +163,7 @@ def build(
         BudgetError: when the budget cannot hold even the root cell.
     """
     params = params or BuildParams()
-    tree_bytes = BYTES_PER_FACE * len(mesh.faces)
-    if tree_bytes > params.max_memory_bytes:
-        raise BudgetError(
-            f"a mesh of {len(mesh.faces):,} triangles needs about {tree_bytes / 2**20:.0f} MiB for its distance"
-            f" trees, more than the {params.max_memory_mb:g} MiB memory budget: raise the budget or decimate the mesh"
-        )
+    tree_bytes = check_tree_budget(len(mesh.faces), params)
     if distance is None:
         distance = SignedDistance(mesh)
     t_tree = distance.init_seconds  # counted once, even when the oracle is reused

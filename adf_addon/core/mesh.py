@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -49,12 +50,17 @@ class Mesh:
         used = self.vertices[np.unique(self.faces)]
         return np.stack([used.min(axis=0), used.max(axis=0)])
 
+    @cached_property
+    def face_areas(self) -> np.ndarray:
+        """(F,) float64 area of each triangle (computed once: (F, 3) temporaries are large)."""
+        return _face_double_areas(self.vertices, self.faces) / 2.0
+
     @property
     def area(self) -> float:
         """Total surface area (float)."""
-        return float(_face_double_areas(self.vertices, self.faces).sum() / 2.0)
+        return float(self.face_areas.sum())
 
-    @property
+    @cached_property
     def content_hash(self) -> str:
         """SHA-256 of the vertex and face bytes: equal meshes, equal hash."""
         import hashlib

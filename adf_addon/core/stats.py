@@ -36,13 +36,13 @@ def band_points(distance: SignedDistance, width: float, n: int, rng: np.random.G
     Area-weighted points on the triangles, jittered uniformly in a cube of
     half-side ``width``, kept where the exact |d| <= width.
     """
-    v, f = distance.mesh.vertices, distance.mesh.faces
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    tri = rng.choice(len(f), size=n, p=area / area.sum())
+    mesh = distance.mesh
+    area = mesh.face_areas
+    tri = mesh.faces[rng.choice(len(mesh.faces), size=n, p=area / area.sum())]  # only n triangles gathered
+    a, b, c = (mesh.vertices[tri[:, k]] for k in range(3))
     r1, r2 = rng.random(n), rng.random(n)
     s = np.sqrt(r1)
-    pts = (1 - s)[:, None] * a[tri] + (s * (1 - r2))[:, None] * b[tri] + (s * r2)[:, None] * c[tri]
+    pts = (1 - s)[:, None] * a + (s * (1 - r2))[:, None] * b + (s * r2)[:, None] * c
     pts += rng.uniform(-width, width, size=(n, 3))
     return pts
 

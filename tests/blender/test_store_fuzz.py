@@ -257,7 +257,7 @@ def _one_line(exc: StorageError) -> str:
 
 def check_readers(idp, probe_points=None) -> str:
     """Run every reader on ``idp``; ``"ok"``, ``"none"`` or ``"error"``. Anything else fails the test."""
-    outcome, underflow = "ok", False
+    outcome = "ok"
     try:
         header = store.read_header(idp)
     except StorageError as exc:
@@ -277,13 +277,11 @@ def check_readers(idp, probe_points=None) -> str:
         else:
             assert adf is None or isinstance(adf, ADF)
             if adf is not None and probe_points is not None and copy_:
-                # A loaded ADF is usable: finite distances inside its own cube. Known core gap
-                # (reported, core/adf.py): a domain size so small that its finest cell underflows
-                # to 0 (e.g. 5e-324) is accepted and samples NaN; skipped here and counted.
+                # A loaded ADF is usable: finite distances inside its own cube (the core
+                # refuses domains whose finest cell underflows, which would sample NaN).
                 p = adf.origin + probe_points * adf.size
-                if not adf.finest_cell > np.finfo(np.float64).tiny:
-                    underflow = True
-                elif np.all(np.isfinite(p)):
+                assert adf.finest_cell >= np.finfo(np.float64).tiny, adf.size
+                if np.all(np.isfinite(p)):
                     assert np.all(np.isfinite(sample(adf, p))), adf.size
         try:
             pack = store.load_pack(idp, copy=copy_)
@@ -297,7 +295,7 @@ def check_readers(idp, probe_points=None) -> str:
                 assert isinstance(pack.uniforms, dict) and isinstance(pack.extra, dict), (pack.uniforms, pack.extra)
     info = store.pack_info(idp)  # informative: never raises
     assert info is None or isinstance(info, dict), info
-    return "underflow" if underflow and outcome == "ok" else outcome
+    return outcome
 
 
 class FakeMesh(dict):
@@ -337,7 +335,7 @@ def test_fuzz_id_property_loader(small_adf):
         groups.append(base_group(small_adf, gpu_pack(small_adf, normals=True)))
     except ImportError:
         pass
-    outcomes = {"ok": 0, "none": 0, "error": 0, "underflow": 0}
+    outcomes = {"ok": 0, "none": 0, "error": 0}
     slowest = 0.0
     previous = _alarm(TIME_LIMIT_S)
     try:
