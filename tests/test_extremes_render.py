@@ -167,3 +167,22 @@ def test_deepest_level_lookup_agrees_with_cpu(ctx):
         f" 99.9% {np.percentile(ulps, 99.9):.2f}"
     )
     assert ulps.max() <= 8
+
+
+def test_thin_part_silhouette_has_no_gaps(ctx):
+    """Expectation: a needle thinner than a finest cell (1e-3 vs 0.017) still draws as an unbroken line:
+    every image column it spans has a hit (ε covers the reconstruction's ≤ half-diagonal offset)."""
+    from adf_addon.gl.renderer import TraceRenderer
+
+    tm = trimesh.creation.box(extents=(1.0, 1e-3, 1e-3))
+    adf = build(Mesh.from_arrays(tm.vertices, tm.faces), BuildParams(kind="surface", max_level=6))
+    camera = cam.Camera(cam.look_at((0, -2.0, 0), (0, 0, 0), (0, 0, 1)), cam.perspective(40, 1.0, 0.1, 10.0))
+    eps = np.sqrt(3) / 2 * adf.finest_cell
+    img = TraceRenderer(adf).render(camera, (128, 128), TraceSettings(eps=eps, max_iter=256))
+    _metrics(img)
+    mask = img.hit_mask
+    # Columns covering x in [-0.45, 0.45] of the needle (the view spans 2 * 2 tan(20°) = 1.456 units).
+    half_width = 2.0 * np.tan(np.radians(20))
+    cols = np.flatnonzero(np.abs((np.arange(128) + 0.5) / 128 * 2 * half_width - half_width) < 0.45)
+    assert mask[:, cols].any(axis=0).all(), "the needle's silhouette is broken"
+    assert mask.sum(axis=0).max() <= 12, "a 1e-3 needle must stay thin on screen"
