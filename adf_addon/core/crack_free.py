@@ -130,17 +130,18 @@ def constrain_t_junctions(adf: ADF) -> ADF:
 
     Returns:
         a new :class:`ADF` (same octree, same kind); ``info['crack_free']``
-        records how many samples changed and by how much (mesh units).
+        records how many samples are T-junctions and how much they moved (mesh units).
     """
     values = adf.sample_value.astype(np.float64)
-    changed = 0
+    rewritten = np.zeros(adf.sample_count, dtype=bool)
     for _level, samples, host in t_junction_hosts(adf):
+        # Computed before assigning: a host's corners are never T-junctions of its own level.
         new = leaf_values_at(adf, host, adf.sample_lattice[samples], values)
-        changed += len(samples)
         values[samples] = new
+        rewritten[samples] = True
     delta = np.abs(values - adf.sample_value.astype(np.float64))
     info = {**adf.info, "crack_free": {
-        "t_junctions": int(changed),
+        "t_junctions": int(rewritten.sum()),
         "max_change": float(delta.max()) if len(delta) else 0.0,
         "mean_change": float(delta[delta > 0].mean()) if np.any(delta > 0) else 0.0,
         "finest_cell": adf.finest_cell,

@@ -1,0 +1,272 @@
+"""Markdown report of the render benchmark (``docs/benchmarks/render.md``) from its JSON document."""
+
+from __future__ import annotations
+
+import statistics
+
+from .render_measure import per_view_times, ratio_spread
+from .render_pictures import PICTURES
+
+KINDS = ("global", "boundary", "surface")
+
+
+def _ms(seconds) -> str:
+    return "n/a" if seconds is None else f"{1000 * seconds:.1f}"
+
+
+def _mib(nbytes) -> str:
+    return "n/a" if nbytes is None else f"{nbytes / 2**20:.1f}"
+
+
+def _ratio(r: dict) -> str:
+    if r["median"] is None:
+        return "n/a"
+    return f"{r['median']:.2f} ({r['min']:.2f}–{r['max']:.2f})"
+
+
+def _pair(row: dict, a: str, b: str) -> dict:
+    """Per-round frame-time ratio a/b of two fields of one row (the min–max shows the load's effect)."""
+    f = row["fields"]
+    if a not in f or b not in f:
+        return {"median": None, "min": None, "max": None}
+    return ratio_spread(per_view_times(f[a]), per_view_times(f[b]))
+
+
+def _header(data: dict) -> list[str]:
+    plan = data["plan"]
+    loads = [r.get("load_average_before") for r in data["rows"] if r.get("load_average_before")]
+    load_txt = f"; 1-minute load average before each configuration {min(x[0] for x in loads):.1f}–" \
+               f"{max(x[0] for x in loads):.1f}" if loads else ""
+    gl = data.get("gl") or {}
+    return [
+        "# Render benchmark: sphere tracing ADFs (hash vs grid layout) and a dense 3D texture",
+        "",
+        f"Generated {data['generated']} by `python -m benchmarks.render_benchmark{' --quick' if data['quick'] else ''}`"
+        f" at git `{data['git']}` on {data['machine']['platform']} ({data['machine']['cpus']} CPUs) in"
+        f" {data['sweep_seconds'] / 60:.1f} min; versions"
+        f" {', '.join(f'{k} {v}' for k, v in data['versions'].items())}.",
+        "",
+        f"GL: {gl.get('renderer')} — {gl.get('version')}. **{data['real_gpu_note']}**: every frame time below is"
+        " Mesa's llvmpipe rasterising on the CPU, so it ranks layouts and fields against each other; it is not a"
+        " GPU frame time.",
+        "",
+        f"Setup: error threshold {data['relative_error']:.3g} × the mesh's largest extent; levels"
+        f" {', '.join(map(str, plan['levels']))}; {plan['pixels']}² pixels; views {', '.join(plan['views'])} framing"
+        " the mesh's bounding box (perspective, 35°); default tracer settings (ε = 0.05 finest cell, cap 64"
+        " iterations, safety 0.9 for surface ADFs and 1 otherwise, gradient normals). Every (mesh, level) is one"
+        " fresh process that builds the three kinds, packs each in both layouts, computes the dense grid and traces"
+        f" all of them round-robin: {plan['rounds']} rounds, each drawing every field once per view. A frame time is"
+        " the median over rounds of a `finish()`-bracketed draw, averaged over the views; ratios are medians of"
+        " per-round ratios with their min–max in parentheses (the spread is the load's doing: the 2 cores are"
+        f" shared with other work{load_txt}).",
+        "",
+        "Definitions: *iterations* are march steps per ray, *mean (hit)* over rays that hit (the seed's Fig. 4.3),"
+        " *mean (traced)* over every ray that entered the box; *capped* rays reached the cap; *probes* are hash or"
+        " grid texel fetches (`adf_hash`/`adf_grid`), per query (one per iteration plus the hit's normal) and per"
+        " traced ray. Iterations and capped pixels are the same in both layouts (same field, same floats).",
+    ]
+
+
+def _main_table(rows: list[dict]) -> list[str]:
+    lines = [
+        "", "## Per mesh, kind and level", "",
+        "| mesh | kind | L | leaves | iterations mean hit / traced | max | capped px | probes/query hash → grid |"
+        " probes/ray hash → grid | frame ms hash / grid | grid speed-up | GPU MiB hash / grid |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        for kind in KINDS:
+            h, g = row["fields"].get(f"{kind}/hash"), row["fields"].get(f"{kind}/grid")
+            if h is None or g is None:
+                continue
+            adf = row["adfs"][kind]
+            # A smooth mesh meets the threshold before L: say so, the row is then the shallower ADF.
+            level = f"{row['max_level']}" + ("" if adf["level_reached"] == row["max_level"]
+                                             else f" (leaves ≤ {adf['level_reached']})")
+            lines.append(
+                f"| {row['name']} | {kind} | {level} | {adf['leaves']} |"
+                f" {h['mean_iterations']:.2f} / {h['mean_iterations_traced']:.2f} | {h['max_iterations']} |"
+                f" {h['capped_pixels']} | {h['probes_per_query']:.2f} → {g['probes_per_query']:.2f} |"
+                f" {h['probes_per_ray']:.1f} → {g['probes_per_ray']:.1f} |"
+                f" {_ms(h['frame_seconds'])} / {_ms(g['frame_seconds'])} |"
+                f" {_ratio(_pair(row, f'{kind}/hash', f'{kind}/grid'))} | {_mib(h['bytes'])} / {_mib(g['bytes'])} |"
+            )
+    return lines
+
+
+def _mem(row: dict, label: str) -> str:
+    """Dense texture bytes / the ADF field's GPU bytes."""
+    f, d = row["fields"].get(label), row["fields"]["dense"]
+    return f"{d['bytes'] / f['bytes']:.1f}" if f else "n/a"
+
+
+def _source(dense: dict) -> str:
+    """Where the dense grid's values came from: exact queries, or the global ADF when those would take too long."""
+    return "exact" if dense.get("source", "exact") == "exact" else "global ADF¹"
+
+
+def _dense_table(rows: list[dict]) -> list[str]:
+    lines = [
+        "", "## Dense 3D texture at the same finest resolution", "",
+        "The peer of `benchmarks/tradeoff_dense.py`: exact signed distance at all (2^L + 1)³ lattice points in one"
+        " R32F 3D texture, traced by the same `trace.frag.glsl` through a drop-in `adf_query.glsl` (one"
+        " `texelFetch` per corner, no hash). *Frame ratio* = ADF frame time / dense frame time (> 1: the ADF is"
+        " slower), per round; *memory ratio* = dense texture bytes / ADF GPU bytes. *dense iterations* come from"
+        " the exact field, so they compare with the global ADF's.",
+        "",
+        "| mesh | L | values | dense MiB | dense iterations hit / traced | dense ms | frame ratio surface hash |"
+        " surface grid | boundary grid | memory ratio surface hash / grid | boundary grid | global grid |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    skipped = []
+    for row in rows:
+        d = row["fields"].get("dense")
+        if d is None:
+            skipped.append(f"{row['name']} L{row['max_level']}: {row['dense'].get('skipped')}")
+            continue
+
+        lines.append(
+            f"| {row['name']} | {row['max_level']} | {_source(row['dense'])} | {_mib(d['bytes'])} |"
+            f" {d['mean_iterations']:.2f} / {d['mean_iterations_traced']:.2f} | {_ms(d['frame_seconds'])} |"
+            f" {_ratio(_pair(row, 'surface/hash', 'dense'))} | {_ratio(_pair(row, 'surface/grid', 'dense'))} |"
+            f" {_ratio(_pair(row, 'boundary/grid', 'dense'))} |"
+            f" {_mem(row, 'surface/hash')} / {_mem(row, 'surface/grid')} |"
+            f" {_mem(row, 'boundary/grid')} | {_mem(row, 'global/grid')} |"
+        )
+    resampled = [f"{r['name']} L{r['max_level']}: {r['dense']['source']}" for r in rows
+                 if "dense" in r["fields"] and r["dense"].get("source", "exact") != "exact"]
+    if resampled:
+        lines += ["", "¹ The global ADF reconstructed at the lattice points (error below its threshold everywhere),"
+                  " because the exact queries would take too long on this machine; the texture, its bytes and its"
+                  " lookup are the same. " + "; ".join(resampled) + "."]
+    if skipped:
+        lines += ["", "Dense grid not computed: " + "; ".join(skipped) + "."]
+    return lines
+
+
+def _surface_table(rows: list[dict]) -> tuple[list[str], list[float]]:
+    lines = [
+        "", "## Surface vs boundary ADF frame time (the seed: surface about 15% slower)", "",
+        "| mesh | L | leaves boundary → surface | iterations traced boundary → surface |"
+        " frame ratio surface/boundary hash | grid |",
+        "|---|---|---|---|---|---|",
+    ]
+    medians = []
+    for row in rows:
+        f = row["fields"]
+        if "surface/hash" not in f or "boundary/hash" not in f:
+            continue
+        rh, rg = _pair(row, "surface/hash", "boundary/hash"), _pair(row, "surface/grid", "boundary/grid")
+        medians += [r["median"] for r in (rh, rg) if r["median"] is not None]
+        lines.append(
+            f"| {row['name']} | {row['max_level']} | {row['adfs']['boundary']['leaves']} →"
+            f" {row['adfs']['surface']['leaves']} | {f['boundary/hash']['mean_iterations_traced']:.2f} →"
+            f" {f['surface/hash']['mean_iterations_traced']:.2f} | {_ratio(rh)} | {_ratio(rg)} |"
+        )
+    return lines, medians
+
+
+def _pictures(data: dict) -> list[str]:
+    rows = [r for r in data["rows"] if r.get("pictures")]
+    if not rows:
+        return []
+    folder = data.get("picture_dir", ".")
+    prefix = "" if folder in ("", ".") else folder.rstrip("/") + "/"
+    names = list(PICTURES)
+    lines = ["", "## Pictures (iso view, every view mode)", "",
+             "Surface ADFs, `grid` layout; the shaded-smooth picture uses the `rgb8` normal texture (seed 4.4.2),"
+             " the iteration heat map runs from light green (1) to dark blue (the cap), capped rays red (Fig. 4.3).",
+             "", "| mesh | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+    for row in rows:
+        cells = [f"![{row['name']} {n}]({prefix}render-{row['name']}-{n}.png)" for n in names]
+        lines.append(f"| {row['name']} L{row['max_level']} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _summary(rows: list[dict], surface_medians: list[float]) -> list[str]:
+    grid_speedups = [_pair(r, f"{k}/hash", f"{k}/grid")["median"] for r in rows for k in KINDS
+                     if f"{k}/hash" in r["fields"]]
+    grid_speedups = [x for x in grid_speedups if x]
+    probes = [(r["fields"][f"{k}/hash"]["probes_per_query"], r["fields"][f"{k}/grid"]["probes_per_query"])
+              for r in rows for k in KINDS if f"{k}/hash" in r["fields"]]
+    dense_ratio = [_pair(r, "surface/grid", "dense")["median"] for r in rows if "dense" in r["fields"]]
+    dense_ratio = [x for x in dense_ratio if x]
+    dense_mem = [r["fields"]["dense"]["bytes"] / r["fields"]["surface/grid"]["bytes"] for r in rows
+                 if "dense" in r["fields"] and "surface/grid" in r["fields"]]
+    lines = ["", "## Summary", ""]
+    if probes:
+        lines.append(f"- Probes per query: `hash` (seed) {statistics.mean(p[0] for p in probes):.2f} on average"
+                     f" (range {min(p[0] for p in probes):.2f}–{max(p[0] for p in probes):.2f}), `grid`"
+                     f" {statistics.mean(p[1] for p in probes):.2f} ({min(p[1] for p in probes):.2f}–"
+                     f"{max(p[1] for p in probes):.2f}).")
+    if grid_speedups:
+        lines.append(f"- `grid` frame-time speed-up over `hash`: median {statistics.median(grid_speedups):.2f}×"
+                     f" (configurations {min(grid_speedups):.2f}–{max(grid_speedups):.2f}×).")
+    if dense_ratio:
+        lines.append(f"- Surface ADF (`grid`) frame time / dense 3D texture: median"
+                     f" {statistics.median(dense_ratio):.2f} ({min(dense_ratio):.2f}–{max(dense_ratio):.2f});"
+                     f" dense texture bytes / surface ADF (`grid`) bytes: {min(dense_mem):.1f}–{max(dense_mem):.1f}.")
+    if surface_medians:
+        lines.append(f"- Surface / boundary frame time: median {statistics.median(surface_medians):.2f}"
+                     f" ({min(surface_medians):.2f}–{max(surface_medians):.2f}) over meshes, levels and layouts"
+                     " (the seed: about 1.15).")
+    return lines
+
+
+def _notes(rows: list[dict]) -> list[str]:
+    """Readings of the tables, with the numbers they rest on computed here (so a rerun keeps them true)."""
+    lines = ["", "## Notes", ""]
+    iters = [r["fields"]["surface/hash"]["mean_iterations_traced"]
+             / r["fields"]["boundary/hash"]["mean_iterations_traced"]
+             for r in rows if "surface/hash" in r["fields"] and "boundary/hash" in r["fields"]]
+    frames = [_pair(r, "surface/hash", "boundary/hash")["median"] for r in rows if "surface/hash" in r["fields"]]
+    frames = [x for x in frames if x]
+    if iters and frames:
+        lines.append(
+            f"- Surface vs boundary: the surface ADF's rays take {statistics.mean(iters):.2f}× the iterations"
+            " (safety factor 0.9 against 1, seed 4.3) and its frames"
+            f" {statistics.mean(frames):.2f}× the time (`hash`, mean over meshes and levels): the extra leaves"
+            " barely change what a query costs (probes per query are alike), the extra iterations are the price,"
+            " and part of each frame (the proxy, the box test, the normal and shading) does not grow with them.")
+    by_level = {}
+    for r in rows:
+        if "dense" in r["fields"]:
+            by_level.setdefault(r["max_level"], []).append(_pair(r, "surface/grid", "dense")["median"])
+    if by_level:
+        parts = ", ".join(f"L{lv} {statistics.median([x for x in v if x]):.2f}" for lv, v in sorted(by_level.items()))
+        lines.append(
+            f"- Dense 3D texture: the ADF (`grid`) / dense frame ratio falls with the level ({parts}): a dense"
+            " query is 8 independent `texelFetch`es of one texture, an ADF query one grid fetch followed by two"
+            " dependent leaf fetches (plus hash probes below the grid level). Likely cause: at level 6 the whole"
+            " dense texture (1 MiB) stays in the CPU caches llvmpipe runs on; at level 8 (65 MiB) it does not,"
+            f" and the ADF, {_smaller(rows)} smaller, comes close. A GPU's texture cache and memory bandwidth"
+            " would change these ratios; they were not measured here.")
+    capped = [(r["fields"]["surface/grid"]["capped_pixels"], r["fields"]["surface/grid"]["traced_pixels"])
+              for r in rows if "surface/grid" in r["fields"]]
+    if capped:
+        worst = max(c / t for c, t in capped if t)
+        lines.append(
+            f"- Capped rays (at most {100 * worst:.2f}% of the traced rays) are grazing rays along silhouettes,"
+            " which sphere tracing approaches in ever smaller steps (seed Fig. 4.2); the cap of 64 follows the"
+            " seed's Fig. 4.3. The same rays are capped in both layouts.")
+    lines.append(
+        "- Frame times were measured while other work loaded the 2 cores (load averages above); the per-round"
+        " ratios' min–max show how far a single round can stray, which is why only medians of round-robin ratios"
+        " are compared.")
+    return lines
+
+
+def _smaller(rows: list[dict]) -> str:
+    """'a–b×': dense bytes / surface ADF (`grid`) bytes at the deepest level measured."""
+    top = max(r["max_level"] for r in rows)
+    ratios = [r["fields"]["dense"]["bytes"] / r["fields"]["surface/grid"]["bytes"] for r in rows
+              if r["max_level"] == top and "dense" in r["fields"] and "surface/grid" in r["fields"]]
+    return f"{min(ratios):.0f}–{max(ratios):.0f}×" if ratios else "much"
+
+
+def report(data: dict) -> str:
+    rows = data["rows"]
+    surface_lines, surface_medians = _surface_table(rows)
+    lines = _header(data) + _summary(rows, surface_medians) + _main_table(rows) + _dense_table(rows)
+    lines += surface_lines + _notes(rows) + _pictures(data)
+    return "\n".join(lines) + "\n"

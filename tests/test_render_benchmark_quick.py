@@ -1,0 +1,50 @@
+"""The render benchmark's quick mode runs end to end (so the committed script never rots).
+
+It needs an OpenGL context (EGL; Mesa llvmpipe is enough) and takes about
+10-30 s on 2 cores.
+"""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from conftest import ROOT
+
+pytestmark = pytest.mark.gl
+
+
+def _gl_or_skip():
+    from adf_addon.gl.context import GLContextError, get_context
+
+    try:
+        get_context()
+    except GLContextError as exc:
+        pytest.skip(f"no OpenGL context through EGL: {exc}")
+
+
+def test_render_benchmark_quick(tmp_path):
+    _gl_or_skip()
+    proc = subprocess.run(
+        [sys.executable, "-m", "benchmarks.render_benchmark", "--quick", "--out", str(tmp_path)],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    data = json.loads((tmp_path / "render-quick.json").read_text())
+    assert data["real_gpu_note"].startswith("real GPU:")
+    (row,) = data["rows"]
+    fields = row["fields"]
+    assert set(fields) == {f"{k}/{lay}" for k in ("global", "boundary", "surface") for lay in ("hash", "grid")} | {
+        "dense"}
+    for kind in ("global", "boundary", "surface"):
+        h, g = fields[f"{kind}/hash"], fields[f"{kind}/grid"]
+        # Same field, same floats: the layout changes the lookup, never the march.
+        assert h["mean_iterations"] == g["mean_iterations"] and h["capped_pixels"] == g["capped_pixels"]
+        assert h["probes_per_query"] > g["probes_per_query"] >= 1.0
+        assert h["frame_seconds"] > 0 and g["frame_seconds"] > 0 and h["hit_pixels"] > 0
+    assert fields["dense"]["probes_per_query"] == 0 and fields["dense"]["bytes"] == 4 * 33**3
+    pictures = sorted(p.name for p in (tmp_path / "render-quick-pictures").iterdir())
+    assert len(pictures) == 6 and all(p.startswith("render-torus-") for p in pictures)
+    report = (tmp_path / "render-quick.md").read_text()
+    for section in ("Per mesh, kind and level", "Dense 3D texture", "Surface vs boundary", "Pictures"):
+        assert section in report
