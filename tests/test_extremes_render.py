@@ -186,3 +186,21 @@ def test_thin_part_silhouette_has_no_gaps(ctx):
     cols = np.flatnonzero(np.abs((np.arange(128) + 0.5) / 128 * 2 * half_width - half_width) < 0.45)
     assert mask[:, cols].any(axis=0).all(), "the needle's silhouette is broken"
     assert mask.sum(axis=0).max() <= 12, "a 1e-3 needle must stay thin on screen"
+
+
+@pytest.mark.parametrize("scale", [1e-5, 1e5])
+def test_tiny_and_huge_objects_render_like_a_unit_one(ctx, scale):
+    """Expectation: a sphere of radius 1e-5 or 1e5 (camera scaled with it) gives the unit sphere's silhouette."""
+    from adf_addon.gl.metrics import iou
+    from adf_addon.gl.renderer import TraceRenderer
+
+    masks = []
+    for s in (1.0, scale):
+        tm = trimesh.creation.icosphere(subdivisions=5, radius=s)
+        adf = build(Mesh.from_arrays(tm.vertices, tm.faces), BuildParams(kind="surface", max_level=6))
+        eye = np.array([0.0, -4.0, 1.0]) * s
+        camera = cam.Camera(cam.look_at(eye, (0, 0, 0), (0, 0, 1)), cam.perspective(40, 1.0, 0.1 * s, 20 * s))
+        img = TraceRenderer(adf).render(camera, SIZE)
+        _metrics(img)
+        masks.append(img.hit_mask)
+    assert iou(masks[0], masks[1]) >= 0.999
