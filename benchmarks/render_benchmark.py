@@ -24,6 +24,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import provenance
+
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "meshes"
 OUT = ROOT / "docs" / "benchmarks"
@@ -73,24 +75,11 @@ def _extent(spec: str) -> float:
 
 
 def _versions() -> dict:
-    import importlib.metadata as md
-
-    out = {"python": platform.python_version()}
-    for pkg in ("numpy", "libigl", "trimesh", "moderngl"):
-        try:
-            out[pkg] = md.version(pkg)
-        except md.PackageNotFoundError:
-            out[pkg] = None
-    return out
+    return provenance.versions(("numpy", "libigl", "trimesh", "moderngl"))
 
 
 def _git_revision() -> str:
-    try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout
-        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=ROOT, capture_output=True, text=True).stdout
-        return rev.strip() + ("+dirty" if dirty.strip() else "")
-    except OSError:
-        return "unknown"
+    return provenance.git_revision()
 
 
 def _load_average() -> list[float] | None:
