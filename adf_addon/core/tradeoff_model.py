@@ -3,34 +3,40 @@
 ``suggest(mesh, target_error, max_memory_mb)`` answers "which kind, max level
 and error threshold give me this accuracy, and how much memory will it take?"
 without building the final ADF. ``docs/benchmarks/tradeoff.md`` measured what
-it predicts (its "Model check" section compares the two on every mesh):
+it predicts; its "Model check" section compares the two on every mesh.
 
 * **Error.** The band max error (``core.stats.measure_error``'s ``band``:
   within two finest cells of the surface) is set by the max level once the
-  threshold is below it: open scans' hole rims and sharp edges make it fall
-  only ~2x per level, smooth surfaces up to 4x. The model builds boundary
-  ADFs of levels 5 and 6 with threshold 0 (every surface cell refined),
-  measures their band max error at 100k fresh points (the CLI's default
-  measure) and extrapolates with the slope between them, clamped to
-  2^-1..2^-2 per level and taken from whichever probe level is the more
-  pessimistic. The predicted error of (level L, threshold t) is
-  ``max(floor(L), KAPPA * t)``: where the threshold binds, the measured
-  maximum is about ``KAPPA`` times it (the estimate only sees 19 points).
+  threshold is below it. The model builds boundary ADFs of levels 5 and 6
+  with threshold 0 (every surface cell refined) and measures their band max
+  error at 100k fresh points (the CLI's default measure). Beyond them it
+  assumes the error halves per level: the sweep found creases and open rims
+  converging at that rate, and faceted smooth meshes stalling after a fast
+  first step once cells are smaller than the facets, so nothing faster is
+  safe. Open meshes (edges of one face) never go below 2 finest cells: the
+  winding number flips sign across a hole's cap and a trilinear cell
+  straddling the flip is off by up to 2|d|. Where the threshold t binds,
+  the measured maximum is about ``KAPPA`` x t (the estimate sees 19
+  points), so the prediction of (level L, threshold t) is
+  ``max(floor(L), KAPPA * t)``.
 * **Cells.** A cell splits when its error estimate (max |exact - trilinear|
   at its 19 test points) exceeds the threshold. For a sample of the level-6
   surface cells the model computes that estimate and their parents', so
   every sampled lineage carries its own shrink per level (smooth regions
-  ~4x, creases ~2x, the winding-number caps of open meshes ~1x). Level by
-  level it counts the candidate cells (surface cells multiply by the growth
-  measured between levels 5 and 6) whose lineage's scaled estimate still
-  exceeds the threshold. A surface ADF adds, per split cell whose estimate
-  is large against its edge, the extra cells the seed's rule refines next
-  to it, at the rate measured on a level-6 surface ADF. Leaves, samples and
-  bytes follow (73 B per leaf + 12 B per sample resident, as ``stats`` counts;
-  the builder's budget counts cells and cached samples).
+  ~4x, creases ~2x, cells inside one flat facet: at once to 0, the caps of
+  open meshes ~1x). Level by level it counts the candidate cells (surface
+  cells multiply by the growth measured between levels 5 and 6) whose
+  lineage's scaled estimate still exceeds the threshold. A surface ADF adds,
+  per split cell whose estimate is large against its edge, the extra cells
+  the seed's rule refines next to it, at the rate measured on a level-6
+  surface ADF. Leaves, samples and bytes follow (73 B per leaf + 12 B per
+  sample resident, as ``stats`` counts them; the builder's budget counts
+  cells and cached samples).
 
-The probes cost about two level-6 builds plus 300k exact queries (~3-8 s on
-a 2-core machine). Pure numpy + the core; no bpy, no GL.
+On the sweep's 8 meshes the measured leaves were 0.1-1.4x the predicted
+ones (median ~0.9), and the measured band max error at most 1.02x the
+predicted one. The probes cost two level-6 builds and ~450k exact queries
+(1-9 s on a 2-core machine). Pure numpy + the core; no bpy, no GL.
 """
 
 from __future__ import annotations
@@ -57,8 +63,14 @@ PROBE_LEVELS = (5, 6)
 KAPPA = 1.4
 #: Suggestions aim at target / MARGIN: random-point maxima and the extrapolation both scatter.
 MARGIN = 1.5
-#: Error falls by 2^P per level with P in this range (a crease: 1, a smooth surface: 2).
-SLOPE_RANGE = (1.0, 2.0)
+#: Beyond the probes the band max error falls by 2^P per level, P fitted and clipped to this range.
+#: Smooth surfaces converge with P = 2 at first, but the sweep found faceted ones stalling once cells
+#: are smaller than the facets and real meshes (creases, open rims) at P ~ 1: so at most 1.
+SLOPE_RANGE = (1.0, 1.0)
+#: Open meshes: the winding number flips sign across a hole's cap, and a trilinear cell straddling the
+#: flip is off by up to 2|d|; within the band (|d| <= 2 cells) the sweep measured band maxima up to
+#: 2 finest cells on the bunny, suzanne and the teapot at every level, so that is their floor.
+OPEN_RIM_CELLS = 2.0
 #: Samples per leaf of deep ADFs (T-junction corners raise it above a coarse probe's ratio).
 MIN_SAMPLES_PER_LEAF = 1.6
 #: Per-lineage error reduction per level is clipped to this range (1: no convergence, 4: smooth).
@@ -69,7 +81,7 @@ SURFACE_RATIO = 0.1 * math.sqrt(3.0) / 4.0
 #: Cells whose test points are evaluated per probe level (a random sample; counts are rescaled).
 ESTIMATE_CELLS = 6000
 #: The kinds the model chooses from, in order of preference (see :func:`suggest`).
-KINDS = ("surface", "boundary")
+KINDS = ("boundary", "surface")
 GRID_LEVEL = 6  # the GPU ``grid`` layout's index level (adf_addon.gpu default)
 
 # The 19 test points of a cell (all of its 3x3x3 half-lattice but the 8 corners) and their trilinear weights.
@@ -91,8 +103,10 @@ class Probe:
         crossing: surface (crossing) leaves at the last probe level.
         growth: crossing cells per level, ratio of the last two probe levels.
         estimates: (m,) error estimates of a sample of the last probe level's surface cells.
+        parent_estimates: (m,) those of their parents.
         shrink: (m,) their parents' estimates over theirs (per lineage, clipped to ``SHRINK_RANGE``).
         samples_per_leaf, queries_per_leaf: of the deepest probe (for bytes and the build's cache).
+        open_edges: edges of the mesh (vertices welded by position) used by one face only.
         surface_extra: extra cells of a surface ADF per split cell whose estimate is at least
             ``SURFACE_RATIO`` of its edge, fitted on the last probe level.
         seconds: wall time of the probing.
@@ -105,9 +119,11 @@ class Probe:
     crossing: int
     growth: float
     estimates: np.ndarray
+    parent_estimates: np.ndarray
     shrink: np.ndarray
     samples_per_leaf: float
     queries_per_leaf: float
+    open_edges: int
     surface_extra: float
     seconds: float
 
@@ -179,10 +195,10 @@ def probe(mesh: Mesh, distance: SignedDistance | None = None, n_points: int = to
 
     p = Probe(
         size=deepest.size, band_max=band, slope=slope, splits=splits, crossing=c_top, growth=growth,
-        estimates=own, shrink=shrink,
+        estimates=own, parent_estimates=up, shrink=shrink,
         samples_per_leaf=max(deepest.sample_count / deepest.leaf_count, MIN_SAMPLES_PER_LEAF),
         queries_per_leaf=(deepest.info.get("exact_queries") or deepest.sample_count) / deepest.leaf_count,
-        surface_extra=0.0, seconds=0.0,
+        open_edges=open_edges(mesh), surface_extra=0.0, seconds=0.0,
     )
     if surface:
         # Extra cells of a surface ADF per split cell whose estimate is large against its size (see _levels).
@@ -194,32 +210,64 @@ def probe(mesh: Mesh, distance: SignedDistance | None = None, n_points: int = to
     return p
 
 
+def open_edges(mesh: Mesh) -> int:
+    """Edges used by a single face once coincident vertices are welded (0 for a closed mesh).
+
+    Welding first: meshes split at UV seams (spot) are open by index but closed in space.
+    """
+    _, inverse = np.unique(mesh.vertices, axis=0, return_inverse=True)
+    f = inverse.reshape(-1)[mesh.faces]
+    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    return int(np.count_nonzero(counts == 1))
+
+
 def error_floor(p: Probe, level: int) -> float:
     """Predicted band max error (mesh units) of a level-``level`` ADF whose threshold does not bind.
 
-    Measured at the probe levels; beyond them the most pessimistic
-    extrapolation from any probe level (maxima at random points scatter, so
-    one probe level alone may have been lucky).
+    Measured at the probe levels (100k points, so the maximum is stable to
+    ~30%); beyond them the most pessimistic extrapolation from any probe
+    level, capped by the deepest measurement; for open meshes never below
+    ``OPEN_RIM_CELLS`` finest cells. Non-increasing in ``level``.
     """
-    if level in p.band_max:
-        return p.band_max[level]
-    return max(e * 2.0 ** (-p.slope * (level - lv)) for lv, e in p.band_max.items())
+    rim = OPEN_RIM_CELLS * p.size / (1 << level) if p.open_edges else 0.0
+    top = max(p.band_max)
+    if level > top:
+        # Every probe level's extrapolation, the most pessimistic one: a fast first step (5 -> 6 on the
+        # sphere and the torus) is followed by a stall once cells get smaller than the facets. Capped
+        # by the deepest measurement, so a deeper level never looks worse than a coarser one.
+        envelope = max(e * 2.0 ** (-p.slope * (level - lv)) for lv, e in p.band_max.items())
+        return max(min(p.band_max[top], envelope), rim)
+    # At the probe levels: never below a deeper probe's measurement (maxima scatter). Coarser levels
+    # than the probes are not predicted better than that (suggest never goes below the probes).
+    return max(max(e for lv, e in p.band_max.items() if lv >= level), rim)
 
 
 def _levels(p: Probe, max_level: int, threshold: float) -> tuple[list[float], list[float]]:
     """Per level below ``max_level``: the predicted boundary-ADF splits, and how many of them have an
-    estimate of at least ``SURFACE_RATIO`` x their edge (those make a surface ADF refine neighbours)."""
+    estimate of at least ``SURFACE_RATIO`` x their edge (those make a surface ADF refine neighbours).
+
+    Levels above the probe's parents are taken to split entirely (few cells; their estimates cannot
+    be extrapolated upwards: a coarse cell holds features its descendants do not); the parents' own
+    estimates decide the level before the last probe level; deeper, each lineage shrinks at its rate.
+    """
     top = PROBE_LEVELS[-1]
     split, near = [], []
     for level in range(max_level):
-        if level < top:
-            candidates = p.splits.get(level, 0.0)
+        edge = SURFACE_RATIO * p.size / (1 << level)
+        if level < top - 1:
+            candidates, splits = p.splits.get(level, 0.0), np.ones(len(p.estimates), dtype=bool)
+            large = p.parent_estimates >= SURFACE_RATIO * p.size / (1 << (top - 1))
         else:
-            candidates = p.crossing * p.growth ** (level - top)
-        scaled = p.estimates * p.shrink ** float(top - level)  # each lineage's estimate at this level
-        splits = scaled > threshold
+            if level == top - 1:
+                candidates, scaled = p.splits.get(level, 0.0), p.parent_estimates
+            else:
+                candidates = p.crossing * p.growth ** (level - top)
+                scaled = p.estimates / p.shrink ** float(level - top)  # each lineage at its own rate
+            splits = scaled > threshold
+            large = scaled >= edge
         split.append(candidates * float(np.mean(splits)))
-        near.append(candidates * float(np.mean(splits & (scaled >= SURFACE_RATIO * p.size / (1 << level)))))
+        near.append(candidates * float(np.mean(splits & large)))
     return split, near
 
 
@@ -253,12 +301,14 @@ def suggest(mesh: Mesh, target_error: float, max_memory_mb: float = DEFAULT_MAX_
     The threshold is ``target / (MARGIN * KAPPA)`` (a larger one would let
     cells above the target stay leaves; a smaller one only adds cells) and
     the max level the shallowest whose predicted error floor is within
-    ``target / MARGIN``. Of ``kinds`` (default: surface, then boundary), the
-    first whose predicted build memory fits is chosen: surface ADFs are the
-    tracer's default (their bounded relative error lets it step 0.9 d
-    safely); boundary ADFs reach the same band error with fewer cells. If
-    none fits, the deepest level that fits is returned with
-    ``meets_target: False``.
+    ``target / MARGIN``. Of ``kinds`` (default: boundary, then surface), the
+    first whose predicted build memory fits is chosen. The trade-off report
+    found boundary ADFs reaching the same band error with fewer cells (median
+    1/1.26) and tracing in fewer iterations (1/1.18) at the same silhouette
+    IoU and depth error on every mesh; ask for ``kinds=("surface",)`` when the
+    field is used away from the surface (iso offsets, ambient occlusion),
+    where only surface ADFs bound the error (10% of |d|). If none fits, the
+    deepest level that fits is returned with ``meets_target: False``.
 
     Args:
         mesh: the mesh (validated :class:`Mesh`).
@@ -266,7 +316,7 @@ def suggest(mesh: Mesh, target_error: float, max_memory_mb: float = DEFAULT_MAX_
         max_memory_mb: memory budget in MiB, counted as the builder's budget
             counts it (``BuildParams.max_memory_mb``: ADF cells plus the
             build's sample cache), so the same value can be passed to the build.
-        kinds: candidate kinds in order of preference (from ``surface``, ``boundary``).
+        kinds: candidate kinds in order of preference (from ``boundary``, ``surface``).
         distance: a prebuilt :class:`SignedDistance` of ``mesh`` (reused by the probes).
         probe_result: a previous :func:`probe` of this mesh (skips the probe builds).
 

@@ -1,0 +1,147 @@
+"""Speed/accuracy trade-off of ADFs, with a dense grid and Blender's Mesh to SDF Grid side by side.
+
+Sweeps meshes x kind x max level x error threshold (``benchmarks.tradeoff_sweep``
+says what is run and what is skipped, and why), one fresh process per
+measurement (``benchmarks.tradeoff_run``), and writes to ``--out``:
+
+* ``tradeoff.json`` — every row (machine, versions, git revision, the plan,
+  ADF rows, dense-grid rows, Blender rows, skipped configurations);
+* ``tradeoff.md`` — the report (``benchmarks.tradeoff_report``);
+* ``tradeoff-*.png`` — error vs memory / build time / frame time per mesh,
+  one curve per kind, Pareto front marked (``benchmarks.tradeoff_plots``);
+* in the JSON's ``model`` entry, ``adf_addon.core.tradeoff_model`` checked
+  against the measured rows (``benchmarks.tradeoff_modelcheck``).
+
+    .venv/bin/python -m benchmarks.tradeoff_benchmark             # full sweep, by hand (~35 min here)
+    .venv/bin/python -m benchmarks.tradeoff_benchmark --quick     # small subset, CI (< 3 min)
+    .venv/bin/python -m benchmarks.tradeoff_benchmark --report-only   # re-render md/png from the json
+    .venv/bin/python -m benchmarks.tradeoff_benchmark --model-only    # re-check the model, then re-render
+
+Quick mode writes ``tradeoff-quick.*`` instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from . import provenance, tradeoff_modelcheck
+from .tradeoff_shapes import mesh_paths
+from .tradeoff_sweep import FULL, QUICK, Plan, Sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "docs" / "benchmarks"
+
+
+def _extent(path: str) -> float:
+    from adf_addon.cli.commands import load_mesh
+
+    lo, hi = load_mesh(path).bounds
+    return float((hi - lo).max())
+
+
+def _rounded(obj, digits: int = 5):
+    """``obj`` with every float rounded to ``digits`` significant digits (timings and errors need no more)."""
+    if isinstance(obj, float):
+        return float(f"{obj:.{digits}g}")
+    if isinstance(obj, dict):
+        return {k: _rounded(v, digits) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_rounded(v, digits) for v in obj]
+    return obj
+
+
+def dump(data: dict) -> str:
+    """The JSON document with one row per line (diff-friendly, a third of the indented size)."""
+    data = _rounded(data)
+    parts = []
+    for key, value in data.items():
+        if isinstance(value, list) and value and isinstance(value[0], dict):
+            body = "[\n" + ",\n".join(json.dumps(v, separators=(",", ":")) for v in value) + "\n]"
+        elif key == "model" and isinstance(value, dict):
+            body = "{\n" + ",\n".join(f"{json.dumps(k)}: {json.dumps(v, separators=(',', ':'))}"
+                                       for k, v in value.items()) + "\n}"
+        else:
+            body = json.dumps(value)
+        parts.append(f"{json.dumps(key)}: {body}")
+    return "{\n" + ",\n".join(parts) + "\n}\n"
+
+
+def _document(plan: Plan, quick: bool, sweep: Sweep | None, complete: bool) -> dict:
+    gl = next((r["render"]["gl"] for r in (sweep.rows if sweep else []) if "render" in r), None)
+    return {
+        "generated": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+        "command": "python -m benchmarks.tradeoff_benchmark" + (" --quick" if quick else ""),
+        "quick": quick,
+        "complete": complete,
+        "machine": {**provenance.machine(), "load_average_at_end": list(os.getloadavg()), "gl": gl},
+        "versions": provenance.versions((*provenance.PACKAGES, "matplotlib")),
+        "git": provenance.git_revision(),
+        "plan": asdict(plan),
+        "wall_seconds": time.perf_counter() - sweep.start if sweep else 0.0,
+        "rows": sweep.rows if sweep else [],
+        "dense": sweep.dense if sweep else [],
+        "blender": sweep.blender if sweep else [],
+        "skipped": sweep.skipped if sweep else [],
+    }
+
+
+def sweep(plan: Plan, quick: bool, json_path: Path) -> dict:
+    """Run the plan; the JSON is rewritten after every mesh so a crash keeps what was measured."""
+    tmp = Path(tempfile.mkdtemp(prefix="adf-tradeoff-"))
+    paths = mesh_paths(plan.meshes, tmp)
+    s = Sweep(plan, paths)
+    for name in plan.meshes:
+        s.run_adfs(name, _extent(paths[name]))
+        s.run_dense(name)
+        s.run_blender(name)
+        json_path.write_text(dump(_document(plan, quick, s, complete=False)))
+    data = _document(plan, quick, s, complete=True)
+    data["model"] = tradeoff_modelcheck.run(data, paths)
+    json_path.write_text(dump(data))
+    return data
+
+
+def write_outputs(data: dict, out: Path, stem: str) -> list[Path]:
+    """The markdown report and its plots for ``data``; returns the paths written."""
+    from .tradeoff_plots import write_plots
+    from .tradeoff_report import report
+
+    plots = write_plots(data, out, stem)
+    md = out / f"{stem}.md"
+    md.write_text(report(data, {k: p.name for k, p in plots.items()}))
+    return [md, *plots.values()]
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small subset for CI (2 meshes, levels 5-6)")
+    ap.add_argument("--out", type=Path, default=OUT, help="output folder (default docs/benchmarks)")
+    ap.add_argument("--report-only", action="store_true", help="regenerate the report and plots from the JSON")
+    ap.add_argument("--model-only", action="store_true",
+                    help="rerun the model check on the JSON's rows (after changing the model), then the report")
+    args = ap.parse_args(argv)
+    stem = "tradeoff-quick" if args.quick else "tradeoff"
+    args.out.mkdir(parents=True, exist_ok=True)
+    json_path = args.out / f"{stem}.json"
+    if args.report_only or args.model_only:
+        data = json.loads(json_path.read_text())
+        if args.model_only:
+            paths = mesh_paths(data["plan"]["meshes"], Path(tempfile.mkdtemp(prefix="adf-tradeoff-")))
+            data["model"] = tradeoff_modelcheck.run(data, paths)
+            json_path.write_text(dump(data))
+    else:
+        data = sweep(QUICK if args.quick else FULL, args.quick, json_path)
+    for path in write_outputs(data, args.out, stem):
+        print(f"wrote {path}", file=sys.stderr)
+    print(f"sweep wall time {data['wall_seconds'] / 60:.1f} min", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
