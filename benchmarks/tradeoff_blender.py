@@ -11,7 +11,7 @@ grid is saved): whole 8^3 leaf nodes (inactive voxels included), their masks
 and the tree above them. ``active_voxels * 4`` is the bare value payload.
 
 bpy is imported once per mesh (it takes seconds), so all levels share it.
-The peer module stays untouched: its private voxel-count reader is wrapped
+The peer's voxel-count reader is wrapped (through its public VDB metadata reader)
 to also read the memory statistic from the same temporary .vdb file.
 """
 
@@ -19,24 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import struct
 import sys
-
-
-def _vdb_int64(path: str, key: bytes) -> int | None:
-    """Sum of the int64 metadata values named ``key`` in a .vdb file (one per grid), or None."""
-    with open(path, "rb") as fh:
-        data = fh.read()
-    total, pos, found = 0, 0, False
-    while (pos := data.find(key, pos)) >= 0:
-        pos += len(key)
-        (tlen,) = struct.unpack_from("<I", data, pos)
-        tname = data[pos + 4 : pos + 4 + tlen]
-        (vlen,) = struct.unpack_from("<I", data, pos + 4 + tlen)
-        if tname == b"int64" and vlen == 8:
-            total += struct.unpack_from("<q", data, pos + 8 + tlen)[0]
-            found = True
-    return total if found else None
 
 
 def run(spec: str, levels: list[int], repeats: int) -> list[dict]:
@@ -53,7 +36,7 @@ def run(spec: str, levels: list[int], repeats: int) -> list[dict]:
     count = peer._vdb_voxel_count
 
     def count_and_mem(path):
-        mem["bytes"] = _vdb_int64(path, b"file_mem_bytes")
+        mem["bytes"] = peer.vdb_int64_metadata(path, b"file_mem_bytes")
         return count(path)
 
     peer._vdb_voxel_count = count_and_mem

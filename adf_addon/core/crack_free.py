@@ -26,6 +26,7 @@ import numpy as np
 
 from . import lattice
 from .adf import ADF
+from .sampling import trilinear_weights
 
 #: (6, 2) axis and side (0: low face, 1: high face) of the six faces of a cell.
 FACES = np.array([[axis, side] for axis in range(3) for side in (0, 1)], dtype=np.int64)
@@ -34,15 +35,6 @@ FACES = np.array([[axis, side] for axis in range(3) for side in (0, 1)], dtype=n
 def _span(adf: ADF) -> np.ndarray:
     """(N,) int64 edge of every leaf in finest cells."""
     return np.left_shift(np.int64(1), adf.max_level - adf.leaf_level.astype(np.int64))
-
-
-def _trilinear_weights(t: np.ndarray) -> np.ndarray:
-    """(N, 8) weights of local coordinates (N, 3); corner = dx + 2dy + 4dz."""
-    w = np.ones((len(t), 8))
-    for c, off in enumerate(lattice.CORNER_OFFSETS):
-        for axis in range(3):
-            w[:, c] *= t[:, axis] if off[axis] else 1.0 - t[:, axis]
-    return w
 
 
 def _leaf_of_cells(adf: ADF, level: int, coord: np.ndarray) -> np.ndarray:
@@ -71,7 +63,7 @@ def leaf_values_at(adf: ADF, leaf: np.ndarray, p: np.ndarray, values: np.ndarray
     span = _span(adf)[leaf].astype(np.float64)
     t = (np.asarray(p, dtype=np.float64) - adf.leaf_coord[leaf] * span[:, None]) / span[:, None]
     corners = values[adf.leaf_corner[leaf]].astype(np.float64)
-    return np.einsum("kc,kc->k", _trilinear_weights(t), corners)
+    return np.einsum("kc,kc->k", trilinear_weights(t), corners)
 
 
 def t_junction_hosts(adf: ADF):

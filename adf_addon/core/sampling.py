@@ -41,8 +41,8 @@ def locate(adf: ADF, points: np.ndarray):
     return leaf, np.clip(t, 0.0, 1.0), outside
 
 
-def _weights(t: np.ndarray) -> np.ndarray:
-    """(N, 8) trilinear weights of local coordinates (N, 3)."""
+def trilinear_weights(t: np.ndarray) -> np.ndarray:
+    """(N, 8) trilinear weights of local coordinates (N, 3); corner = dx + 2dy + 4dz."""
     w = np.ones((len(t), 8))
     for c in range(8):
         for axis in range(3):
@@ -55,7 +55,7 @@ def sample(adf: ADF, points: np.ndarray) -> np.ndarray:
     """(N,) float64 reconstructed signed distance at (N, 3) mesh-space ``points``."""
     leaf, t, outside = locate(adf, points)
     values = adf.sample_value[adf.leaf_corner[leaf]].astype(np.float64)
-    return np.einsum("nc,nc->n", _weights(t), values) + outside
+    return np.einsum("nc,nc->n", trilinear_weights(t), values) + outside
 
 
 def gradient(adf: ADF, points: np.ndarray) -> np.ndarray:

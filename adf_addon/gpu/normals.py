@@ -26,9 +26,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import lattice
 from ..core.adf import ADF
-from ..core.sampling import sample
+from ..core.crack_free import t_junction_hosts
+from ..core.sampling import sample, trilinear_weights
 from . import query_model
 from .texture_layout import fetch
 
@@ -75,13 +75,6 @@ def _normalise(g: np.ndarray) -> np.ndarray:
     return out
 
 
-def _leaf_of_cells(adf: ADF, level: int, coord: np.ndarray) -> np.ndarray:
-    """(K,) int64 index of the leaf equal to each level-``level`` cell (K, 3), or -1 if it is not a leaf."""
-    start = lattice.morton_encode(coord << (adf.max_level - level))
-    leaf = np.searchsorted(adf.leaf_start, start, side="right") - 1
-    return np.where(adf.leaf_level[leaf] == level, leaf, -1)
-
-
 def smooth_sample_normals(adf: ADF) -> np.ndarray:
     """(S, 3) float64 sample normals after the top-down T-junction re-estimation (step 2).
 
@@ -90,42 +83,12 @@ def smooth_sample_normals(adf: ADF) -> np.ndarray:
     """
     normal = central_difference_normals(adf)
     p = adf.sample_lattice
-    span_leaf = np.left_shift(np.int64(1), adf.max_level - adf.leaf_level.astype(np.int64))
-    finest = np.full(adf.sample_count, 1 << adf.max_level, dtype=np.int64)
-    np.minimum.at(finest, adf.leaf_corner.ravel(), np.repeat(span_leaf, 8))
-    for level in range(adf.max_level):
+    # The same T-junctions the C0 constraint rewrites, coarse to fine, so a host's normals are final when used.
+    for level, samples, host in t_junction_hosts(adf):
         s = 1 << (adf.max_level - level)
-        aligned = p % s == 0
-        # On a level-l cell's boundary but not its corner, and a corner of finer leaves only.
-        cand = np.flatnonzero(aligned.any(axis=1) & ~aligned.all(axis=1) & (finest < s))
-        if not len(cand):
-            continue
-        found = np.full(len(cand), -1, dtype=np.int64)
-        cell = np.zeros((len(cand), 3), dtype=np.int64)
-        limit = (1 << level) - 1
-        for combo in lattice.CORNER_OFFSETS:
-            # The up-to-8 cells sharing the point: one step back on each aligned axis.
-            c = p[cand] // s - combo[None, :] * aligned[cand]
-            ok = np.all((c >= 0) & (c <= limit), axis=1) & (found < 0)
-            leaf = np.full(len(cand), -1, dtype=np.int64)
-            leaf[ok] = _leaf_of_cells(adf, level, c[ok])
-            take = leaf >= 0
-            found[take], cell[take] = leaf[take], c[take]
-        hit = found >= 0
-        t = (p[cand[hit]] - cell[hit] * s) / s
-        corners = normal[adf.leaf_corner[found[hit]]]  # (K, 8, 3), already final: coarser levels went first
-        w = _trilinear_weights(t)
-        normal[cand[hit]] = np.einsum("kc,kcj->kj", w, corners)
+        t = (p[samples] - adf.leaf_coord[host] * s) / s
+        normal[samples] = np.einsum("kc,kcj->kj", trilinear_weights(t), normal[adf.leaf_corner[host]])
     return normal
-
-
-def _trilinear_weights(t: np.ndarray) -> np.ndarray:
-    """(N, 8) weights of local coordinates (N, 3); corner = dx + 2dy + 4dz."""
-    w = np.ones((len(t), 8))
-    for c, off in enumerate(lattice.CORNER_OFFSETS):
-        for axis in range(3):
-            w[:, c] *= t[:, axis] if off[axis] else 1.0 - t[:, axis]
-    return w
 
 
 def encode_rgb8(n: np.ndarray) -> np.ndarray:

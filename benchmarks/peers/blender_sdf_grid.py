@@ -57,11 +57,11 @@ def _one_sided(src_pts, dst_v, dst_f):
     return float(np.sqrt(sq.max()))
 
 
-def _vdb_voxel_count(path):
-    """Sum of the int64 ``file_voxel_count`` metadata values in a .vdb file, or None."""
+def vdb_int64_metadata(path, key: bytes):
+    """Sum of the int64 metadata values named ``key`` in a .vdb file (one per grid), or None."""
     with open(path, "rb") as fh:
         data = fh.read()
-    key, total, pos = b"file_voxel_count", 0, 0
+    total, pos = 0, 0
     found = False
     while (pos := data.find(key, pos)) >= 0:
         pos += len(key)
@@ -72,6 +72,11 @@ def _vdb_voxel_count(path):
             total += struct.unpack_from("<q", data, pos + 8 + tlen)[0]
             found = True
     return total if found else None
+
+
+def _vdb_voxel_count(path):
+    """Sum of the int64 ``file_voxel_count`` metadata values in a .vdb file, or None."""
+    return vdb_int64_metadata(path, b"file_voxel_count")
 
 
 def _evaluate(bpy, obj, repeats):
