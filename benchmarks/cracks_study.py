@@ -17,7 +17,7 @@ crack's wall; its wall pixels are counted instead). Then it applies
 and reports for each the crack pixels, the jump across coarse/fine faces, the
 memory (stored bytes, GPU bytes) and the error (against the exact distance).
 
-    .venv/bin/python -m benchmarks.cracks_study            # docs/benchmarks/cracks.md (+ cracks.json, pictures)
+    .venv/bin/python -m benchmarks.cracks_study            # docs/benchmarks/cracks.md (+ json, pictures), ~9 min
     .venv/bin/python -m benchmarks.cracks_study --quick    # one small case into --out
 """
 
@@ -101,10 +101,12 @@ def trace_counts(renderer, adf, views, size, eps: float, tracer: str, ref_images
         if ref_images is not None:
             shifts.append(closeups.depth_shift(img, ref_images[k], adf.size))
         frames.append(img if keep else _marked(img, walls))
-    means = [s["mean"] for s in shifts if s["mean"] is not None]
-    if means:
-        total["depth_shift_mean_cells"] = float(np.mean(means)) / adf.finest_cell
-        total["depth_shift_max_cells"] = max(s["max"] for s in shifts if s["max"] is not None) / adf.finest_cell
+    shifts = [s for s in shifts if s["mean"] is not None]
+    if shifts:
+        # Mean over views, worst view's p99, and the single worst pixel (a ray that ends on another fold).
+        total["depth_shift_mean_cells"] = float(np.mean([s["mean"] for s in shifts])) / adf.finest_cell
+        total["depth_shift_p99_cells"] = max(s["p99"] for s in shifts) / adf.finest_cell
+        total["depth_shift_max_cells"] = max(s["max"] for s in shifts) / adf.finest_cell
     return total, frames
 
 
@@ -212,7 +214,11 @@ def _picture(path: Path, k: int, pictures: dict, extra: dict) -> str:
               pictures["(b) split crack leaves to eps", "plain"][k], pictures["(c) constrain T-junctions", "plain"][k]]
     h, w = panels[1].shape[:2]
     red = np.all(panels[1][..., :3] == (255, 0, 0), axis=-1)
-    cy, cx = (np.argwhere(red).mean(axis=0).astype(int) if red.any() else (h // 2, w // 2))
+    # Centre on the 1/8-wide block holding the most crack pixels (a centroid could fall between cracks).
+    b = min(h, w) // 8
+    blocks = red[: b * 8, : b * 8].reshape(8, b, 8, b).sum(axis=(1, 3))
+    by, bx = np.unravel_index(int(np.argmax(blocks)), blocks.shape)
+    cy, cx = (by * b + b // 2, bx * b + b // 2) if red.any() else (h // 2, w // 2)
     half = min(h, w) // 4
     y0, x0 = int(np.clip(cy - half, 0, h - 2 * half)), int(np.clip(cx - half, 0, w - 2 * half))
     crops = [p[y0:y0 + 2 * half, x0:x0 + 2 * half] for p in panels]

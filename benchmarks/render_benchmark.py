@@ -8,7 +8,7 @@ packs each in the ``hash`` (seed) and ``grid`` layouts, computes the
 dense-grid peer and traces them all round-robin, so the ratios are measured
 under the same load.
 
-    .venv/bin/python -m benchmarks.render_benchmark            # full sweep (by hand, ~30 min on 2 cores)
+    .venv/bin/python -m benchmarks.render_benchmark            # full sweep (by hand, 14-21 min on 2 shared cores)
     .venv/bin/python -m benchmarks.render_benchmark --quick    # small subset (CI, well under a minute)
 """
 

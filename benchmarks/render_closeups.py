@@ -117,6 +117,6 @@ def depth_shift(img, ref, size: float) -> dict:
     """Distance (mesh units) between the hit points of two frames of the same camera where both hit."""
     both = img.hit_mask & ref.hit_mask
     if not both.any():
-        return {"mean": None, "max": None}
+        return {"mean": None, "p99": None, "max": None}
     d = np.linalg.norm(img.hit[both][:, :3].astype(np.float64) - ref.hit[both][:, :3], axis=1) * size
-    return {"mean": float(d.mean()), "max": float(d.max())}
+    return {"mean": float(d.mean()), "p99": float(np.percentile(d, 99)), "max": float(d.max())}

@@ -68,18 +68,23 @@ def _remedy_table(case: dict) -> list[str]:
     return lines
 
 
+def _shift(t: dict) -> str:
+    """'mean / p99 / max' depth shift of one tracer's frames, finest cells."""
+    keys = ("depth_shift_mean_cells", "depth_shift_p99_cells", "depth_shift_max_cells")
+    return " / ".join(_g(t.get(k), f) for k, f in zip(keys, ("{:.3f}", "{:.2f}", "{:.2f}"), strict=True))
+
+
 def _eps_table(case: dict) -> list[str]:
     lines = [
         "| ε (finest cells) | plain empty px (pinholes) | seed empty px | bracket empty px / walls |"
-        " depth shift vs default, plain: mean / max (cells) | seed: mean / max |",
+        " depth shift vs default, plain: mean / p99 / max (cells) | seed: mean / p99 / max |",
         "|---|---|---|---|---|---|",
     ]
     for row in case["eps_sweep"]:
         p, s, b = row["plain"], row["seed"], row["bracket"]
         lines.append(
             f"| {row['eps_cells']:g} | {p['empty']} ({p['pinholes']}) | {s['empty']} | {b['empty']} / {b['walls']} |"
-            f" {_g(p.get('depth_shift_mean_cells'), '{:.3f}')} / {_g(p.get('depth_shift_max_cells'), '{:.2f}')} |"
-            f" {_g(s.get('depth_shift_mean_cells'), '{:.3f}')} / {_g(s.get('depth_shift_max_cells'), '{:.2f}')} |"
+            f" {_shift(p)} | {_shift(s)} |"
         )
     return lines
 
@@ -144,28 +149,30 @@ def _findings(cases: list[dict]) -> list[str]:
     out = ["", "Findings:", ""]
     base_px = sum(c["remedies"]["none"]["plain"]["empty"] for c in cases)
     walls = sum(c["remedies"]["none"]["bracket"]["walls"] for c in cases)
-    seed_shift = max(c["remedies"]["none"]["seed"].get("depth_shift_max_cells") or 0 for c in cases)
+    seed_shift = max(c["remedies"]["none"]["seed"].get("depth_shift_p99_cells") or 0 for c in cases)
     out.append(f"- Without a remedy the plain tracer leaves {base_px} crack pixels in these views. The project's"
                f" tracer leaves none (its bracket draws {walls} of them as walls), and so does the seed's signed"
-               f" test, whose hits land up to {seed_shift:.2f} finest cells deep where a step overshot.")
+               f" test, whose hits land deeper where a step overshot (p99 up to {seed_shift:.2f} finest cells).")
     for label in list(cases[0]["remedies"])[1:]:
         px = sum(c["remedies"][label]["plain"]["empty"] for c in cases)
         stored = [c["remedies"][label]["facts"]["bytes_stored"] / c["remedies"]["none"]["facts"]["bytes_stored"]
                   for c in cases]
         rms = [c["remedies"][label]["facts"]["error_band_rms"] / c["remedies"]["none"]["facts"]["error_band_rms"]
                for c in cases if c["remedies"]["none"]["facts"]["error_band_rms"]]
+        worst = [c["remedies"][label]["facts"]["error_band_max"] / c["remedies"]["none"]["facts"]["error_band_max"]
+                 for c in cases if c["remedies"]["none"]["facts"]["error_band_max"]]
         verdict = "removes every crack" if px == 0 else f"leaves {px} crack pixels"
         out.append(f"- {label}: {verdict}; stored bytes ×{min(stored):.2f}–{max(stored):.2f}, band rms error"
-                   f" ×{min(rms):.2f}–{max(rms):.2f}.")
+                   f" ×{min(rms):.2f}–{max(rms):.2f}, band max error ×{min(worst):.2f}–{max(worst):.2f}.")
     for eps in [r["eps_cells"] for r in cases[0]["eps_sweep"]]:
         rows = [next(r for r in c["eps_sweep"] if r["eps_cells"] == eps) for c in cases]
         if sum(r["plain"]["empty"] for r in rows) == 0:
-            shift = max(r["plain"].get("depth_shift_max_cells") or 0 for r in rows)
+            shift = max(r["plain"].get("depth_shift_p99_cells") or 0 for r in rows)
             mean = max(r["plain"].get("depth_shift_mean_cells") or 0 for r in rows)
             jump = max(c["remedies"]["none"]["facts"]["jump_near_surface_max_cells"] for c in cases)
             out.append(f"- (a) ε cover: ε = {eps:g} finest cell is the smallest swept ε that covers every crack"
-                       f" (the largest jump near the surface is {jump:.2f} cells); no bytes, but the hits move up to"
-                       f" {shift:.2f} cells (mean {mean:.3f}) towards the eye.")
+                       f" (the largest jump near the surface is {jump:.2f} cells); no bytes, but the hits move towards"
+                       f" the eye by {mean:.3f} cells on average, p99 up to {shift:.2f} cells.")
             break
     else:
         out.append("- (a) ε cover: no swept ε covers every crack.")
