@@ -12,13 +12,7 @@ import resource
 import sys
 import time
 
-
-def _rss_mb() -> float:
-    with open("/proc/self/status") as fh:
-        for line in fh:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")
+from .memory import rss_mb
 
 
 def main(argv: list[str]) -> None:
@@ -29,7 +23,7 @@ def main(argv: list[str]) -> None:
     spec, kind, level, error = argv[0], argv[1], int(argv[2]), float(argv[3])
     mesh = load_mesh(spec)
     distance = SignedDistance(mesh)
-    base = _rss_mb()
+    base = rss_mb()
     t0 = time.perf_counter()
     adf = build(mesh, BuildParams(kind=kind, max_level=level, error=error), distance=distance)
     wall = time.perf_counter() - t0

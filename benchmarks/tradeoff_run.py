@@ -25,13 +25,7 @@ import resource
 import sys
 import time
 
-
-def _rss_mb() -> float:
-    with open("/proc/self/status") as fh:
-        for line in fh:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")
+from .memory import rss_mb
 
 
 def _peak_mb() -> float:
@@ -82,7 +76,7 @@ def run_adf(spec: str, kind: str, level: int, error: float, points: int, pixels:
     from . import tradeoff_images as images
 
     mesh, distance = _load(spec)
-    base = _rss_mb()
+    base = rss_mb()
     t0 = time.perf_counter()
     adf = build(mesh, BuildParams(kind=kind, max_level=level, error=error), distance=distance)
     wall = time.perf_counter() - t0
@@ -137,7 +131,7 @@ def run_dense(spec: str, level: int, points: int, pixels: int) -> dict:
 
     mesh, distance = _load(spec)
     origin, size = cubic_domain(mesh, tol.domain_padding)
-    base = _rss_mb()
+    base = rss_mb()
     t0 = time.perf_counter()
     grid = dense.compute(distance, origin, size, level)
     wall = time.perf_counter() - t0
