@@ -40,3 +40,28 @@ def test_far_from_origin_keeps_precision(sphere_mesh):
     p = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [1.5, 0.0, 0.0]])
     d = SignedDistance(far).signed(p + offset)
     assert np.allclose(d, [-1.0, -0.5, 0.5], atol=tess + 1e-9)
+
+
+def test_two_pass_sign_equals_the_reference_winding_number(real_meshes):
+    """The coarse first pass only decides where it is clearly away from 0.5: the sign is the reference's."""
+    from adf_addon.core.tolerance import tol
+
+    rechecked = {}
+    for name, mesh in real_meshes.items():
+        oracle = SignedDistance(mesh)
+        lo, hi = mesh.bounds
+        rng = np.random.default_rng(11)
+        box = rng.uniform(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo), (150_000, 3))
+        # Points near the surface, where the winding number swings fastest.
+        tri = mesh.vertices[mesh.faces[rng.integers(0, len(mesh.faces), 150_000)]].mean(axis=1)
+        near = tri + rng.normal(scale=0.002 * (hi - lo).max(), size=tri.shape)
+        q = oracle._local(np.concatenate([box, near]))
+        reference = oracle._wn.winding_number(q, tol.winding_reference_accuracy) > tol.winding_inside
+        coarse = oracle._wn.winding_number(q, tol.winding_fast_accuracy)
+        assert np.array_equal(oracle.inside(q), reference), name
+        rechecked[name] = int(np.count_nonzero(np.abs(coarse - tol.winding_inside) < tol.winding_recheck_margin))
+        # The margin is wide against what the coarse pass actually errs by.
+        worst = np.abs(coarse - oracle._wn.winding_number(q, tol.winding_reference_accuracy)).max()
+        assert worst < tol.winding_recheck_margin / 2, (name, worst)
+    print("points rechecked at reference accuracy:", rechecked)
+    assert rechecked["stanford-bunny.obj"] > 0, "the second pass must be exercised by an open scan"

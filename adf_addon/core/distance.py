@@ -7,6 +7,12 @@ Magnitude: the exact Euclidean distance to the nearest triangle, from
 libigl's ``AABB.squared_distance`` (float64, parallel inside libigl, both cores
 busy). Sign: inside where the generalized winding number from
 ``FastWindingNumberBVH`` exceeds 0.5 (Jacobson et al. 2013; Barill et al. 2018).
+Only the sign of ``w - 0.5`` matters, so the winding number is computed in two
+passes: a coarse Barnes-Hut pass (``tol.winding_fast_accuracy``), then the
+reference accuracy for the few points the coarse pass puts within
+``tol.winding_recheck_margin`` of 0.5 — the sign equals the reference's
+wherever the coarse pass errs by less than the margin (4x the worst deviation
+measured on the shared scans).
 The winding number stays meaningful on open, non-manifold and multi-shell
 meshes — a hole is "filled" by the minimal-ish surface where w crosses 0.5 —
 which is why it is used instead of pseudonormals (wrong on open scans) or
@@ -62,8 +68,22 @@ class SignedDistance:
         return np.sqrt(d2)
 
     def winding_number(self, points: np.ndarray) -> np.ndarray:
-        """(N,) float64 generalized winding number (about 1 inside, 0 outside)."""
-        return self._wn.winding_number(self._local(points))
+        """(N,) float64 generalized winding number (about 1 inside, 0 outside), reference accuracy."""
+        return self._wn.winding_number(self._local(points), tol.winding_reference_accuracy)
+
+    def inside(self, local_points: np.ndarray) -> np.ndarray:
+        """(N,) bool: winding number above ``tol.winding_inside`` at (N, 3) points already in local coordinates.
+
+        Two passes (see the module docstring): coarse everywhere, reference
+        accuracy where the coarse value is within the recheck margin of 0.5.
+        """
+        w = self._wn.winding_number(local_points, tol.winding_fast_accuracy)
+        near = np.flatnonzero(np.abs(w - tol.winding_inside) < tol.winding_recheck_margin)
+        if len(near):
+            w[near] = self._wn.winding_number(
+                np.ascontiguousarray(local_points[near]), tol.winding_reference_accuracy
+            )
+        return w > tol.winding_inside
 
     def signed(
         self,
@@ -80,9 +100,8 @@ class SignedDistance:
         for start in range(0, len(pts), CHUNK):
             q = self._local(pts[start : start + CHUNK])
             d2, _, _ = self._tree.squared_distance(self._v, self._f, q)
-            w = self._wn.winding_number(q)
             d = np.sqrt(d2)
-            out[start : start + len(q)] = np.where(w > tol.winding_inside, -d, d)
+            out[start : start + len(q)] = np.where(self.inside(q), -d, d)
             if progress is not None:
                 progress(start + len(q), len(pts))
         self.queries += len(pts)

@@ -29,6 +29,17 @@ class Tolerance:
     inverted_volume_relative: float = 1e-3
     #: Generalized winding number above which a point is inside.
     winding_inside: float = 0.5
+    #: Barnes-Hut accuracy of the fast first pass of the winding number
+    #: (libigl's default, 2.0, is the reference). Measured on the four shared
+    #: scans at 0.9-1.5M build and random points: 2.0-2.6x faster than the
+    #: reference, largest deviation from it 0.049 (teapot).
+    winding_fast_accuracy: float = 1.25
+    #: Points whose first-pass winding number is within this of
+    #: ``winding_inside`` are recomputed at the reference accuracy: 4x the
+    #: largest deviation measured, and under 1% of a build's points.
+    winding_recheck_margin: float = 0.2
+    #: Accuracy of the reference winding number (libigl's default).
+    winding_reference_accuracy: float = 2.0
     #: Default fraction of the smallest |sample| a surface ADF tolerates as
     #: reconstruction error outside surface cells (the seed's 10%).
     surface_tolerance: float = 0.1
