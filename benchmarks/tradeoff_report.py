@@ -122,13 +122,22 @@ def _findings(data: dict) -> list[str]:
                      " (noisy on this loaded CPU); the seed says ~1.15× slower.")
     if rel:
         r = ta.summary(rel)
-        lines.append(f"- The seed bounds a surface ADF's error off the surface cells by 10% of |d|; measured, the"
-                     f" largest |e|/|d| is {r['median']:.3g} (median; {r['min']:.2g}–{r['max']:.2g}) and within 0.1"
-                     f" in {sum(x <= 0.1 for x in rel)}/{len(rel)} configurations (by max level: "
+        stopped = [r["error"]["relative_max_at_max_level"] for r in rel_rows
+                   if r["error"].get("relative_max_at_max_level") is not None]
+        lines.append(f"- The seed bounds a surface ADF's error off the surface cells by 10% of |d|. Where the rule"
+                     f" decided (non-crossing leaves coarser than the max level) the largest |e|/|d| is"
+                     f" {r['median']:.3g} (median; {r['min']:.2g}–{r['max']:.2g}), within 0.1 in"
+                     f" {sum(x <= 0.1 for x in rel)}/{len(rel)} configurations and within 0.11 in"
+                     f" {sum(x <= 0.11 for x in rel)} (by max level, within 0.1: "
                      + ", ".join(f"L{lv} {sum(v)}/{len(v)}" for lv, v in sorted(by_level.items()))
-                     + "): the rule compares the parent's 19-point estimate with the child's smallest corner |d|, and"
-                     " inside the child |d| can be smaller and the error larger. The 0.9"
-                     " safety step still rendered every mesh (IoU and depth error as boundary ADFs').")
+                     + "; the estimate sees 19 points, so a cell's maximum can exceed it slightly).")
+        if stopped:
+            t = ta.summary(stopped)
+            lines.append(f"- In the non-crossing leaves *of* the max level it is {t['median']:.3g} (median;"
+                         f" {t['min']:.2g}–{t['max']:.2g}; over 0.1 in {sum(x > 0.1 for x in stopped)}/{len(stopped)}):"
+                         " the rule wanted many of them split and the level ceiling stopped it; every build counts"
+                         " them (`surface_stopped_by_max_level`). The 0.9 safety step still rendered every mesh"
+                         " (IoU and depth error as boundary ADFs').")
     if dense_ratio:
         per = "; ".join(
             f"L{lv}: {ta.summary([a for a, _ in v])['median']:.2g}× GPU, {ta.summary([b for _, b in v])['median']:.2g}×"
@@ -197,7 +206,8 @@ def _which_settings(data: dict) -> list[str]:
         " offsets or ambient occlusion need; in the images (IoU, depth, normals) both kinds were alike on every"
         " mesh.",
         "- The model `adf_addon.core.tradeoff_model.suggest(mesh, target_error, max_memory_mb)` makes this choice"
-        " per mesh from quick coarse builds.",
+        " per mesh from quick coarse builds; `build --target-error` and the Blender panel's *Target* field call"
+        " it (through `core.plan`) for the kind you choose, and name the other kind when it is predicted cheaper.",
         "",
     ]
     return lines

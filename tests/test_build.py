@@ -1,4 +1,4 @@
-"""ADF construction: accuracy on analytic shapes, kinds on real meshes, budget, target error."""
+"""ADF construction: accuracy on analytic shapes, kinds on real meshes, budget (target error: test_plan.py)."""
 
 import numpy as np
 import pytest
@@ -143,21 +143,19 @@ def test_memory_budget_stops_refinement_and_reports(real_meshes):
         build(mesh, BuildParams(kind="global", max_level=7, max_memory_mb=1e-4))
 
 
-def test_target_error_picks_coarsest_level(analytic):
-    from adf_addon.core.stats import band_points
+def test_surface_bound_holds_where_the_rule_decides_and_max_level_stops_are_counted(real_meshes):
+    """Off-surface error above 10% of |d| only where max_level stopped the seed's rule, and the build says so."""
+    from adf_addon.core.stats import measure_error
 
-    mesh, dist, sdf = analytic["torus"]
-    target = 2e-3
-    adf = build(mesh, BuildParams(kind="surface", target_error=target), distance=dist)
-    reached = adf.info["level_reached"]
-    assert 0 < reached < 12, "the threshold, not the level ceiling, must stop refinement"
-    coarser = build(mesh, BuildParams(kind="surface", max_level=reached - 1, error=target), distance=dist)
-    assert coarser.info["level_reached"] == reached - 1
-    p = band_points(dist, 2 * adf.finest_cell, 50_000, np.random.default_rng(4))
-    exact = dist.signed(p)
-    tess = np.abs(exact - sdf(p)).max()
-    err_fine = np.abs(sample(adf, p) - exact).max()
-    err_coarse = np.abs(sample(coarser, p) - exact).max()
-    print(f"target {target}: level {reached}, band error {err_fine:.3g}; level {reached - 1}: {err_coarse:.3g}")
-    assert err_fine <= target + tess
-    assert err_coarse > target
+    mesh = real_meshes["stanford-bunny.obj"]
+    dist = SignedDistance(mesh)
+    coarse = build(mesh, BuildParams(kind="surface", max_level=5, error=1e-4), distance=dist)
+    measured = measure_error(coarse, dist, n_points=50_000)
+    stopped = coarse.info["surface_stopped_by_max_level"]
+    rel = {k: measured[k] for k in ("relative_max", "relative_max_at_max_level")}
+    print("level 5:", stopped, "leaves stopped;", rel)
+    assert 0 < stopped <= np.count_nonzero(coarse.leaf_level == 5)
+    assert measured["relative_max"] <= 1.1 * 0.1
+    assert measured["relative_max_at_max_level"] > measured["relative_max"]
+    boundary = build(mesh, BuildParams(kind="boundary", max_level=5), distance=dist)
+    assert boundary.info["surface_stopped_by_max_level"] is None

@@ -63,6 +63,20 @@ def test_demo_shape_build(tmp_path):
     assert stats["leaves"] > 0
 
 
+def test_target_error_reports_the_model_plan_in_json(tmp_path):
+    stats = json.loads(
+        run("build", "demo:torus", "-o", tmp_path / "t.npz", "--kind", "boundary", "--target-error", "0.01",
+            "--error-points", 20000, "--json").stdout
+    )
+    plan = stats["plan"]
+    assert plan["model"] == "tradeoff_model" and plan["kind"] == stats["kind"] == "boundary"
+    assert stats["max_level"] == plan["max_level"] and stats["threshold"] == plan["error"]
+    assert plan["meets_target"] and stats["error"]["band"]["max"] <= 0.01
+    assert {o["kind"] for o in plan["alternatives"]} == {"boundary", "surface"}
+    text = run("stats", tmp_path / "t.npz").stdout
+    assert "model picked" in text and "target error" in text
+
+
 @pytest.mark.parametrize(
     "args",
     [

@@ -25,6 +25,8 @@ def _status(context, obj) -> status.Status:
 
 
 def _length(context, value) -> str:
+    if not isinstance(value, (int, float)):
+        return "-"
     units = context.scene.unit_settings
     try:
         return bpy.utils.units.to_string(units.system, "LENGTH", value * units.scale_length, precision=4)
@@ -149,6 +151,22 @@ class VIEW3D_PT_adf_stats(_ADFPanel, bpy.types.Panel):
             line("Max error near surface", _length(context, band))
         if stats.get("budget_limited"):
             col.label(text="Stopped by the memory budget", icon="ERROR")
+        plan = stats.get("plan")
+        if isinstance(plan, dict) and plan.get("model") == "tradeoff_model":
+            # The target field's choice, from the trade-off report's model, next to what was measured.
+            line("Target error", _length(context, plan.get("target_error")))
+            line("Model picked", f"level {plan.get('max_level')}, threshold {_length(context, plan.get('error'))}")
+            line("Predicted error", _length(context, plan.get("predicted_error")))
+            line("Predicted memory", _bytes(plan.get("predicted_bytes")))
+            if plan.get("meets_target") is False:
+                col.label(text="Target out of reach: raise Max Level or the budget", icon="ERROR")
+            if plan.get("cheaper_kind"):
+                col.label(text=f"A {str(plan['cheaper_kind']).title()} ADF would need less memory", icon="INFO")
+        elif isinstance(plan, dict):
+            line("Target error", _length(context, plan.get("target_error")))
+            line("Threshold", _length(context, plan.get("error")))
+        for warning in stats.get("warnings") or []:
+            col.label(text=str(warning), icon="ERROR")
 
 
 class VIEW3D_PT_adf_display(_ADFPanel, bpy.types.Panel):

@@ -103,6 +103,26 @@ def format_stats(s: dict) -> str:
             lines.append(f"error (band)     max {err['band']['max']:.3g}, rms {err['band']['rms']:.3g}")
         if err.get("relative_max") is not None:
             lines.append(f"relative error   max {err['relative_max']:.3g} outside surface cells")
+        if err.get("relative_max_at_max_level") is not None:
+            lines.append(
+                f"                 max {err['relative_max_at_max_level']:.3g} in max-level leaves"
+                f" ({s.get('surface_stopped_by_max_level') or 0} wanted a deeper level)"
+            )
+    plan = s.get("plan")
+    if plan:
+        lines.append(f"target error     {plan['target_error']:.3g} ({plan['measured_as']})")
+        if plan.get("model") == "tradeoff_model":
+            lines.append(
+                f"model picked     level {plan['max_level']}, threshold {plan['error']:.3g}: predicted error"
+                f" {plan['predicted_error']:.3g}, {plan['predicted_bytes']} bytes resident"
+                f" ({'meets' if plan['meets_target'] else 'misses'} the target; probes {plan['probe_seconds']:.1f} s)"
+            )
+            if plan.get("cheaper_kind"):
+                lines.append(f"                 a {plan['cheaper_kind']} ADF is predicted to meet it with less memory")
+        else:
+            lines.append(f"threshold        {plan['error']:.3g} (global ADFs are not modelled)")
+    for warning in s.get("warnings") or []:
+        lines.append(f"warning          {warning}")
     return "\n".join(lines)
 
 

@@ -38,7 +38,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--max-level", type=int, default=None, help="deepest octree level, 0..12 (default 8)")
     b.add_argument("--error", type=float, default=None, help="subdivision error threshold (mesh units)")
     b.add_argument(
-        "--target-error", type=float, default=None, help="desired error; picks the coarsest level meeting it"
+        "--target-error",
+        type=float,
+        default=None,
+        help="desired max error near the surface (mesh units): the trade-off model picks the level"
+        " (--max-level is then a ceiling) and the threshold",
     )
     b.add_argument("--surface-tolerance", type=float, default=0.1, help="surface ADFs: tolerated |error|/|d|")
     b.add_argument("--max-memory", type=float, default=None, help="memory budget in MiB (default 2048)")

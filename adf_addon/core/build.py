@@ -154,7 +154,10 @@ def build(
 
     Args:
         mesh: a validated :class:`Mesh`.
-        params: what to build (defaults: surface ADF, level 8).
+        params: what to build (defaults: surface ADF, level 8). With a
+            ``target_error``, :func:`.plan.plan` first turns it into a max
+            level and threshold with the trade-off model (``info["plan"]``
+            records what it predicted).
         progress: ``progress(phase, fraction)``; may raise to cancel — the
             exception propagates and nothing is left half-built.
         distance: a prebuilt oracle for ``mesh`` (reused across builds).
@@ -168,10 +171,26 @@ def build(
         distance = SignedDistance(mesh)
     t_tree = distance.init_seconds  # counted once, even when the oracle is reused
     t_start = time.perf_counter()
+    warnings = []
+    plan_info = None
+    if params.target_error is not None:
+        # Lazy import: the model's probes are builds made by this very function.
+        from .plan import plan
+
+        if progress is not None:
+            progress("plan", 0.0)
+        params, plan_info = plan(mesh, params, distance)
+        if plan_info.get("meets_target") is False:
+            warnings.append(
+                f"target error {plan_info['target_error']:.3g} is predicted out of reach within max_level"
+                f" {plan_info['max_level']} and {params.max_memory_mb:g} MiB: expect about"
+                f" {plan_info['predicted_error']:.3g}"
+            )
+    t_plan = time.perf_counter() - t_start
+    t_start = time.perf_counter()
     origin, size = cubic_domain(mesh, params.padding)
     L = params.level_ceiling
     threshold = params.threshold(size)
-    warnings = []
     # Samples are float32: a threshold below their resolution cannot be met.
     resolution = float(np.spacing(np.float32(size)))
     if threshold < resolution:
@@ -197,6 +216,7 @@ def build(
     max_leaf_estimate = 0.0  # largest error estimate among evaluated cells that stayed leaves
     budget_limited = False
     finished_cells = 0  # leaves emitted so far
+    stopped_by_max_level = 0  # surface ADFs: non-crossing max-level leaves the rule wanted split
 
     for level in range(L + 1):
         n = len(coords)
@@ -205,6 +225,11 @@ def build(
         crossing = _crossing(corner_values, half_diag)
         if level == L:
             evaluate = np.zeros(n, dtype=bool)
+            if params.kind == "surface":
+                # Leaves the seed's rule would split if max_level allowed: its
+                # relative bound does not hold there (reported, not hidden).
+                wanted = ~crossing & (parent_err >= params.surface_tolerance * np.abs(corner_values).min(axis=1))
+                stopped_by_max_level = int(np.count_nonzero(wanted))
         elif params.kind == "global":
             evaluate = np.ones(n, dtype=bool)
         elif params.kind == "boundary":
@@ -286,7 +311,10 @@ def build(
         "warnings": warnings,
         "max_leaf_error_estimate": max_leaf_estimate,
         "exact_queries": len(cache),
+        "plan": plan_info,
+        "surface_stopped_by_max_level": stopped_by_max_level if params.kind == "surface" else None,
         "seconds": {
+            "plan": t_plan,
             "distance_tree": t_tree,
             "distance_queries": cache.seconds,
             "subdivision": t_build - cache.seconds,
@@ -311,6 +339,6 @@ def build(
         derived=(cell_coords, keys, corner_index),
     )
     info["seconds"]["assemble"] = time.perf_counter() - t0
-    info["seconds"]["total"] = time.perf_counter() - t_start + t_tree
+    info["seconds"]["total"] = time.perf_counter() - t_start + t_tree + t_plan
     report("assemble", 1.0)
     return adf

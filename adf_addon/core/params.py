@@ -37,13 +37,15 @@ class BuildParams:
     Attributes:
         kind: ``global`` | ``boundary`` | ``surface``.
         max_level: deepest octree level, 0..12 (with ``target_error`` it is
-            the ceiling; the builder stops at the coarsest level that meets it).
+            the ceiling of the level the model picks; default 12).
         error: subdivision threshold in mesh units (None: 1e-3 of the domain;
             0: refine every candidate cell to ``max_level``). Thresholds below
             the float32 resolution of the samples cannot be met and act as 0
             (the build records a warning).
-        target_error: desired reconstruction error in mesh units; picks the
-            coarsest maximum level that meets it (exclusive with ``error``).
+        target_error: desired band max error (within two finest cells of the
+            surface) in mesh units; :func:`.plan.plan` turns it into the
+            shallowest max level and the threshold the trade-off model
+            predicts to meet it (exclusive with ``error``).
         surface_tolerance: surface ADFs: fraction of |d| tolerated as error
             outside surface cells, in [0, 1].
         max_memory_mb: memory budget in MiB for the build: the distance

@@ -53,7 +53,11 @@ def measure_error(adf: ADF, distance: SignedDistance, n_points: int = tol.error_
     Returns a dict with ``box`` and ``band`` entries (``points``, ``max``,
     ``rms``, ``p99`` of |sample - exact| in mesh units) and, for surface ADFs,
     ``relative_max``: the largest |error| / |d| at box points in leaves that
-    do not cross the surface.
+    do not cross the surface and are coarser than ``max_level`` (where the
+    seed's rule bounds it by ``surface_tolerance``), and
+    ``relative_max_at_max_level``: the same in non-crossing leaves of
+    ``max_level``, which the rule may have wanted split (the build's
+    ``info["surface_stopped_by_max_level"]`` counts them).
     """
     rng = np.random.default_rng(seed)
     box = adf.origin + rng.random((n_points, 3)) * adf.size
@@ -69,8 +73,13 @@ def measure_error(adf: ADF, distance: SignedDistance, n_points: int = tol.error_
     if adf.kind == "surface":
         leaf, _, _ = locate(adf, box)
         off_surface = ~leaf_crossing(adf)[leaf]
-        rel = np.abs(err_box[off_surface]) / np.maximum(np.abs(exact_box[off_surface]), 1e-300)
-        out["relative_max"] = float(rel.max()) if len(rel) else None
+        rel = np.abs(err_box) / np.maximum(np.abs(exact_box), 1e-300)
+        # The seed's rule bounds the error where it decides; leaves of max_level
+        # that the rule wanted split could not be, so they are reported apart.
+        deepest = adf.leaf_level[leaf] == adf.max_level
+        ruled, stopped = rel[off_surface & ~deepest], rel[off_surface & deepest]
+        out["relative_max"] = float(ruled.max()) if len(ruled) else None
+        out["relative_max_at_max_level"] = float(stopped.max()) if len(stopped) else None
     return out
 
 
@@ -109,6 +118,9 @@ def summary(adf: ADF) -> dict:
         "max_error": box.get("max"),
         "rms_error": box.get("rms"),
         "error": error or None,
+        "plan": info.get("plan"),
+        "warnings": info.get("warnings") or [],
+        "surface_stopped_by_max_level": info.get("surface_stopped_by_max_level"),
         "params": adf.params,
     }
 

@@ -71,6 +71,8 @@ SLOPE_RANGE = (1.0, 1.0)
 #: flip is off by up to 2|d|; within the band (|d| <= 2 cells) the sweep measured band maxima up to
 #: 2 finest cells on the bunny, suzanne and the teapot at every level, so that is their floor.
 OPEN_RIM_CELLS = 2.0
+#: Levels coarser than the probes (only reached under a max-level ceiling): error growth per level.
+COARSER_GROWTH = 4.0
 #: Samples per leaf of deep ADFs (T-junction corners raise it above a coarse probe's ratio).
 MIN_SAMPLES_PER_LEAF = 1.6
 #: Per-lineage error reduction per level is clipped to this range (1: no convergence, 4: smooth).
@@ -238,9 +240,14 @@ def error_floor(p: Probe, level: int) -> float:
         # by the deepest measurement, so a deeper level never looks worse than a coarser one.
         envelope = max(e * 2.0 ** (-p.slope * (level - lv)) for lv, e in p.band_max.items())
         return max(min(p.band_max[top], envelope), rim)
-    # At the probe levels: never below a deeper probe's measurement (maxima scatter). Coarser levels
-    # than the probes are not predicted better than that (suggest never goes below the probes).
-    return max(max(e for lv, e in p.band_max.items() if lv >= level), rim)
+    # At the probe levels: never below a deeper probe's measurement (maxima scatter).
+    measured = max(e for lv, e in p.band_max.items() if lv >= level)
+    first = min(p.band_max)
+    if level < first:
+        # Coarser than any probe (a user's low max-level ceiling): assume the error grows as fast as a
+        # smooth surface's does (4x per level), the pessimistic direction here, capped by the cube.
+        measured = min(measured * COARSER_GROWTH ** (first - level), p.size)
+    return max(measured, rim)
 
 
 def _levels(p: Probe, max_level: int, threshold: float) -> tuple[list[float], list[float]]:
@@ -295,7 +302,8 @@ def predict(p: Probe, kind: str, max_level: int, threshold: float) -> dict:
 
 
 def suggest(mesh: Mesh, target_error: float, max_memory_mb: float = DEFAULT_MAX_MEMORY_MB,
-            kinds=KINDS, distance: SignedDistance | None = None, probe_result: Probe | None = None) -> dict:
+            kinds=KINDS, distance: SignedDistance | None = None, probe_result: Probe | None = None,
+            max_level: int | None = None) -> dict:
     """Settings that reach ``target_error`` (band max error, mesh units) within ``max_memory_mb``.
 
     The threshold is ``target / (MARGIN * KAPPA)`` (a larger one would let
@@ -319,6 +327,9 @@ def suggest(mesh: Mesh, target_error: float, max_memory_mb: float = DEFAULT_MAX_
         kinds: candidate kinds in order of preference (from ``boundary``, ``surface``).
         distance: a prebuilt :class:`SignedDistance` of ``mesh`` (reused by the probes).
         probe_result: a previous :func:`probe` of this mesh (skips the probe builds).
+        max_level: the deepest level allowed (default ``tol.max_level_ceiling``);
+            if its predicted error misses the target, it is returned with
+            ``meets_target: False``.
 
     Returns:
         dict with ``kind``, ``max_level``, ``error`` (the threshold, mesh
@@ -335,17 +346,21 @@ def suggest(mesh: Mesh, target_error: float, max_memory_mb: float = DEFAULT_MAX_
     if not (isinstance(max_memory_mb, (int, float)) and max_memory_mb > 0):
         raise ParameterError(f"max_memory_mb must be positive, got {max_memory_mb!r}")
     kinds = tuple(kinds)
+    ceiling = tol.max_level_ceiling if max_level is None else int(max_level)
+    if not 0 <= ceiling <= tol.max_level_ceiling:
+        raise ParameterError(f"max_level must be in 0..{tol.max_level_ceiling}, got {max_level!r}")
     p = probe_result or probe(mesh, distance, surface="surface" in kinds)
     budget = max_memory_mb * 1024 * 1024
     threshold = target_error / (MARGIN * KAPPA)
     # Shallowest level whose floor meets the target (the first probe level at least: coarser ones are not measured).
-    level = next((lv for lv in range(PROBE_LEVELS[0], tol.max_level_ceiling + 1)
-                  if error_floor(p, lv) <= target_error / MARGIN), tol.max_level_ceiling)
+    level = next((lv for lv in range(PROBE_LEVELS[0], ceiling + 1)
+                  if error_floor(p, lv) <= target_error / MARGIN), ceiling)
+    level = min(level, ceiling)  # a ceiling below the probes: coarser than measured, predicted as the probes are
     options = []
     for kind in kinds:
         lv = level
         pred = predict(p, kind, lv, threshold)
-        while pred["build_bytes"] > budget and lv > PROBE_LEVELS[0]:
+        while pred["build_bytes"] > budget and lv > min(PROBE_LEVELS[0], ceiling):
             lv -= 1
             pred = predict(p, kind, lv, threshold)
         options.append(_result(kind, lv, threshold, pred, target_error, budget, p))

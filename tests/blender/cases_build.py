@@ -390,3 +390,37 @@ def case_modal_build_and_cancel(tmp):
     op.cancel(context)
     assert job.done and context.window_manager.timers_removed == 1
     assert snapshot(obj.data) == before
+
+
+def case_build_to_target(tmp):
+    """The panel's target field picks level and threshold with the trade-off model; the panel shows both."""
+    from bpy_helpers import add_monkey, build, draw_panels, fresh_scene, state_of
+
+    from adf_addon.blender import status, store
+
+    fresh_scene()
+    obj = add_monkey()
+    target = 0.02  # Suzanne is ~2.7 units across: about 0.7% of its size
+    assert build(error_mode="TARGET", error=target, max_level=7) == {"FINISHED"}
+    header = _stats_ok(obj.data)
+    stats = header["stats"]
+    plan = stats["plan"]
+    assert plan["model"] == "tradeoff_model" and plan["kind"] == stats["kind"] == "surface", plan
+    assert stats["max_level"] == plan["max_level"] <= 7 and stats["threshold"] == plan["error"]
+    # Recorded with the ADF itself, so it survives save/reload with the data.
+    assert header["adf"]["info"]["plan"] == plan
+    assert store.load_adf(obj.data).max_level == plan["max_level"]
+    if plan["meets_target"]:
+        assert stats["error"]["band"]["max"] <= target, (plan, stats["error"]["band"])
+    calls = draw_panels()
+    labels = [c[1] for c in calls if isinstance(c, tuple) and c[0] == "label"]
+    for name in ("Target error", "Model picked", "Predicted error", "Predicted memory", "Max error near surface"):
+        assert name in labels, (name, labels)
+    assert state_of(obj).state == status.OK
+    # A ceiling too low for the target: built anyway, the miss reported in the stats and the panel.
+    assert build(error_mode="TARGET", error=1e-5, max_level=4) == {"FINISHED"}
+    stats = store.read_header(obj.data)["stats"]
+    assert stats["plan"]["meets_target"] is False and stats["max_level"] == 4
+    assert any("out of reach" in w for w in stats["warnings"])
+    labels = [c[1] for c in draw_panels() if isinstance(c, tuple) and c[0] == "label"]
+    assert "Target out of reach: raise Max Level or the budget" in labels
