@@ -77,6 +77,15 @@ def test_target_error_reports_the_model_plan_in_json(tmp_path):
     assert "model picked" in text and "target error" in text
 
 
+def test_crack_free_flag(tmp_path):
+    stats = json.loads(
+        run("build", "demo:torus", "-o", tmp_path / "c.npz", "--max-level", 6, "--crack-free",
+            "--error-points", 1000, "--json").stdout
+    )
+    assert stats["params"]["crack_free"] is True and stats["crack_free"]["t_junctions"] > 0
+    assert "crack-free" in run("stats", tmp_path / "c.npz").stdout
+
+
 @pytest.mark.parametrize(
     "args",
     [

@@ -132,3 +132,30 @@ def test_bunny_error_change_is_bounded_by_the_sample_change(bunny):
 def test_corner_offsets_order_matches_leaf_corner():
     # The interpolation in crack_free relies on corner = dx + 2 dy + 4 dz, as lattice and sampling do.
     assert [tuple(o) for o in CORNER_OFFSETS[:3]] == [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+
+
+def test_build_option_gives_the_constrained_field(bunny):
+    """``BuildParams(crack_free=True)``: the same octree as a plain build, continuous, saved and reloaded as such."""
+    import tempfile
+    from pathlib import Path
+
+    from adf_addon.core import storage
+    from adf_addon.core.stats import summary
+
+    adf, distance = bunny
+    params = {k: adf.params[k] for k in ("kind", "max_level", "error")}
+    built = build(distance.mesh, BuildParams(**params, crack_free=True), distance=distance)
+    assert np.array_equal(built.leaf_level, adf.leaf_level)
+    assert built.sample_value.tobytes() == constrain_t_junctions(adf).sample_value.tobytes()
+    assert face_jumps(built).jump.max() <= _tolerance(built)
+    assert summary(built)["crack_free"]["t_junctions"] > 0 and built.params["crack_free"] is True
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "c.npz"
+        storage.save(built, path)
+        again = storage.load(path)
+    assert again.sample_value.tobytes() == built.sample_value.tobytes()
+    assert again.info["crack_free"] == built.info["crack_free"]
+    from adf_addon.core import ParameterError
+
+    with pytest.raises(ParameterError, match="crack_free"):
+        BuildParams(crack_free="yes")

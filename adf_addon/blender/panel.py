@@ -100,6 +100,7 @@ class VIEW3D_PT_adf_build(_ADFPanel, bpy.types.Panel):
         sub.prop(owner, "surface_tolerance")
         col.prop(owner, "max_memory_mb")
         col.prop(owner, "normals")
+        col.prop(owner, "crack_free")
 
 
 class VIEW3D_PT_adf_stats(_ADFPanel, bpy.types.Panel):
@@ -151,6 +152,9 @@ class VIEW3D_PT_adf_stats(_ADFPanel, bpy.types.Panel):
             line("Max error near surface", _length(context, band))
         if stats.get("budget_limited"):
             col.label(text="Stopped by the memory budget", icon="ERROR")
+        crack = stats.get("crack_free")
+        if isinstance(crack, dict):
+            line("Crack-free", f"{crack.get('t_junctions', 0):,} samples constrained")
         plan = stats.get("plan")
         if isinstance(plan, dict) and plan.get("model") == "tradeoff_model":
             # The target field's choice, from the trade-off report's model, next to what was measured.

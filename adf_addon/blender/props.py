@@ -48,6 +48,9 @@ class BuildSettingsProps:
                                  description="Refinement stops where the ADF and its build cache would exceed this")
     normals: BoolProperty(name="Normals", default=_D.normals,
                           description="Also pack a normals texture for the GPU preview's smooth shading")
+    crack_free: BoolProperty(name="Crack-Free", default=_D.crack_free,
+                             description="Make the field continuous where coarse and fine cells meet (no cracks "
+                                         "between levels; no extra memory, slightly larger error there)")
 
 
 # Set while the operator writes settings back, so the update below does not

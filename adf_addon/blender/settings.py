@@ -37,6 +37,8 @@ class BuildSettings:
         surface_tolerance: surface ADFs' relative error away from the surface.
         max_memory_mb: build memory budget in MiB.
         normals: also pack a normals texture for the GPU preview.
+        crack_free: constrain T-junction samples so the field is continuous
+            (``BuildParams.crack_free``).
     """
 
     kind: str = "surface"
@@ -46,6 +48,7 @@ class BuildSettings:
     surface_tolerance: float = tol.surface_tolerance
     max_memory_mb: float = DEFAULT_MAX_MEMORY_MB
     normals: bool = False
+    crack_free: bool = False
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -56,10 +59,12 @@ class BuildSettings:
         """Read the fields from ``owner`` (an operator, property group or preferences).
 
         Enum values are Blender-style upper case there; ``overrides`` wins per field.
+        A field ``owner`` lacks (a settings holder older than the field) takes its default.
         """
         values = {}
+        defaults = cls()
         for name in cls.field_names():
-            value = (overrides or {}).get(name, getattr(owner, name))
+            value = (overrides or {}).get(name, getattr(owner, name, getattr(defaults, name)))
             values[name] = value.lower() if isinstance(value, str) else value
         return cls(**values)
 
@@ -82,6 +87,7 @@ class BuildSettings:
             target_error=c["error"] if self.error_mode == "target" else None,
             surface_tolerance=_f32(self.surface_tolerance),
             max_memory_mb=c["max_memory_mb"],
+            crack_free=bool(self.crack_free),
         )
 
     def canonical(self) -> dict:
@@ -101,6 +107,9 @@ class BuildSettings:
             d["surface_tolerance"] = None
         d["max_level"] = int(d["max_level"])
         d["normals"] = bool(d["normals"])
+        # Added later: left out when off, so ADFs built before it keep their hash (not "stale").
+        if d.pop("crack_free"):
+            d["crack_free"] = True
         return d
 
 

@@ -32,6 +32,7 @@ def build_command(args) -> dict | None:
         error=args.error,
         target_error=args.target_error,
         surface_tolerance=args.surface_tolerance,
+        crack_free=args.crack_free,
     )
     if args.max_memory is not None:
         kwargs["max_memory_mb"] = args.max_memory
@@ -108,6 +109,11 @@ def format_stats(s: dict) -> str:
                 f"                 max {err['relative_max_at_max_level']:.3g} in max-level leaves"
                 f" ({s.get('surface_stopped_by_max_level') or 0} wanted a deeper level)"
             )
+    if s.get("crack_free"):
+        c = s["crack_free"]
+        lines.append(
+            f"crack-free       {c['t_junctions']} T-junction samples constrained (largest move {c['max_change']:.3g})"
+        )
     plan = s.get("plan")
     if plan:
         lines.append(f"target error     {plan['target_error']:.3g} ({plan['measured_as']})")

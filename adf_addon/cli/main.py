@@ -46,6 +46,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--surface-tolerance", type=float, default=0.1, help="surface ADFs: tolerated |error|/|d|")
     b.add_argument("--max-memory", type=float, default=None, help="memory budget in MiB (default 2048)")
+    b.add_argument(
+        "--crack-free",
+        action="store_true",
+        help="make the field continuous across coarse/fine leaves (T-junction samples constrained)",
+    )
     b.add_argument("--error-points", type=int, default=100_000, help="fresh random points for the error measurement")
     b.add_argument("--json", action="store_true", help="print the stats as JSON")
     b.set_defaults(func=commands.build_command)

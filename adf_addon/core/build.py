@@ -37,6 +37,7 @@ import numpy as np
 
 from . import lattice
 from .adf import ADF
+from .crack_free import constrain_t_junctions
 from .distance import SignedDistance
 from .errors import BudgetError
 from .mesh import Mesh
@@ -338,6 +339,10 @@ def build(
         info,
         derived=(cell_coords, keys, corner_index),
     )
+    if params.crack_free:
+        report("crack-free", 0.0)
+        adf = constrain_t_junctions(adf)  # same octree, C0 field; records info["crack_free"]
+        info = adf.info
     info["seconds"]["assemble"] = time.perf_counter() - t0
     info["seconds"]["total"] = time.perf_counter() - t_start + t_tree + t_plan
     report("assemble", 1.0)

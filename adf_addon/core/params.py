@@ -53,6 +53,11 @@ class BuildParams:
             alone exceed it is refused before they are built; refinement stops
             where the next level would exceed it.
         padding: domain padding as a fraction of the mesh's largest extent.
+        crack_free: after the build, replace every T-junction sample (a corner
+            of finer leaves on a coarser leaf's face or edge) by the coarser
+            leaf's interpolant there (:func:`.crack_free.constrain_t_junctions`):
+            the field becomes continuous, so no tracer sees cracks between
+            levels; no bytes added, band RMS error +14-21% in the cracks study.
     """
 
     kind: str = "surface"
@@ -62,6 +67,7 @@ class BuildParams:
     surface_tolerance: float = tol.surface_tolerance
     max_memory_mb: float = DEFAULT_MAX_MEMORY_MB
     padding: float = tol.domain_padding
+    crack_free: bool = False
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -91,6 +97,8 @@ class BuildParams:
         _positive_finite("max_memory_mb", self.max_memory_mb)
         if not (isinstance(self.padding, (int, float)) and 0.0 <= self.padding <= 1.0):
             raise ParameterError(f"padding must be in [0, 1], got {self.padding!r}")
+        if not isinstance(self.crack_free, bool):
+            raise ParameterError(f"crack_free must be True or False, got {self.crack_free!r}")
 
     @property
     def level_ceiling(self) -> int:

@@ -121,6 +121,7 @@ def summary(adf: ADF) -> dict:
         "plan": info.get("plan"),
         "warnings": info.get("warnings") or [],
         "surface_stopped_by_max_level": info.get("surface_stopped_by_max_level"),
+        "crack_free": info.get("crack_free"),
         "params": adf.params,
     }
 

@@ -424,3 +424,25 @@ def case_build_to_target(tmp):
     assert any("out of reach" in w for w in stats["warnings"])
     labels = [c[1] for c in draw_panels() if isinstance(c, tuple) and c[0] == "label"]
     assert "Target out of reach: raise Max Level or the budget" in labels
+
+
+def case_build_crack_free(tmp):
+    """Crack-Free in the build settings: the stored field is continuous across levels; the panel says so."""
+    from bpy_helpers import add_monkey, build, draw_panels, fresh_scene, state_of
+
+    from adf_addon.blender import status, store
+    from adf_addon.core.crack_free import face_jumps
+
+    fresh_scene()
+    obj = add_monkey()
+    assert build(max_level=6) == {"FINISHED"}
+    plain = face_jumps(store.load_adf(obj.data)).jump.max()
+    assert build(max_level=6, crack_free=True) == {"FINISHED"}
+    adf = store.load_adf(obj.data)
+    stats = store.read_header(obj.data)["stats"]
+    assert stats["crack_free"]["t_junctions"] > 0 and obj.data.adf_build.crack_free
+    assert face_jumps(adf).jump.max() < 1e-3 * plain, (plain, face_jumps(adf).jump.max())
+    assert state_of(obj).state == status.OK
+    calls = draw_panels()
+    assert ("prop", "crack_free") in calls
+    assert "Crack-free" in [c[1] for c in calls if isinstance(c, tuple) and c[0] == "label"]

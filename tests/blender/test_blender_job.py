@@ -49,6 +49,10 @@ def test_canonical_matches_blender_single_precision():
         BuildSettings(kind="global", surface_tolerance=0.3).canonical()
     assert source_hash("g", BuildSettings(max_level=4)) != source_hash("g", BuildSettings(max_level=5))
     assert source_hash("g", BuildSettings()) != source_hash("h", BuildSettings())
+    # Crack-free came later: off, it leaves the canonical form (and every stored hash) as before.
+    assert "crack_free" not in BuildSettings().canonical()
+    assert source_hash("g", BuildSettings(crack_free=True)) != source_hash("g", BuildSettings())
+    assert BuildSettings(crack_free=True).params().crack_free
 
 
 def test_from_and_to_rna_style_owners():
@@ -56,6 +60,7 @@ def test_from_and_to_rna_style_owners():
                             max_memory_mb=100.0, normals=True)
     s = BuildSettings.from_rna(owner, {"max_level": 6})
     assert s.kind == "global" and s.error_mode == "target" and s.max_level == 6 and s.normals
+    assert s.crack_free is False  # a holder without the newer field: its default
     out = SimpleNamespace()
     s.to_rna(out)
     assert out.kind == "GLOBAL" and out.error_mode == "TARGET" and out.max_level == 6
