@@ -325,3 +325,69 @@ def case_overlay_save_reload_no_rebuild(tmp):
         job.run_task, pack_module.pack = real_run_task, real_pack
         prefs.DEFAULTS.store_gpu_pack = True
     _print("reload: drawn from the stored pack, pixel-identical, no build and no packing")
+
+
+def case_overlay_collection_instances(tmp):
+    """An ADF mesh in an excluded collection, placed twice by collection-instancing empties (one nested):
+    each instance's ADF is drawn where Blender draws the instance, exactly as the source moved there."""
+    import bpy
+    import numpy as np
+    from overlay_scene import add_camera, overlay, save_png, start_with_monkey
+
+    from adf_addon.blender.overlay import transform
+    from adf_addon.blender.overlay.draw import placements
+
+    obj = start_with_monkey(5)
+    obj.location, obj.rotation_euler = (0.2, 0.0, 0.1), (0.0, 0.0, 0.4)
+    obj.adf_display.show = True
+    obj.adf_display.mode = "ALONE"
+    src = bpy.data.collections.new("asset")
+    bpy.context.scene.collection.children.link(src)
+    for coll in list(obj.users_collection):
+        coll.objects.unlink(obj)
+    src.objects.link(obj)
+    src.instance_offset = (0.1, -0.2, 0.0)
+    bpy.context.view_layer.layer_collection.children["asset"].exclude = True
+    first = bpy.data.objects.new("instance-a", None)
+    first.instance_type, first.instance_collection = "COLLECTION", src
+    first.location, first.rotation_euler, first.scale = (-1.6, 0.0, 0.0), (0.0, 0.3, 0.0), (0.8, 0.8, 0.8)
+    nest = bpy.data.collections.new("nest")
+    holder = bpy.data.objects.new("instance-b", None)
+    holder.instance_type, holder.instance_collection = "COLLECTION", src
+    holder.location = (1.7, 0.0, 0.0)
+    nest.objects.link(holder)
+    outer = bpy.data.objects.new("instance-outer", None)
+    outer.instance_type, outer.instance_collection = "COLLECTION", nest
+    outer.location = (0.0, 0.0, 0.3)
+    for empty in (first, outer):
+        bpy.context.scene.collection.objects.link(empty)
+    bpy.context.view_layer.update()
+    visible = [o for o in bpy.context.view_layer.objects if o.visible_get()]
+    assert obj not in visible  # only the instances show it
+
+    found = placements(visible)
+    assert [o for o, _ in found] == [obj, obj], found
+    # The matrices are the depsgraph's own instance matrices.
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    truth = [transform.as_matrix(i.matrix_world) for i in depsgraph.object_instances
+             if i.is_instance and i.object.original == obj]
+    assert len(truth) == 2
+    for _, world in found:
+        assert min(np.abs(world - t).max() for t in truth) < 1e-6, (world, truth)
+
+    cam = add_camera((0.0, -9.0, 1.0), target=(0.0, 0.0, 0.2))
+    frame = overlay(visible, cam, (256, 256))
+    save_png(tmp / "instances.png", frame.color)
+    # The same pictures drawn from the source itself moved to each instance matrix.
+    pieces = []
+    bpy.context.view_layer.layer_collection.children["asset"].exclude = False
+    for _, world in found:
+        obj.matrix_world = world.T.tolist()  # mathutils takes rows
+        bpy.context.view_layer.update()
+        pieces.append(overlay([obj], cam, (256, 256)).drawn)
+    assert pieces[0].sum() > 1000 and pieces[1].sum() > 1000
+    assert not np.any(pieces[0] & pieces[1])  # two separate places
+    assert np.array_equal(frame.drawn, pieces[0] | pieces[1])
+    # Disabled in viewports: the instances do not show it.
+    obj.hide_viewport = True
+    assert placements(visible) == []

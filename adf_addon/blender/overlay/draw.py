@@ -12,6 +12,14 @@ camera's and bind a ``GPUOffScreen``. Per object with *Show ADF* on:
 * **Alone**: in place, no bias; the mesh itself is drawn as bounds
   (:mod:`.visibility`).
 
+Collection instances (an empty's *Instancing › Collection*, nested ones too)
+draw the ADFs of the instanced collection's mesh objects at the matrix
+Blender draws each instance with (:func:`placements`), with the source
+object's display settings, so a linked asset placed many times shows its ADF
+at every placement. Instances made by geometry nodes are not drawn: Blender's
+Python API reports their geometry under the node-tree's owner, with no link
+to the object (and the ADF) they came from.
+
 Every draw reads the object's ``adf_display`` afresh, so a property change
 shows in the next redraw (the properties' update callbacks tag the 3D views).
 Depth test ``LESS_EQUAL`` with depth writes: the tracer writes
@@ -23,6 +31,8 @@ traceback on every redraw.
 from __future__ import annotations
 
 import traceback
+
+import numpy as np
 
 from ...core.errors import ADFError
 from ...shading.trace_settings import TraceSettings
@@ -50,12 +60,45 @@ def trace_settings(display, entry) -> TraceSettings:
     )
 
 
-def placement(obj, display, entry, view, projection):
-    """``(camera, depth camera)``, object-space, to draw ``obj``'s ADF with in its display mode.
+#: Collection instances nested deeper than this are not followed (a collection may instance itself).
+MAX_INSTANCE_DEPTH = 8
+
+
+def placements(objects) -> list:
+    """``[(mesh object, (4, 4) float64 world matrix)]``: what the overlay draws for ``objects``.
+
+    Every mesh object showing its ADF at its own world matrix, and every such
+    object of a collection instanced by one of ``objects`` at the instance's
+    matrix: instancer world @ translation(-collection offset) @ object world
+    (Blender's own instance matrix; the tests compare it with the depsgraph's
+    ``object_instances``). Objects disabled in viewports are not instanced.
+    """
+    out = []
+
+    def visit(objs, parent, depth):
+        for obj in objs:
+            world = transform.as_matrix(obj.matrix_world)
+            if parent is not None:
+                if obj.hide_viewport:
+                    continue
+                world = parent @ world
+            if obj.type == "MESH" and obj.data is not None and obj.adf_display.show:
+                out.append((obj, world))
+            coll = obj.instance_collection if obj.instance_type == "COLLECTION" else None
+            if coll is not None and depth < MAX_INSTANCE_DEPTH:
+                offset = np.eye(4)
+                offset[:3, 3] = -np.asarray(coll.instance_offset, dtype=np.float64)
+                visit(coll.all_objects, world @ offset, depth + 1)
+
+    visit(objects, None, 0)
+    return out
+
+
+def placement(obj, world, display, entry, view, projection):
+    """``(camera, depth camera)``, object-space, to draw ``obj``'s ADF at ``world`` in its display mode.
 
     The depth camera differs only in Over mode, by the depth bias (see the module docstring).
     """
-    world = transform.as_matrix(obj.matrix_world)
     if display.mode == "BESIDE":
         world = transform.beside_matrix(world, [tuple(c) for c in obj.bound_box])
     projection = transform.as_matrix(projection)
@@ -67,13 +110,14 @@ def placement(obj, display, entry, view, projection):
                                                                         bias), world)
 
 
-def draw_object(obj, view, projection, viewport, budget_bytes: float) -> bool:
-    """Draw one object's ADF; whether anything was drawn."""
+def draw_object(obj, view, projection, viewport, budget_bytes: float, world=None) -> bool:
+    """Draw one object's ADF (at ``world``, default its own world matrix); whether anything was drawn."""
     display = obj.adf_display
     entry = CACHE.entry_for(obj.data, budget_bytes)
     if entry is None:
         return False
-    camera, depth_camera = placement(obj, display, entry, view, projection)
+    world = transform.as_matrix(obj.matrix_world if world is None else world)
+    camera, depth_camera = placement(obj, world, display, entry, view, projection)
     if display.normals == "SMOOTH" and not entry.has_normals:
         CACHE.note(entry, "no packed normals: gradient shading; rebuild with Normals on")
     draw_trace(programs.program("trace"), entry, camera, viewport, trace_settings(display, entry), depth_camera)
@@ -86,7 +130,8 @@ def draw_object(obj, view, projection, viewport, budget_bytes: float) -> bool:
 
 
 def draw_objects(objects, view, projection, viewport, prefs) -> int:
-    """Draw the ADF of every mesh object in ``objects`` that shows one; how many were drawn.
+    """Draw the ADF of every mesh object in ``objects`` that shows one, and of the collections they
+    instance (:func:`placements`); how many were drawn.
 
     Args:
         objects: objects to consider (the callback passes ``context.visible_objects``).
@@ -104,11 +149,9 @@ def draw_objects(objects, view, projection, viewport, prefs) -> int:
         gpu.state.depth_test_set("LESS_EQUAL")
         gpu.state.depth_mask_set(True)
         gpu.state.blend_set("NONE")
-        for obj in objects:
-            if obj.type != "MESH" or obj.data is None or not obj.adf_display.show:
-                continue
+        for obj, world in placements(objects):
             try:
-                drawn += draw_object(obj, view, projection, viewport, budget)
+                drawn += draw_object(obj, view, projection, viewport, budget, world)
             except ADFError as exc:  # e.g. a singular world matrix (zero scale)
                 _report(obj, f"Not drawn: {exc}", traceback_too=False)
             except Exception as exc:  # noqa: BLE001 - never raise from a draw, see the module docstring
