@@ -65,6 +65,15 @@ def _safe_pack(pack_fn):
     return run
 
 
+def _in_object_mode(cls, context, action: str) -> bool:
+    """Operator poll: ADFs are written in Object Mode only (edit-mode undo would not restore the
+    mesh's custom properties); elsewhere the button greys out with a reason."""
+    if context.mode != "OBJECT":
+        cls.poll_message_set(f"Switch to Object Mode to {action}")
+        return False
+    return True
+
+
 def _plural(n: int, word: str) -> str:
     return f"{n:,} {word}{'' if n == 1 else 's'}"
 
@@ -122,11 +131,7 @@ class OBJECT_OT_adf_build(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if context.mode != "OBJECT":
-            # Edit-mode undo would not restore the mesh's custom properties.
-            cls.poll_message_set("Switch to Object Mode to build ADFs")
-            return False
-        return True
+        return _in_object_mode(cls, context, "build ADFs")
 
     # ---------------------------------------------------------- preparation
     def _overrides(self) -> dict:
@@ -335,10 +340,7 @@ class OBJECT_OT_adf_delete(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if context.mode != "OBJECT":
-            cls.poll_message_set("Switch to Object Mode to delete ADFs")
-            return False
-        return True
+        return _in_object_mode(cls, context, "delete ADFs")
 
     def execute(self, context):
         deleted, seen = [], set()

@@ -49,6 +49,16 @@ class _ADFPanel:
     bl_category = "ADF"
 
 
+class _MeshSubPanel(_ADFPanel):
+    """A sub-panel of the ADF panel, shown only while the active object is a mesh."""
+
+    bl_parent_id = "VIEW3D_PT_adf"
+
+    @classmethod
+    def poll(cls, context):
+        return _active_mesh_object(context) is not None
+
+
 class VIEW3D_PT_adf(_ADFPanel, bpy.types.Panel):
     bl_label = "ADF"
 
@@ -67,13 +77,8 @@ class VIEW3D_PT_adf(_ADFPanel, bpy.types.Panel):
         row.operator("object.adf_delete", text="", icon="TRASH")
 
 
-class VIEW3D_PT_adf_build(_ADFPanel, bpy.types.Panel):
+class VIEW3D_PT_adf_build(_MeshSubPanel, bpy.types.Panel):
     bl_label = "Build Settings"
-    bl_parent_id = "VIEW3D_PT_adf"
-
-    @classmethod
-    def poll(cls, context):
-        return _active_mesh_object(context) is not None
 
     def draw(self, context):
         layout = self.layout
@@ -103,13 +108,8 @@ class VIEW3D_PT_adf_build(_ADFPanel, bpy.types.Panel):
         col.prop(owner, "crack_free")
 
 
-class VIEW3D_PT_adf_stats(_ADFPanel, bpy.types.Panel):
+class VIEW3D_PT_adf_stats(_MeshSubPanel, bpy.types.Panel):
     bl_label = "Statistics"
-    bl_parent_id = "VIEW3D_PT_adf"
-
-    @classmethod
-    def poll(cls, context):
-        return _active_mesh_object(context) is not None
 
     def draw(self, context):
         layout = self.layout
@@ -173,14 +173,9 @@ class VIEW3D_PT_adf_stats(_ADFPanel, bpy.types.Panel):
             col.label(text=str(warning), icon="ERROR")
 
 
-class VIEW3D_PT_adf_display(_ADFPanel, bpy.types.Panel):
+class VIEW3D_PT_adf_display(_MeshSubPanel, bpy.types.Panel):
     bl_label = "Display"
-    bl_parent_id = "VIEW3D_PT_adf"
     bl_options = {"DEFAULT_CLOSED"}
-
-    @classmethod
-    def poll(cls, context):
-        return _active_mesh_object(context) is not None
 
     def draw_header(self, context):
         self.layout.prop(context.active_object.adf_display, "show", text="")
