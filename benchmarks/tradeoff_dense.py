@@ -12,8 +12,8 @@ folder that is searched before the repository's ``shaders/``; the trace
 program's ``trace.frag.glsl`` then marches the dense grid unchanged. The grid
 is uploaded as the ``adf_grid`` sampler (already a ``sampler3D`` in the
 library interface), one R32F texel per lattice point; the eight corners are
-fetched with ``texelFetch`` and blended with the same ``mix`` order as the
-ADF leaves, so the numbers differ from an ADF only by the lookup.
+fetched with ``texelFetch`` and blended by the same ``lib/trilinear.glsl`` as
+the ADF leaves, so the numbers differ from an ADF only by the lookup.
 """
 
 from __future__ import annotations
@@ -51,9 +51,7 @@ float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes
     leaf_level = adf_max_level;
     vec4 lo, hi;
     adf_dense_corners(c, lo, hi);
-    vec4 z = mix(lo, hi, t.z);
-    vec2 y = mix(z.xy, z.zw, t.y);
-    return mix(y.x, y.y, t.x) + length(u - clamp(u, 0.0, 1.0)) * adf_size;
+    return trilinear(lo, hi, t) + length(u - clamp(u, 0.0, 1.0)) * adf_size;
 }
 
 vec3 adf_gradient(vec3 u, inout int level, inout int probes)
@@ -62,13 +60,7 @@ vec3 adf_gradient(vec3 u, inout int level, inout int probes)
     vec3 t = clamp(clamp(u, 0.0, 1.0) * float(1 << adf_max_level) - vec3(c), 0.0, 1.0);
     vec4 lo, hi;
     adf_dense_corners(c, lo, hi);
-    vec4 z = mix(lo, hi, t.z);
-    vec4 dz = hi - lo;
-    vec3 g = vec3(
-        mix(z.y - z.x, z.w - z.z, t.y),
-        mix(z.z - z.x, z.w - z.y, t.x),
-        mix(mix(dz.x, dz.y, t.x), mix(dz.z, dz.w, t.x), t.y));
-    return g * (float(1 << adf_max_level) / adf_size);
+    return trilinear_gradient(lo, hi, t) * (float(1 << adf_max_level) / adf_size);
 }
 
 vec3 adf_smooth_normal(vec3 u, inout int level, inout int probes)

@@ -7,7 +7,7 @@ everything a GLSL body may use but must not declare (see :mod:`.glsl_scan`)::
       "description": "...",
       "includes": ["lib/adf_query.interface.json"],   # library interfaces to merge
       "vertex": ["trace.vert.glsl"],                    # bodies, concatenated in order
-      "fragment": ["lib/adf_query.glsl", "trace.frag.glsl"],
+      "fragment": ["lib/trilinear.glsl", "lib/adf_query.glsl", "trace.frag.glsl"],
       "defines": {"NAME": "value"},
       "uniforms": [{"name": "u_to_clip", "type": "mat4"}],          # push constants, <= 128 bytes
       "uniform_blocks": [{"type": "TraceParams", "name": "params",  # UBOs, std140

@@ -122,9 +122,7 @@ float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes
     vec3 t = adf_local(u, level);
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
-    vec4 z = mix(lo, hi, t.z);          // (x, y) corners 00, 10, 01, 11
-    vec2 y = mix(z.xy, z.zw, t.y);
-    float d = mix(y.x, y.y, t.x);
+    float d = trilinear(lo, hi, t);
     // Outside the cube: distance to the cube added, like core.sampling.sample.
     return d + length(u - clamp(u, 0.0, 1.0)) * adf_size;
 }
@@ -135,13 +133,7 @@ vec3 adf_gradient(vec3 u, inout int level, inout int probes)
     vec3 t = adf_local(u, level);
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
-    vec4 z = mix(lo, hi, t.z);
-    vec4 dz = hi - lo;
-    vec3 g = vec3(
-        mix(z.y - z.x, z.w - z.z, t.y),
-        mix(z.z - z.x, z.w - z.y, t.x),
-        mix(mix(dz.x, dz.y, t.x), mix(dz.z, dz.w, t.x), t.y));
-    return g * (float(1 << level) / adf_size);
+    return trilinear_gradient(lo, hi, t) * (float(1 << level) / adf_size);
 }
 
 // 24-bit packed normal: qx + 256 qy + 65536 qz, q = round(127 n) + 128.
