@@ -40,3 +40,14 @@ def sphere_mesh():
     # Largest gap between the chord surface and the sphere: 1 - |centroid|, plus margin.
     tess = float(1.0 - np.linalg.norm(tm.triangles_center, axis=1).min())
     return mesh, tess
+
+
+@pytest.fixture(scope="session")
+def ctx():
+    """The headless moderngl context (EGL); the GL tests are skipped where none can be made."""
+    from adf_addon.gl.context import GLContextError, get_context
+
+    try:
+        return get_context()
+    except GLContextError as exc:
+        pytest.skip(f"no OpenGL context through EGL: {exc}")

@@ -18,16 +18,6 @@ pytestmark = pytest.mark.gl
 SIZE = (96, 96)
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    from adf_addon.gl.context import GLContextError, get_context
-
-    try:
-        return get_context()
-    except GLContextError as exc:
-        pytest.skip(f"no OpenGL context through EGL: {exc}")
-
-
 def _sphere_adf(offset=(0.0, 0.0, 0.0), level=6):
     tm = trimesh.creation.icosphere(subdivisions=5, radius=1.0)
     return build(

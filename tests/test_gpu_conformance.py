@@ -21,16 +21,6 @@ pytestmark = pytest.mark.gl
 N_POINTS = 100_000
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    from adf_addon.gl.context import GLContextError, get_context
-
-    try:
-        return get_context()
-    except GLContextError as exc:
-        pytest.skip(f"no OpenGL context through EGL: {exc}")
-
-
 def _torus() -> Mesh:
     tm = trimesh.creation.torus(major_radius=1.0, minor_radius=0.35)
     return Mesh.from_arrays(tm.vertices, tm.faces)

@@ -28,16 +28,6 @@ ROOT = Path(__file__).resolve().parents[1]
 SPOT = ROOT.parent / "shared" / "meshes" / "spot.obj"
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    from adf_addon.gl.context import GLContextError, get_context
-
-    try:
-        return get_context()
-    except GLContextError as exc:
-        pytest.skip(f"no OpenGL context through EGL: {exc}")
-
-
 def _mesh(name: str) -> Mesh:
     if name == "sphere":
         tm = trimesh.creation.icosphere(subdivisions=5, radius=1.0)
