@@ -44,10 +44,15 @@ def test_far_from_origin_keeps_precision(sphere_mesh):
 
 def test_two_pass_sign_equals_the_reference_winding_number(real_meshes):
     """The coarse first pass only decides where it is clearly away from 0.5: the sign is the reference's."""
+    import trimesh
+
+    from adf_addon.core import Mesh
     from adf_addon.core.tolerance import tol
 
+    sliver = trimesh.creation.cylinder(radius=0.5, height=1.0, sections=64)  # long thin triangles
+    meshes = {**real_meshes, "cylinder": Mesh.from_arrays(sliver.vertices, sliver.faces)}
     rechecked = {}
-    for name, mesh in real_meshes.items():
+    for name, mesh in meshes.items():
         oracle = SignedDistance(mesh)
         lo, hi = mesh.bounds
         rng = np.random.default_rng(11)

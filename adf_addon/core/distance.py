@@ -11,8 +11,8 @@ Only the sign of ``w - 0.5`` matters, so the winding number is computed in two
 passes: a coarse Barnes-Hut pass (``tol.winding_fast_accuracy``), then the
 reference accuracy for the few points the coarse pass puts within
 ``tol.winding_recheck_margin`` of 0.5 — the sign equals the reference's
-wherever the coarse pass errs by less than the margin (4x the worst deviation
-measured on the shared scans).
+wherever the coarse pass errs by less than the margin (6.6x the worst deviation
+measured, on the shared scans and on sliver triangles).
 The winding number stays meaningful on open, non-manifold and multi-shell
 meshes — a hole is "filled" by the minimal-ish surface where w crosses 0.5 —
 which is why it is used instead of pseudonormals (wrong on open scans) or

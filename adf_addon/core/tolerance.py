@@ -32,12 +32,14 @@ class Tolerance:
     #: Barnes-Hut accuracy of the fast first pass of the winding number
     #: (libigl's default, 2.0, is the reference). Measured on the four shared
     #: scans at 0.9-1.5M build and random points: 2.0-2.6x faster than the
-    #: reference, largest deviation from it 0.049 (teapot).
+    #: reference, largest deviation from it 0.049 (teapot); 0.061 on a
+    #: 64-sided cylinder, whose long sliver triangles are the worst case seen.
     winding_fast_accuracy: float = 1.25
     #: Points whose first-pass winding number is within this of
-    #: ``winding_inside`` are recomputed at the reference accuracy: 4x the
-    #: largest deviation measured, and under 1% of a build's points.
-    winding_recheck_margin: float = 0.2
+    #: ``winding_inside`` are recomputed at the reference accuracy: 6.6x the
+    #: largest deviation measured, and about 4% of a bunny build's points
+    #: (0.04 s of 1.2M).
+    winding_recheck_margin: float = 0.4
     #: Accuracy of the reference winding number (libigl's default).
     winding_reference_accuracy: float = 2.0
     #: Default fraction of the smallest |sample| a surface ADF tolerates as
