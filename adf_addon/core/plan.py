@@ -46,7 +46,7 @@ def plan(mesh: Mesh, params: BuildParams, distance: SignedDistance | None = None
         return params, None
     ceiling = params.max_level if params.max_level is not None else tol.max_level_ceiling
     if params.kind not in tm.KINDS:
-        threshold = target / (tm.MARGIN * tm.KAPPA)
+        threshold = tm.threshold_for(target)
         resolved = replace(params, target_error=None, error=threshold, max_level=ceiling)
         return resolved, {
             "target_error": float(target),

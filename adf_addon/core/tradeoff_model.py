@@ -301,6 +301,15 @@ def predict(p: Probe, kind: str, max_level: int, threshold: float) -> dict:
     }
 
 
+def threshold_for(target_error: float) -> float:
+    """Subdivision threshold (mesh units) aimed at a measured max error of ``target_error``.
+
+    ``target / (MARGIN * KAPPA)``: where the threshold binds, the measured
+    maximum is about ``KAPPA`` x it, and ``MARGIN`` covers the scatter.
+    """
+    return target_error / (MARGIN * KAPPA)
+
+
 def suggest(mesh: Mesh, target_error: float, max_memory_mb: float = DEFAULT_MAX_MEMORY_MB,
             kinds=KINDS, distance: SignedDistance | None = None, probe_result: Probe | None = None,
             max_level: int | None = None) -> dict:
@@ -351,11 +360,11 @@ def suggest(mesh: Mesh, target_error: float, max_memory_mb: float = DEFAULT_MAX_
         raise ParameterError(f"max_level must be in 0..{tol.max_level_ceiling}, got {max_level!r}")
     p = probe_result or probe(mesh, distance, surface="surface" in kinds)
     budget = max_memory_mb * 1024 * 1024
-    threshold = target_error / (MARGIN * KAPPA)
+    threshold = threshold_for(target_error)
     # Shallowest level whose floor meets the target (the first probe level at least: coarser ones are not measured).
+    # A ceiling below the probes: the ceiling itself, predicted pessimistically by error_floor.
     level = next((lv for lv in range(PROBE_LEVELS[0], ceiling + 1)
                   if error_floor(p, lv) <= target_error / MARGIN), ceiling)
-    level = min(level, ceiling)  # a ceiling below the probes: coarser than measured, predicted as the probes are
     options = []
     for kind in kinds:
         lv = level
