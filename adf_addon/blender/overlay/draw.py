@@ -110,13 +110,12 @@ def placement(obj, world, display, entry, view, projection):
                                                                         bias), world)
 
 
-def draw_object(obj, view, projection, viewport, budget_bytes: float, world=None) -> bool:
-    """Draw one object's ADF (at ``world``, default its own world matrix); whether anything was drawn."""
+def draw_object(obj, world, view, projection, viewport, budget_bytes: float) -> bool:
+    """Draw one object's ADF at ``world`` ((4, 4), from :func:`placements`); whether anything was drawn."""
     display = obj.adf_display
     entry = CACHE.entry_for(obj.data, budget_bytes)
     if entry is None:
         return False
-    world = transform.as_matrix(obj.matrix_world if world is None else world)
     camera, depth_camera = placement(obj, world, display, entry, view, projection)
     if display.normals == "SMOOTH" and not entry.has_normals:
         CACHE.note(entry, "no packed normals: gradient shading; rebuild with Normals on")
@@ -151,7 +150,7 @@ def draw_objects(objects, view, projection, viewport, prefs) -> int:
         gpu.state.blend_set("NONE")
         for obj, world in placements(objects):
             try:
-                drawn += draw_object(obj, view, projection, viewport, budget, world)
+                drawn += draw_object(obj, world, view, projection, viewport, budget)
             except ADFError as exc:  # e.g. a singular world matrix (zero scale)
                 _report(obj, f"Not drawn: {exc}", traceback_too=False)
             except Exception as exc:  # noqa: BLE001 - never raise from a draw, see the module docstring
