@@ -9,7 +9,7 @@ from conftest import ROOT
 
 def test_core_benchmark_quick(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "benchmarks.core_benchmark", "--quick", "--out", str(tmp_path)],
+        [sys.executable, "-m", "benchmarks.core", "--quick", "--out", str(tmp_path)],
         cwd=ROOT,
         capture_output=True,
         text=True,

@@ -1,13 +1,14 @@
-"""``target_error``: the build picks its max level and threshold with the trade-off model (``core.plan``)."""
+"""``target_error``: the build picks its max level and threshold with the trade-off model (``planning.target``)."""
 
 import numpy as np
 import pytest
 
 from adf_addon.cli.demo_shapes import demo_mesh
 from adf_addon.core import BuildParams, SignedDistance, build
-from adf_addon.core import tradeoff_model as tm
-from adf_addon.core.plan import plan
 from adf_addon.core.stats import measure_error
+from adf_addon.planning import planned_build
+from adf_addon.planning import tradeoff_model as tm
+from adf_addon.planning.target import plan
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +28,7 @@ def test_without_a_target_the_parameters_pass_through(torus):
 def test_a_target_builds_what_the_model_suggests_and_meets_it(torus, kind):
     mesh, dist = torus
     target = 2e-3 * tm.domain_size(mesh)
-    adf = build(mesh, BuildParams(kind=kind, target_error=target), distance=dist)
+    adf = planned_build(mesh, BuildParams(kind=kind, target_error=target), distance=dist)
     info = adf.info["plan"]
     s = tm.suggest(mesh, target, distance=dist)
     expected = {o["kind"]: o for o in s["alternatives"]}[kind]
@@ -45,7 +46,7 @@ def test_a_target_builds_what_the_model_suggests_and_meets_it(torus, kind):
 def test_max_level_is_a_ceiling_and_a_missed_target_is_reported(torus):
     mesh, dist = torus
     target = 1e-5 * tm.domain_size(mesh)
-    adf = build(mesh, BuildParams(kind="boundary", max_level=5, target_error=target), distance=dist)
+    adf = planned_build(mesh, BuildParams(kind="boundary", max_level=5, target_error=target), distance=dist)
     info = adf.info["plan"]
     assert adf.max_level == 5 and info["max_level"] == 5
     assert info["meets_target"] is False and info["predicted_error"] > target
@@ -64,8 +65,29 @@ def test_coarse_ceilings_are_predicted_pessimistically(torus):
 def test_global_targets_use_the_threshold_not_the_model(torus):
     mesh, dist = torus
     target = 1e-2 * tm.domain_size(mesh)
-    adf = build(mesh, BuildParams(kind="global", max_level=6, target_error=target), distance=dist)
+    adf = planned_build(mesh, BuildParams(kind="global", max_level=6, target_error=target), distance=dist)
     info = adf.info["plan"]
     assert info["model"] == "threshold" and info["meets_target"] is None
     assert np.isclose(adf.info["threshold"], target / (tm.MARGIN * tm.KAPPA))
     assert measure_error(adf, dist)["box"]["max"] <= target
+
+
+def test_builder_takes_explicit_settings_only():
+    """Planning sits above the builder: ``build`` refuses a target and says where to plan it."""
+    from adf_addon.core.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="planned_build"):
+        build(demo_mesh("sphere"), BuildParams(target_error=0.01))
+
+
+def test_core_never_imports_planning():
+    """No import circle: nothing in core/ imports the planning layer (its probes are core builds)."""
+    import pathlib
+
+    core = pathlib.Path(__file__).resolve().parents[1] / "adf_addon" / "core"
+    imports_planning = ("from ..planning", "from adf_addon.planning", "import adf_addon.planning")
+    offenders = [
+        p.name for p in core.glob("*.py")
+        if any(line.lstrip().startswith(imports_planning) for line in p.read_text().splitlines())
+    ]
+    assert offenders == []

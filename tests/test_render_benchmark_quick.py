@@ -26,7 +26,7 @@ def _gl_or_skip():
 def test_render_benchmark_quick(tmp_path):
     _gl_or_skip()
     proc = subprocess.run(
-        [sys.executable, "-m", "benchmarks.render_benchmark", "--quick", "--out", str(tmp_path)],
+        [sys.executable, "-m", "benchmarks.render", "--quick", "--out", str(tmp_path)],
         cwd=ROOT, capture_output=True, text=True, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]

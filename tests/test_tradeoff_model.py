@@ -1,12 +1,12 @@
-"""``core.tradeoff_model.suggest``: following its suggestion meets the target within twice the predicted memory."""
+"""``planning.tradeoff_model.suggest``: following its suggestion meets the target within twice the predicted memory."""
 
 import pytest
 from conftest import shared_mesh_path
 
 from adf_addon.cli.demo_shapes import demo_mesh
 from adf_addon.core import BuildParams, Mesh, ParameterError, SignedDistance, build
-from adf_addon.core import tradeoff_model as tm
 from adf_addon.core.stats import measure_error, summary
+from adf_addon.planning import tradeoff_model as tm
 
 
 def _follow(mesh, target_fraction: float, **kwargs):

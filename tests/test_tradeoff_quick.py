@@ -20,7 +20,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.gl, pytest.mark.blender]
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("tradeoff")
     proc = subprocess.run(
-        [sys.executable, "-m", "benchmarks.tradeoff_benchmark", "--quick", "--out", str(out)],
+        [sys.executable, "-m", "benchmarks.tradeoff", "--quick", "--out", str(out)],
         cwd=ROOT, capture_output=True, text=True, timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]

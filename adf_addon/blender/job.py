@@ -21,10 +21,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core import Mesh, SignedDistance, build
+from ..core import Mesh, SignedDistance
 from ..core.build import check_tree_budget
 from ..core.errors import ADFError
 from ..core.stats import measure_error, summary
+from ..planning import planned_build
 from .settings import BuildSettings
 
 #: Where each phase sits on a task's progress bar. The core reports a
@@ -111,7 +112,7 @@ def run_task(task: BuildTask, progress: Callable[[str, float], None]) -> BuildRe
         check_tree_budget(len(mesh.faces), params)
         progress("distance tree", 0.0)
         distance = ResponsiveDistance(mesh)
-        adf = build(mesh, params, progress=_core_progress(progress), distance=distance)
+        adf = planned_build(mesh, params, progress=_core_progress(progress), distance=distance)
         if task.error_points:
             progress("measure error", _MEASURE_AT)
             adf.info["error"] = measure_error(adf, distance, n_points=task.error_points)

@@ -6,11 +6,12 @@ import os
 
 import numpy as np
 
-from ..core import BuildParams, Mesh, SignedDistance, build, sample, storage
+from ..core import BuildParams, Mesh, SignedDistance, sample, storage
 from ..core.build import check_tree_budget
 from ..core.errors import ADFError, ParameterError
 from ..core.sampling import gradient
 from ..core.stats import measure_error, summary
+from ..planning import planned_build
 from .demo_shapes import demo_mesh
 from .progress import ProgressBar
 
@@ -42,7 +43,7 @@ def build_command(args) -> dict | None:
     bar = ProgressBar()
     distance = SignedDistance(mesh)
     try:
-        adf = build(mesh, params, progress=bar, distance=distance)
+        adf = planned_build(mesh, params, progress=bar, distance=distance)
         if args.error_points:
             bar("measure", 0.0)
             adf.info["error"] = measure_error(adf, distance, n_points=args.error_points)

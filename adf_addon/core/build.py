@@ -39,7 +39,7 @@ from . import lattice
 from .adf import ADF
 from .crack_free import constrain_t_junctions
 from .distance import SignedDistance
-from .errors import BudgetError
+from .errors import BudgetError, ParameterError
 from .mesh import Mesh
 from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BYTES_PER_FACE, BuildParams
 from .sample_cache import SampleCache
@@ -155,40 +155,30 @@ def build(
 
     Args:
         mesh: a validated :class:`Mesh`.
-        params: what to build (defaults: surface ADF, level 8). With a
-            ``target_error``, :func:`.plan.plan` first turns it into a max
-            level and threshold with the trade-off model (``info["plan"]``
-            records what it predicted).
+        params: what to build (defaults: surface ADF, level 8), with an
+            explicit threshold: a ``target_error`` is turned into settings
+            by the planning layer above (:func:`adf_addon.planning.planned_build`),
+            whose probe builds call this function.
         progress: ``progress(phase, fraction)``; may raise to cancel — the
             exception propagates and nothing is left half-built.
         distance: a prebuilt oracle for ``mesh`` (reused across builds).
 
     Raises:
         BudgetError: when the budget cannot hold even the root cell.
+        ParameterError: when ``params`` has a ``target_error`` (plan it first).
     """
     params = params or BuildParams()
+    if params.target_error is not None:
+        raise ParameterError(
+            "build() takes explicit settings: turn target_error into a max level and threshold with"
+            " adf_addon.planning.planned_build (or planning.target.plan) first"
+        )
     tree_bytes = check_tree_budget(len(mesh.faces), params)
     if distance is None:
         distance = SignedDistance(mesh)
     t_tree = distance.init_seconds  # counted once, even when the oracle is reused
     t_start = time.perf_counter()
     warnings = []
-    plan_info = None
-    if params.target_error is not None:
-        # Lazy import: the model's probes are builds made by this very function.
-        from .plan import plan
-
-        if progress is not None:
-            progress("plan", 0.0)
-        params, plan_info = plan(mesh, params, distance)
-        if plan_info.get("meets_target") is False:
-            warnings.append(
-                f"target error {plan_info['target_error']:.3g} is predicted out of reach within max_level"
-                f" {plan_info['max_level']} and {params.max_memory_mb:g} MiB: expect about"
-                f" {plan_info['predicted_error']:.3g}"
-            )
-    t_plan = time.perf_counter() - t_start
-    t_start = time.perf_counter()
     origin, size = cubic_domain(mesh, params.padding)
     L = params.level_ceiling
     threshold = params.threshold(size)
@@ -312,10 +302,9 @@ def build(
         "warnings": warnings,
         "max_leaf_error_estimate": max_leaf_estimate,
         "exact_queries": len(cache),
-        "plan": plan_info,
+        "plan": None,
         "surface_stopped_by_max_level": stopped_by_max_level if params.kind == "surface" else None,
         "seconds": {
-            "plan": t_plan,
             "distance_tree": t_tree,
             "distance_queries": cache.seconds,
             "subdivision": t_build - cache.seconds,
@@ -344,6 +333,6 @@ def build(
         adf = constrain_t_junctions(adf)  # same octree, C0 field; records info["crack_free"]
         info = adf.info
     info["seconds"]["assemble"] = time.perf_counter() - t0
-    info["seconds"]["total"] = time.perf_counter() - t_start + t_tree + t_plan
+    info["seconds"]["total"] = time.perf_counter() - t_start + t_tree
     report("assemble", 1.0)
     return adf

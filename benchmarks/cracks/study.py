@@ -1,8 +1,8 @@
 """Cracks study (seed 4.4.1): C0 cracks where leaves of different levels meet, and three remedies.
 
 For each case (mesh, kind, level) it builds the ADF, finds clean zoomed-in
-views of level transitions (``benchmarks.render_closeups``) and counts the
-pixels left empty there by three tracers (``benchmarks.render_tracers``):
+views of level transitions (``benchmarks.render.closeups``) and counts the
+pixels left empty there by three tracers (``benchmarks.render.tracers``):
 ``plain`` (hit when |d - c| < eps: a crack is a hole), ``seed`` (Algorithm
 4.1's d - c < eps) and ``bracket`` (the project's tracer, which draws a
 crack's wall; its wall pixels are counted instead). Then it applies
@@ -10,15 +10,15 @@ crack's wall; its wall pixels are counted instead). Then it applies
 * (a) the seed's eps cover: the same ADF traced with a larger eps;
 * (b) subdivision: a rebuild with a 4x smaller error threshold, and the seed's
   own proposal, splitting the largest leaves at the cracks until every jump
-  near the surface is below eps (``benchmarks.render_split``);
+  near the surface is below eps (``benchmarks.render.split``);
 * (c) ``core.crack_free.constrain_t_junctions``: T-junction samples set to the
   coarse leaf's interpolant, which makes the field C0;
 
 and reports for each the crack pixels, the jump across coarse/fine faces, the
 memory (stored bytes, GPU bytes) and the error (against the exact distance).
 
-    .venv/bin/python -m benchmarks.cracks_study            # docs/benchmarks/cracks.md (+ json, pictures), ~9 min
-    .venv/bin/python -m benchmarks.cracks_study --quick    # one small case into --out
+    .venv/bin/python -m benchmarks.cracks            # docs/benchmarks/cracks.md (+ json, pictures), ~9 min
+    .venv/bin/python -m benchmarks.cracks --quick    # one small case into --out
 """
 
 from __future__ import annotations
@@ -31,9 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import render_closeups as closeups
-from . import render_tracers as tracers
-from .render_benchmark import RELATIVE_ERROR, ROOT, SHARED, _git_revision, _versions
+from ..render import closeups, tracers
+from ..render.benchmark import RELATIVE_ERROR, ROOT, SHARED, _git_revision, _versions
 
 OUT = ROOT / "docs" / "benchmarks"
 #: (name, mesh, kind, level) of every case.
@@ -131,7 +130,7 @@ def study_case(name, spec, kind, level, views_wanted, pixels, picture_dir=None) 
     from adf_addon.core import BuildParams, SignedDistance, build
     from adf_addon.core.crack_free import constrain_t_junctions
 
-    from . import render_split
+    from ..render import split as render_split
 
     t0 = time.perf_counter()
     mesh = load_mesh(spec)
@@ -228,7 +227,7 @@ def _picture(path: Path, k: int, pictures: dict, extra: dict) -> str:
 
 
 def main() -> None:
-    from . import render_cracks_report
+    from . import report as render_cracks_report
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one small case (bunny, boundary, level 6, 4 views, 256 px)")

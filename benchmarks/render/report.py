@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import statistics
 
-from .render_measure import per_view_times, ratio_spread
-from .render_pictures import PICTURES
+from .measure import per_view_times, ratio_spread
+from .pictures import PICTURES
 
 KINDS = ("global", "boundary", "surface")
 
@@ -41,7 +41,7 @@ def _header(data: dict) -> list[str]:
     return [
         "# Render benchmark: sphere tracing ADFs (hash vs grid layout) and a dense 3D texture",
         "",
-        f"Generated {data['generated']} by `python -m benchmarks.render_benchmark{' --quick' if data['quick'] else ''}`"
+        f"Generated {data['generated']} by `python -m benchmarks.render{' --quick' if data['quick'] else ''}`"
         f" at git `{data['git']}` on {data['machine']['platform']} ({data['machine']['cpus']} CPUs) in"
         f" {data['sweep_seconds'] / 60:.1f} min; versions"
         f" {', '.join(f'{k} {v}' for k, v in data['versions'].items())}.",
@@ -108,7 +108,7 @@ def _source(dense: dict) -> str:
 def _dense_table(rows: list[dict]) -> list[str]:
     lines = [
         "", "## Dense 3D texture at the same finest resolution", "",
-        "The peer of `benchmarks/tradeoff_dense.py`: exact signed distance at all (2^L + 1)³ lattice points in one"
+        "The peer of `benchmarks/tradeoff/dense.py`: exact signed distance at all (2^L + 1)³ lattice points in one"
         " R32F 3D texture, traced by the same `trace.frag.glsl` through a drop-in `adf_query.glsl` (one"
         " `texelFetch` per corner, no hash). *Frame ratio* = ADF frame time / dense frame time (> 1: the ADF is"
         " slower), per round; *memory ratio* = dense texture bytes / ADF GPU bytes. *dense iterations* come from"

@@ -8,7 +8,7 @@ the other, and without the bracket it bounces between them until the cap.
 To measure the cracks, and the remedies the seed proposes, the study also
 traces with the tracer as it would be without that rule.
 
-Like ``benchmarks/tradeoff_dense.py`` this swaps a shader body through the
+Like ``benchmarks/tradeoff/dense.py`` this swaps a shader body through the
 search path: :func:`search_path` writes an edited copy of ``trace.frag.glsl``
 into a fresh temporary folder searched before ``shaders/``. The edit is a
 literal replacement that must match, so a change of the shader fails loudly

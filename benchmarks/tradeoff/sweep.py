@@ -38,7 +38,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 KINDS = ("boundary", "surface", "global")
 
 
@@ -133,7 +133,7 @@ class Sweep:
         print(f"  skip {entry}", file=self.log)
 
     def _adf(self, name: str, kind: str, level: int, rel: float, error: float) -> dict:
-        args = [sys.executable, "-m", "benchmarks.tradeoff_run", "adf", self.paths[name], kind, str(level),
+        args = [sys.executable, "-m", "benchmarks.tradeoff.run_one", "adf", self.paths[name], kind, str(level),
                 repr(error), "--points", str(self.plan.points), "--pixels", str(self.plan.pixels)]
         t0 = time.perf_counter()
         row = _run_json(args, self.plan.run_timeout_s)
@@ -202,7 +202,7 @@ class Sweep:
             if self._over_budget():
                 self._skip(**key, reason="sweep budget spent")
                 break
-            args = [sys.executable, "-m", "benchmarks.tradeoff_run", "dense", self.paths[name], str(level),
+            args = [sys.executable, "-m", "benchmarks.tradeoff.run_one", "dense", self.paths[name], str(level),
                     "--points", str(plan.points), "--pixels", str(plan.pixels)]
             t0 = time.perf_counter()
             try:
@@ -221,7 +221,7 @@ class Sweep:
         if self._over_budget():
             self._skip(name=name, kind="blender", reason="sweep budget spent")
             return
-        args = [sys.executable, "-m", "benchmarks.tradeoff_blender", self.paths[name],
+        args = [sys.executable, "-m", "benchmarks.tradeoff.blender", self.paths[name],
                 "--levels", ",".join(map(str, plan.blender_levels)), "--repeats", str(plan.blender_repeats)]
         try:
             peers = _run_json(args, 20 * plan.run_timeout_s)

@@ -1,6 +1,6 @@
 """Numbers derived from the trade-off rows: metrics, Pareto fronts, recommendations, seed-claim ratios.
 
-Pure functions over the JSON document of ``benchmarks.tradeoff_benchmark``,
+Pure functions over the JSON document of ``benchmarks.tradeoff``,
 shared by the report, the plots and the tests. Errors are *band max* errors
 (fresh random points within two finest cells of the surface: what a render of
 the surface shows) relative to the mesh's size (its largest bounding-box

@@ -5,8 +5,8 @@ and ``docs/benchmarks/core.md``. Every build runs in a fresh process so peak
 memory is measured per build; all runs happen in one invocation so ratios are
 measured under the same conditions.
 
-    .venv/bin/python -m benchmarks.core_benchmark            # full sweep (by hand)
-    .venv/bin/python -m benchmarks.core_benchmark --quick    # small subset (CI)
+    .venv/bin/python -m benchmarks.core            # full sweep (by hand)
+    .venv/bin/python -m benchmarks.core --quick    # small subset (CI)
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import provenance
+from ..common import provenance
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "meshes"
 OUT = ROOT / "docs" / "benchmarks"
 KINDS = ("boundary", "surface", "global")
@@ -92,7 +92,7 @@ def sweep(quick: bool) -> dict:
             for level in levels:
                 if kind == "global" and level > GLOBAL_MAX_LEVEL:
                     continue
-                row = _run_json([_python(), "-m", "benchmarks.core_run", path, kind, str(level), repr(error)], 3600)
+                row = _run_json([_python(), "-m", "benchmarks.core.run_one", path, kind, str(level), repr(error)], 3600)
                 row.update(name=name, error_param=error)
                 rows.append(row)
                 print(f"{name:11s} {kind:8s} L{level:<2d} {row['build_wall_seconds']:7.2f}s "
@@ -125,7 +125,7 @@ def report(data: dict) -> str:
     lines = [
         "# Core benchmark: build cost of ADFs",
         "",
-        f"Generated {data['generated']} by `python -m benchmarks.core_benchmark{' --quick' if data['quick'] else ''}`"
+        f"Generated {data['generated']} by `python -m benchmarks.core{' --quick' if data['quick'] else ''}`"
         f" at git `{data['git']}` on {data['machine']['platform']} ({data['machine']['cpus']} CPUs);"
         f" versions {', '.join(f'{k} {v}' for k, v in data['versions'].items())}.",
         "",

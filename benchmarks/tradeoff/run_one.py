@@ -1,16 +1,16 @@
 """One measured configuration of the trade-off benchmark, in a fresh process: prints one JSON row.
 
-    python -m benchmarks.tradeoff_run adf MESH KIND LEVEL ERROR [--points N] [--pixels P]
-    python -m benchmarks.tradeoff_run dense MESH LEVEL [--points N] [--pixels P]
+    python -m benchmarks.tradeoff.run_one adf MESH KIND LEVEL ERROR [--points N] [--pixels P]
+    python -m benchmarks.tradeoff.run_one dense MESH LEVEL [--points N] [--pixels P]
 
 ``adf``: build an ADF, then measure it — build seconds per phase, peak memory
 of the build, stored bytes per array, GPU bytes per texture (``grid`` layout
 with smooth normals, the recommended one, and the seed's ``hash``), errors at
 fresh random points (box and band), image metrics and trace cost from three
-views (``benchmarks.tradeoff_images``).
+views (``benchmarks.tradeoff.images``).
 
 ``dense``: the dense-grid peer at the same finest resolution (exact distance
-at all (2^L + 1)^3 points, ``benchmarks.tradeoff_dense``), measured the same way.
+at all (2^L + 1)^3 points, ``benchmarks.tradeoff.dense``), measured the same way.
 
 A fresh process per configuration makes the peak memory the build's own: it
 is the process's peak RSS (``ru_maxrss``) right after the build minus its RSS
@@ -25,7 +25,7 @@ import resource
 import sys
 import time
 
-from .memory import rss_mb
+from ..common.memory import rss_mb
 
 
 def _peak_mb() -> float:
@@ -73,7 +73,7 @@ def run_adf(spec: str, kind: str, level: int, error: float, points: int, pixels:
     from adf_addon.core.stats import measure_error, summary
     from adf_addon.gl.renderer import TraceRenderer
 
-    from . import tradeoff_images as images
+    from . import images
 
     mesh, distance = _load(spec)
     base = rss_mb()
@@ -126,8 +126,7 @@ def run_dense(spec: str, level: int, points: int, pixels: int) -> dict:
     from adf_addon.core.tolerance import tol
     from adf_addon.gl.renderer import TraceRenderer
 
-    from . import tradeoff_dense as dense
-    from . import tradeoff_images as images
+    from . import dense, images
 
     mesh, distance = _load(spec)
     origin, size = cubic_domain(mesh, tol.domain_padding)

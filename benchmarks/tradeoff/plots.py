@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from . import tradeoff_analysis as ta
+from . import analysis as ta
 
 COLORS = {"boundary": "tab:blue", "surface": "tab:orange", "global": "tab:green"}
 

@@ -17,7 +17,7 @@ def _header(data: dict) -> list[str]:
     return [
         "# Cracks study (seed 4.4.1): C0 cracks between leaves of different levels, and three remedies",
         "",
-        f"Generated {data['generated']} by `python -m benchmarks.cracks_study{' --quick' if data['quick'] else ''}`"
+        f"Generated {data['generated']} by `python -m benchmarks.cracks{' --quick' if data['quick'] else ''}`"
         f" at git `{data['git']}` in {data['seconds'] / 60:.1f} min; GL {data['gl'].get('renderer')}"
         f" (real GPU: not needed, the counts are deterministic); versions"
         f" {', '.join(f'{k} {v}' for k, v in data['versions'].items())}.",
@@ -31,7 +31,7 @@ def _header(data: dict) -> list[str]:
         " 512², the same zoom at every level), kept only where the project's tracer hits *every* pixel (no"
         " silhouette, grazing ray or scan hole in view) and no ray starts inside the solid, so any pixel another"
         " tracer or field leaves empty there is a crack. Tracers"
-        " (`benchmarks/render_tracers.py`, edits of `trace.frag.glsl` through the shader search path):"
+        " (`benchmarks/render/tracers.py`, edits of `trace.frag.glsl` through the shader search path):"
         " **plain** hits only when |d − c| < ε (a ray at a crack bounces across the face until the cap: a hole);"
         " **seed** uses Algorithm 4.1's signed test d − c < ε (a sample that lands inside is a hit where it"
         " landed); **bracket** is the project's tracer, which pins a sign change within ε and so draws the"

@@ -1,11 +1,11 @@
-"""Check ``adf_addon.core.tradeoff_model`` against the sweep's measurements.
+"""Check ``adf_addon.planning.tradeoff_model`` against the sweep's measurements.
 
 For every mesh of a trade-off JSON: run the model's probe once, predict the
 leaves and the band max error of every measured boundary / surface row, and
 ask :func:`suggest` for each target of the report. The result goes into the
 JSON's ``model`` entry (the report's "Model check" section):
 
-    python -m benchmarks.tradeoff_modelcheck docs/benchmarks/tradeoff.json
+    python -m benchmarks.tradeoff.modelcheck docs/benchmarks/tradeoff.json
 
 (``tradeoff_benchmark`` runs it at the end of a sweep.)
 """
@@ -17,14 +17,14 @@ import sys
 import time
 from pathlib import Path
 
-from . import tradeoff_analysis as ta
+from . import analysis as ta
 
 
 def check_mesh(spec: str, rows: list[dict]) -> dict:
     """Probe one mesh, predict its rows and suggest settings for the report's targets."""
     from adf_addon.cli.commands import load_mesh
     from adf_addon.core import SignedDistance
-    from adf_addon.core import tradeoff_model as tm
+    from adf_addon.planning import tradeoff_model as tm
 
     mesh = load_mesh(spec)
     distance = SignedDistance(mesh)
@@ -68,13 +68,13 @@ def run(data: dict, paths: dict[str, str]) -> dict:
 def main(argv: list[str]) -> None:
     import tempfile
 
-    from .tradeoff_shapes import mesh_paths
+    from .shapes import mesh_paths
 
     path = Path(argv[0])
     data = json.loads(path.read_text())
     paths = mesh_paths(ta.names(data), Path(tempfile.mkdtemp(prefix="adf-tradeoff-")))
     data["model"] = run(data, paths)
-    from .tradeoff_benchmark import dump
+    from .benchmark import dump
 
     path.write_text(dump(data))
 

@@ -1,6 +1,6 @@
 """Blender 5.0's *Mesh to SDF Grid* at the voxel sizes of several ADF levels, in one bpy process.
 
-    python -m benchmarks.tradeoff_blender MESH --levels 5,6,7 [--repeats N]
+    python -m benchmarks.tradeoff.blender MESH --levels 5,6,7 [--repeats N]
 
 prints a JSON list, one entry per level: ``benchmarks.peers.blender_sdf_grid``'s
 result (time, area ratio and Hausdorff distance of the meshed zero level vs
@@ -28,7 +28,7 @@ def run(spec: str, levels: list[int], repeats: int) -> list[dict]:
     from adf_addon.core.build import cubic_domain
     from adf_addon.core.tolerance import tol
 
-    from .peers import blender_sdf_grid as peer
+    from ..peers import blender_sdf_grid as peer
 
     mesh = load_mesh(spec)
     _, size = cubic_domain(mesh, tol.domain_padding)

@@ -1,11 +1,11 @@
-"""``docs/benchmarks/tradeoff.md`` from the rows of ``benchmarks.tradeoff_benchmark``."""
+"""``docs/benchmarks/tradeoff.md`` from the rows of ``benchmarks.tradeoff``."""
 
 from __future__ import annotations
 
 from collections import Counter
 
-from . import tradeoff_analysis as ta
-from .tradeoff_run import SMOOTH_MAX_LEAVES
+from . import analysis as ta
+from .run_one import SMOOTH_MAX_LEAVES
 
 
 def _g(x, digits: int = 3) -> str:
@@ -47,11 +47,11 @@ def _header(data: dict) -> list[str]:
         "## What was measured",
         "",
         f"- Meshes: {', '.join(plan['meshes'])} (the real ones read in place from `../shared/meshes`; the"
-        " generated ones from `benchmarks/tradeoff_shapes.py`: icosphere, torus, a tilted 1 x 1 x 0.02 plate,"
+        " generated ones from `benchmarks/tradeoff/shapes.py`: icosphere, torus, a tilted 1 x 1 x 0.02 plate,"
         " a 64-sided cylinder). *size* = the mesh's largest bounding-box extent.",
         f"- Kinds {', '.join(plan['kinds'])} × max level {plan['levels'][0]}..{plan['levels'][-1]} × error"
         f" threshold {', '.join(f'{e:g}' for e in plan['relative_errors'])} × size. Each configuration is built"
-        " and measured in a fresh process (`benchmarks/tradeoff_run.py`): build seconds per phase, peak RSS of"
+        " and measured in a fresh process (`benchmarks/tradeoff/run_one.py`): build seconds per phase, peak RSS of"
         " the build, stored bytes per array, GPU bytes per texture.",
         f"- Errors at {plan['points']:,} fresh random points against the exact signed distance: **band** (within two"
         " finest cells of the surface, `core.stats.measure_error`), **box** (the whole cube), **surface** (points"
@@ -68,10 +68,10 @@ def _header(data: dict) -> list[str]:
         " a saved ADF holds (1 B per leaf + 4 B per sample).",
         "- Peers on the same meshes in the same run: a dense float32 grid of the finest resolution (exact distance"
         " at all (2^L+1)^3 points, traced by the *same* trace shader through a drop-in dense `adf_query.glsl`:"
-        " `benchmarks/tradeoff_dense.py`), and Blender 5.0's Mesh to SDF Grid at the same voxel size"
-        " (`benchmarks/tradeoff_blender.py`).",
+        " `benchmarks/tradeoff/dense.py`), and Blender 5.0's Mesh to SDF Grid at the same voxel size"
+        " (`benchmarks/tradeoff/blender.py`).",
         "",
-        "Budget rules that keep the sweep finite (`benchmarks/tradeoff_sweep.py`):"
+        "Budget rules that keep the sweep finite (`benchmarks/tradeoff/sweep.py`):"
         f" global ADFs stop at level {plan['global_max_level']} (they refine the whole cube: at level 7 a build"
         " takes 10-50 s and up to 2M leaves here, and pilot runs never saw them on the Pareto front);"
         f" Blender runs at levels {', '.join(map(str, plan['blender_levels']))} (at 1024 voxels its four"
@@ -205,9 +205,10 @@ def _which_settings(data: dict) -> list[str]:
         " `surface` ADFs buy an error off the surface roughly proportional to |d| (see *Findings*), which iso"
         " offsets or ambient occlusion need; in the images (IoU, depth, normals) both kinds were alike on every"
         " mesh.",
-        "- The model `adf_addon.core.tradeoff_model.suggest(mesh, target_error, max_memory_mb)` makes this choice"
+        "- The model `adf_addon.planning.tradeoff_model.suggest(mesh, target_error, max_memory_mb)` makes this choice"
         " per mesh from quick coarse builds; `build --target-error` and the Blender panel's *Target* field call"
-        " it (through `core.plan`) for the kind you choose, and name the other kind when it is predicted cheaper.",
+        " it (through `planning.target`) for the kind you choose, and name the other kind when it is predicted"
+        " cheaper.",
         "",
     ]
     return lines
@@ -343,7 +344,7 @@ def _model(data: dict) -> list[str]:
     if not model:
         return []
     lines = [
-        "## Model check: `adf_addon.core.tradeoff_model`",
+        "## Model check: `adf_addon.planning.tradeoff_model`",
         "",
         "The model probes each mesh with boundary ADFs of levels 5 and 6 (threshold 0) and predicts every"
         " measured boundary / surface row above (leaves, resident bytes, band max error), then suggests settings"

@@ -3,13 +3,13 @@
 Writes ``docs/benchmarks/render.json`` (rows, machine, versions, GL renderer,
 git revision), ``docs/benchmarks/render.md`` and the pictures
 ``docs/benchmarks/render-<mesh>-<view>.png``. Every (mesh, level) runs in a
-fresh process (``benchmarks.render_run``) that builds the three ADF kinds,
+fresh process (``benchmarks.render.run_one``) that builds the three ADF kinds,
 packs each in the ``hash`` (seed) and ``grid`` layouts, computes the
 dense-grid peer and traces them all round-robin, so the ratios are measured
 under the same load.
 
-    .venv/bin/python -m benchmarks.render_benchmark            # full sweep (by hand, 14-21 min on 2 shared cores)
-    .venv/bin/python -m benchmarks.render_benchmark --quick    # small subset (CI, well under a minute)
+    .venv/bin/python -m benchmarks.render            # full sweep (by hand, 14-21 min on 2 shared cores)
+    .venv/bin/python -m benchmarks.render --quick    # small subset (CI, well under a minute)
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import provenance
+from ..common import provenance
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "meshes"
 OUT = ROOT / "docs" / "benchmarks"
 #: Error threshold relative to the mesh's largest extent, the core benchmark's (1e-4 on the 0.155-wide
@@ -95,7 +95,7 @@ def sweep(plan: Plan, picture_dir: Path) -> dict:
     for name, spec in plan.meshes.items():
         error = RELATIVE_ERROR * _extent(spec)
         for level in plan.levels:
-            args = [sys.executable, "-m", "benchmarks.render_run", spec, name, str(level), repr(error),
+            args = [sys.executable, "-m", "benchmarks.render.run_one", spec, name, str(level), repr(error),
                     "--pixels", str(plan.pixels), "--views", ",".join(plan.views), "--rounds", str(plan.rounds),
                     "--dense-cap-s", str(plan.dense_cap_s)]
             if name in plan.picture_meshes and level == plan.picture_level:
@@ -128,7 +128,7 @@ def sweep(plan: Plan, picture_dir: Path) -> dict:
 
 
 def main() -> None:
-    from . import render_report
+    from . import report as render_report
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small subset (torus, level 5, 128 px, one view)")

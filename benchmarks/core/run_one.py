@@ -1,6 +1,6 @@
 """One ADF build in a fresh process, for the core benchmark: prints one JSON row.
 
-Usage: ``python -m benchmarks.core_run MESH KIND LEVEL ERROR`` where MESH is a
+Usage: ``python -m benchmarks.core.run_one MESH KIND LEVEL ERROR`` where MESH is a
 file or ``demo:NAME``. Peak memory is the process's peak RSS minus its RSS
 after the mesh and the distance trees were loaded, so it is the build's own.
 """
@@ -12,7 +12,7 @@ import resource
 import sys
 import time
 
-from .memory import rss_mb
+from ..common.memory import rss_mb
 
 
 def main(argv: list[str]) -> None:

@@ -27,7 +27,7 @@ import numpy as np
 
 #: Drop-in replacement of shaders/lib/adf_query.glsl for a dense grid in ``adf_grid``.
 DENSE_QUERY_GLSL = """
-// Dense-grid stand-in for adf_query.glsl (benchmarks/tradeoff_dense.py).
+// Dense-grid stand-in for adf_query.glsl (benchmarks/tradeoff/dense.py).
 // adf_grid: (2^L + 1)^3 texels, R = signed distance at lattice point (x, y, z).
 ivec3 adf_fine_cell(vec3 u)
 {

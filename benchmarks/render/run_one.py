@@ -1,15 +1,15 @@
 """One mesh at one level in a fresh process, for the render benchmark: prints one JSON document.
 
-    python -m benchmarks.render_run MESH NAME LEVEL ERROR [--kinds global,boundary,surface]
+    python -m benchmarks.render.run_one MESH NAME LEVEL ERROR [--kinds global,boundary,surface]
         [--pixels 512] [--views front,top,iso] [--rounds 7] [--dense-cap-s 200]
         [--pictures DIR --picture-pixels 384 --picture-kind surface]
 
 Builds the ADF of every kind, packs each in the ``hash`` (seed) and ``grid``
 layouts, computes the dense-grid peer of the same finest resolution (exact
-distance at every lattice point, ``benchmarks.tradeoff_dense``; when its
+distance at every lattice point, ``benchmarks.tradeoff.dense``; when its
 predicted query time exceeds ``--dense-cap-s``, the global ADF resampled at
 those points instead) and traces all of them
-round-robin under the same cameras (``benchmarks.render_measure``), so the
+round-robin under the same cameras (``benchmarks.render.measure``), so the
 frame-time ratios between layouts, kinds and the dense grid are measured
 under the same machine load.
 """
@@ -41,7 +41,7 @@ def _dense(mesh, distance, level: int, cap_s: float, fallback_adf=None) -> tuple
     from adf_addon.core.build import cubic_domain
     from adf_addon.core.tolerance import tol
 
-    from . import tradeoff_dense as dense
+    from ..tradeoff import dense
 
     origin, size = cubic_domain(mesh, tol.domain_padding)
     n = (1 << level) + 1
@@ -69,7 +69,7 @@ def _resample(adf, level: int, chunk: int = 1 << 20):
     """A ``DenseGrid`` of ``adf``'s reconstruction at its (2^level + 1)^3 lattice points ([z, y, x] order)."""
     from adf_addon.core import sample
 
-    from .tradeoff_dense import DenseGrid
+    from ..tradeoff.dense import DenseGrid
 
     n = (1 << level) + 1
     step = adf.size / (1 << level)
@@ -99,8 +99,8 @@ def run(args) -> dict:
     from adf_addon.gl.context import describe
     from adf_addon.gl.renderer import TraceRenderer
 
-    from . import render_measure as rm
-    from . import tradeoff_dense as dense_mod
+    from ..tradeoff import dense as dense_mod
+    from . import measure as rm
 
     t_start = time.perf_counter()
     mesh = load_mesh(args.mesh)
@@ -134,7 +134,7 @@ def run(args) -> dict:
         for r in renderers.values():
             r.release()
     if args.pictures and args.picture_kind in adfs:
-        from . import render_pictures
+        from . import pictures as render_pictures
 
         cam = rm.cameras(mesh, ("iso",))["iso"]
         doc["pictures"] = render_pictures.write_pictures(adfs[args.picture_kind], cam, args.name, args.pictures,

@@ -1,21 +1,21 @@
 """Speed/accuracy trade-off of ADFs, with a dense grid and Blender's Mesh to SDF Grid side by side.
 
-Sweeps meshes x kind x max level x error threshold (``benchmarks.tradeoff_sweep``
+Sweeps meshes x kind x max level x error threshold (``benchmarks.tradeoff.sweep``
 says what is run and what is skipped, and why), one fresh process per
-measurement (``benchmarks.tradeoff_run``), and writes to ``--out``:
+measurement (``benchmarks.tradeoff.run_one``), and writes to ``--out``:
 
 * ``tradeoff.json`` — every row (machine, versions, git revision, the plan,
   ADF rows, dense-grid rows, Blender rows, skipped configurations);
-* ``tradeoff.md`` — the report (``benchmarks.tradeoff_report``);
+* ``tradeoff.md`` — the report (``benchmarks.tradeoff.report``);
 * ``tradeoff-*.png`` — error vs memory / build time / frame time per mesh,
-  one curve per kind, Pareto front marked (``benchmarks.tradeoff_plots``);
-* in the JSON's ``model`` entry, ``adf_addon.core.tradeoff_model`` checked
-  against the measured rows (``benchmarks.tradeoff_modelcheck``).
+  one curve per kind, Pareto front marked (``benchmarks.tradeoff.plots``);
+* in the JSON's ``model`` entry, ``adf_addon.planning.tradeoff_model`` checked
+  against the measured rows (``benchmarks.tradeoff.modelcheck``).
 
-    .venv/bin/python -m benchmarks.tradeoff_benchmark             # full sweep, by hand (~35 min here)
-    .venv/bin/python -m benchmarks.tradeoff_benchmark --quick     # small subset, CI (< 3 min)
-    .venv/bin/python -m benchmarks.tradeoff_benchmark --report-only   # re-render md/png from the json
-    .venv/bin/python -m benchmarks.tradeoff_benchmark --model-only    # re-check the model, then re-render
+    .venv/bin/python -m benchmarks.tradeoff             # full sweep, by hand (~35 min here)
+    .venv/bin/python -m benchmarks.tradeoff --quick     # small subset, CI (< 3 min)
+    .venv/bin/python -m benchmarks.tradeoff --report-only   # re-render md/png from the json
+    .venv/bin/python -m benchmarks.tradeoff --model-only    # re-check the model, then re-render
 
 Quick mode writes ``tradeoff-quick.*`` instead.
 """
@@ -31,11 +31,12 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from . import provenance, tradeoff_modelcheck
-from .tradeoff_shapes import mesh_paths
-from .tradeoff_sweep import FULL, QUICK, Plan, Sweep
+from ..common import provenance
+from . import modelcheck as tradeoff_modelcheck
+from .shapes import mesh_paths
+from .sweep import FULL, QUICK, Plan, Sweep
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "docs" / "benchmarks"
 
 
@@ -77,7 +78,7 @@ def _document(plan: Plan, quick: bool, sweep: Sweep | None, complete: bool) -> d
     gl = next((r["render"]["gl"] for r in (sweep.rows if sweep else []) if "render" in r), None)
     return {
         "generated": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-        "command": "python -m benchmarks.tradeoff_benchmark" + (" --quick" if quick else ""),
+        "command": "python -m benchmarks.tradeoff" + (" --quick" if quick else ""),
         "quick": quick,
         "complete": complete,
         "machine": {**provenance.machine(), "load_average_at_end": list(os.getloadavg()), "gl": gl},
@@ -110,8 +111,8 @@ def sweep(plan: Plan, quick: bool, json_path: Path) -> dict:
 
 def write_outputs(data: dict, out: Path, stem: str) -> list[Path]:
     """The markdown report and its plots for ``data``; returns the paths written."""
-    from .tradeoff_plots import write_plots
-    from .tradeoff_report import report
+    from .plots import write_plots
+    from .report import report
 
     plots = write_plots(data, out, stem)
     md = out / f"{stem}.md"

@@ -36,7 +36,8 @@ it predicts; its "Model check" section compares the two on every mesh.
 On the sweep's 8 meshes the measured leaves were 0.1-1.4x the predicted
 ones (median ~0.9), and the measured band max error at most 1.02x the
 predicted one. The probes cost two level-6 builds and ~450k exact queries
-(1-9 s on a 2-core machine). Pure numpy + the core; no bpy, no GL.
+(1-9 s on a 2-core machine). Pure numpy + the core; no bpy, no GL. It sits in
+``planning/``, above the builder, because its probes are builds.
 """
 
 from __future__ import annotations
@@ -47,15 +48,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import lattice
-from .build import build, cubic_domain, leaf_crossing
-from .distance import SignedDistance
-from .errors import ParameterError
-from .mesh import Mesh
-from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, DEFAULT_MAX_MEMORY_MB, BuildParams
-from .sampling import sample
-from .stats import band_points
-from .tolerance import tol
+from ..core import lattice
+from ..core.build import build, cubic_domain, leaf_crossing
+from ..core.distance import SignedDistance
+from ..core.errors import ParameterError
+from ..core.mesh import Mesh
+from ..core.params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, DEFAULT_MAX_MEMORY_MB, BuildParams
+from ..core.sampling import sample
+from ..core.stats import band_points
+from ..core.tolerance import tol
 
 #: Probe levels: coarse enough to be quick, fine enough to be in the asymptotic regime on typical meshes.
 PROBE_LEVELS = (5, 6)

@@ -24,11 +24,11 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from ..core.distance import SignedDistance
+from ..core.mesh import Mesh
+from ..core.params import BuildParams
+from ..core.tolerance import tol
 from . import tradeoff_model as tm
-from .distance import SignedDistance
-from .mesh import Mesh
-from .params import BuildParams
-from .tolerance import tol
 
 
 def plan(mesh: Mesh, params: BuildParams, distance: SignedDistance | None = None) -> tuple[BuildParams, dict | None]:

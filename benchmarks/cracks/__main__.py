@@ -1,0 +1,5 @@
+"""``python -m benchmarks.cracks``: see :mod:`.study`."""
+
+from .study import main
+
+main()
