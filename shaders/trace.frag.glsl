@@ -1,28 +1,44 @@
-/* Sphere tracing of an ADF iso-surface: Algorithm 4.1 of the seed chapter.
+/* Tracing an ADF iso-surface leaf by leaf: Algorithm 4.1 of the seed chapter,
+ * using what an ADF knows that a plain distance grid does not.
  *
- * Everything is in the ADF's u space (its cube is [0,1]^3); adf_distance
- * returns mesh units, so distances are divided by adf_size. The ray comes
- * from unprojecting the fragment's NDC point onto the near and far planes
- * with params.clip_to_u, which serves perspective and orthographic cameras
- * alike and starts rays at the near plane when the camera is inside the box.
+ * Everything is in the ADF's u space (its cube is [0,1]^3); distances are in
+ * mesh units and divided by adf_size for steps. The ray comes from
+ * unprojecting the fragment's NDC point onto the near and far planes with
+ * params.clip_to_u, which serves perspective and orthographic cameras alike
+ * and starts rays at the near plane when the camera is inside the box.
  *
- * March: t += step_scale * (d - c), with d the reconstructed distance and c
- * the iso-value (params.iso). The step is signed, so a ray that overshoots
- * (reconstruction error of a surface ADF) backs out again, as the seed
- * chapter notes signed fields allow; once samples on both sides of the
- * iso-surface exist, steps stay inside that bracket (bisecting when they
- * would leave it). A ray hits when |d - c| < eps or when the bracket is
- * narrower than eps, and dies when it leaves the box (or the far plane) or at
- * params.max_iter.
+ * One iteration is one query: the leaf holding the sample point, its level
+ * and its 8 corners. Inside a leaf the field is trilinear, so
+ *  - a leaf whose corners all exceed c + eps (c = params.iso) cannot hold a
+ *    hit: the ray is clear up to where it leaves the leaf;
+ *  - otherwise the field along the ray is a cubic in t, solved exactly for the
+ *    first point where it reaches c + eps (lib/adf_leaf.glsl: the cubic's
+ *    critical points split the span into monotone pieces, Newton inside the
+ *    first piece that ends at or below c + eps). That point is the hit; a ray
+ *    that stays above c + eps is clear up to the leaf's exit.
+ * Every leaf the ray visits is analysed from where the verified clear part of
+ * the ray (t_clear) ends, so within visited leaves nothing is skipped. From
+ * the exit the ray then takes a sphere step, step_scale * (d - c) with d this
+ * leaf's field at the exit: step_scale is the safety factor (0.9 for surface
+ * ADFs, whose field is only bounded relatively), so leaves jumped over are
+ * trusted exactly as far as sphere tracing trusts them.
  *
- * Rays that start inside (d - c < 0 at the first sample: the camera or the
- * box face is inside the iso-surface) are an immediate hit at the entry
- * point: the solid is shown as cut by the near plane / box, one iteration.
- * This is Algorithm 4.1's own signed test (d < eps) applied at entry.
+ * A hit is thus the first point where the reconstructed field comes within
+ * eps of c, the plain tracer's |d - c| < eps taken continuously instead of at
+ * the samples. A leaf that is at or below c + eps where the clear part ends is
+ * a hit there: at the entry point this is Algorithm 4.1's signed test at the
+ * first sample (the solid is shown cut by the near plane / box), elsewhere it
+ * is a C0 crack between leaves of different levels, whose wall is drawn. When
+ * a sphere step lands in a leaf that is below c + eps already at its entry,
+ * the crossing lies in the leaves jumped over: they are bisected (t_below is
+ * that entry) until a leaf holding the crossing is found or the bracket is
+ * narrower than eps. A ray dies when it leaves the box (or the far plane) or
+ * at params.max_iter.
  *
- * Optional over-relaxation (params.relax, Keinert et al. 2014): steps are
- * multiplied by params.omega while consecutive unbounding spheres overlap;
- * when they do not, the ray returns to the plain step and stops relaxing.
+ * Optional over-relaxation (params.relax, Keinert et al. 2014): the step from
+ * the exit is multiplied by params.omega; when the next leaf's entry lies
+ * beyond what the two spheres (at the exit and at that entry) cover, the ray
+ * goes back to the plain step and stops relaxing.
  */
 
 const int STATUS_HIT = 1;
@@ -79,6 +95,9 @@ void main()
 
   float inv_size = 1.0 / adf_size;
   float eps_u = max(params.eps * inv_size, EPS_FLOOR_U);
+  float threshold = params.iso + eps_u * adf_size; /* mesh units: a hit is where the field reaches it */
+  vec3 sgn = vec3(greaterThanEqual(rd, vec3(0.0))) * 2.0 - 1.0;
+  vec3 inv_rd = 1.0 / (sgn * max(abs(rd), vec3(1e-12)));
   int level = 1; /* Algorithm 4.1: l <- 1, then every query resumes where the last one stopped */
   int leaf_level = 0;
   int probes = 0;
@@ -86,52 +105,88 @@ void main()
   int status = STATUS_CAPPED;
   float t = t0;
   float omega = params.relax != 0 ? params.omega : 1.0;
-  float t_prev = t0; /* last accepted sample ... */
-  float r_prev = 0.0; /* ... and its safe (scaled) radius, for the over-relaxation test */
-  float t_pos = -1.0; /* latest sample outside the iso-surface (f > 0) ... */
-  float t_neg = -1.0; /* ... and inside it (f < 0): once both exist the crossing lies between */
+  float t_clear = t0;  /* [t0, t_clear] holds no hit ... */
+  float r_clear = 0.0; /* ... and the sphere step from t_clear (u), for the over-relaxation test */
+  float t_below = -1.0; /* a leaf entry at or below c + eps beyond t_clear (-1: none known) */
 
   for (int i = 0; i < params.max_iter; ++i) {
     iterations = i + 1;
     vec3 p = clamp(ro + t * rd, 0.0, 1.0);
-    float f = (adf_distance(p, level, leaf_level, probes) - params.iso) * inv_size;
-    float r = params.step_scale * f;
-    if (omega > 1.0 && i > 0 && abs(r) + r_prev < t - t_prev) {
-      /* Spheres at t_prev and t do not overlap: the relaxed step may have
-       * skipped a surface. Take the plain step from t_prev instead. */
-      t = t_prev + r_prev;
+    int leaf = adf_query(p, level, probes);
+    leaf_level = level;
+    vec4 lo, hi;
+    adf_corners(leaf, lo, hi);
+    float cells = float(1 << level);
+    vec3 cell = vec3(adf_leaf_cell(p, level));
+    vec2 span = adf_cell_span(ro, inv_rd, cell / cells, 1.0 / cells);
+    float t_end = t_below >= 0.0 ? t_below : t1;
+    float a = max(span.x, t_clear);
+    float b = max(min(span.y, t_end), a);
+    vec3 ta = (ro + a * rd) * cells - cell;
+    vec3 tb = (ro + b * rd) * cells - cell;
+    bool jumped = span.x > t_clear; /* leaves between t_clear and this one were jumped over */
+    float g_a = trilinear(lo, hi, ta) - threshold;
+    if (jumped && omega > 1.0 && g_a > 0.0
+        && span.x - t_clear > r_clear + params.step_scale * (g_a + eps_u * adf_size) * inv_size) {
+      /* The relaxed step left a gap no sphere covers: take the plain step instead. */
       omega = 1.0;
+      t = t_clear + r_clear;
       continue;
     }
-    if ((i == 0 && f < 0.0) || abs(f) < eps_u) {
-      status = STATUS_HIT;
-      break;
+    if (g_a <= 0.0) {
+      if (!jumped) {
+        t = a; /* the field reaches c + eps where the clear part ends: entry, or a crack's wall */
+        status = STATUS_HIT;
+        break;
+      }
+      t_below = a; /* the crossing lies in the leaves jumped over: bisect them */
+      if (t_below - t_clear < eps_u) {
+        t = 0.5 * (t_clear + t_below);
+        status = STATUS_HIT;
+        break;
+      }
+      t = 0.5 * (t_clear + t_below);
+      continue;
     }
-    if (f > 0.0) {
-      t_pos = t;
+    float g_b;
+    vec4 corner_min = min(lo, hi);
+    if (min(min(corner_min.x, corner_min.y), min(corner_min.z, corner_min.w)) > threshold) {
+      g_b = trilinear(lo, hi, tb) - threshold; /* every corner above c + eps: nothing in this leaf */
     }
     else {
-      t_neg = t;
+      vec4 c = adf_leaf_cubic(lo, hi, ta, tb);
+      c.x -= threshold;
+      float s = adf_cubic_first_root(c);
+      if (s >= 0.0) {
+        t = a + s * (b - a);
+        status = STATUS_HIT;
+        break;
+      }
+      g_b = adf_cubic_value(c, 1.0);
     }
-    bool bracketed = t_pos >= 0.0 && t_neg > t_pos;
-    if (bracketed && t_neg - t_pos < eps_u) {
-      /* The sign change is pinned within eps along the ray: a hit. This also
-       * covers the C0 cracks between leaves of different levels, where |d - c|
-       * jumps over eps and a plain march would oscillate until the cap. */
-      t = 0.5 * (t_pos + t_neg);
+    /* Clear up to b. */
+    t_clear = b;
+    if (t_below >= 0.0 && b >= t_below) {
+      t = t_below; /* this leaf is clear up to a leaf that is below c + eps at its entry: a crack's wall */
       status = STATUS_HIT;
       break;
     }
-    t_prev = t;
-    r_prev = abs(r);
-    float t_next = t + (r > 0.0 ? omega : 1.0) * r;
-    if (bracketed && (t_next <= t_pos || t_next >= t_neg)) {
-      t_next = 0.5 * (t_pos + t_neg); /* a step that leaves the bracket bisects it instead */
-    }
-    t = max(t_next, t0); /* backing out of an overshoot never leaves through the entry face */
-    if (t > t1) {
+    if (b >= t1) {
+      t = b;
       status = STATUS_MISS;
       break;
+    }
+    float to_radius = params.step_scale * inv_size; /* field minus c (mesh units) -> safe sphere radius (u) */
+    r_clear = adf_clear_reach((lo - params.iso) * to_radius, (hi - params.iso) * to_radius, cell / cells,
+                              1.0 / cells, ro + b * rd, rd, (g_b + eps_u * adf_size) * to_radius);
+    t = b + omega * r_clear;
+    if (t_below >= 0.0 && t >= t_below) {
+      if (t_below - t_clear < eps_u) {
+        t = 0.5 * (t_clear + t_below);
+        status = STATUS_HIT;
+        break;
+      }
+      t = 0.5 * (t_clear + t_below); /* a step out of the bracket bisects it instead */
     }
   }
 

@@ -1,0 +1,144 @@
+/* What the tracer knows about the leaf a ray is in, without touching a
+ * texture: its cell (from u and the leaf's level, the same floor and clamp as
+ * adf_local), the ray's span through that cell, and the trilinear field of the
+ * cell's 8 corners along the ray, which is a cubic in the ray parameter.
+ *
+ * Corners: lo = corners 0..3 (z = 0), hi = corners 4..7; within each,
+ * corner = dx + 2 dy (as lib/trilinear.glsl).
+ */
+
+/* Integer cell of u at `level`: floor(u * 2^level), clamped so u = 1 lands in
+ * the last cell. Equal to adf_fine_cell(u) >> (max level - level), because
+ * scaling by a power of two is exact in float32. */
+ivec3 adf_leaf_cell(vec3 u, int level)
+{
+    int n = 1 << level;
+    return min(ivec3(floor(clamp(u, 0.0, 1.0) * float(n))), ivec3(n - 1));
+}
+
+/* Ray parameters (t_in, t_out) where ro + t rd enters and leaves the box
+ * [lo, lo + edge]^3; inv_rd = 1 / rd with zero components made tiny. */
+vec2 adf_cell_span(vec3 ro, vec3 inv_rd, vec3 lo, float edge)
+{
+    vec3 ta = (lo - ro) * inv_rd;
+    vec3 tb = (lo + vec3(edge) - ro) * inv_rd;
+    vec3 t_lo = min(ta, tb);
+    vec3 t_hi = max(ta, tb);
+    return vec2(max(max(t_lo.x, t_lo.y), t_lo.z), min(min(t_hi.x, t_hi.y), t_hi.z));
+}
+
+/* Coefficients (c0, c1, c2, c3) of the trilinear of (lo, hi) along the cell
+ * coordinates ta + s (tb - ta), s in [0, 1]: value = c0 + c1 s + c2 s^2 + c3 s^3.
+ * Mixes z, then y, then x, as trilinear() does, one polynomial degree per axis. */
+vec4 adf_leaf_cubic(vec4 lo, vec4 hi, vec3 ta, vec3 tb)
+{
+    vec3 d = tb - ta;
+    vec4 za = mix(lo, hi, ta.z);            /* (x, y) corners 00, 10, 01, 11 at s = 0 ... */
+    vec4 zb = (hi - lo) * d.z;              /* ... and their slope in s */
+    vec2 p = za.xy + (za.zw - za.xy) * ta.y;  /* y mixed: components x = 0, x = 1; constant ... */
+    vec2 q = zb.xy + (zb.zw - zb.xy) * ta.y + (za.zw - za.xy) * d.y;  /* ... linear ... */
+    vec2 r = (zb.zw - zb.xy) * d.y;         /* ... and quadratic terms */
+    return vec4(p.x + (p.y - p.x) * ta.x,
+                q.x + (q.y - q.x) * ta.x + (p.y - p.x) * d.x,
+                r.x + (r.y - r.x) * ta.x + (q.y - q.x) * d.x,
+                (r.y - r.x) * d.x);
+}
+
+float adf_cubic_value(vec4 c, float s)
+{
+    return ((c.w * s + c.z) * s + c.y) * s + c.x;
+}
+
+/* Root of the cubic in [lo, hi], where it is monotone with c(lo) > 0 >= c(hi):
+ * Newton steps kept inside the shrinking bracket (bisection where Newton
+ * would leave it). Six steps take a cell-long bracket far below float32's eps. */
+float adf_cubic_refine(vec4 c, float lo, float hi, float g_lo, float g_hi)
+{
+    float x = lo + (hi - lo) * g_lo / (g_lo - g_hi); /* regula falsi start */
+    for (int j = 0; j < 6; ++j) {
+        float g = adf_cubic_value(c, x);
+        if (g > 0.0) {
+            lo = x;
+        }
+        else {
+            hi = x;
+        }
+        float dg = (3.0 * c.w * x + 2.0 * c.z) * x + c.y;
+        float xn = dg != 0.0 ? x - g / dg : 0.5 * (lo + hi);
+        x = (xn > lo && xn < hi) ? xn : 0.5 * (lo + hi);
+    }
+    return x;
+}
+
+/* The first s in [0, 1] where the cubic reaches 0, given c(0) > 0; -1 if it
+ * stays positive. The cubic's critical points split [0, 1] into at most three
+ * monotone pieces; the first piece that ends at or below 0 holds the first
+ * root, so no root is missed however the ray grazes the surface. */
+float adf_cubic_first_root(vec4 c)
+{
+    float a = 3.0 * c.w;
+    float b = 2.0 * c.z;
+    float k = c.y;
+    float scale = abs(a) + abs(b) + abs(k);
+    float r1 = 2.0; /* critical points, 2.0 where there are none */
+    float r2 = 2.0;
+    if (abs(a) > 1e-6 * scale) {
+        float disc = b * b - 4.0 * a * k;
+        if (disc >= 0.0) {
+            float q = -0.5 * (b + (b >= 0.0 ? 1.0 : -1.0) * sqrt(disc)); /* stable quadratic roots */
+            float x1 = q / a;
+            float x2 = q != 0.0 ? k / q : x1;
+            r1 = min(x1, x2);
+            r2 = max(x1, x2);
+        }
+    }
+    else if (abs(b) > 1e-6 * scale) {
+        r1 = -k / b;
+    }
+    float lo = 0.0;
+    float g_lo = c.x;
+    for (int piece = 0; piece < 3; ++piece) {
+        float hi = piece == 0 ? r1 : (piece == 1 ? r2 : 1.0);
+        if (!(hi > lo)) {
+            continue; /* a critical point outside (0, 1] or already passed (or NaN) */
+        }
+        hi = min(hi, 1.0);
+        float g_hi = adf_cubic_value(c, hi);
+        if (g_hi <= 0.0) {
+            return adf_cubic_refine(c, lo, hi, g_lo, g_hi);
+        }
+        lo = hi;
+        g_lo = g_hi;
+        if (lo >= 1.0) {
+            break;
+        }
+    }
+    return -1.0;
+}
+
+/* How far past the exit point pb the ray is clear by spheres, in u: at least
+ * `exit_radius` (the sphere step at pb), further where the sphere of one of the
+ * leaf's corners (radius_lo / radius_hi, u, the caller's step_scale * (v - c) / size)
+ * reaches along the ray from a point it shares with the clear part up to pb.
+ * A corner's sample is the distance at that corner, so its sphere is as safe
+ * as a sphere step taken there; on a large leaf it can reach almost a leaf
+ * further than the exit's. */
+float adf_clear_reach(vec4 radius_lo, vec4 radius_hi, vec3 cell_lo, float edge, vec3 pb, vec3 rd,
+                      float exit_radius)
+{
+    float reach = exit_radius;
+    vec3 w0 = cell_lo - pb; /* corner 0 seen from the exit point */
+    for (int k = 0; k < 8; ++k) {
+        float r = k < 4 ? radius_lo[k] : radius_hi[k - 4];
+        vec3 w = w0 + edge * vec3(float(k & 1), float((k >> 1) & 1), float(k >> 2));
+        float along = dot(w, rd);
+        float half_chord2 = r * r - (dot(w, w) - along * along);
+        if (r > 0.0 && half_chord2 > 0.0) {
+            float half_chord = sqrt(half_chord2);
+            if (along - half_chord <= 0.0) { /* the sphere touches the clear part of the ray */
+                reach = max(reach, along + half_chord);
+            }
+        }
+    }
+    return reach;
+}
