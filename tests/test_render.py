@@ -88,21 +88,21 @@ def test_silhouette_and_depth_match_mesh_at_512(level8, name, view):
 
 
 @pytest.mark.parametrize("name", ["torus", "spot"])
-def test_default_cap_only_loses_grazing_rays(level8, name):
-    """At the seed's cap of 64 every silhouette mismatch is a ray reported as capped (Fig. 4.2/4.3)."""
+def test_default_cap_no_longer_cuts_grazing_rays(level8, name):
+    """At the seed's cap of 64 the leaf-aware march finishes grazing rays too (the sphere march capped
+    0.7-2.6% of the hit pixels here, seed Fig. 4.2/4.3): the image is the one of cap 256."""
     from adf_addon.gl.metrics import iou, trace_metrics
 
     mesh, adf, tracer, raster = level8[name]
     camera = cam.frame_bounds(*mesh.bounds, "top")
     img = tracer.render(camera, (512, 512), TraceSettings())
+    deep = tracer.render(camera, (512, 512), TraceSettings(max_iter=256))
     ref = raster.render(camera, (512, 512))
     m = trace_metrics(img.stats)
-    assert m["max_iterations"] == 64 and m["capped_pixels"] < 0.05 * m["traced_pixels"]
-    capped = img.status == 3
-    lost = ref.mask & ~img.hit_mask
-    assert iou(img.hit_mask, ref.mask) >= 0.98
-    assert (capped[lost]).mean() > 0.9  # what the ADF misses, it reports as capped
-    assert iou(img.hit_mask, ref.mask & ~capped) >= 0.99
+    assert m["capped_pixels"] <= 0.0005 * m["hit_pixels"], m
+    assert m["max_iterations"] < 64 and m["mean_iterations"] < 6.0, m
+    assert iou(img.hit_mask, deep.hit_mask) >= 0.9995
+    assert iou(img.hit_mask, ref.mask) >= 0.99
 
 
 def test_depth_target_matches_hit_projection(level8):

@@ -24,7 +24,7 @@ from ..core.errors import ADFError, StorageError
 from . import status, store
 from .geometry import evaluated_triangles
 from .job import BuildJob, BuildTask
-from .prefs import get_prefs
+from .prefs import get_prefs, gpu_layout
 from .props import BuildSettingsProps, skip_save
 from .settings import BuildSettings, geometry_hash, source_hash
 
@@ -37,14 +37,18 @@ NAVIGATION_EVENTS = {
 
 
 def gpu_pack_function(prefs):
-    """The GPU packer to run after each build, or None (disabled or not available)."""
+    """The GPU packer to run after each build, in the preferences' layout, or None (disabled or not available)."""
     if not prefs.store_gpu_pack:
         return None
     try:
         from ..gpu.pack import pack
     except ImportError:
         return None
-    return pack
+    layout = gpu_layout(prefs)
+
+    def pack_in_layout(adf, normals=False):
+        return pack(adf, normals=normals, layout=layout)
+    return pack_in_layout
 
 
 def _safe_pack(pack_fn):

@@ -7,14 +7,19 @@ checkout, ``bl_ext.<repo>.adf_preview`` when installed as an extension.
 from types import SimpleNamespace
 
 import bpy
-from bpy.props import BoolProperty, FloatProperty, IntProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
 from .props import BuildSettingsProps
-from .settings import BuildSettings
+from .settings import DEFAULT_GPU_LAYOUT, BuildSettings
 
 ROOT_PACKAGE = __package__.rpartition(".")[0]
 DEFAULT_GPU_MEMORY_MB = 1024.0
 DEFAULT_ERROR_POINTS = 20_000
+GPU_LAYOUT_ITEMS = [
+    ("GRID", "Grid", "A coarse 3D index of the leaves: about one lookup per query, the fastest measured"),
+    ("HASH_OPT", "Hash (optimised)", "The seed's spatial hash with probe bounds and jump hints"),
+    ("HASH", "Hash", "The seed's spatial hash (about three lookups per query)"),
+]
 
 
 class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
@@ -25,6 +30,9 @@ class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
     error_points: IntProperty(name="Error Samples", min=0, max=10_000_000, default=DEFAULT_ERROR_POINTS,
                               description="Random points at which a build measures its reconstruction error "
                                           "(0: do not measure)")
+    gpu_layout: EnumProperty(name="GPU Layout", items=GPU_LAYOUT_ITEMS, default=DEFAULT_GPU_LAYOUT.upper(),
+                             description="How the GPU pack finds a point's leaf (used by the next build, or when "
+                                         "an ADF without a stored pack is drawn)")
     store_gpu_pack: BoolProperty(name="Store GPU Pack", default=True,
                                  description="Save the packed GPU textures with the ADF in the .blend "
                                              "(faster preview after loading, larger files)")
@@ -38,7 +46,9 @@ class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
         col = layout.column(heading="Build")
         col.prop(self, "error_points")
         col.prop(self, "store_gpu_pack")
-        layout.column(heading="Preview").prop(self, "gpu_memory_mb")
+        col = layout.column(heading="Preview")
+        col.prop(self, "gpu_memory_mb")
+        col.prop(self, "gpu_layout")
 
 
 #: What :func:`get_prefs` returns when the add-on was registered without the
@@ -48,7 +58,13 @@ DEFAULTS = SimpleNamespace(
     gpu_memory_mb=DEFAULT_GPU_MEMORY_MB,
     error_points=DEFAULT_ERROR_POINTS,
     store_gpu_pack=True,
+    gpu_layout=DEFAULT_GPU_LAYOUT.upper(),
 )
+
+
+def gpu_layout(prefs) -> str:
+    """The pack layout ``prefs`` asks for (lower case, as ``adf_addon.gpu.pack`` takes it)."""
+    return str(getattr(prefs, "gpu_layout", DEFAULT_GPU_LAYOUT)).lower()
 
 
 def get_prefs(context=None):

@@ -129,6 +129,7 @@ def study_case(name, spec, kind, level, views_wanted, pixels, picture_dir=None) 
     from adf_addon.cli.commands import load_mesh
     from adf_addon.core import BuildParams, SignedDistance, build
     from adf_addon.core.crack_free import constrain_t_junctions
+    from adf_addon.gl.renderer import TraceRenderer
 
     from ..render import split as render_split
 
@@ -144,7 +145,14 @@ def study_case(name, spec, kind, level, views_wanted, pixels, picture_dir=None) 
             "finest_cell": adf.finest_cell, "pixels": pixels}
 
     base = _renderers(adf)
-    views = closeups.clean_views(base["bracket"], adf, mesh, size, views_wanted)
+    # Views are chosen with the sphere march the project traced with before issue 15 (whose cracks the
+    # study was made for; its iteration count tells a ray that starts inside), so a crack the leaf-aware
+    # tracer opened would show here as its empty pixels instead of costing the view.
+    chooser = TraceRenderer(adf, layout="grid", search_path=tracers.search_path("sphere"))
+    try:
+        views = closeups.clean_views(chooser, adf, mesh, size, views_wanted)
+    finally:
+        chooser.release()
     case["views"] = len(views)
     _, ref_images = trace_counts(base["bracket"], adf, views, size, eps, "bracket", keep=True)
 

@@ -54,10 +54,15 @@ class Plan:
     picture_meshes: tuple = ("bunny", "torus")
     picture_level: int = 8
     picture_pixels: int = 384
+    #: Issue 15's figure: the bunny's surface ADF under the oblique camera (``measure.oblique_camera``).
+    oblique_meshes: tuple = ("bunny",)
+    oblique_level: int = 8
+    oblique_pixels: int = 512
 
 
 QUICK = Plan(meshes={"torus": "demo:torus"}, levels=(5,), pixels=128, views=("iso",), rounds=2, dense_cap_s=30.0,
-             picture_meshes=("torus",), picture_level=5, picture_pixels=128)
+             picture_meshes=("torus",), picture_level=5, picture_pixels=128, oblique_meshes=("torus",),
+             oblique_level=5, oblique_pixels=128)
 
 
 def _run_json(args: list[str], timeout: float) -> dict:
@@ -100,6 +105,8 @@ def sweep(plan: Plan, picture_dir: Path) -> dict:
                     "--dense-cap-s", str(plan.dense_cap_s)]
             if name in plan.picture_meshes and level == plan.picture_level:
                 args += ["--pictures", str(picture_dir), "--picture-pixels", str(plan.picture_pixels)]
+            if name in plan.oblique_meshes and level == plan.oblique_level:
+                args += ["--oblique", "--oblique-pixels", str(plan.oblique_pixels)]
             load_before = _load_average()
             row = _run_json(args, timeout=3600)
             row["load_average_before"] = load_before

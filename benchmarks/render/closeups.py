@@ -94,13 +94,14 @@ def crack_pixels(img) -> dict:
 
 
 def wall_mask(adf, img, eps: float) -> np.ndarray:
-    """(H, W) bool: hits of the project's tracer where the field is not within eps of zero (|f| > eps).
+    """(H, W) bool: hits of the project's tracer where the field is not within eps of c + eps (|f - eps| > eps/2).
 
-    Such a hit was pinned by the sign change, not found by ``|d - c| < eps``
-    (a pinned hit on a continuous field lies within eps / 2 of the crossing,
-    so there |f| <= eps / 2 for a unit gradient): the ray went through a crack
-    and the bracket rule drew the crack's wall (the face between the two
-    leaves) instead of a hole.
+    The project's tracer stops where the field first reaches c + eps, so on a
+    continuous field a hit has f = eps (up to float32 rounding). A hit whose
+    field is more than eps / 2 away from that was drawn at a face where the
+    field jumps: the ray went through a crack (the leaf before the face
+    clear, the one after it below c + eps at its entry) and the tracer drew
+    the crack's wall (the face between the two leaves) instead of a hole.
     """
     from adf_addon.core import sample
 
@@ -109,7 +110,7 @@ def wall_mask(adf, img, eps: float) -> np.ndarray:
     mask = np.zeros_like(hit)
     if hit.any():
         points = adf.origin + adf.size * img.hit[hit][:, :3].astype(np.float64)
-        mask[hit] = np.abs(sample(adf, points)) > eps
+        mask[hit] = np.abs(sample(adf, points) - eps) > 0.5 * eps
     return mask
 
 

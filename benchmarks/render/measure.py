@@ -26,6 +26,48 @@ def cameras(mesh, views=VIEWS) -> dict:
     return {v: cam.frame_bounds(lo, hi, v, aspect=1.0) for v in views}
 
 
+def oblique_camera(lo, hi, aspect: float = 1.0):
+    """Issue 15's oblique camera on the box [lo, hi]: 35° vertical FOV, looking at the box centre along
+    (0.3, -1, 0.4), at 1.05x the distance that fits the bounding sphere, z up."""
+    from adf_addon.shading import camera as cam
+
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    centre, radius = 0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo))
+    look = np.array([0.3, -1.0, 0.4]) / np.linalg.norm([0.3, -1.0, 0.4])
+    distance = 1.05 * radius / np.sin(np.radians(cam.DEFAULT_FOV_DEG) / 2.0)
+    near, far = max(distance - 1.05 * radius, 1e-3 * radius), distance + 1.05 * radius
+    return cam.Camera(cam.look_at(centre - distance * look, centre, (0.0, 0.0, 1.0)),
+                      cam.perspective(cam.DEFAULT_FOV_DEG, aspect, near, far))
+
+
+def compare_images(img, ref, adf, eps: float) -> dict:
+    """How far one traced frame is from a reference frame of the same camera (the sphere march's, say).
+
+    ``iou``: of the hit masks; ``only_img`` / ``only_ref``: pixels one hits and the other does not;
+    ``depth_*_eps``: distance between the two hit points where both hit, in units of eps (along grazing
+    rays it exceeds eps where the two stop at different places of the eps band); ``field_max_eps``:
+    the largest |d - c| of the reconstructed field at ``img``'s hits (c = 0), in eps: how far a hit is
+    from the iso-surface.
+    """
+    from adf_addon.core import sample
+    from adf_addon.gl.metrics import iou
+
+    a, b = img.hit_mask, ref.hit_mask
+    both = a & b
+    out = {"iou": iou(a, b), "only_img": int((a & ~b).sum()), "only_ref": int((b & ~a).sum())}
+    if both.any():
+        d = np.linalg.norm(img.hit[both][:, :3].astype(np.float64) - ref.hit[both][:, :3], axis=1) * adf.size / eps
+        out.update(depth_mean_eps=float(d.mean()), depth_p99_eps=float(np.percentile(d, 99)),
+                   depth_max_eps=float(d.max()), depth_over_2eps=int((d > 2.0).sum()))
+    # Hits after one iteration include rays that start inside (drawn at the near plane or box face).
+    surface = a & (img.stats[..., 0] > 1)
+    if surface.any():
+        f = sample(adf, adf.origin + adf.size * img.hit[surface][:, :3].astype(np.float64))
+        out["field_max_eps"] = float(np.abs(f).max() / eps)
+        out["field_p99_eps"] = float(np.percentile(np.abs(f), 99) / eps)
+    return out
+
+
 def frame_stats(img) -> dict:
     """Ray statistics of one ``TraceImage``.
 
@@ -42,6 +84,8 @@ def frame_stats(img) -> dict:
     probes = img.stats[..., 1][traced]
     queries = float(iters.sum()) + m["hit_pixels"]
     return {
+        **{k: m[k] for k in ("silhouette_pixels", "mean_iterations_silhouette", "mean_iterations_silhouette_hit",
+                             "capped_silhouette", "mean_iterations_interior")},
         "traced_pixels": m["traced_pixels"],
         "hit_pixels": m["hit_pixels"],
         "capped_pixels": m["capped_pixels"],
@@ -107,6 +151,10 @@ def aggregate(views: dict) -> dict:
         "probes_per_query": mean("probes_per_query"),
         "max_probes_per_ray": max(x["max_probes_per_ray"] for x in v),
         "frame_seconds": mean("frame_seconds"),
+        "mean_iterations_silhouette": mean("mean_iterations_silhouette"),
+        "mean_iterations_silhouette_hit": mean("mean_iterations_silhouette_hit"),
+        "mean_iterations_interior": mean("mean_iterations_interior"),
+        "capped_silhouette": int(sum(x.get("capped_silhouette", 0) for x in v)),
     }
 
 

@@ -39,7 +39,8 @@ def _header(data: dict) -> list[str]:
                f"{max(x[0] for x in loads):.1f}" if loads else ""
     gl = data.get("gl") or {}
     return [
-        "# Render benchmark: sphere tracing ADFs (hash vs grid layout) and a dense 3D texture",
+        "# Render benchmark: tracing ADFs (hash vs grid layout, leaf-aware tracer vs sphere march) and a dense"
+        " 3D texture",
         "",
         f"Generated {data['generated']} by `python -m benchmarks.render{' --quick' if data['quick'] else ''}`"
         f" at git `{data['git']}` on {data['machine']['platform']} ({data['machine']['cpus']} CPUs) in"
@@ -91,6 +92,91 @@ def _main_table(rows: list[dict]) -> list[str]:
                 f" {_ms(h['frame_seconds'])} / {_ms(g['frame_seconds'])} |"
                 f" {_ratio(_pair(row, f'{kind}/hash', f'{kind}/grid'))} | {_mib(h['bytes'])} / {_mib(g['bytes'])} |"
             )
+    return lines
+
+
+SPHERE = "surface/grid/sphere"
+
+
+def _f(x, fmt="{:.2f}") -> str:
+    return "n/a" if x is None else fmt.format(x)
+
+
+def _tracer_table(rows: list[dict]) -> list[str]:
+    """The leaf-aware tracer against the sphere march it replaced (surface ADFs, grid layout)."""
+    rows = [r for r in rows if SPHERE in r["fields"] and "surface/grid" in r["fields"]]
+    if not rows:
+        return []
+    lines = [
+        "", "## The leaf-aware tracer against the sphere march it replaced (issue 15)", "",
+        "Surface ADFs, `grid` layout, the views above, cap 64. *sphere*: the plain sphere march the project traced"
+        " with before (`benchmarks/render/sphere_march.frag.glsl`, one sample per iteration); *leaf*: the project's"
+        " tracer (`shaders/trace.frag.glsl`: a leaf whose corners all exceed c + ε is skipped to its exit and past it"
+        " by the spheres of the exit and of its corners, the first root of the trilinear cubic is solved inside"
+        " the others). *Silhouette band*: traced pixels within 2 px of the edge of the hit mask (the grazing rays,"
+        " hits and misses); *interior*: hits outside it. Images: IoU of the hit masks against the sphere march at"
+        " cap 64 and at cap 1024 (where it no longer caps), distance between the two hit points where both hit and"
+        " |d − c| of the field at the leaf tracer's hits, in units of ε (= 0.05 finest cell).",
+        "",
+        "| mesh | L | iterations hit sphere → leaf | traced | capped px | silhouette band | interior |"
+        " frame ms sphere / leaf | speed-up | IoU vs sphere cap 64 / 1024 | depth vs cap 1024 mean / p99 / max (ε) |"
+        r" \|d − c\| at hits max (ε) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        sp, lf = row["fields"][SPHERE], row["fields"]["surface/grid"]
+        cmp = row.get("tracer_vs_sphere") or {}
+        c64 = [v["cap64"] for v in cmp.values()]
+        c1k = [v["cap1024"] for v in cmp.values()]
+
+        def worst(items, key, fn=max):
+            vals = [x[key] for x in items if x.get(key) is not None]
+            return fn(vals) if vals else None
+
+        lines.append(
+            f"| {row['name']} | {row['max_level']} | {sp['mean_iterations']:.2f} → {lf['mean_iterations']:.2f} |"
+            f" {sp['mean_iterations_traced']:.2f} → {lf['mean_iterations_traced']:.2f} |"
+            f" {sp['capped_pixels']} → {lf['capped_pixels']} |"
+            f" {_f(sp.get('mean_iterations_silhouette'))} → {_f(lf.get('mean_iterations_silhouette'))} |"
+            f" {_f(sp.get('mean_iterations_interior'))} → {_f(lf.get('mean_iterations_interior'))} |"
+            f" {_ms(sp['frame_seconds'])} / {_ms(lf['frame_seconds'])} | {_ratio(_pair(row, SPHERE, 'surface/grid'))} |"
+            f" {_f(worst(c64, 'iou', min), '{:.4f}')} / {_f(worst(c1k, 'iou', min), '{:.4f}')} |"
+            f" {_f(worst(c1k, 'depth_mean_eps'))} / {_f(worst(c1k, 'depth_p99_eps'))} /"
+            f" {_f(worst(c1k, 'depth_max_eps'), '{:.1f}')} | {_f(worst(c1k, 'field_max_eps'))} |"
+        )
+    lines += ["", "IoU, depth and |d − c|: the worst view of each row."]
+    return lines
+
+
+def _oblique(rows: list[dict]) -> list[str]:
+    rows = [r for r in rows if r.get("oblique")]
+    if not rows:
+        return []
+    lines = [
+        "", "## Issue 15's oblique camera", "",
+        "Surface ADF, `grid` layout, 35° vertical FOV looking at the mesh's bounding-box centre along (0.3, −1, 0.4)"
+        " from 1.05× the distance that fits its bounding sphere, z up; silhouette IoU against the rasterised mesh.",
+        "",
+        "| mesh | L | pixels | tracer | cap | mean iterations hit / traced | capped px | silhouette band iterations |"
+        " interior | silhouette IoU vs mesh |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        o = row["oblique"]
+        for label, name in (("sphere", "sphere march"), ("sphere_cap1024", "sphere march"), ("leaf", "leaf")):
+            e = o[label]
+            lines.append(
+                f"| {row['name']} | {row['max_level']} | {o['pixels']}² | {name} | {e['max_iter']} |"
+                f" {e['mean_iterations']:.2f} / {e['mean_iterations_traced']:.2f} | {e['capped_pixels']} |"
+                f" {_f(e.get('mean_iterations_silhouette'))} | {_f(e.get('mean_iterations_interior'))} |"
+                f" {e['silhouette_iou_mesh']:.5f} |")
+        c = o["leaf_vs_sphere_cap1024"]
+        lines += ["", f"{row['name']}: leaf tracer vs the sphere march at cap 1024: IoU {c['iou']:.5f}"
+                  f" ({c['only_img']} / {c['only_ref']} pixels hit by one only), hit points"
+                  f" {_f(c.get('depth_mean_eps'))} / {_f(c.get('depth_p99_eps'))} /"
+                  f" {_f(c.get('depth_max_eps'), '{:.1f}')}"
+                  f" ε apart (mean / p99 / max), |d − c| at the leaf tracer's hits at most"
+                  f" {_f(c.get('field_max_eps'))} ε."]
     return lines
 
 
@@ -194,6 +280,22 @@ def _summary(rows: list[dict], surface_medians: list[float]) -> list[str]:
     dense_mem = [r["fields"]["dense"]["bytes"] / r["fields"]["surface/grid"]["bytes"] for r in rows
                  if "dense" in r["fields"] and "surface/grid" in r["fields"]]
     lines = ["", "## Summary", ""]
+    tracer = [(r["max_level"], r["name"], r["fields"][SPHERE]["mean_iterations"],
+               r["fields"]["surface/grid"]["mean_iterations"], r["fields"]["surface/grid"]["capped_pixels"])
+              for r in rows if SPHERE in r["fields"]]
+    if tracer:
+        top = max(t[0] for t in tracer)
+        at = [t for t in tracer if t[0] == top]
+        lines.append(
+            f"- Leaf-aware tracer, surface ADFs at level {top}: mean iterations per hit pixel"
+            f" {min(t[3] for t in at):.2f}–{max(t[3] for t in at):.2f} (the sphere march it replaced:"
+            f" {min(t[2] for t in at):.2f}–{max(t[2] for t in at):.2f}), capped pixels"
+            f" {sum(t[4] for t in at)} over all views.")
+        speed = [_pair(r, SPHERE, "surface/grid")["median"] for r in rows if SPHERE in r["fields"]]
+        speed = [x for x in speed if x]
+        if speed:
+            lines.append(f"- Leaf-aware tracer frame-time speed-up over the sphere march (surface, `grid`): median"
+                         f" {statistics.median(speed):.2f}× (configurations {min(speed):.2f}–{max(speed):.2f}×).")
     if probes:
         lines.append(f"- Probes per query: `hash` (seed) {statistics.mean(p[0] for p in probes):.2f} on average"
                      f" (range {min(p[0] for p in probes):.2f}–{max(p[0] for p in probes):.2f}), `grid`"
@@ -203,8 +305,8 @@ def _summary(rows: list[dict], surface_medians: list[float]) -> list[str]:
         lines.append(f"- `grid` frame-time speed-up over `hash`: median {statistics.median(grid_speedups):.2f}×"
                      f" (configurations {min(grid_speedups):.2f}–{max(grid_speedups):.2f}×).")
     if dense_ratio:
-        lines.append(f"- Surface ADF (`grid`) frame time / dense 3D texture: median"
-                     f" {statistics.median(dense_ratio):.2f} ({min(dense_ratio):.2f}–{max(dense_ratio):.2f});"
+        lines.append(f"- Surface ADF (`grid`) frame time / dense 3D texture (both traced by the project's tracer):"
+                     f" median {statistics.median(dense_ratio):.2f} ({min(dense_ratio):.2f}–{max(dense_ratio):.2f});"
                      f" dense texture bytes / surface ADF (`grid`) bytes: {min(dense_mem):.1f}–{max(dense_mem):.1f}.")
     if surface_medians:
         lines.append(f"- Surface / boundary frame time: median {statistics.median(surface_medians):.2f}"
@@ -267,6 +369,7 @@ def _smaller(rows: list[dict]) -> str:
 def report(data: dict) -> str:
     rows = data["rows"]
     surface_lines, surface_medians = _surface_table(rows)
-    lines = _header(data) + _summary(rows, surface_medians) + _main_table(rows) + _dense_table(rows)
+    lines = _header(data) + _summary(rows, surface_medians) + _main_table(rows) + _tracer_table(rows)
+    lines += _oblique(rows) + _dense_table(rows)
     lines += surface_lines + _notes(rows) + _pictures(data)
     return "\n".join(lines) + "\n"

@@ -2,7 +2,7 @@
 
     python -m benchmarks.render.run_one MESH NAME LEVEL ERROR [--kinds global,boundary,surface]
         [--pixels 512] [--views front,top,iso] [--rounds 7] [--dense-cap-s 200]
-        [--pictures DIR --picture-pixels 384 --picture-kind surface]
+        [--pictures DIR --picture-pixels 384 --picture-kind surface] [--oblique --oblique-pixels 512]
 
 Builds the ADF of every kind, packs each in the ``hash`` (seed) and ``grid``
 layouts, computes the dense-grid peer of the same finest resolution (exact
@@ -11,7 +11,9 @@ predicted query time exceeds ``--dense-cap-s``, the global ADF resampled at
 those points instead) and traces all of them
 round-robin under the same cameras (``benchmarks.render.measure``), so the
 frame-time ratios between layouts, kinds and the dense grid are measured
-under the same machine load.
+under the same machine load. The surface ADF is also traced by the sphere
+march the project used before issue 15 (``SPHERE``, same pack): its steps,
+frame times and images against the project's leaf-aware tracer.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ import numpy as np
 
 KINDS = ("global", "boundary", "surface")
 LAYOUTS = ("hash", "grid")
+#: Label of the sphere march the project traced with before issue 15 (surface ADF, grid layout).
+SPHERE = "surface/grid/sphere"
 #: A dense level whose grid exceeds this many bytes is not computed (L = 9 is 0.5 GiB).
 DENSE_MAX_BYTES = 1 << 29
 
@@ -93,6 +97,51 @@ def _build(mesh, distance, kind: str, level: int, error: float):
     return adf, row
 
 
+def _against_sphere(leaf, sphere, adf, cams: dict, size) -> dict:
+    """view -> the project's tracer against the sphere march: images (cap 64 and cap 1024) and iterations."""
+    from adf_addon.shading.trace_settings import TraceSettings
+
+    from . import measure as rm
+
+    eps = TraceSettings().eps_mesh(adf)
+    out = {}
+    for view, camera in cams.items():
+        img = leaf.render(camera, size, TraceSettings())
+        ref64 = sphere.render(camera, size, TraceSettings())
+        ref1024 = sphere.render(camera, size, TraceSettings(max_iter=1024))
+        out[view] = {"cap64": rm.compare_images(img, ref64, adf, eps),
+                     "cap1024": rm.compare_images(img, ref1024, adf, eps),
+                     "sphere_cap1024": rm.frame_stats(ref1024)}
+    return out
+
+
+def _oblique(leaf, sphere, adf, mesh, pixels: int) -> dict:
+    """Issue 15's bunny figure: the oblique camera, both tracers at cap 64, silhouettes against the mesh."""
+    from adf_addon.gl.mesh_raster import MeshRasterizer
+    from adf_addon.gl.metrics import iou
+    from adf_addon.shading.trace_settings import TraceSettings
+
+    from . import measure as rm
+
+    camera = rm.oblique_camera(*mesh.bounds)
+    size = (pixels, pixels)
+    raster = MeshRasterizer(mesh.vertices, mesh.faces, adf.origin, adf.size)
+    try:
+        ref = raster.render(camera, size)
+    finally:
+        raster.release()
+    eps = TraceSettings().eps_mesh(adf)
+    out = {"pixels": pixels, "mesh_pixels": int(ref.mask.sum())}
+    images = {}
+    for label, renderer, cap in (("leaf", leaf, 64), ("sphere", sphere, 64), ("sphere_cap1024", sphere, 1024)):
+        img = renderer.render(camera, size, TraceSettings(max_iter=cap))
+        images[label] = img
+        out[label] = {**rm.frame_stats(img), "max_iter": cap, "silhouette_iou_mesh": iou(img.hit_mask, ref.mask)}
+    out["leaf_vs_sphere"] = rm.compare_images(images["leaf"], images["sphere"], adf, eps)
+    out["leaf_vs_sphere_cap1024"] = rm.compare_images(images["leaf"], images["sphere_cap1024"], adf, eps)
+    return out
+
+
 def run(args) -> dict:
     from adf_addon.cli.commands import load_mesh
     from adf_addon.core import SignedDistance
@@ -101,6 +150,7 @@ def run(args) -> dict:
 
     from ..tradeoff import dense as dense_mod
     from . import measure as rm
+    from . import tracers
 
     t_start = time.perf_counter()
     mesh = load_mesh(args.mesh)
@@ -120,6 +170,11 @@ def run(args) -> dict:
                 renderers[f"{kind}/{layout}"] = r
                 packs[f"{kind}/{layout}"] = {"bytes": int(r.pack.bytes["total"]),
                                              "bytes_per_leaf": float(r.pack.stats["bytes_per_leaf"])}
+        if "surface" in adfs:
+            # The sphere march the project traced with before issue 15, on the same pack: steps, frames, images.
+            renderers[SPHERE] = TraceRenderer(adfs["surface"], pack=renderers["surface/grid"].pack,
+                                              search_path=tracers.search_path("sphere"))
+            packs[SPHERE] = dict(packs["surface/grid"])
         if grid is not None:
             if not np.allclose(grid.origin, next(iter(adfs.values())).origin):
                 raise RuntimeError("dense grid and ADF domains differ")
@@ -129,6 +184,12 @@ def run(args) -> dict:
         doc["fields"] = rm.measure(renderers, cams, (args.pixels, args.pixels), args.rounds)
         for label, entry in doc["fields"].items():
             entry.update(packs[label])
+        if SPHERE in renderers:
+            doc["tracer_vs_sphere"] = _against_sphere(renderers["surface/grid"], renderers[SPHERE], adfs["surface"],
+                                                      cams, (args.pixels, args.pixels))
+        if args.oblique and SPHERE in renderers:
+            doc["oblique"] = _oblique(renderers["surface/grid"], renderers[SPHERE], adfs["surface"], mesh,
+                                      args.oblique_pixels)
         doc["gl"] = describe(next(iter(renderers.values())).ctx)
     finally:
         for r in renderers.values():
@@ -159,6 +220,8 @@ def main(argv: list[str]) -> None:
     ap.add_argument("--pictures", default=None, help="folder for the pictures of every view")
     ap.add_argument("--picture-pixels", type=int, default=384)
     ap.add_argument("--picture-kind", default="surface")
+    ap.add_argument("--oblique", action="store_true", help="also measure issue 15's oblique camera (surface ADF)")
+    ap.add_argument("--oblique-pixels", type=int, default=512)
     print(json.dumps(run(ap.parse_args(argv))))
 
 

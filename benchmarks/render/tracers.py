@@ -1,18 +1,28 @@
-"""Variants of the sphere tracer's hit test, for the cracks study (seed 4.4.1).
+"""Tracer variants for the benchmarks: the project's tracer, the sphere march it replaced, and edits of that.
 
-The project's tracer (``shaders/trace.frag.glsl``) hits when ``|d - c| < eps``
-*or* when a sign change along the ray is pinned within eps (the bracket). The
-bracket is itself a crack remedy: at a C0 crack between leaves of different
-levels the ray sees ``d - c > eps`` on one side of the face and ``< -eps`` on
-the other, and without the bracket it bounces between them until the cap.
-To measure the cracks, and the remedies the seed proposes, the study also
-traces with the tracer as it would be without that rule.
+The project's tracer (``shaders/trace.frag.glsl``) marches leaf by leaf: it
+skips leaves whose corners all exceed c + eps, solves the first root of the
+trilinear cubic inside the others, and where the field jumps across a C0
+crack between leaves of different levels (a leaf clear up to its exit, the
+next one below c + eps at its entry) it draws the face, the crack's wall.
+The tracer it replaced (issue 15), kept as ``sphere_march.frag.glsl`` beside
+this file, is the plain sphere march, one sample per iteration: ``sphere``
+traces it unchanged (the render benchmark compares steps, frame times and
+images against it), and the cracks study (seed 4.4.1) edits it to measure
+the cracks as tracers without a crack rule see them:
+
+* ``plain``: hit only when ``|d - c| < eps`` (a ray at a crack oscillates
+  across the face until the cap: a hole in the image);
+* ``seed``: Algorithm 4.1's signed test ``d - c < eps`` (a sample that lands
+  inside is a hit where it landed);
+* ``bracket``: the project's tracer (the study's name from before issue 15,
+  when the sphere march pinned a sign change, a bracket, to draw the wall).
 
 Like ``benchmarks/tradeoff/dense.py`` this swaps a shader body through the
-search path: :func:`search_path` writes an edited copy of ``trace.frag.glsl``
-into a fresh temporary folder searched before ``shaders/``. The edit is a
+search path: :func:`search_path` writes the variant as ``trace.frag.glsl``
+into a fresh temporary folder searched before ``shaders/``. An edit is a
 literal replacement that must match, so a change of the shader fails loudly
-instead of silently measuring the original.
+instead of silently measuring something else.
 """
 
 from __future__ import annotations
@@ -20,28 +30,32 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-#: variant -> (text in trace.frag.glsl, replacement); "bracket" is the shader unchanged.
+#: The sphere march the project traced with before issue 15.
+SPHERE_MARCH = Path(__file__).with_name("sphere_march.frag.glsl")
+#: variant -> None (the project's tracer, unchanged) or (text in sphere_march.frag.glsl, replacement).
 EDITS = {
     "bracket": None,
-    # |d - c| < eps only: the ray at a crack oscillates across the face until the cap (a hole in the image).
+    "sphere": ("", ""),
     "plain": ("bool bracketed = t_pos >= 0.0 && t_neg > t_pos;", "bool bracketed = false;"),
-    # Algorithm 4.1's signed test d - c < eps: any sample inside the solid is a hit, where it landed.
     "seed": ("if ((i == 0 && f < 0.0) || abs(f) < eps_u) {", "if (f < eps_u) {"),
 }
-TRACERS = tuple(EDITS)
+#: The cracks study's tracers.
+TRACERS = ("plain", "seed", "bracket")
 
 
 def search_path(variant: str) -> list[Path] | None:
     """Shader search path of a tracer variant (None: the repository's shaders, unchanged)."""
-    from adf_addon.shading.interface import SHADER_DIR, default_search_path
+    from adf_addon.shading.interface import default_search_path
 
     edit = EDITS[variant]
     if edit is None:
         return None
-    source = (SHADER_DIR / "trace.frag.glsl").read_text(encoding="utf-8")
+    source = SPHERE_MARCH.read_text(encoding="utf-8")
     old, new = edit
-    if source.count(old) != 1:
-        raise RuntimeError(f"trace.frag.glsl changed: cannot make the {variant!r} tracer (no single {old!r})")
+    if old:
+        if source.count(old) != 1:
+            raise RuntimeError(f"{SPHERE_MARCH.name} changed: cannot make the {variant!r} tracer (no single {old!r})")
+        source = source.replace(old, new)
     folder = Path(tempfile.mkdtemp(prefix=f"adf-tracer-{variant}-"))
-    (folder / "trace.frag.glsl").write_text(source.replace(old, new), encoding="utf-8")
+    (folder / "trace.frag.glsl").write_text(source, encoding="utf-8")
     return [folder, *default_search_path()]

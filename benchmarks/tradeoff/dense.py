@@ -43,6 +43,26 @@ void adf_dense_corners(ivec3 c, out vec4 lo, out vec4 hi)
               texelFetch(adf_grid, c + ivec3(0, 1, 1), 0).r, texelFetch(adf_grid, c + ivec3(1, 1, 1), 0).r);
 }
 
+// The tracer's leaf interface: every "leaf" is a finest cell, its index the cell's x + n (y + n z).
+int adf_query(vec3 u, inout int level, inout int probes)
+{
+    ivec3 c = adf_fine_cell(u);
+    int n = 1 << adf_max_level;
+    level = adf_max_level;
+    return c.x + n * (c.y + n * c.z);
+}
+
+vec3 adf_local(vec3 u, int leaf_level)
+{
+    return clamp(clamp(u, 0.0, 1.0) * float(1 << adf_max_level) - vec3(adf_fine_cell(u)), 0.0, 1.0);
+}
+
+void adf_corners(int leaf, out vec4 lo, out vec4 hi)
+{
+    int n = 1 << adf_max_level;
+    adf_dense_corners(ivec3(leaf % n, (leaf / n) % n, leaf / (n * n)), lo, hi);
+}
+
 float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes)
 {
     ivec3 c = adf_fine_cell(u);

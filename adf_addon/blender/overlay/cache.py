@@ -39,6 +39,18 @@ from .upload import gpu_texture
 COUNTERS = {"uploads": 0, "packs": 0}
 
 
+def _layout() -> str:
+    """The preferences' GPU layout for packing at draw time (the default outside a Blender context)."""
+    from ..prefs import get_prefs, gpu_layout
+
+    try:
+        return gpu_layout(get_prefs())
+    except Exception:  # noqa: BLE001 - no context (e.g. a draw during teardown): the default layout
+        from ..settings import DEFAULT_GPU_LAYOUT
+
+        return DEFAULT_GPU_LAYOUT
+
+
 @dataclass
 class Refusal:
     """Why a mesh is not drawn: ``needed`` bytes over the budget, or an error (``needed`` None)."""
@@ -180,7 +192,7 @@ class TextureCache:
             from ...gpu.pack import pack  # imported at call time: the tests count calls by patching it
 
             adf = store.load_adf(mesh)
-            packed = pack(adf, normals=bool((header.get("settings") or {}).get("normals")))
+            packed = pack(adf, normals=bool((header.get("settings") or {}).get("normals")), layout=_layout())
             COUNTERS["packs"] += 1
             arrays, uniforms, source = packed.textures, dict(packed.uniforms), "packed at draw time"
         nbytes = int(sum(np.asarray(a).nbytes for a in arrays.values()))
