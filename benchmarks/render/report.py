@@ -32,6 +32,20 @@ def _pair(row: dict, a: str, b: str) -> dict:
     return ratio_spread(per_view_times(f[a]), per_view_times(f[b]))
 
 
+def _pair_best(row: dict, a: str, peers: tuple) -> dict:
+    """Per-round frame-time ratio of field a to the fastest of ``peers`` in that round and view."""
+    f = row["fields"]
+    peers = [p for p in peers if p in f]
+    if a not in f or not peers:
+        return {"median": None, "min": None, "max": None}
+    times = [per_view_times(f[p]) for p in peers]
+    best = {view: [min(ts) for ts in zip(*(t[view] for t in times), strict=True)] for view in times[0]}
+    return ratio_spread(per_view_times(f[a]), best)
+
+
+DENSE_PEERS = ("dense", "dense/sphere")
+
+
 def _header(data: dict) -> list[str]:
     plan = data["plan"]
     loads = [r.get("load_average_before") for r in data["rows"] if r.get("load_average_before")]
@@ -198,11 +212,15 @@ def _dense_table(rows: list[dict]) -> list[str]:
         " R32F 3D texture, traced by the same `trace.frag.glsl` through a drop-in `adf_query.glsl` (one"
         " `texelFetch` per corner, no hash). *Frame ratio* = ADF frame time / dense frame time (> 1: the ADF is"
         " slower), per round; *memory ratio* = dense texture bytes / ADF GPU bytes. *dense iterations* come from"
-        " the exact field, so they compare with the global ADF's.",
+        " the exact field, so they compare with the global ADF's. *dense ms, sphere march*: the same grid traced by"
+        " the sphere march the project used before issue 15 (on a grid whose every leaf is a finest cell the"
+        " leaf-aware march has no large leaf to skip); *vs the faster dense tracer*: per round, the surface ADF's"
+        " frame time over the faster of the two dense frames.",
         "",
-        "| mesh | L | values | dense MiB | dense iterations hit / traced | dense ms | frame ratio surface hash |"
-        " surface grid | boundary grid | memory ratio surface hash / grid | boundary grid | global grid |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| mesh | L | values | dense MiB | dense iterations hit / traced | dense ms | dense ms, sphere march |"
+        " frame ratio surface hash | surface grid | vs the faster dense tracer | boundary grid |"
+        " memory ratio surface hash / grid | boundary grid | global grid |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     skipped = []
     for row in rows:
@@ -214,7 +232,9 @@ def _dense_table(rows: list[dict]) -> list[str]:
         lines.append(
             f"| {row['name']} | {row['max_level']} | {_source(row['dense'])} | {_mib(d['bytes'])} |"
             f" {d['mean_iterations']:.2f} / {d['mean_iterations_traced']:.2f} | {_ms(d['frame_seconds'])} |"
+            f" {_ms((row['fields'].get('dense/sphere') or {}).get('frame_seconds'))} |"
             f" {_ratio(_pair(row, 'surface/hash', 'dense'))} | {_ratio(_pair(row, 'surface/grid', 'dense'))} |"
+            f" {_ratio(_pair_best(row, 'surface/grid', DENSE_PEERS))} |"
             f" {_ratio(_pair(row, 'boundary/grid', 'dense'))} |"
             f" {_mem(row, 'surface/hash')} / {_mem(row, 'surface/grid')} |"
             f" {_mem(row, 'boundary/grid')} | {_mem(row, 'global/grid')} |"
@@ -277,6 +297,8 @@ def _summary(rows: list[dict], surface_medians: list[float]) -> list[str]:
               for r in rows for k in KINDS if f"{k}/hash" in r["fields"]]
     dense_ratio = [_pair(r, "surface/grid", "dense")["median"] for r in rows if "dense" in r["fields"]]
     dense_ratio = [x for x in dense_ratio if x]
+    dense_best = [_pair_best(r, "surface/grid", DENSE_PEERS)["median"] for r in rows if "dense/sphere" in r["fields"]]
+    dense_best = [x for x in dense_best if x]
     dense_mem = [r["fields"]["dense"]["bytes"] / r["fields"]["surface/grid"]["bytes"] for r in rows
                  if "dense" in r["fields"] and "surface/grid" in r["fields"]]
     lines = ["", "## Summary", ""]
@@ -308,6 +330,10 @@ def _summary(rows: list[dict], surface_medians: list[float]) -> list[str]:
         lines.append(f"- Surface ADF (`grid`) frame time / dense 3D texture (both traced by the project's tracer):"
                      f" median {statistics.median(dense_ratio):.2f} ({min(dense_ratio):.2f}–{max(dense_ratio):.2f});"
                      f" dense texture bytes / surface ADF (`grid`) bytes: {min(dense_mem):.1f}–{max(dense_mem):.1f}.")
+    if dense_best:
+        lines.append(f"- Surface ADF (`grid`) frame time / the faster dense tracer per round (the dense grid traced"
+                     f" by the project's tracer or by the sphere march): median {statistics.median(dense_best):.2f}"
+                     f" ({min(dense_best):.2f}–{max(dense_best):.2f}).")
     if surface_medians:
         lines.append(f"- Surface / boundary frame time: median {statistics.median(surface_medians):.2f}"
                      f" ({min(surface_medians):.2f}–{max(surface_medians):.2f}) over meshes, levels and layouts"

@@ -29,6 +29,7 @@ KINDS = ("global", "boundary", "surface")
 LAYOUTS = ("hash", "grid")
 #: Label of the sphere march the project traced with before issue 15 (surface ADF, grid layout).
 SPHERE = "surface/grid/sphere"
+DENSE_SPHERE = "dense/sphere"
 #: A dense level whose grid exceeds this many bytes is not computed (L = 9 is 0.5 GiB).
 DENSE_MAX_BYTES = 1 << 29
 
@@ -180,6 +181,11 @@ def run(args) -> dict:
                 raise RuntimeError("dense grid and ADF domains differ")
             renderers["dense"] = TraceRenderer(grid, pack=grid.gpu_pack(), search_path=dense_mod.shader_search_path())
             packs["dense"] = {"bytes": int(grid.nbytes)}
+            # The dense grid traced by the sphere march too: the leaf-aware march gains little on a grid whose
+            # every leaf is a finest cell, so the ADF is also compared with the faster of the two.
+            renderers[DENSE_SPHERE] = TraceRenderer(grid, pack=renderers["dense"].pack, search_path=[
+                tracers.search_path("sphere")[0], *dense_mod.shader_search_path()])
+            packs[DENSE_SPHERE] = dict(packs["dense"])
         cams = rm.cameras(mesh, args.views)
         doc["fields"] = rm.measure(renderers, cams, (args.pixels, args.pixels), args.rounds)
         for label, entry in doc["fields"].items():
