@@ -28,15 +28,17 @@ def _header(data: dict) -> list[str]:
         "",
         "**How it is measured.** Per case: zoomed-in views looking head-on at mesh points within 4 finest cells"
         " of a leaf-level change, seeing 1/8 of the ADF's cube across (32 level-8 cells: 16 px per level-8 cell at"
-        " 512², the same zoom at every level), kept only where the project's tracer hits *every* pixel (no"
-        " silhouette, grazing ray or scan hole in view) and no ray starts inside the solid, so any pixel another"
-        " tracer or field leaves empty there is a crack. Tracers"
-        " (`benchmarks/render/tracers.py`, edits of `trace.frag.glsl` through the shader search path):"
-        " **plain** hits only when |d − c| < ε (a ray at a crack bounces across the face until the cap: a hole);"
-        " **seed** uses Algorithm 4.1's signed test d − c < ε (a sample that lands inside is a hit where it"
-        " landed); **bracket** is the project's tracer, which pins a sign change within ε and so draws the"
-        " crack's *wall* (the face between the pieces): its *walls* are hits where |f| > ε (a pinned hit on a"
-        " continuous field has |f| ≤ ε/2). *Jump*: |fine − coarse|"
+        " 512², the same zoom at every level), kept only where the sphere march with the bracket rule (the"
+        " project's tracer before issue 15) hits *every* pixel (no silhouette, grazing ray or scan hole in view)"
+        " and no ray starts inside the solid, so any pixel a tracer or field leaves empty there is a crack. Tracers"
+        " (`benchmarks/render/tracers.py`, through the shader search path): **plain** (an edit of the sphere"
+        " march, `benchmarks/render/sphere_march.frag.glsl`) hits only when |d − c| < ε (a ray at a crack bounces"
+        " across the face until the cap: a hole); **seed** (another edit) uses Algorithm 4.1's signed test"
+        " d − c < ε (a sample that lands inside is a hit where it landed); **bracket** is the project's tracer"
+        " (`shaders/trace.frag.glsl`, leaf-aware since issue 15), which finds the leaf before a crack clear up to"
+        " its exit and the next one below c + ε at its entry and so draws the crack's *wall* (the face between"
+        " the pieces): its *walls* are hits where the field is more than ε from c + ε (its hits on a continuous"
+        " field have d − c = ε). *Jump*: |fine − coarse|"
         " on every fine-leaf face that borders a coarser leaf, at its corners and 4 random points, kept where the"
         " iso-surface can pass (the smaller |side| ≤ the jump), in finest cells; *gap points*: the two sides"
         " disagree on the sign. Errors: against the exact distance at 50k fresh points (box; band = within two"
@@ -151,7 +153,7 @@ def _findings(cases: list[dict]) -> list[str]:
     walls = sum(c["remedies"]["none"]["bracket"]["walls"] for c in cases)
     seed_shift = max(c["remedies"]["none"]["seed"].get("depth_shift_p99_cells") or 0 for c in cases)
     out.append(f"- Without a remedy the plain tracer leaves {base_px} crack pixels in these views. The project's"
-               f" tracer leaves none (its bracket draws {walls} of them as walls), and so does the seed's signed"
+               f" tracer leaves none (it draws {walls} of them as walls), and so does the seed's signed"
                f" test, whose hits land deeper where a step overshot (p99 up to {seed_shift:.2f} finest cells).")
     for label in list(cases[0]["remedies"])[1:]:
         px = sum(c["remedies"][label]["plain"]["empty"] for c in cases)

@@ -4,8 +4,9 @@ For each case (mesh, kind, level) it builds the ADF, finds clean zoomed-in
 views of level transitions (``benchmarks.render.closeups``) and counts the
 pixels left empty there by three tracers (``benchmarks.render.tracers``):
 ``plain`` (hit when |d - c| < eps: a crack is a hole), ``seed`` (Algorithm
-4.1's d - c < eps) and ``bracket`` (the project's tracer, which draws a
-crack's wall; its wall pixels are counted instead). Then it applies
+4.1's d - c < eps), both edits of the sphere march the project traced with
+before issue 15, and ``bracket`` (the project's tracer, which draws a crack's
+wall; its wall pixels are counted instead). Then it applies
 
 * (a) the seed's eps cover: the same ADF traced with a larger eps;
 * (b) subdivision: a rebuild with a 4x smaller error threshold, and the seed's

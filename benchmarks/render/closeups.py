@@ -94,14 +94,16 @@ def crack_pixels(img) -> dict:
 
 
 def wall_mask(adf, img, eps: float) -> np.ndarray:
-    """(H, W) bool: hits of the project's tracer where the field is not within eps of c + eps (|f - eps| > eps/2).
+    """(H, W) bool: hits of the project's tracer where the field is more than eps from c + eps (|f - eps| > eps).
 
     The project's tracer stops where the field first reaches c + eps, so on a
     continuous field a hit has f = eps (up to float32 rounding). A hit whose
-    field is more than eps / 2 away from that was drawn at a face where the
-    field jumps: the ray went through a crack (the leaf before the face
-    clear, the one after it below c + eps at its entry) and the tracer drew
-    the crack's wall (the face between the two leaves) instead of a hole.
+    field is more than eps away from that was drawn at a face where the field
+    jumps by more than eps: the ray went through a crack (the leaf before the
+    face clear, the one after it below c + eps at its entry) that a tracer
+    testing |d - c| < eps at its samples would leave as a hole, and the
+    project's tracer drew the crack's wall (the face between the two leaves).
+    Smaller jumps are drawn the same way but not counted.
     """
     from adf_addon.core import sample
 
@@ -110,7 +112,7 @@ def wall_mask(adf, img, eps: float) -> np.ndarray:
     mask = np.zeros_like(hit)
     if hit.any():
         points = adf.origin + adf.size * img.hit[hit][:, :3].astype(np.float64)
-        mask[hit] = np.abs(sample(adf, points) - eps) > 0.5 * eps
+        mask[hit] = np.abs(sample(adf, points) - eps) > eps
     return mask
 
 
