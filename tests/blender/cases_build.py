@@ -51,7 +51,9 @@ def case_build_suzanne(tmp):
     if pack is not None:
         stored = store.load_pack(obj.data, copy=True)
         assert stored is not None
-        fresh = pack(adf)
+        # The default layout is the fastest measured one (docs/benchmarks/render.md: grid over hash).
+        assert stored.extra["layout"] == "grid"
+        fresh = pack(adf, layout="grid")
         assert set(stored.textures) == set(fresh.textures)
         for name, tex in fresh.textures.items():
             assert stored.textures[name].dtype == tex.dtype and stored.textures[name].shape == tex.shape
@@ -77,6 +79,17 @@ def case_build_suzanne(tmp):
     info = store.read_header(obj.data)["adf"]["info"]["mesh"]
     assert info["faces"] + sum(info["repairs"].values()) > 4 * 500, info  # Suzanne has 968 triangles
     assert state_of(obj).state == status.OK
+
+    # A saved .blend's pack header names the layout: the default, grid.
+    if pack is not None:
+        import json
+
+        path = tmp / "layout.blend"
+        name = obj.name
+        bpy.ops.wm.save_as_mainfile(filepath=str(path))
+        bpy.ops.wm.open_mainfile(filepath=str(path))
+        header = json.loads(bpy.data.objects[name].data[store.KEY][store.PACK_KEY][store.HEADER_KEY])
+        assert header["extra"]["layout"] == "grid", header["extra"]
 
 
 def case_build_spot(tmp):
