@@ -156,7 +156,7 @@ void main()
     else {
       vec4 c = adf_leaf_cubic(lo, hi, ta, tb);
       c.x -= threshold;
-      float s = adf_cubic_first_root(c);
+      float s = adf_cubic_first_root(c, 0.01 * eps_u * adf_size); /* the hit to 1% of eps */
       if (s >= 0.0) {
         t = a + s * (b - a);
         status = STATUS_HIT;

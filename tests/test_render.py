@@ -105,6 +105,58 @@ def test_default_cap_no_longer_cuts_grazing_rays(level8, name):
     assert iou(img.hit_mask, ref.mask) >= 0.99
 
 
+@pytest.fixture(scope="module")
+def sphere_march(level8):
+    """name → the sphere march the project traced with before issue 15, on the same pack as ``level8``'s tracer."""
+    from adf_addon.gl.renderer import TraceRenderer
+    from benchmarks.render import tracers
+
+    return {name: TraceRenderer(adf, pack=tracer.pack, search_path=tracers.search_path("sphere"))
+            for name, (_, adf, tracer, _) in level8.items()}
+
+
+@pytest.mark.parametrize("name", ["sphere", "torus", "spot"])
+@pytest.mark.parametrize("view", ["iso", "front"])
+def test_leaf_tracer_draws_the_sphere_march_image_in_fewer_steps(level8, sphere_march, name, view):
+    """Issue 15: the surface does not change (the sphere march's hits once it no longer caps, every hit within
+    about eps of the iso-surface), in well under the sphere march's steps and with no ray capped at 64."""
+    from adf_addon.gl.metrics import trace_metrics
+    from benchmarks.render.measure import compare_images
+
+    mesh, adf, tracer, _ = level8[name]
+    camera = cam.frame_bounds(*mesh.bounds, view)
+    img = tracer.render(camera, (384, 384), TraceSettings())
+    old64 = sphere_march[name].render(camera, (384, 384), TraceSettings())
+    old = sphere_march[name].render(camera, (384, 384), TraceSettings(max_iter=1024))
+    eps = TraceSettings().eps_mesh(adf)
+    cmp = compare_images(img, old, adf, eps)
+    assert cmp["iou"] >= 0.999, cmp
+    # Hits are where the field reaches c + eps; the few above are crack walls, drawn at a face where the field
+    # jumps (up to 0.24 finest cells = 4.8 eps near the surface in the cracks study).
+    assert cmp["field_p99_eps"] <= 1.05 and cmp["field_max_eps"] <= 10.0, cmp
+    assert cmp["depth_p99_eps"] <= 3.0, cmp
+    m, m_old = trace_metrics(img.stats), trace_metrics(old64.stats)
+    assert m["capped_pixels"] == 0 and m["mean_iterations"] <= 0.6 * m_old["mean_iterations"], (m, m_old)
+    assert m["mean_iterations_silhouette"] < m_old["mean_iterations_silhouette"]
+
+
+def test_oblique_camera_spot(level8, sphere_march):
+    """Issue 15's oblique camera (there on the bunny): fewer steps, grazing rays no longer capped, the
+    silhouette no worse against the rasterised mesh."""
+    from adf_addon.gl.metrics import iou, trace_metrics
+    from benchmarks.render.measure import oblique_camera
+
+    mesh, adf, tracer, raster = level8["spot"]
+    camera = oblique_camera(*mesh.bounds)
+    img = tracer.render(camera, (512, 512), TraceSettings())
+    old = sphere_march["spot"].render(camera, (512, 512), TraceSettings())
+    ref = raster.render(camera, (512, 512))
+    m, m_old = trace_metrics(img.stats), trace_metrics(old.stats)
+    assert m["mean_iterations"] <= 8.0 and m["capped_pixels"] <= 150, m
+    assert m_old["capped_pixels"] > m["capped_pixels"]
+    assert iou(img.hit_mask, ref.mask) >= iou(old.hit_mask, ref.mask)
+
+
 def test_depth_target_matches_hit_projection(level8):
     mesh, adf, tracer, _ = level8["torus"]
     camera = cam.frame_bounds(*mesh.bounds, "iso")

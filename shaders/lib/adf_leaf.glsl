@@ -49,14 +49,18 @@ float adf_cubic_value(vec4 c, float s)
     return ((c.w * s + c.z) * s + c.y) * s + c.x;
 }
 
-/* Root of the cubic in [lo, hi], where it is monotone with c(lo) > 0 >= c(hi):
- * Newton steps kept inside the shrinking bracket (bisection where Newton
- * would leave it). Six steps take a cell-long bracket far below float32's eps. */
-float adf_cubic_refine(vec4 c, float lo, float hi, float g_lo, float g_hi)
+/* Root of the cubic in [lo, hi], where it is monotone with c(lo) > 0 >= c(hi),
+ * to |value| <= tol: Newton steps kept inside the shrinking bracket (bisection
+ * where Newton would leave it). A leaf's span can be hundreds of tolerances
+ * long, so a fixed handful of steps is not enough near a grazing tangent. */
+float adf_cubic_refine(vec4 c, float lo, float hi, float g_lo, float g_hi, float tol)
 {
     float x = lo + (hi - lo) * g_lo / (g_lo - g_hi); /* regula falsi start */
-    for (int j = 0; j < 6; ++j) {
+    for (int j = 0; j < 24; ++j) {
         float g = adf_cubic_value(c, x);
+        if (abs(g) <= tol) {
+            break;
+        }
         if (g > 0.0) {
             lo = x;
         }
@@ -70,11 +74,11 @@ float adf_cubic_refine(vec4 c, float lo, float hi, float g_lo, float g_hi)
     return x;
 }
 
-/* The first s in [0, 1] where the cubic reaches 0, given c(0) > 0; -1 if it
- * stays positive. The cubic's critical points split [0, 1] into at most three
+/* The first s in [0, 1] where the cubic reaches 0 (to |value| <= tol), given
+ * c(0) > 0; -1 if it stays positive. The cubic's critical points split [0, 1] into at most three
  * monotone pieces; the first piece that ends at or below 0 holds the first
  * root, so no root is missed however the ray grazes the surface. */
-float adf_cubic_first_root(vec4 c)
+float adf_cubic_first_root(vec4 c, float tol)
 {
     float a = 3.0 * c.w;
     float b = 2.0 * c.z;
@@ -105,7 +109,7 @@ float adf_cubic_first_root(vec4 c)
         hi = min(hi, 1.0);
         float g_hi = adf_cubic_value(c, hi);
         if (g_hi <= 0.0) {
-            return adf_cubic_refine(c, lo, hi, g_lo, g_hi);
+            return adf_cubic_refine(c, lo, hi, g_lo, g_hi, tol);
         }
         lo = hi;
         g_lo = g_hi;
