@@ -2,7 +2,7 @@
 
     python -m adf_addon render ADF.npz -o OUT.png [--size W H] [--view front|back|left|right|top|iso]
         [--camera JSON] [--ortho] [--mode shaded|iterations|levels|normals|wire] [--normals gradient|smooth]
-        [--iso C] [--eps E] [--max-iter N] [--safety F] [--relax] [--omega W] [--layout hash|hash_opt|grid]
+        [--iso C] [--eps E] [--max-iter N] [--safety F] [--relax] [--omega W] [--layout grid|hash|hash_opt]
         [--reference MESH] [--repeat N] [--json]
 
 :func:`register` adds the subcommand to the main parser; nothing here imports
@@ -54,7 +54,8 @@ def add_render_arguments(p) -> None:
                    help="step scale in (0, 1] (default 0.9 for surface ADFs, 1 for global/boundary)")
     p.add_argument("--relax", action="store_true", help="over-relaxed sphere tracing (Keinert et al. 2014)")
     p.add_argument("--omega", type=float, default=1.6, help="over-relaxation factor in [1, 2) (default 1.6)")
-    p.add_argument("--layout", choices=("hash", "hash_opt", "grid"), default="hash", help="GPU pack layout")
+    p.add_argument("--layout", choices=("hash", "hash_opt", "grid"), default="grid",
+                   help="GPU pack layout (default grid, the fastest measured)")
     p.add_argument("--reference", default=None,
                    help="mesh file rasterised with the same camera, written to the right of the ADF image")
     p.add_argument("--repeat", type=int, default=5, help="timed frames; frame_seconds is their median (default 5)")
