@@ -110,6 +110,12 @@ void main()
   float t_below = -1.0; /* a leaf entry at or below c + eps beyond t_clear (-1: none known) */
 
   for (int i = 0; i < params.max_iter; ++i) {
+    if (t >= t1) {
+      /* A jump past the box exit or the far plane: the spheres cover the rest of the ray. */
+      t = t1;
+      status = STATUS_MISS;
+      break;
+    }
     iterations = i + 1;
     vec3 p = clamp(ro + t * rd, 0.0, 1.0);
     int leaf = adf_query(p, level, probes);
