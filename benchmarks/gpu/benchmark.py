@@ -45,6 +45,8 @@ CACHE = ROOT / "benchmarks" / "gpu" / "cache"
 SOFTWARE = ("llvmpipe", "softpipe", "swrast", "lavapipe")
 LAYOUTS = ("hash", "grid")
 SPHERE = "surface/grid/sphere"
+#: Mesh bounding boxes in the cache folder (name -> [lo, hi]).
+BOUNDS = "bounds.json"
 
 
 @dataclass
@@ -80,23 +82,36 @@ def _cache_file(cache: Path, name: str, kind: str, level: int) -> Path:
     return cache / f"{name}-{kind}-{level}.npz"
 
 
+def _files(plan: Plan, cache: Path) -> list[Path]:
+    return [_cache_file(cache, name, kind, level) for name in plan.meshes for level in plan.levels
+            for kind in plan.kinds]
+
+
 def prepare(plan: Plan, cache: Path) -> list[Path]:
-    """Build every ADF of ``plan`` that ``cache`` lacks (the render benchmark's error threshold)."""
+    """Build every ADF of ``plan`` that ``cache`` lacks (the render benchmark's error threshold), and write
+    ``bounds.json`` (each mesh's bounding box, which frames the views), so a run needs neither the meshes
+    nor the builder (libigl, trimesh): only numpy and moderngl."""
     from adf_addon.cli.commands import load_mesh
     from adf_addon.core import BuildParams, SignedDistance, build, storage
 
     cache.mkdir(parents=True, exist_ok=True)
     files = []
+    bounds_file = cache / BOUNDS
+    bounds = json.loads(bounds_file.read_text()) if bounds_file.is_file() else {}
     for name, spec in plan.meshes.items():
-        mesh = None
+        mesh = distance = None
+        if name not in bounds:
+            mesh = load_mesh(spec)
+            bounds[name] = [list(map(float, b)) for b in mesh.bounds]
+            bounds_file.write_text(json.dumps(bounds, indent=1))
         for level in plan.levels:
             for kind in plan.kinds:
                 path = _cache_file(cache, name, kind, level)
                 files.append(path)
                 if path.is_file():
                     continue
-                if mesh is None:
-                    mesh = load_mesh(spec)
+                if distance is None:
+                    mesh = mesh or load_mesh(spec)
                     lo, hi = mesh.bounds
                     error, distance = RELATIVE_ERROR * float((hi - lo).max()), SignedDistance(mesh)
                 t0 = time.perf_counter()
@@ -133,7 +148,6 @@ def _nvidia_smi() -> dict | None:
 
 def run(plan: Plan, cache: Path) -> dict:
     """Trace every prepared ADF; one document with the GL identity and a row per (mesh, level)."""
-    from adf_addon.cli.commands import load_mesh
     from adf_addon.core import storage
     from adf_addon.gl.context import describe, get_context
     from adf_addon.gl.renderer import TraceRenderer
@@ -142,14 +156,17 @@ def run(plan: Plan, cache: Path) -> dict:
     from ..render import measure as rm
     from ..render import tracers
 
-    files = prepare(plan, cache)  # nothing to build when the cache was carried along
+    files = _files(plan, cache)
+    if not all(f.is_file() for f in files) or not (cache / BOUNDS).is_file():
+        files = prepare(plan, cache)  # not when the cache was carried along: a GPU's minutes go to measuring
+    bounds = json.loads((cache / BOUNDS).read_text())
     gl = describe(get_context())
     rounds = plan.rounds_software if software(gl["renderer"]) else plan.rounds_gpu
     size = (plan.width, plan.height)
     t_start = time.perf_counter()
     rows = []
-    for name, spec in plan.meshes.items():
-        lo, hi = load_mesh(spec).bounds
+    for name in plan.meshes:
+        lo, hi = bounds[name]
         cams = {v: cam.frame_bounds(lo, hi, v, aspect=plan.width / plan.height) for v in plan.views}
         for level in plan.levels:
             renderers, row = {}, {"name": name, "max_level": level, "adfs": {}}

@@ -11,10 +11,13 @@ HOW_TO = [
     "How to run it on a machine with a GPU (a few minutes of GPU time; nothing is built there):",
     "",
     "1. Here, once per commit: `python -m benchmarks.gpu --prepare` (builds the ADFs into the git-ignored"
-    " `benchmarks/gpu/cache/`), then `python -m benchmarks.gpu` (the llvmpipe reference, writes"
-    " `docs/benchmarks/gpu-llvmpipe.json`; commit it).",
-    "2. There, with `benchmarks/gpu/cache` carried along and a GL driver reachable through EGL (moderngl's"
-    " `egl` backend; `ADF_GL_BACKEND` picks another): `python -m benchmarks.gpu`. It writes"
+    " `benchmarks/gpu/cache/`, with `bounds.json`, so the run needs neither the meshes nor libigl or trimesh),"
+    " then `python -m benchmarks.gpu` (the llvmpipe reference, writes `docs/benchmarks/gpu-llvmpipe.json`;"
+    " commit it). For a bare machine also fetch the moderngl wheels and the GL loaders (the commands are at the"
+    " top of `benchmarks/gpu/device.sh`).",
+    "2. There, with `benchmarks/gpu/cache` (and `benchmarks/gpu/wheels`, `.gl`) carried along:"
+    " `bash benchmarks/gpu/device.sh` (or `python -m benchmarks.gpu` where moderngl is installed and a GL driver"
+    " answers through EGL; `ADF_GL_BACKEND` picks another glcontext backend). It writes"
     " `docs/benchmarks/gpu-run.json` and this file; bring both back.",
 ]
 
