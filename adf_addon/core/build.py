@@ -192,6 +192,7 @@ def build(
     budget = params.max_memory_bytes
     step = size / (1 << L)
     cache = SampleCache(distance, origin, step, L)
+    oracle_seconds = dict(distance.seconds)  # the oracle may be reused: count this build's share
 
     if tree_bytes + BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > budget:
         raise BudgetError(f"memory budget of {params.max_memory_mb} MiB cannot hold even one cell")
@@ -255,7 +256,9 @@ def build(
             values27 = np.empty((len(idx), 27))
             values27[:, _CORNER27] = corner_values[idx]
             values27[:, _TEST27] = cache.get(
-                grid[:, _TEST27], progress=lambda done, total, lv=level: report("build", (lv + done / total) / (L + 1))
+                grid[:, _TEST27],
+                progress=lambda done, total, lv=level: report("build", (lv + done / total) / (L + 1)),
+                near=grid[:, _CORNER27],  # new test points may inherit a corner's sign
             )
             predicted = corner_values[idx] @ _PREDICT.T
             err = np.abs(values27[:, _TEST27] - predicted).max(axis=1)
@@ -307,8 +310,12 @@ def build(
         "seconds": {
             "distance_tree": t_tree,
             "distance_queries": cache.seconds,
-            "subdivision": t_build - cache.seconds,
+            "distance_unsigned": distance.seconds["unsigned"] - oracle_seconds["unsigned"],
+            "distance_winding": distance.seconds["winding"] - oracle_seconds["winding"],
+            "sign_inheritance": cache.inherit_seconds,
+            "subdivision": t_build - cache.seconds - cache.inherit_seconds,
         },
+        "sign_inherited": cache.inherited,
         "mesh": {
             "vertices": int(len(mesh.vertices)),
             "faces": int(len(mesh.faces)),

@@ -19,6 +19,15 @@ which is why it is used instead of pseudonormals (wrong on open scans) or
 ray parity (wrong on non-watertight meshes). libigl's own ``signed_distance``
 in winding-number mode scales the magnitude by |1 - 2w|, so it is not used.
 
+Sign inheritance: :meth:`SignedDistance.signed_and_margin` also returns each
+point's certified *margin* (a lower bound of |w - 1/2|, negative inside) and
+takes margins inherited from neighbouring samples, for which it skips the
+winding number: :mod:`.winding_bound` bounds how far w moves inside a
+triangle-free ball, and :class:`.sample_cache.SampleCache` decides where a
+neighbour's sign is certain. :meth:`SignedDistance.signed` never inherits: it
+is the reference. ``SignedDistance(mesh, sign_inheritance=False)`` makes the
+builder use it everywhere (tests compare both ADFs).
+
 Coordinates are shifted to the mesh's bounding-box centre before they reach
 libigl, so meshes far from the origin keep their float64 precision.
 """
@@ -32,6 +41,7 @@ import numpy as np
 
 from .mesh import Mesh
 from .tolerance import tol
+from .winding_bound import WindingBound
 
 #: Points per libigl call: bounds the temporary (N, 3) closest-point arrays and
 #: gives the progress callback a chance to run (and to cancel).
@@ -42,9 +52,15 @@ class SignedDistance:
     """Batch signed-distance oracle for one mesh.
 
     Build once (``O(F log F)``), query many times. Thread-compatible for reads.
+
+    Args:
+        mesh: a validated :class:`Mesh`.
+        sign_inheritance: let the builder's sample cache inherit certain signs
+            from neighbouring samples instead of computing winding numbers
+            (same signs, see :mod:`.winding_bound`); False gives the reference.
     """
 
-    def __init__(self, mesh: Mesh):
+    def __init__(self, mesh: Mesh, sign_inheritance: bool = True):
         import igl
 
         t0 = time.perf_counter()
@@ -56,8 +72,15 @@ class SignedDistance:
         self._tree.init(self._v, self._f)
         self._wn = igl.FastWindingNumberBVH()
         self._wn.init(self._v, self._f)
+        self.sign_inheritance = bool(sign_inheritance)
+        #: Net boundary of the mesh and the bound on the winding number's change.
+        self.winding_bound = WindingBound(self._v, self._f)
         #: Number of points evaluated so far (for stats).
         self.queries = 0
+        #: How many of them needed a winding number (the others inherited a sign).
+        self.winding_queries = 0
+        #: Seconds spent in libigl so far: "unsigned" (AABB) and "winding" (both passes).
+        self.seconds = {"unsigned": 0.0, "winding": 0.0}
         #: Seconds spent building the two trees.
         self.init_seconds = time.perf_counter() - t0
 
@@ -77,35 +100,91 @@ class SignedDistance:
         Two passes (see the module docstring): coarse everywhere, reference
         accuracy where the coarse value is within the recheck margin of 0.5.
         """
+        return self._winding_two_pass(local_points) > tol.winding_inside
+
+    def _winding_two_pass(self, local_points: np.ndarray) -> np.ndarray:
+        """(N,) float64 winding number: coarse, or the reference where the coarse one is near 0.5."""
         w = self._wn.winding_number(local_points, tol.winding_fast_accuracy)
         near = np.flatnonzero(np.abs(w - tol.winding_inside) < tol.winding_recheck_margin)
         if len(near):
             w[near] = self._wn.winding_number(
                 np.ascontiguousarray(local_points[near]), tol.winding_reference_accuracy
             )
-        return w > tol.winding_inside
+        return w
 
     def signed(
         self,
         points: np.ndarray,
         progress: Callable[[int, int], None] | None = None,
     ) -> np.ndarray:
-        """(N,) float64 signed distance of (N, 3) float ``points``; negative inside.
+        """(N,) float64 signed distance of (N, 3) float ``points``; negative inside (the reference).
 
         ``progress(done, total)`` is called after each chunk; it may raise to
         cancel (the exception propagates unchanged).
         """
+        return self.signed_and_margin(points, progress=progress)[0]
+
+    def signed_and_margin(
+        self,
+        points: np.ndarray,
+        inherited: np.ndarray | None = None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distances and certified sign margins of (N, 3) ``points``.
+
+        Args:
+            points: (N, 3) float query points (mesh coordinates).
+            inherited: (N,) float margins certified from a neighbour (see
+                :class:`.sample_cache.SampleCache`): negative inside, positive
+                outside, 0 where none; those points get |d| only, their sign
+                and margin from here.
+            progress: as for :meth:`signed`.
+
+        Returns:
+            ``(d, margin)``: (N,) float64 signed distance, negative inside, and
+            (N,) float32 margin: a lower bound of |w - 1/2| (the computed value
+            less ``tol.winding_error_allowance``, or the inherited one), with
+            d's sign (negative inside).
+        """
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         out = np.empty(len(pts), dtype=np.float64)
+        margin = np.zeros(len(pts), dtype=np.float32)
         for start in range(0, len(pts), CHUNK):
-            q = self._local(pts[start : start + CHUNK])
+            stop = min(start + CHUNK, len(pts))
+            q = self._local(pts[start:stop])
+            t0 = time.perf_counter()
             d2, _, _ = self._tree.squared_distance(self._v, self._f, q)
             d = np.sqrt(d2)
-            out[start : start + len(q)] = np.where(self.inside(q), -d, d)
+            t1 = time.perf_counter()
+            self.seconds["unsigned"] += t1 - t0
+            m = np.zeros(len(q)) if inherited is None else np.array(inherited[start:stop], dtype=np.float64)
+            need = np.flatnonzero(m == 0.0)
+            if len(need):
+                w = self._winding_two_pass(np.ascontiguousarray(q[need]))
+                self.seconds["winding"] += time.perf_counter() - t1
+                certain = np.maximum(np.abs(w - tol.winding_inside) - tol.winding_error_allowance, 0.0)
+                m[need] = np.where(w > tol.winding_inside, -certain, certain)
+                # A point whose margin is 0 still has a sign: w's side of 0.5.
+                inside_need = w > tol.winding_inside
+            inside = m < 0.0
+            if len(need):
+                inside[need] = inside_need
+            out[start:stop] = np.where(inside, -d, d)
+            # Stored as float32 rounded towards zero, so it stays a lower bound.
+            margin[start:stop] = _toward_zero_float32(m)
+            self.winding_queries += len(need)
             if progress is not None:
-                progress(start + len(q), len(pts))
+                progress(stop, len(pts))
         self.queries += len(pts)
-        return out
+        return out, margin
 
     def _local(self, points: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3) - self.center)
+
+
+def _toward_zero_float32(x: np.ndarray) -> np.ndarray:
+    """float32 copy of float64 ``x`` with each value rounded towards zero."""
+    y = x.astype(np.float32)
+    up = np.abs(y.astype(np.float64)) > np.abs(x)
+    y[up] = np.nextafter(y[up], np.float32(0.0))
+    return y

@@ -42,6 +42,13 @@ class Tolerance:
     winding_recheck_margin: float = 0.4
     #: Accuracy of the reference winding number (libigl's default).
     winding_reference_accuracy: float = 2.0
+    #: Allowance for libigl's Barnes-Hut error in a computed winding number
+    #: when a sign is inherited (``core/winding_bound.py``): a sample's certified
+    #: margin is |w - 0.5| less this, and a neighbour inherits its sign only if
+    #: that margin, less the bound on w's change, still exceeds it (so the
+    #: reference accuracy would give the same sign there). 1.6x the largest
+    #: deviation of the fast pass from the reference measured (0.061).
+    winding_error_allowance: float = 0.1
     #: Default fraction of the smallest |sample| a surface ADF tolerates as
     #: reconstruction error outside surface cells (the seed's 10%).
     surface_tolerance: float = 0.1

@@ -1,0 +1,113 @@
+"""How far the generalized winding number can move inside a triangle-free ball.
+
+The sign of a sample is ``w > 1/2`` (:mod:`.distance`). A new sample p close to
+a known sample q whose ball ``B(q, R)``, ``R = |d(q)|``, holds p is free of
+triangles, so w is harmonic (smooth) along the segment qp. How much can it change
+there? A Harnack inequality would need a one-sided bound of w on the ball, and
+an open triangle soup gives none a priori (stacked layers push w anywhere). The
+winding number's *gradient* has an exact form instead — the Biot–Savart law:
+
+* one triangle's solid angle Ω_T is the magnetic scalar potential of a unit
+  current around its edges, ``∇Ω_T(p) = ∮_∂T (x - p) × dx / |x - p|^3`` (up
+  to the orientation's sign), so ``|∇Ω_T(p)| ≤ ∮_∂T |dx| / |x - p|^2``;
+* summed over the mesh, an edge used once in each direction by two triangles
+  cancels exactly; what remains is the *net boundary* ∂S: every undirected
+  edge with weight ``|#(a→b) − #(b→a)|`` (hole rims 1, non-manifold or
+  inconsistently oriented edges up to their multiplicity); a closed,
+  consistently oriented mesh has none;
+* with ``w = ΣΩ_T / 4π`` and ``Lb`` the weighted length of ∂S:
+  ``|∇w(x)| ≤ Lb / (4π dist(x, ∂S)^2)``.
+
+Along ``x(t) = q + t u``, ``0 ≤ t ≤ r = |p − q| < R``: the segment stays in the
+open ball, so it crosses no triangle and w has no jump; ``dist(x, ∂S) ≥ D − t``
+with ``D = max(R, dist(q, ∂S))`` (every edge of ∂S lies on the mesh, so
+``dist(q, ∂S) ≥ R``). Integrating,
+
+    |w(p) − w(q)| ≤ ∫_0^r Lb / (4π (D − t)^2) dt = Lb r / (4π D (D − r)).
+
+The builder inherits q's sign at p when q's certified margin (how far w(q) is
+from 1/2, less the allowance for libigl's Barnes–Hut error) exceeds this bound
+plus the same allowance (see :class:`.sample_cache.SampleCache`). For a closed
+mesh ``Lb = 0`` and this is the ball argument (``|p − q| < |d(q)|`` ⇒ same sign).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Upper bound of |w(p) - w(q)| where the ball argument does not apply (p outside the ball).
+UNBOUNDED = np.inf
+
+
+class WindingBound:
+    """Net boundary ∂S of a triangle mesh and the change bound of its winding number.
+
+    Args:
+        vertices: (V, 3) float64, in the same (local) frame as the query points.
+        faces: (F, 3) int64 triangle indices.
+    """
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+        import igl
+
+        self._v = vertices
+        a = faces.reshape(-1)
+        b = faces[:, [1, 2, 0]].reshape(-1)
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        key = lo * np.int64(len(vertices)) + hi
+        unique, inverse = np.unique(key, return_inverse=True)
+        net = np.bincount(inverse.ravel(), weights=np.where(a < b, 1.0, -1.0), minlength=len(unique))
+        keep = np.abs(net) > 0.5
+        edges = np.stack([unique[keep] // len(vertices), unique[keep] % len(vertices)], axis=1).astype(np.int64)
+        #: (E, 2) int64 undirected edges of the net boundary and (E,) float64 their weights |net multiplicity|.
+        self.edges = edges
+        self.weights = np.abs(net[keep])
+        lengths = np.linalg.norm(vertices[edges[:, 0]] - vertices[edges[:, 1]], axis=1)
+        #: Weighted length Lb of the net boundary (0 for a closed, consistently oriented mesh).
+        self.length = float((self.weights * lengths).sum())
+        self._tree = None
+        if len(edges):
+            self._tree = igl.AABB()
+            self._tree.init(vertices, edges)
+
+    def boundary_distance(self, local_points: np.ndarray) -> np.ndarray:
+        """(N,) float64 distance from (N, 3) local points to the net boundary (inf if it is empty)."""
+        if self._tree is None:
+            return np.full(len(local_points), np.inf)
+        d2, _, _ = self._tree.squared_distance(self._v, self.edges, np.ascontiguousarray(local_points))
+        return np.sqrt(d2)
+
+    def change_bound(
+        self, radius: np.ndarray, r: np.ndarray, boundary_distance: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(N,) upper bound of |w(p) − w(q)| for |p − q| ≤ r, where ``radius`` = |d(q)|.
+
+        ``boundary_distance`` is dist(q, ∂S) if known (tighter), else ``radius``
+        stands in for it (a valid lower bound). :data:`UNBOUNDED` where ``r ≥ radius``.
+        """
+        radius = np.asarray(radius, dtype=np.float64)
+        r = np.asarray(r, dtype=np.float64)
+        D = radius if boundary_distance is None else np.maximum(radius, boundary_distance)
+        inside_ball = r < radius
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bound = self.length * r / (4.0 * np.pi * D * (D - r))
+        if self.length == 0.0:
+            bound = np.zeros_like(r)
+        return np.where(inside_ball, bound, UNBOUNDED)
+
+    def certified_radius(self, radius: np.ndarray, strength: np.ndarray, boundary_distance: np.ndarray | None = None):
+        """(N,) the largest r with ``strength - change_bound(radius, r) ≥ 0``, capped at ``radius``.
+
+        Solving ``Lb r / (4π D (D - r)) = A`` for r: ``r* = 4π A D² / (Lb + 4π A D)``
+        (A = ``strength`` ≥ 0, D as in :meth:`change_bound`); the bound holds
+        only inside the ball, so the result is ``min(radius, r*)`` (use it with
+        a strict ``r <`` test). 0 where ``strength ≤ 0``.
+        """
+        radius = np.asarray(radius, dtype=np.float64)
+        a = np.maximum(np.asarray(strength, dtype=np.float64), 0.0)
+        if self.length == 0.0:
+            return np.where(a > 0.0, radius, 0.0)
+        D = radius if boundary_distance is None else np.maximum(radius, boundary_distance)
+        k = 4.0 * np.pi * a * D
+        return np.minimum(radius, k * D / (self.length + k))
+
