@@ -11,7 +11,8 @@ winding number's *gradient* has an exact form instead — the Biot–Savart law:
   current around its edges, ``∇Ω_T(p) = ∮_∂T (x - p) × dx / |x - p|^3`` (up
   to the orientation's sign), so ``|∇Ω_T(p)| ≤ ∮_∂T |dx| / |x - p|^2``;
 * summed over the mesh, an edge used once in each direction by two triangles
-  cancels exactly; what remains is the *net boundary* ∂S: every undirected
+  cancels exactly (vertices compared by position, so seams of split
+  patches cancel too); what remains is the *net boundary* ∂S: every undirected
   edge with weight ``|#(a→b) − #(b→a)|`` (hole rims 1, non-manifold or
   inconsistently oriented edges up to their multiplicity); a closed,
   consistently oriented mesh has none;
@@ -51,14 +52,22 @@ class WindingBound:
         import igl
 
         self._v = vertices
-        a = faces.reshape(-1)
-        b = faces[:, [1, 2, 0]].reshape(-1)
+        # The integrand depends on positions only: coincident vertices (UV seams,
+        # split patches) are one point, so their opposite edges cancel too.
+        _, weld = np.unique(vertices, axis=0, return_inverse=True)
+        weld = weld.reshape(-1).astype(np.int64)
+        welded = weld[faces]
+        a = welded.reshape(-1)
+        b = welded[:, [1, 2, 0]].reshape(-1)
         lo, hi = np.minimum(a, b), np.maximum(a, b)
         key = lo * np.int64(len(vertices)) + hi
         unique, inverse = np.unique(key, return_inverse=True)
         net = np.bincount(inverse.ravel(), weights=np.where(a < b, 1.0, -1.0), minlength=len(unique))
         keep = np.abs(net) > 0.5
-        edges = np.stack([unique[keep] // len(vertices), unique[keep] % len(vertices)], axis=1).astype(np.int64)
+        # Welded ids back to a vertex at that position.
+        representative = np.empty(int(weld.max()) + 1, dtype=np.int64)
+        representative[weld] = np.arange(len(weld))
+        edges = representative[np.stack([unique[keep] // len(vertices), unique[keep] % len(vertices)], axis=1)]
         #: (E, 2) int64 undirected edges of the net boundary and (E,) float64 their weights |net multiplicity|.
         self.edges = edges
         self.weights = np.abs(net[keep])
