@@ -24,3 +24,11 @@ def test_core_benchmark_quick(tmp_path):
     assert peer["seconds"] > 0 and 0 <= peer["area_ratio"] < 0.5  # the open bunny defeats OpenVDB's sign
     report = (tmp_path / "core-quick.md").read_text()
     assert "Surface vs boundary cells" in report and "Mesh to SDF Grid" in report
+    # The speed section: both engines, the node, and a phase breakdown that adds up to the build.
+    (entry,) = data["speed"]
+    assert entry["node_seconds"] > 0 and entry["inherit"]["sign_inherited"] > 0
+    assert entry["reference"]["sign_inherited"] == 0 and entry["reference"]["winding_queries"] > 0
+    assert entry["inherit"]["exact_queries"] == entry["reference"]["exact_queries"]
+    assert entry["inherit"]["leaves"] == entry["reference"]["leaves"]
+    assert all(v is not None and v >= 0 for v in entry["inherit"]["phases"].values())
+    assert "where the time goes" in report

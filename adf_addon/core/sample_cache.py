@@ -129,7 +129,9 @@ class SampleCache:
         which = which.reshape(nearest.shape)
         r = np.sqrt(distinct.astype(np.float64)) * self.step  # (n_r,)
         near_keys = lattice.sample_keys(near, self.max_level).reshape(-1)  # (M*C,)
-        pos = np.searchsorted(self.keys, near_keys)
+        pos = np.minimum(np.searchsorted(self.keys, near_keys), len(self.keys) - 1)
+        if not np.array_equal(self.keys[pos], near_keys):
+            raise ValueError("sample cache: the neighbours named in near must already be cached")
         radius = np.abs(self.values[pos])
         margin = self.margins[pos].astype(np.float64)
         # What a neighbour may hand on: its margin less the allowance for the
@@ -140,8 +142,9 @@ class SampleCache:
             # dist(q, ∂S) ≥ dist(centre, ∂S) - |q - centre| with the centre of a
             # group's neighbours: one small-tree query per group, not per neighbour.
             useful = ((strength > 0.0) & (radius > r[0])).reshape(m, c).any(axis=1)
-            centre = near.mean(axis=1)  # (M, 3) lattice units
-            spread = float(np.sqrt(((near[0] - centre[0]) ** 2).sum(axis=-1).max())) * self.step
+            middle = near[0].mean(axis=0)  # congruent groups: one offset from the first neighbour
+            centre = near[:, 0] + (middle - near[0, 0])  # (M, 3) lattice units
+            spread = float(np.sqrt(((near[0] - middle) ** 2).sum(axis=-1).max())) * self.step
             dist = np.zeros(m)
             groups = np.flatnonzero(useful)
             dist[groups] = bound.boundary_distance(self.distance._local(self.origin + centre[groups] * self.step))

@@ -5,8 +5,10 @@ and ``docs/benchmarks/core.md``. Every build runs in a fresh process so peak
 memory is measured per build; all runs happen in one invocation so ratios are
 measured under the same conditions.
 
-    .venv/bin/python -m benchmarks.core            # full sweep (by hand)
-    .venv/bin/python -m benchmarks.core --quick    # small subset (CI)
+    .venv/bin/python -m benchmarks.core               # full sweep (by hand)
+    .venv/bin/python -m benchmarks.core --quick       # small subset (CI)
+    .venv/bin/python -m benchmarks.core --speed-only  # rerun only the speed section (:mod:`.speed`)
+                                                      # into the committed JSON, and rewrite the report
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import time
 from pathlib import Path
 
 from ..common import provenance
+from . import speed
 
 ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "meshes"
@@ -104,8 +107,11 @@ def sweep(quick: bool) -> dict:
             peers.append(peer)
             print(f"{name:11s} Mesh to SDF Grid {voxels}: {peer['seconds']:.2f}s area ratio {peer['area_ratio']:.4g}",
                   file=sys.stderr)
+    speed_entries = speed.run(SHARED, _run_json, _python(), _blender_peer, quick)
     return {
         "generated": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+        "speed": speed_entries,
+        "speed_generated": {"time": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "git": _git_revision(), "load": _load()},
         "quick": quick,
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "processor": platform.processor()},
         "versions": _versions(),
@@ -114,6 +120,14 @@ def sweep(quick: bool) -> dict:
         "rows": rows,
         "blender_mesh_to_sdf_grid": peers,
     }
+
+
+def _load() -> str:
+    """The machine's load averages (1, 5, 15 min) when a timing was taken."""
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "n/a"
 
 
 def _find(rows, name, kind, level):
@@ -163,6 +177,12 @@ def report(data: dict) -> str:
             f"| {p['name']} | {p['voxels']} | {p['seconds']:.2f} | {p.get('seconds_sdf_only') or float('nan'):.2f} |"
             f" {voxels or 'n/a'} | {band_bytes} | {p['area_ratio']:.4g} | {p['hausdorff']:.3g} |"
         )
+    if data.get("speed"):
+        sg = data.get("speed_generated") or {}
+        lines += ["", *speed.report(data["speed"])]
+        when, rev = sg.get("time", data["generated"]), sg.get("git", data["git"])
+        lines += ["", f"Speed section measured {when} at git `{rev}`, load averages {sg.get('load', 'n/a')}"
+                  " (1, 5, 15 min) on this shared 2-core machine."]
     bunny8 = _find(rows, "bunny", "surface", 8)
     peer = next((p for p in peers if p["name"] == "bunny" and p["voxels"] == 256), None)
     if bunny8 and peer:
@@ -182,12 +202,16 @@ def report(data: dict) -> str:
             "",
             "## Notes",
             "",
-            f"- Where the build time goes: {bunny8['exact_queries']} exact signed-distance queries"
-            f" ({bunny8['seconds']['distance_queries']:.2f} s in libigl, both cores busy:"
-            f" {bunny8['exact_queries'] / bunny8['seconds']['distance_queries']:,.0f} queries/s) and"
+            f"- Where the build time goes (sweep row): {bunny8['exact_queries']} exact signed-distance queries"
+            f" ({bunny8['seconds']['distance_queries']:.2f} s in libigl:"
+            f" {(bunny8['seconds'].get('distance_unsigned') or 0):.2f} s AABB for |d| on both cores,"
+            f" {(bunny8['seconds'].get('distance_winding') or 0):.2f} s winding numbers for the"
+            f" {bunny8['exact_queries'] - (bunny8.get('sign_inherited') or 0)} signs not inherited),"
+            f" {(bunny8['seconds'].get('sign_inheritance') or 0):.2f} s deciding which signs are certain and"
             f" {bunny8['seconds']['subdivision']:.2f} s of vectorised subdivision logic."
             f" The ADF stores {bunny8['samples']} samples; the rest of the queries are the Frisken test points of"
-            " cells that then stayed leaves, which the subdivision test needs.",
+            " cells that then stayed leaves, which the subdivision test needs (their exact values decide it, so"
+            " no query can be skipped without changing the ADF).",
             "- Mesh to SDF Grid rasterises triangles into a 3-voxel band and never computes a global inside/outside:"
             " it does less work and, on an open scan, gets the sign wrong almost everywhere. Each exact query here"
             " pays for a BVH descent (AABB) and a Barnes-Hut winding number; about 70% of the time is libigl.",
@@ -201,7 +225,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small subset (levels 5-6, bunny, 64 voxels)")
     ap.add_argument("--out", type=Path, default=OUT, help="output folder")
+    ap.add_argument("--speed-only", action="store_true", help="rerun the speed section into the committed JSON")
     args = ap.parse_args()
+    if args.speed_only:
+        path = args.out / "core.json"
+        data = json.loads(path.read_text())
+        data["speed"] = speed.run(SHARED, _run_json, _python(), _blender_peer, quick=False)
+        data["speed_generated"] = {
+            "time": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "git": _git_revision(), "load": _load(),
+        }
+        path.write_text(json.dumps(data, indent=1))
+        (args.out / "core.md").write_text(report(data))
+        print(f"wrote {args.out / 'core'}.md (speed section)", file=sys.stderr)
+        return
     data = sweep(args.quick)
     args.out.mkdir(parents=True, exist_ok=True)
     stem = "core-quick" if args.quick else "core"

@@ -1,0 +1,121 @@
+"""Build speed against Blender's Mesh to SDF Grid, and where the time goes (issue 12's bars).
+
+Level-8 surface ADFs of the bunny (``--error 1e-4``), Spot and Suzanne
+(``--error`` 6.45e-4 x the largest extent) against the node at the same voxel
+size (the ADF's finest cell: 1.1 x the extent / 256). Builds run in fresh
+processes (:mod:`.run_one`), alternating this builder (sign inheritance) and
+the reference engine (every sign from the winding number) round by round, so
+both see the same background load; the node runs its own repeats. Each side
+reports its best run (the node's figure is best-of too) and the median; the
+ratios use the best runs.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+
+#: (name, file in ../shared/meshes, error: absolute or relative to the largest extent)
+MESHES = (
+    ("bunny", "stanford-bunny.obj", ("absolute", 1e-4)),
+    ("spot", "spot.obj", ("relative", 6.45e-4)),
+    ("suzanne", "suzanne.obj", ("relative", 6.45e-4)),
+)
+#: The issue's bars: ratio of our build to the node in the same run.
+BARS = {"bunny": 2.0, "spot": 2.5, "suzanne": 2.5}
+GOAL_BUNNY = 1.0
+PHASES = ("distance_unsigned", "distance_winding", "sign_inheritance", "subdivision", "assemble")
+
+
+def run(shared, run_json, python, peer, quick: bool) -> list[dict]:
+    """One entry per mesh: our builds (both engines), the node, ratios and the phase breakdown."""
+    from .benchmark import _mesh_extent
+
+    level = 6 if quick else 8
+    rounds = 1 if quick else 5
+    meshes = MESHES[:1] if quick else MESHES
+    out = []
+    for name, file, (how, value) in meshes:
+        path = str(shared / file)
+        extent, faces = _mesh_extent(path)
+        error = value if how == "absolute" else value * extent
+        runs = {"inherit": [], "reference": []}
+        for _ in range(rounds):
+            for engine in runs:
+                args = [python, "-m", "benchmarks.core.run_one", path, "surface", str(level), repr(error), "--no-error"]
+                if engine == "reference":
+                    args.append("--reference")
+                runs[engine].append(run_json(args, 1800))
+        node = peer(path, voxels=1 << level, repeats=1 if quick else 5)
+        entry = {"name": name, "faces": faces, "level": level, "error": error, "node_seconds": node["seconds"]}
+        for engine, rows in runs.items():
+            walls = [r["build_wall_seconds"] for r in rows]
+            best = min(rows, key=lambda r: r["build_wall_seconds"])
+            entry[engine] = {
+                "best": min(walls),
+                "median": statistics.median(walls),
+                "walls": walls,
+                "ratio": min(walls) / node["seconds"],
+                "phases": {k: best["seconds"].get(k) for k in PHASES},
+                "exact_queries": best["exact_queries"],
+                "sign_inherited": best["sign_inherited"],
+                "winding_queries": best["winding_queries"],
+                "leaves": best["leaves"],
+                "samples": best["samples"],
+            }
+        print(
+            f"speed {name:8s} L{level} ours {entry['inherit']['best']:.2f}s reference {entry['reference']['best']:.2f}s"
+            f" node {node['seconds']:.2f}s -> {entry['inherit']['ratio']:.2f}x",
+            file=sys.stderr,
+        )
+        out.append(entry)
+    return out
+
+
+def report(entries: list[dict]) -> list[str]:
+    """Markdown lines: the bars, then the per-phase breakdown of the best runs."""
+    if not entries:
+        return []
+    lines = [
+        "## Build speed against Mesh to SDF Grid (issue 12), and where the time goes",
+        "",
+        "Surface ADFs at level "
+        f"{entries[0]['level']} (bunny `--error 1e-4`, Spot and Suzanne 6.45e-4 × the largest extent), each in a"
+        " fresh process, alternating *ours* (sign inheritance) and the *reference* engine (every sign from the"
+        " winding number: the builder before this change) round by round; the node at the same voxel size."
+        " Best of the runs on each side (median in brackets); both ADFs are identical (tested).",
+        "",
+        "| mesh | triangles | ours s | reference s | Mesh to SDF Grid s | ours / node | reference / node | bar |"
+        " met |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for e in entries:
+        ours, ref = e["inherit"], e["reference"]
+        bar = BARS.get(e["name"])
+        met = "—" if bar is None or e["level"] != 8 else ("yes" if ours["ratio"] <= bar else "**no**")
+        lines.append(
+            f"| {e['name']} | {e['faces']} | {ours['best']:.2f} ({ours['median']:.2f}) |"
+            f" {ref['best']:.2f} ({ref['median']:.2f}) | {e['node_seconds']:.2f} | **{ours['ratio']:.2f}×** |"
+            f" {ref['ratio']:.2f}× | ≤ {bar:g}× | {met} |"
+        )
+    lines += [
+        "",
+        "Per phase (seconds, best run): *unsigned* is libigl's AABB (|d|, both cores), *winding* the fast winding"
+        " number where no sign could be inherited, *inheritance* deciding which signs are certain"
+        " (`core/winding_bound.py`), *subdivision* the vectorised octree logic and the sample cache, *assemble*"
+        " sorting the leaves and gathering their samples.",
+        "",
+        "| mesh | engine | unsigned | winding | inheritance | subdivision | assemble | exact queries |"
+        " signs inherited | winding numbers |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for e in entries:
+        for engine in ("inherit", "reference"):
+            r = e[engine]
+            ph = r["phases"]
+            lines.append(
+                f"| {e['name']} | {'ours' if engine == 'inherit' else 'reference'} |"
+                + "".join(f" {ph[k] or 0.0:.2f} |" for k in PHASES)
+                + f" {r['exact_queries']} | {r['sign_inherited']} | {r['winding_queries']} |"
+            )
+    return lines
