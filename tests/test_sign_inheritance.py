@@ -183,3 +183,23 @@ def test_cache_refuses_neighbours_that_are_not_congruent():
     with pytest.raises(ValueError, match="congruent"):
         cache.get(tests, near=corners)
     assert len(cache.get(np.array([[[1, 0, 0]], [[5, 4, 4]]]), near=corners)) == 2
+
+
+def test_computed_margins_are_lower_bounds_of_the_exact_winding_number(real_meshes):
+    """A computed margin is |w - 1/2| less the allowance: it must not exceed the exact |w - 1/2|."""
+    rng = np.random.default_rng(4)
+    cases = {**real_meshes, **_adversarial()}
+    for name, mesh in cases.items():
+        oracle = SignedDistance(mesh)
+        lo, hi = mesh.bounds
+        extent = float((hi - lo).max())
+        box = rng.uniform(lo - 0.1 * extent, hi + 0.1 * extent, (1500, 3))
+        tri = mesh.vertices[mesh.faces[rng.integers(0, len(mesh.faces), 1500)]].mean(axis=1)
+        near = tri + rng.normal(scale=0.003 * extent, size=tri.shape)  # where the fast pass errs most
+        p = np.concatenate([box, near])
+        d, margin = oracle.signed_and_margin(p)
+        w = _exact_w(mesh, p)
+        assert np.all(np.abs(w - 0.5) >= np.abs(margin.astype(np.float64))), name
+        signed = margin != 0
+        assert np.array_equal(margin[signed] < 0, d[signed] < 0), name
+        assert np.array_equal(d, oracle.signed(p)), name  # signed() is the same path, no inheritance
