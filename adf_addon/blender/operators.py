@@ -121,63 +121,13 @@ class Prepared:
     errors: list = field(default_factory=list)
 
 
-class OBJECT_OT_adf_build(bpy.types.Operator):
-    """Build adaptively sampled distance fields of the selected mesh objects (Esc cancels)"""
+class BuildOperatorMixin:
+    """What every building operator shares: tasks from evaluated meshes, the synchronous and modal
+    (Esc cancels) builds and the one-undo-step write of the results.
 
-    bl_idname = "object.adf_build"
-    bl_label = "Build ADF"
-    bl_options = {"REGISTER", "UNDO"}
-    __annotations__ = skip_save(BuildSettingsProps.__annotations__)
-
-    @classmethod
-    def poll(cls, context):
-        return _in_object_mode(cls, context, "build ADFs")
-
-    # ---------------------------------------------------------- preparation
-    def _overrides(self) -> dict:
-        return {n: getattr(self, n) for n in BuildSettings.field_names() if self.properties.is_property_set(n)}
-
-    def _prepare(self, context) -> Prepared | None:
-        """Tasks for the selected meshes; None (after an error report) when there is nothing to build."""
-        objects = list(context.selected_objects)
-        if not objects:
-            self.report({"ERROR"}, "Select one or more mesh objects to build ADFs of")
-            return None
-        others = [o.name for o in objects if o.type != "MESH"]
-        meshes = [o for o in objects if o.type == "MESH"]
-        if not meshes:
-            self.report({"ERROR"}, f"Build ADF needs mesh objects; not a mesh: {', '.join(others)}")
-            return None
-        if others:
-            self.report({"WARNING"}, f"Skipped objects that are not meshes: {', '.join(others)}")
-        prefs = get_prefs(context)
-        overrides = self._overrides()
-        depsgraph = context.evaluated_depsgraph_get()
-        pack_fn = gpu_pack_function(prefs)
-        prepared, seen = Prepared(), {}
-        for obj in meshes:
-            mesh = obj.data
-            if mesh.as_pointer() in seen:
-                self.report({"WARNING"}, f"'{obj.name}' shares its mesh with '{seen[mesh.as_pointer()]}': built once")
-                continue
-            seen[mesh.as_pointer()] = obj.name
-            try:
-                task = self._task(obj, depsgraph, prefs, overrides, pack_fn)
-            except ADFError as exc:
-                prepared.errors.append(f"{obj.name}: {exc}")
-                continue
-            if task is None:
-                prepared.up_to_date.append(obj.name)
-            else:
-                prepared.tasks.append(task)
-        if not prepared.tasks and not prepared.up_to_date:
-            for message in prepared.errors:
-                self.report({"ERROR"}, message)
-            return None
-        if len(prepared.tasks) == 1 and not overrides:
-            # Show what is actually used in the redo panel (and make redo repeat it).
-            prepared.tasks[0].settings.to_rna(self)
-        return prepared
+    A subclass (an operator) provides ``_prepare(context) -> Prepared | None``.
+    Build ADF and Build ADFs for View (``view_ops.py``) use it.
+    """
 
     def _task(self, obj, depsgraph, prefs, overrides, pack_fn) -> BuildTask | None:
         mesh = obj.data
@@ -329,6 +279,65 @@ class OBJECT_OT_adf_build(bpy.types.Operator):
         workspace = getattr(context, "workspace", None)
         if workspace is not None:
             workspace.status_text_set(text)
+
+
+class OBJECT_OT_adf_build(BuildOperatorMixin, bpy.types.Operator):
+    """Build adaptively sampled distance fields of the selected mesh objects (Esc cancels)"""
+
+    bl_idname = "object.adf_build"
+    bl_label = "Build ADF"
+    bl_options = {"REGISTER", "UNDO"}
+    __annotations__ = skip_save(BuildSettingsProps.__annotations__)
+
+    @classmethod
+    def poll(cls, context):
+        return _in_object_mode(cls, context, "build ADFs")
+
+    # ---------------------------------------------------------- preparation
+    def _overrides(self) -> dict:
+        return {n: getattr(self, n) for n in BuildSettings.field_names() if self.properties.is_property_set(n)}
+
+    def _prepare(self, context) -> Prepared | None:
+        """Tasks for the selected meshes; None (after an error report) when there is nothing to build."""
+        objects = list(context.selected_objects)
+        if not objects:
+            self.report({"ERROR"}, "Select one or more mesh objects to build ADFs of")
+            return None
+        others = [o.name for o in objects if o.type != "MESH"]
+        meshes = [o for o in objects if o.type == "MESH"]
+        if not meshes:
+            self.report({"ERROR"}, f"Build ADF needs mesh objects; not a mesh: {', '.join(others)}")
+            return None
+        if others:
+            self.report({"WARNING"}, f"Skipped objects that are not meshes: {', '.join(others)}")
+        prefs = get_prefs(context)
+        overrides = self._overrides()
+        depsgraph = context.evaluated_depsgraph_get()
+        pack_fn = gpu_pack_function(prefs)
+        prepared, seen = Prepared(), {}
+        for obj in meshes:
+            mesh = obj.data
+            if mesh.as_pointer() in seen:
+                self.report({"WARNING"}, f"'{obj.name}' shares its mesh with '{seen[mesh.as_pointer()]}': built once")
+                continue
+            seen[mesh.as_pointer()] = obj.name
+            try:
+                task = self._task(obj, depsgraph, prefs, overrides, pack_fn)
+            except ADFError as exc:
+                prepared.errors.append(f"{obj.name}: {exc}")
+                continue
+            if task is None:
+                prepared.up_to_date.append(obj.name)
+            else:
+                prepared.tasks.append(task)
+        if not prepared.tasks and not prepared.up_to_date:
+            for message in prepared.errors:
+                self.report({"ERROR"}, message)
+            return None
+        if len(prepared.tasks) == 1 and not overrides:
+            # Show what is actually used in the redo panel (and make redo repeat it).
+            prepared.tasks[0].settings.to_rna(self)
+        return prepared
 
 
 class OBJECT_OT_adf_delete(bpy.types.Operator):

@@ -72,9 +72,24 @@ class VIEW3D_PT_adf(_ADFPanel, bpy.types.Panel):
         row = layout.row()
         row.alert = st.state in (status.STALE, status.CORRUPT)
         row.label(text=st.message, icon=ICONS[st.state])
+        mark = _view_mark(context, obj, st)
+        if mark is not None:
+            row = layout.row()
+            row.alert = mark[0] == "ERROR"
+            row.label(text=mark[1], icon=mark[0])
         row = layout.row(align=True)
         row.operator("object.adf_build", text="Build" if st.state == status.NONE else "Rebuild", icon="FILE_REFRESH")
         row.operator("object.adf_delete", text="", icon="TRASH")
+
+
+def _view_mark(context, obj, st):
+    """``(icon, text)``: is this view-built ADF coarser or finer than the current view needs? Never raises."""
+    if st.state not in (status.OK, status.STALE) or not ((st.header or {}).get("stats") or {}).get("view"):
+        return None
+    try:
+        return status.view_mark(obj, context, st.header)
+    except Exception as exc:  # noqa: BLE001 - a panel must never raise
+        return ("INFO", f"View check unavailable: {exc}")
 
 
 class VIEW3D_PT_adf_build(_MeshSubPanel, bpy.types.Panel):
@@ -201,3 +216,52 @@ class VIEW3D_PT_adf_display(_MeshSubPanel, bpy.types.Panel):
                 row = layout.row()
                 row.alert = report[0] == "ERROR"
                 row.label(text=report[1], icon=report[0])
+
+
+class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
+    """Build ADFs for View and the plan it made, per object."""
+
+    bl_label = "Build for View"
+    bl_parent_id = "VIEW3D_PT_adf"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        from .view_ops import last_plan
+
+        layout = self.layout
+        layout.operator("object.adf_build_for_view", icon="CAMERA_DATA")
+        plan = last_plan(context.scene)
+        if plan is None:
+            layout.label(text="No plan yet", icon="INFO")
+            return
+        try:
+            self.draw_plan(layout, context, plan)
+        except Exception as exc:  # noqa: BLE001 - damaged plan text must not break the panel
+            layout.label(text=f"Plan unreadable: {exc}", icon="ERROR")
+
+    @staticmethod
+    def draw_plan(layout, context, plan):
+        col = layout.column(align=True)
+        budget = plan.get("gpu_budget_bytes")
+        col.label(text=f"{plan.get('pixel_error', 0):g} px from the {plan.get('source', 'camera')}; GPU "
+                       f"{_bytes(plan.get('predicted_gpu_bytes'))} predicted, "
+                       f"{_bytes(plan.get('measured_gpu_bytes'))} stored"
+                       + (f", budget {_bytes(budget)}" if budget else ""))
+        if not plan.get("fits", True):
+            col.label(text="Over the budget even at the coarsest level", icon="ERROR")
+        for row in plan.get("rows") or []:
+            box = layout.box().column(align=True)
+            if not row.get("built"):
+                box.label(text=f"{row.get('name')}: skipped, {row.get('skipped')}", icon="HIDE_ON")
+                continue
+            icon = "ERROR" if row.get("relaxed") else "CHECKMARK"
+            box.label(text=f"{row.get('name')}: level {row.get('level')}, threshold "
+                           f"{_length(context, row.get('threshold'))}", icon=icon)
+            box.label(text=f"GPU {_bytes(row.get('predicted_gpu_bytes'))} predicted, "
+                           f"{_bytes(row.get('measured_gpu_bytes'))} measured")
+            measured = row.get("measured_pixel_error")
+            box.label(text=f"Error {row.get('predicted_pixel_error', 0):.2f} px predicted, "
+                           + (f"{measured:.2f} px measured" if isinstance(measured, (int, float)) else "not measured")
+                           + (" (relaxed by the budget)" if row.get("relaxed") else ""))
+            if row.get("shared_with"):
+                box.label(text=f"Shares its ADF with {', '.join(row['shared_with'])}")

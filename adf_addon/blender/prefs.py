@@ -15,6 +15,7 @@ from .settings import BuildSettings
 ROOT_PACKAGE = __package__.rpartition(".")[0]
 DEFAULT_GPU_MEMORY_MB = 1024.0
 DEFAULT_ERROR_POINTS = 20_000
+DEFAULT_SCENE_GPU_BUDGET_MB = 1024.0
 
 
 class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
@@ -25,6 +26,10 @@ class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
     error_points: IntProperty(name="Error Samples", min=0, max=10_000_000, default=DEFAULT_ERROR_POINTS,
                               description="Random points at which a build measures its reconstruction error "
                                           "(0: do not measure)")
+    scene_gpu_budget_mb: FloatProperty(
+        name="Scene GPU Budget (MiB)", min=0.0, default=DEFAULT_SCENE_GPU_BUDGET_MB,
+        description="Build for View keeps the predicted GPU memory of all the ADFs it plans within this "
+                    "(0: no limit); objects with the least screen area are coarsened first")
     store_gpu_pack: BoolProperty(name="Store GPU Pack", default=True,
                                  description="Save the packed GPU textures with the ADF in the .blend "
                                              "(faster preview after loading, larger files)")
@@ -39,6 +44,7 @@ class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
         col.prop(self, "error_points")
         col.prop(self, "store_gpu_pack")
         layout.column(heading="Preview").prop(self, "gpu_memory_mb")
+        layout.column(heading="Build for View").prop(self, "scene_gpu_budget_mb")
 
 
 #: What :func:`get_prefs` returns when the add-on was registered without the
@@ -48,6 +54,7 @@ DEFAULTS = SimpleNamespace(
     gpu_memory_mb=DEFAULT_GPU_MEMORY_MB,
     error_points=DEFAULT_ERROR_POINTS,
     store_gpu_pack=True,
+    scene_gpu_budget_mb=DEFAULT_SCENE_GPU_BUDGET_MB,
 )
 
 

@@ -15,9 +15,11 @@ from .overlay import handlers as overlay_handlers
 from .overlay import programs as overlay_programs
 from .overlay.cache import CACHE as OVERLAY_CACHE
 from .overlay.draw import draw_callback
-from .panel import VIEW3D_PT_adf, VIEW3D_PT_adf_build, VIEW3D_PT_adf_display, VIEW3D_PT_adf_stats
+from .panel import VIEW3D_PT_adf, VIEW3D_PT_adf_build, VIEW3D_PT_adf_display, VIEW3D_PT_adf_stats, VIEW3D_PT_adf_view
 from .prefs import ADFPreferences
 from .props import ADFBuildSettings, ADFDisplaySettings
+from .view_ops import OBJECT_OT_adf_build_for_view
+from .view_ops import draw_object_menu as draw_view_menu
 
 #: Classes in registration order (property groups before what points to them,
 #: parent panels before their children).
@@ -27,10 +29,12 @@ CLASSES = (
     ADFPreferences,
     OBJECT_OT_adf_build,
     OBJECT_OT_adf_delete,
+    OBJECT_OT_adf_build_for_view,
     VIEW3D_PT_adf,
     VIEW3D_PT_adf_build,
     VIEW3D_PT_adf_stats,
     VIEW3D_PT_adf_display,
+    VIEW3D_PT_adf_view,
 )
 
 
@@ -60,7 +64,7 @@ def _pointers():
 
 
 def _menus():
-    return ((bpy.types.VIEW3D_MT_object, draw_object_menu),)
+    return ((bpy.types.VIEW3D_MT_object, draw_object_menu), (bpy.types.VIEW3D_MT_object, draw_view_menu))
 
 
 def _handlers():

@@ -84,3 +84,78 @@ def on_depsgraph_update(scene, depsgraph):
 @persistent
 def clear_cache(*_args):
     _geometry_cache.clear()
+    _view_cache.clear()
+    _mesh_cache.clear()
+
+
+# ------------------------------------------------------- view-built ADFs
+#: A view-built ADF is *coarser than this view needs* when its near-surface error, projected from the
+#: current view, exceeds this multiple of the pixel error it was planned to (the plan's own tolerance:
+#: the issue's 1.5 px for 1 px), and *finer than needed* when the view's demand (pixels per local unit)
+#: fell to this fraction of the one it was built for or below (a view build would pick a coarser level:
+#: the model's error halves per level).
+COARSER_FACTOR = 1.5
+FINER_FACTOR = 0.5
+#: (object pointer, geometry hash, camera and world bytes) -> mark; a handful of entries (active object).
+_view_cache: dict = {}
+_mesh_cache: dict = {}
+
+
+def view_mark(obj, context, header: dict) -> tuple[str, str] | None:
+    """``(icon, text)`` comparing a view-built ADF with what the current view needs (None: not view-built).
+
+    The current view is the scene camera (or, for ADFs built *From Viewport*,
+    the viewport the panel is drawn in); the object's own placement is
+    checked, with the planner's rules (``planning.view.see``).
+    """
+    import numpy as np
+
+    from ..core.mesh import Mesh
+    from ..planning import view as view_plan
+    from . import view_ops
+
+    built = ((header or {}).get("stats") or {}).get("view")
+    if not isinstance(built, dict):
+        return None
+    depsgraph = context.evaluated_depsgraph_get()
+    try:
+        if built.get("source") == "viewport" and getattr(getattr(context, "space_data", None), "region_3d", None):
+            camera = view_ops.viewport_camera(context)
+        else:
+            camera = view_ops.scene_camera(context.scene, depsgraph)
+    except Exception as exc:  # noqa: BLE001 - no camera: say so, the panel goes on
+        return ("INFO", f"Cannot compare with the view: {exc}")
+    world = view_ops.as_matrix(obj.matrix_world)
+    geometry = cached_geometry_hash(obj, depsgraph)
+    key = (obj.as_pointer(), geometry, camera.view.tobytes(), camera.projection.tobytes(), camera.width,
+           camera.height, world.tobytes())
+    if key in _view_cache:
+        return _view_cache[key]
+    mesh = _mesh_cache.get((obj.as_pointer(), geometry))
+    if mesh is None:
+        vertices, triangles = evaluated_triangles(obj, depsgraph)
+        mesh = Mesh.from_arrays(vertices.astype(np.float64), triangles)
+        _mesh_cache.clear()
+        _mesh_cache[(obj.as_pointer(), geometry)] = mesh
+    seen = view_plan.see(view_plan.SceneObject(obj.name, mesh, world), camera, samples=256)
+    if len(_view_cache) > 16:
+        _view_cache.clear()
+    _view_cache[key] = mark = _mark(seen, built)
+    return mark
+
+
+def _mark(seen, built: dict) -> tuple[str, str]:
+    if not seen.visible:
+        return ("INFO", f"Not seen from this view ({seen.reason})")
+    demand = float(built.get("px_per_local") or 0.0)
+    planned = float(built.get("planned_pixel_error") or built.get("pixel_error") or 1.0)
+    px_built = built.get("measured_pixel_error")
+    if not isinstance(px_built, (int, float)):
+        px_built = built.get("predicted_pixel_error") or planned
+    now = px_built * seen.px_per_local / demand if demand > 0 else float("inf")
+    if now > COARSER_FACTOR * planned:
+        return ("ERROR", f"Coarser than this view needs: ~{now:.2f} px now (built for {planned:.2g} px)")
+    if seen.px_per_local <= FINER_FACTOR * demand:
+        return ("INFO", f"Finer than this view needs ({demand / seen.px_per_local:.1f}x): Build for View "
+                        "would save memory")
+    return ("CHECKMARK", f"Fits this view: ~{now:.2f} px")

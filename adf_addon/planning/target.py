@@ -31,8 +31,13 @@ from ..core.tolerance import tol
 from . import tradeoff_model as tm
 
 
-def plan(mesh: Mesh, params: BuildParams, distance: SignedDistance | None = None) -> tuple[BuildParams, dict | None]:
+def plan(mesh: Mesh, params: BuildParams, distance: SignedDistance | None = None,
+         probe_result: tm.Probe | None = None) -> tuple[BuildParams, dict | None]:
     """Concrete parameters for ``params``; ``(params, None)`` when it has no ``target_error``.
+
+    ``probe_result``: a previous :func:`.tradeoff_model.probe` of ``mesh`` (with
+    the surface probe), so callers planning one mesh many times (the view
+    planner's budget loop) probe it once.
 
     Returns:
         ``(resolved, info)``: ``resolved`` has ``target_error=None`` and an
@@ -57,7 +62,8 @@ def plan(mesh: Mesh, params: BuildParams, distance: SignedDistance | None = None
             "error": float(threshold),
             "meets_target": None,
         }
-    s = tm.suggest(mesh, target, params.max_memory_mb, kinds=tm.KINDS, distance=distance, max_level=ceiling)
+    s = tm.suggest(mesh, target, params.max_memory_mb, kinds=tm.KINDS, distance=distance, max_level=ceiling,
+                   probe_result=probe_result)
     options = {o["kind"]: o for o in s["alternatives"]}
     mine = options[params.kind]
     others = [o for o in s["alternatives"] if o["kind"] != params.kind and o["meets_target"]]

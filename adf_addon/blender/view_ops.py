@@ -1,0 +1,335 @@
+"""Build ADFs for View: every mesh the scene camera (or the viewport) sees, at the level its screen size needs.
+
+The planning is the core's (:mod:`adf_addon.planning.view`); this module only
+reads Blender's scene into its inputs and hands its settings to the Build ADF
+machinery: :class:`OBJECT_OT_adf_build_for_view` *is* a Build ADF operator
+(it shares :class:`.operators.BuildOperatorMixin`) whose preparation plans instead of reading the panel's settings,
+so the evaluated-mesh reading, the up-to-date skip, the synchronous and
+modal (Esc cancels) builds, the storing as one undo step and the "nothing
+written on failure" rule are the same code.
+
+* Placements: ``depsgraph.object_instances`` — every visible mesh object and
+  every mesh object a visible collection instance (or another instancer)
+  places, at Blender's own instance matrix. Placements of one mesh
+  data-block share its ADF, built for the most demanding one.
+* The camera: the scene camera with the render resolution (percentage and
+  pixel aspect included, through ``calc_matrix_camera``), or with *From
+  Viewport* the 3D view's own view and region size. Orthographic cameras are
+  planned with their constant pixels per unit; panoramic ones are refused.
+* The plan is written to ``scene["adf_view_plan"]`` (JSON: the rows of
+  :meth:`ViewPlan.rows` plus measured GPU MiB and pixel errors) for the
+  panel, and each built ADF's stats get a ``view`` entry that the status
+  compares with the current view (``status.view_mark``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+
+import bpy
+import numpy as np
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
+
+from ..core.errors import ADFError, ParameterError
+from ..core.mesh import Mesh
+from ..planning import view as view_plan
+from . import store
+from .geometry import evaluated_triangles
+from .operators import BuildOperatorMixin, Prepared, _in_object_mode, gpu_pack_function
+from .prefs import get_prefs
+
+#: Scene custom property holding the last plan (JSON).
+PLAN_KEY = "adf_view_plan"
+#: Probes of the trade-off model by mesh content hash, so a re-plan after a camera move is quick.
+_PROBES: dict = {}
+_MAX_PROBES = 64
+VIEW_KIND_ITEMS = [
+    ("BOUNDARY", "Boundary", "Refine only cells the surface crosses (the trade-off report's cheaper kind)"),
+    ("SURFACE", "Surface", "Error bounded near the surface, relative to the distance elsewhere"),
+]
+DEFAULT_VIEW_MAX_LEVEL = 10
+
+
+def as_matrix(m) -> np.ndarray:
+    return np.array([list(row) for row in m], dtype=np.float64)
+
+
+def scene_camera(scene, depsgraph) -> view_plan.ViewCamera:
+    """The scene camera at the render resolution; ParameterError with a clear message when unusable."""
+    cam = scene.camera
+    if cam is None:
+        raise ParameterError("the scene has no camera: set one (Scene Properties > Camera) or use From Viewport")
+    if cam.type != "CAMERA":
+        raise ParameterError(f"the scene camera '{cam.name}' is a {cam.type.lower()}, not a camera")
+    if cam.data.type == "PANO":
+        raise ParameterError(f"camera '{cam.name}' is panoramic: Build for View plans perspective and "
+                             "orthographic cameras only")
+    r = scene.render
+    w = max(1, int(r.resolution_x * r.resolution_percentage / 100))
+    h = max(1, int(r.resolution_y * r.resolution_percentage / 100))
+    world = as_matrix(cam.matrix_world)
+    if abs(np.linalg.det(world[:3, :3])) < 1e-12:
+        raise ParameterError(f"camera '{cam.name}' has a zero scale")
+    rigid = world.copy()
+    rigid[:3, :3] /= np.linalg.norm(rigid[:3, :3], axis=0)
+    projection = as_matrix(cam.calc_matrix_camera(depsgraph, x=w, y=h, scale_x=r.pixel_aspect_x,
+                                                  scale_y=r.pixel_aspect_y))
+    return view_plan.ViewCamera(np.linalg.inv(rigid), projection, w, h)
+
+
+def viewport_camera(context) -> view_plan.ViewCamera:
+    """The 3D viewport's view at its region size."""
+    space = getattr(context, "space_data", None)
+    rv3d = getattr(space, "region_3d", None) if getattr(space, "type", None) == "VIEW_3D" else None
+    area = getattr(context, "area", None)
+    region = next((r for r in getattr(area, "regions", ()) if r.type == "WINDOW"), None)
+    if rv3d is None or region is None:
+        raise ParameterError("From Viewport needs a 3D viewport: run it from the 3D view's sidebar or menu")
+    return view_plan.ViewCamera(as_matrix(rv3d.view_matrix), as_matrix(rv3d.window_matrix),
+                                max(1, region.width), max(1, region.height))
+
+
+@dataclass
+class ScenePlacements:
+    """Mesh placements read from the depsgraph: planner inputs plus what the build needs."""
+
+    objects: list = field(default_factory=list)  # view_plan.SceneObject
+    owner: dict = field(default_factory=dict)  # key (mesh name) -> original object to build from
+    errors: list = field(default_factory=list)
+
+
+def scene_placements(context, depsgraph) -> ScenePlacements:
+    """Every visible mesh placement (instances included), meshes read once per data-block."""
+    out = ScenePlacements()
+    meshes: dict = {}
+    view_layer = context.view_layer
+    for inst in depsgraph.object_instances:
+        ob = inst.object
+        if ob.type != "MESH":
+            continue
+        original = ob.original
+        if inst.is_instance:
+            parent = inst.parent.original if inst.parent is not None else None
+            if parent is not None and not parent.visible_get(view_layer=view_layer):
+                continue
+            name = f"{original.name} (instanced by {parent.name if parent else '?'})"
+        else:
+            if not original.visible_get(view_layer=view_layer):
+                continue
+            name = original.name
+        data = original.data
+        key = data.name
+        if key not in meshes:
+            try:
+                vertices, triangles = evaluated_triangles(original, depsgraph)
+                meshes[key] = Mesh.from_arrays(vertices.astype(np.float64), triangles) if len(triangles) else None
+                out.owner[key] = original
+            except (ADFError, RuntimeError) as exc:
+                meshes[key] = None
+                out.errors.append(f"{name}: {exc}")
+                continue
+        if meshes[key] is None:
+            if key not in out.owner:
+                continue
+            out.errors.append(f"{name}: no faces to build an ADF of")
+            continue
+        out.objects.append(view_plan.SceneObject(name, meshes[key], as_matrix(inst.matrix_world), key=key))
+    return out
+
+
+@dataclass
+class ViewPrepared(Prepared):
+    plan: view_plan.ViewPlan | None = None
+    source: str = "camera"
+
+
+def _mib(n) -> str:
+    return "-" if n is None else f"{n / 2**20:.2f} MiB"
+
+
+class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
+    """Build the ADF every visible mesh needs for this view: near-surface error below Pixel Error on screen,
+    within the scene GPU budget (Esc cancels)"""
+
+    bl_idname = "object.adf_build_for_view"
+    bl_label = "Build ADFs for View"
+    bl_options = {"REGISTER", "UNDO"}
+    __annotations__ = {
+        "pixel_error": FloatProperty(
+            name="Pixel Error", default=1.0, soft_min=0.1, soft_max=10.0, options={"SKIP_SAVE"},
+            description="Largest near-surface error allowed on screen, in pixels, from each object's nearest "
+                        "visible point"),
+        "gpu_budget_mb": FloatProperty(
+            name="GPU Budget (MiB)", default=0.0, min=0.0, soft_max=65536.0, options={"SKIP_SAVE"},
+            description="Predicted GPU memory all planned ADFs may take (0: no limit; unset: the preferences' "
+                        "Scene GPU Budget). Objects with the least screen area are coarsened first"),
+        "max_level": IntProperty(
+            name="Max Level", default=DEFAULT_VIEW_MAX_LEVEL, min=0, max=12, options={"SKIP_SAVE"},
+            description="Deepest level any ADF gets, however close its object is"),
+        "kind": EnumProperty(name="Kind", items=VIEW_KIND_ITEMS, default="BOUNDARY", options={"SKIP_SAVE"},
+                             description="Which cells are refined (the trade-off model's kinds)"),
+        "use_viewport": BoolProperty(
+            name="From Viewport", default=False, options={"SKIP_SAVE"},
+            description="Plan for the 3D viewport's view and size instead of the scene camera and render size"),
+    }
+
+    @classmethod
+    def poll(cls, context):
+        return _in_object_mode(cls, context, "build ADFs")
+
+    def _budget(self, prefs) -> float | None:
+        value = self.gpu_budget_mb if self.properties.is_property_set("gpu_budget_mb") else getattr(
+            prefs, "scene_gpu_budget_mb", 0.0)
+        return float(value) if value > 0 else None
+
+    def _prepare(self, context) -> ViewPrepared | None:
+        prefs = get_prefs(context)
+        depsgraph = context.evaluated_depsgraph_get()
+        pixel_error = float(self.pixel_error)
+        if not (math.isfinite(pixel_error) and pixel_error > 0):
+            self.report({"ERROR"}, f"Pixel Error must be positive, got {pixel_error:g}; nothing was built")
+            return None
+        try:
+            camera = viewport_camera(context) if self.use_viewport else scene_camera(context.scene, depsgraph)
+        except ParameterError as exc:
+            self.report({"ERROR"}, f"Build for View: {exc}; nothing was built")
+            return None
+        scene = scene_placements(context, depsgraph)
+        if len(_PROBES) > _MAX_PROBES:
+            _PROBES.clear()
+        try:
+            plan = view_plan.plan_view(
+                scene.objects, camera, pixel_error, kind=self.kind.lower(), max_level=int(self.max_level),
+                gpu_budget_mb=self._budget(prefs), max_memory_mb=float(prefs.max_memory_mb), probes=_PROBES)
+        except ADFError as exc:
+            self.report({"ERROR"}, f"Build for View: {exc}; nothing was built")
+            return None
+        prepared = ViewPrepared(errors=list(scene.errors), plan=plan,
+                                source="viewport" if self.use_viewport else "camera")
+        pack_fn = gpu_pack_function(prefs)
+        for key, adf in plan.adfs.items():
+            overrides = {"kind": adf.params.kind, "error_mode": "error", "error": adf.threshold,
+                         "max_level": adf.level}
+            try:
+                task = self._task(scene.owner[key], depsgraph, prefs, overrides, pack_fn)
+            except ADFError as exc:
+                prepared.errors.append(f"{key}: {exc}")
+                continue
+            if task is None:
+                prepared.up_to_date.append(key)
+            else:
+                prepared.tasks.append(task)
+        for p in plan.skipped:
+            self.report({"INFO"}, f"Skipped '{p.name}': {p.reason} (its ADF, if any, is left as it is)")
+        if not plan.fits:
+            self.report({"WARNING"}, f"The planned ADFs ({_mib(plan.predicted_gpu_bytes)}) do not fit the "
+                                     f"{_mib(plan.gpu_budget_bytes)} GPU budget even at level "
+                                     f"{view_plan.MIN_LEVEL}")
+        if not prepared.tasks and not prepared.up_to_date:
+            self._write_plan(context, prepared, [])
+            for message in prepared.errors:
+                self.report({"ERROR"}, message)
+            if not prepared.errors:
+                self.report({"WARNING"}, "No visible mesh in view: nothing to build")
+            return None
+        return prepared
+
+    def _finish(self, context, prepared: ViewPrepared, results: list) -> set:
+        plan = prepared.plan
+        for r in results:
+            if r.error or r.stats is None:
+                continue
+            adf = plan.adfs.get(r.task.name)
+            if adf is not None:
+                r.stats["view"] = _view_stats(adf, prepared.source, _band_max(r.stats))
+        outcome = super()._finish(context, prepared, results)
+        self._write_plan(context, prepared, results)
+        for adf in plan.relaxed:
+            self.report({"INFO"}, f"Budget: '{adf.key}' relaxed to {adf.predicted_pixel_error:.2f} px "
+                                  f"(level {adf.level})")
+        return outcome
+
+    def _write_plan(self, context, prepared: ViewPrepared, results) -> None:
+        plan = prepared.plan
+        measured = {}
+        for key in plan.adfs:
+            mesh = bpy.data.meshes.get((key, None))
+            measured[key] = _measured(mesh) if mesh is not None else {}
+        rows = plan.rows()
+        for row in rows:
+            m = measured.get(row["key"]) if row["built"] else None
+            if m:
+                row["measured_gpu_bytes"] = m.get("gpu_bytes")
+                band = m.get("band_max")
+                row["measured_pixel_error"] = None if band is None else band * plan.adfs[row["key"]].px_per_local
+                row["measured_level"] = m.get("level")
+        doc = {**plan.summary(), "rows": rows, "source": prepared.source,
+               "measured_gpu_bytes": sum(m.get("gpu_bytes") or 0 for m in measured.values())}
+        context.scene[PLAN_KEY] = json.dumps(doc, default=float)
+
+
+def _band_max(stats) -> float | None:
+    band = ((stats or {}).get("error") or {}).get("band") or {}
+    value = band.get("max")
+    return float(value) if isinstance(value, (int, float)) else None
+
+
+def _view_stats(adf: view_plan.PlannedADF, source: str, band_max: float | None) -> dict:
+    """What the status later compares with the current view (JSON-able)."""
+    return {
+        "source": source,
+        "pixel_error": adf.pixel_error,
+        "planned_pixel_error": max(adf.pixel_error, adf.predicted_pixel_error),
+        "px_per_local": adf.px_per_local,
+        "target_error": adf.target_error,
+        "level": adf.level,
+        "threshold": adf.threshold,
+        "relaxed": adf.relaxed,
+        "predicted_gpu_bytes": adf.predicted_gpu_bytes,
+        "predicted_pixel_error": adf.predicted_pixel_error,
+        "measured_pixel_error": None if band_max is None else band_max * adf.px_per_local,
+    }
+
+
+def _measured(mesh) -> dict:
+    """Stored level, band max error and GPU pack bytes of ``mesh``'s ADF (empty when none is readable)."""
+    try:
+        header = store.read_header(mesh)
+    except ADFError:
+        return {}
+    if header is None:
+        return {}
+    stats = header.get("stats") or {}
+    return {"level": stats.get("level_reached"), "band_max": _band_max(stats), "gpu_bytes": stored_gpu_bytes(mesh)}
+
+
+def stored_gpu_bytes(mesh) -> int | None:
+    """Bytes of the GPU textures stored with ``mesh``'s ADF (what the overlay uploads), or None.
+
+    Counted from the stored textures' own shapes and dtypes, so the figure
+    follows whatever the packer (``adf_addon.gpu.pack``) lays out.
+    """
+    info = store.pack_info(mesh)
+    textures = (info or {}).get("textures")
+    if not isinstance(textures, dict):
+        return None
+    try:
+        return int(sum(math.prod(m["shape"]) * np.dtype(m["dtype"]).itemsize for m in textures.values()))
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def last_plan(scene) -> dict | None:
+    """The plan the last Build for View wrote to ``scene``, or None; never raises."""
+    try:
+        doc = json.loads(scene[PLAN_KEY])
+    except Exception:  # noqa: BLE001 - informative only (panel)
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
+def draw_object_menu(self, context):
+    """Object menu entry (appended to VIEW3D_MT_object after Build ADF's)."""
+    self.layout.operator(OBJECT_OT_adf_build_for_view.bl_idname, icon="CAMERA_DATA")

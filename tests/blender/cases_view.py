@@ -1,0 +1,267 @@
+"""Build ADFs for View cases: the issue's five-Suzanne scene, the budget, shared meshes, bad input, status marks.
+
+The scene: five Suzannes (separate meshes) on the camera axis at 3, 6, 12, 24
+and 48 units (FOV 40 degrees, 960 x 540), one behind the camera and one
+outside the frustum. Suzannes are scaled by ``SCALE`` so that the nearest
+needs level 8 at 1 px (full-size Suzannes at 3 units fill the frame and
+would need level 12: see docs/benchmarks/scene.md); the figures are the
+issue's.
+"""
+
+import json
+import math
+
+SCALE = 0.06
+DISTANCES = (3.0, 6.0, 12.0, 24.0, 48.0)
+
+
+def _print(*parts):
+    print("VIEW", *parts, flush=True)
+
+
+def _scene(axis_objects=True):
+    """Camera at the origin looking down +Y; returns (camera, [suzannes near to far], behind, outside)."""
+    import bpy
+    from bpy_helpers import add_monkey, fresh_scene
+
+    fresh_scene()
+    data = bpy.data.cameras.new("view-camera")
+    data.sensor_fit = "AUTO"
+    data.angle = math.radians(40.0)
+    data.clip_start, data.clip_end = 0.1, 200.0
+    cam = bpy.data.objects.new("view-camera", data)
+    bpy.context.scene.collection.objects.link(cam)
+    cam.rotation_euler = (math.pi / 2, 0.0, 0.0)  # looks down +Y, Z up
+    scene = bpy.context.scene
+    scene.camera = cam
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 960, 540, 100
+    suzannes = []
+    for d in DISTANCES:
+        obj = add_monkey()
+        obj.name = obj.data.name = f"suzanne-{d:g}"
+        obj.location = (0.0, d, 0.0)
+        obj.rotation_euler = (0.0, 0.0, math.pi)  # facing the camera
+        obj.scale = (SCALE,) * 3
+        suzannes.append(obj)
+    behind = add_monkey()
+    behind.name = behind.data.name = "behind"
+    behind.location, behind.scale = (0.0, -5.0, 0.0), (SCALE,) * 3
+    outside = add_monkey()
+    outside.name = outside.data.name = "outside"
+    outside.location, outside.scale = (30.0, 5.0, 0.0), (SCALE,) * 3
+    bpy.context.view_layer.update()
+    return cam, suzannes, behind, outside
+
+
+def _stats(obj):
+    from adf_addon.blender import store
+
+    header = store.read_header(obj.data)
+    return None if header is None else header["stats"]
+
+
+def _plan():
+    import bpy
+
+    from adf_addon.blender.view_ops import last_plan
+
+    return last_plan(bpy.context.scene)
+
+
+def case_view_five_suzannes(tmp):
+    import bpy
+    from bpy_helpers import build, select_only, snapshot
+
+    from adf_addon.blender import store
+    from adf_addon.blender.view_ops import stored_gpu_bytes
+
+    cam, suzannes, behind, outside = _scene()
+    # The two out of view already have ADFs: they must stay exactly as they are.
+    select_only(behind, outside)
+    assert build(max_level=4) == {"FINISHED"}
+    before = {o.name: snapshot(o.data) for o in (behind, outside)}
+
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
+    plan = _plan()
+    rows = {r["name"]: r for r in plan["rows"]}
+    for obj in (behind, outside):
+        assert not rows[obj.name]["built"] and snapshot(obj.data) == before[obj.name], rows[obj.name]
+    assert rows["behind"]["skipped"] == "behind the camera"
+    assert "field of view" in rows["outside"]["skipped"]
+
+    levels = [_stats(o)["level_reached"] for o in suzannes]
+    _print("levels near to far", levels)
+    assert all(a >= b for a, b in zip(levels, levels[1:], strict=False)), levels
+    assert levels[0] > levels[-1]
+    gpu = [stored_gpu_bytes(o.data) for o in suzannes]
+    # All five at the nearest one's level: five copies of the nearest (same mesh, same settings).
+    ratio = sum(gpu) / (5 * gpu[0])
+    _print("GPU bytes", gpu, f"ratio to 5x nearest {ratio:.3f}")
+    assert ratio <= 0.40, ratio
+    for obj in suzannes:
+        view = _stats(obj)["view"]
+        row = rows[obj.name]
+        _print(obj.name, f"level {row['level']} predicted {row['predicted_pixel_error']:.3f} px measured "
+                         f"{row['measured_pixel_error']:.3f} px, GPU {row['measured_gpu_bytes']} B "
+                         f"(predicted {row['predicted_gpu_bytes']})")
+        assert view["measured_pixel_error"] <= 1.5, (obj.name, view)
+        assert row["measured_pixel_error"] == view["measured_pixel_error"]
+        assert row["measured_gpu_bytes"] == stored_gpu_bytes(obj.data) > 0
+        assert store.load_pack(obj.data) is not None
+
+    # A second run changes nothing: every ADF is up to date.
+    snap = {o.name: snapshot(o.data) for o in suzannes}
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
+    assert {o.name: snapshot(o.data) for o in suzannes} == snap
+
+    # Half of the unconstrained plan's predicted GPU bytes: the plan fits and says what it relaxed.
+    half = plan["predicted_gpu_bytes"] / 2 / 2**20
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=half) == {"FINISHED"}
+    relaxed = _plan()
+    _print("budget", f"{half:.2f} MiB", "relaxed", relaxed["relaxed"], "fits", relaxed["fits"])
+    assert relaxed["fits"] and relaxed["predicted_gpu_bytes"] <= half * 2**20
+    assert relaxed["relaxed"] and all(px > 1.0 for px in relaxed["relaxed"].values())
+    for row in relaxed["rows"]:
+        if row.get("relaxed"):
+            assert row["predicted_pixel_error"] == relaxed["relaxed"][row["key"]]
+    assert sum(stored_gpu_bytes(o.data) for o in suzannes) <= sum(gpu)
+
+
+def case_view_shared_meshes_and_instances(tmp):
+    """Linked duplicates and collection instances share one ADF, built for the most demanding placement."""
+    import bpy
+
+    cam, suzannes, behind, outside = _scene()
+    for obj in (behind, outside, *suzannes[1:]):
+        bpy.data.objects.remove(obj)
+    near = suzannes[0]
+    near.location = (0.0, 24.0, 0.0)
+    twin = near.copy()  # a linked duplicate (same mesh), much nearer
+    twin.location = (0.4, 6.0, 0.0)
+    bpy.context.scene.collection.objects.link(twin)
+    bpy.context.view_layer.update()
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0) == {"FINISHED"}
+    rows = {r["name"]: r for r in _plan()["rows"]}
+    assert rows[near.name]["level"] == rows[twin.name]["level"]
+    assert rows[near.name]["shared_with"] == [twin.name]
+    level_shared = _stats(near)["level_reached"]
+
+    # Alone at 24 units the mesh needs less.
+    bpy.data.objects.remove(twin)
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0) == {"FINISHED"}
+    level_alone = _stats(near)["level_reached"]
+    _print("shared level", level_shared, "alone", level_alone)
+    assert level_alone < level_shared
+
+    # A collection instance of a hidden-away collection, placed near the camera: the instance drives the level.
+    coll = bpy.data.collections.new("props")
+    bpy.context.scene.collection.children.link(coll)
+    bpy.context.scene.collection.objects.unlink(near)
+    coll.objects.link(near)
+    bpy.context.view_layer.layer_collection.children["props"].exclude = True
+    empty = bpy.data.objects.new("props-instance", None)
+    empty.instance_type, empty.instance_collection = "COLLECTION", coll
+    empty.location = (0.4, -18.0, 0.0)  # the instance: near + (0.4, -18, 0) = (0.4, 6, 0)
+    bpy.context.scene.collection.objects.link(empty)
+    bpy.context.view_layer.update()
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0) == {"FINISHED"}
+    rows = _plan()["rows"]
+    _print("instance rows", [(r["name"], r.get("level"), r["built"]) for r in rows])
+    assert [r["name"] for r in rows] == [f"{near.name} (instanced by props-instance)"]
+    assert _stats(near)["level_reached"] == level_shared
+
+
+def case_view_bad_input(tmp):
+    import bpy
+    from bpy_helpers import data_counts, expect_error, snapshot
+
+    cam, suzannes, behind, outside = _scene()
+    for obj in suzannes[2:]:
+        bpy.data.objects.remove(obj)
+    suzannes = suzannes[:2]
+    bpy.data.objects.remove(outside)
+    everything = {m.name: snapshot(m) for m in bpy.data.meshes}
+    counts = data_counts()
+
+    def unchanged():
+        assert {m.name: snapshot(m) for m in bpy.data.meshes} == everything
+        assert data_counts() == counts
+
+    # Zero and negative pixel errors: a clear error, nothing built.
+    for value in (0.0, -1.0):
+        expect_error(lambda v=value: bpy.ops.object.adf_build_for_view(pixel_error=v), "Pixel Error must be positive")
+        unchanged()
+    # No camera.
+    bpy.context.scene.camera = None
+    expect_error(lambda: bpy.ops.object.adf_build_for_view(), "no camera", "nothing was built")
+    unchanged()
+    bpy.context.scene.camera = cam
+    # From Viewport without a viewport (background mode).
+    expect_error(lambda: bpy.ops.object.adf_build_for_view(use_viewport=True), "3D viewport")
+    unchanged()
+
+    # An object with zero scale: skipped and reported, the rest built.
+    suzannes[1].scale = (0.0, SCALE, SCALE)
+    bpy.context.view_layer.update()
+    assert bpy.ops.object.adf_build_for_view(max_level=7) == {"FINISHED"}
+    rows = {r["name"]: r for r in _plan()["rows"]}
+    assert not rows[suzannes[1].name]["built"] and "zero scale" in rows[suzannes[1].name]["skipped"]
+    assert snapshot(suzannes[1].data) == everything[suzannes[1].data.name]
+    assert _stats(suzannes[0]) is not None
+    suzannes[1].scale = (SCALE,) * 3
+
+    # The camera inside an object: that one is skipped (the tracer starts outside surfaces), the others built.
+    bpy.ops.mesh.primitive_cube_add(size=2.0, location=(0.0, 0.0, 0.0))
+    box = bpy.context.active_object
+    box.name = box.data.name = "room"
+    bpy.context.view_layer.update()
+    assert bpy.ops.object.adf_build_for_view(max_level=7) == {"FINISHED"}
+    rows = {r["name"]: r for r in _plan()["rows"]}
+    assert rows["room"]["skipped"] == "the camera is inside it" and _stats(box) is None
+    assert rows[suzannes[1].name]["built"]
+    bpy.data.objects.remove(box)
+
+    # Orthographic camera: planned with its constant pixels per unit, so equal objects get equal levels.
+    cam.data.type = "ORTHO"
+    cam.data.ortho_scale = 2.0
+    suzannes[1].location = (0.1, 12.0, 0.0)
+    bpy.context.view_layer.update()
+    assert bpy.ops.object.adf_build_for_view(max_level=9) == {"FINISHED"}
+    rows = {r["name"]: r for r in _plan()["rows"]}
+    _print("ortho rows", [(n, r.get("level")) for n, r in rows.items()])
+    assert rows[suzannes[0].name]["level"] == rows[suzannes[1].name]["level"]
+    assert rows["behind"]["skipped"] == "behind the camera"
+    # Panoramic cameras: refused.
+    cam.data.type = "PANO"
+    expect_error(lambda: bpy.ops.object.adf_build_for_view(), "panoramic")
+
+
+def case_view_status_marks(tmp):
+    """After the camera moves closer the ADF is coarser than the view needs; farther, finer."""
+    import bpy
+    from bpy_helpers import draw_panels, select_only, state_of
+
+    from adf_addon.blender import status
+
+    cam, suzannes, behind, outside = _scene()
+    obj = suzannes[1]  # 6 units
+    for other in (*suzannes[:1], *suzannes[2:], behind, outside):
+        bpy.data.objects.remove(other)
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0) == {"FINISHED"}
+    select_only(obj)
+    header = state_of(obj).header
+    marks = {}
+    for name, y in (("same", 0.0), ("closer", 4.0), ("farther", -12.0)):
+        cam.location = (0.0, y, 0.0)
+        bpy.context.view_layer.update()
+        marks[name] = status.view_mark(obj, bpy.context, header)
+        _print(name, marks[name])
+    assert marks["same"][0] == "CHECKMARK"
+    assert marks["closer"][0] == "ERROR" and "Coarser than this view needs" in marks["closer"][1]
+    assert marks["farther"][0] == "INFO" and "Finer than this view needs" in marks["farther"][1]
+    cam.location = (0.0, 30.0, 0.0)
+    bpy.context.view_layer.update()
+    assert "Not seen" in status.view_mark(obj, bpy.context, header)[1]
+    # The panels draw the mark and the plan without raising.
+    texts = json.dumps([c for c in draw_panels() if c])
+    assert "Build for View" in texts or "adf_build_for_view" in texts, texts[:400]
