@@ -95,6 +95,12 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     return m
 
 
+def _resolution(w, h) -> tuple[int, int]:
+    if not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1 for v in (w, h)):
+        raise ParameterError(f"camera resolution must be positive integers, got {w!r} x {h!r}")
+    return int(w), int(h)
+
+
 @dataclass(frozen=True)
 class ViewCamera:
     """What the planner needs of a camera.
@@ -117,16 +123,15 @@ class ViewCamera:
             if m.shape != (4, 4) or not np.all(np.isfinite(m)) or abs(np.linalg.det(m)) < 1e-300:
                 raise ParameterError(f"camera {name} must be a finite, invertible 4x4 matrix")
             object.__setattr__(self, name, m)
-        w, h = self.width, self.height
-        if not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1 for v in (w, h)):
-            raise ParameterError(f"camera resolution must be positive integers, got {w!r} x {h!r}")
-        object.__setattr__(self, "width", int(w))
-        object.__setattr__(self, "height", int(h))
+        w, h = _resolution(self.width, self.height)
+        object.__setattr__(self, "width", w)
+        object.__setattr__(self, "height", h)
 
     @classmethod
     def perspective(cls, position, target, up=(0.0, 0.0, 1.0), fov_deg: float = 40.0, width: int = 960,
                     height: int = 540, near: float = 0.1, far: float = 1000.0) -> ViewCamera:
         """A perspective camera whose ``fov_deg`` spans the larger image side (Blender's sensor fit *Auto*)."""
+        width, height = _resolution(width, height)
         if not (0.0 < fov_deg < 180.0):
             raise ParameterError(f"field of view must be in (0, 180) degrees, got {fov_deg!r}")
         if not (0.0 < near < far):
@@ -144,6 +149,7 @@ class ViewCamera:
                      height: int = 540, near: float = 0.1, far: float = 1000.0) -> ViewCamera:
         """An orthographic camera whose view is ``scale`` units across the larger image side (Blender's
         *Orthographic Scale*)."""
+        width, height = _resolution(width, height)
         if not (scale > 0 and 0.0 < near < far):
             raise ParameterError("orthographic scale must be positive and the clip range 0 < near < far")
         hx, hy = (scale / 2, scale / 2 * height / width) if width >= height else (scale / 2 * width / height,
