@@ -1,0 +1,5 @@
+"""``python -m benchmarks.scene``: see :mod:`.benchmark`."""
+
+from .benchmark import main
+
+main()
