@@ -375,4 +375,5 @@ def draw_object_menu(self, context):
     layout = self.layout
     layout.separator()
     layout.operator(OBJECT_OT_adf_build.bl_idname, icon="MOD_REMESH")
+    layout.operator("object.adf_build_for_view", icon="CAMERA_DATA")
     layout.operator(OBJECT_OT_adf_delete.bl_idname)

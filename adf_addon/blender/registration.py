@@ -19,7 +19,6 @@ from .panel import VIEW3D_PT_adf, VIEW3D_PT_adf_build, VIEW3D_PT_adf_display, VI
 from .prefs import ADFPreferences
 from .props import ADFBuildSettings, ADFDisplaySettings
 from .view_ops import OBJECT_OT_adf_build_for_view
-from .view_ops import draw_object_menu as draw_view_menu
 
 #: Classes in registration order (property groups before what points to them,
 #: parent panels before their children).
@@ -64,7 +63,7 @@ def _pointers():
 
 
 def _menus():
-    return ((bpy.types.VIEW3D_MT_object, draw_object_menu), (bpy.types.VIEW3D_MT_object, draw_view_menu))
+    return ((bpy.types.VIEW3D_MT_object, draw_object_menu),)
 
 
 def _handlers():

@@ -328,8 +328,3 @@ def last_plan(scene) -> dict | None:
     except Exception:  # noqa: BLE001 - informative only (panel)
         return None
     return doc if isinstance(doc, dict) else None
-
-
-def draw_object_menu(self, context):
-    """Object menu entry (appended to VIEW3D_MT_object after Build ADF's)."""
-    self.layout.operator(OBJECT_OT_adf_build_for_view.bl_idname, icon="CAMERA_DATA")

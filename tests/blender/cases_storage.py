@@ -173,9 +173,11 @@ def case_panels_draw_in_every_state(tmp):
     from bpy_helpers import add_monkey, build, draw_panels, fresh_scene
 
     fresh_scene()
-    assert draw_panels() == [("label", "The active object is not a mesh")]  # no active object
-    bpy.ops.object.empty_add()
-    assert draw_panels() == [("label", "The active object is not a mesh")]
+    for _ in range(2):  # no active object, then an empty: only the mesh-independent panels draw
+        calls = draw_panels()
+        assert calls[0] == ("label", "The active object is not a mesh"), calls
+        assert ("operator", "object.adf_build") not in calls and ("label", "No ADF") not in calls, calls
+        bpy.ops.object.empty_add()
     obj = add_monkey()
     calls = draw_panels()
     assert ("label", "No ADF") in calls and ("operator", "object.adf_build") in calls
@@ -195,4 +197,5 @@ def case_panels_draw_in_every_state(tmp):
 
     menu = SimpleNamespace(layout=StubLayout())
     draw_object_menu(menu, bpy.context)
-    assert {("operator", "object.adf_build"), ("operator", "object.adf_delete")} <= set(menu.layout.calls)
+    assert {("operator", "object.adf_build"), ("operator", "object.adf_delete"),
+            ("operator", "object.adf_build_for_view")} <= set(menu.layout.calls)
