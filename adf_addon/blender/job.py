@@ -197,3 +197,64 @@ class BuildJob:
         if self._thread is not None:
             self._thread.join(timeout)
         return self.done
+
+
+@dataclass
+class CallJob:
+    """One function run in a worker thread, e.g. the view planning before a build (no bpy in ``fn``).
+
+    ``fn(progress)`` gets a ``progress(phase, fraction)`` callback that raises
+    :class:`BuildCancelled` once :meth:`cancel` was called, so the function
+    stops at its next report; its return value lands in :attr:`result`, an
+    unexpected exception in :attr:`exception` (the main thread reports it).
+    """
+
+    fn: Callable
+    result: object = None
+    exception: BaseException | None = None
+    cancelled: bool = False
+    phase: str = "starting"
+    fraction: float = 0.0
+
+    def __post_init__(self):
+        self._cancel = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def _progress(self, phase: str, fraction: float) -> None:
+        if self._cancel.is_set():
+            raise BuildCancelled()
+        self.phase, self.fraction = phase, fraction
+
+    def run(self):
+        """Call ``fn`` in this thread (what the worker does); returns its result (None when cancelled)."""
+        try:
+            self.result = self.fn(self._progress)
+        except BuildCancelled:
+            self.cancelled, self.result = True, None
+        return self.result
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._worker, name="adf-plan", daemon=True)
+        self._thread.start()
+
+    def _worker(self) -> None:
+        try:
+            self.run()
+        except BaseException as exc:  # noqa: BLE001 - handed to the main thread, which reports it
+            self.exception = exc
+
+    def cancel(self) -> None:
+        self._cancel.set()
+
+    @property
+    def cancel_requested(self) -> bool:
+        return self._cancel.is_set()
+
+    @property
+    def done(self) -> bool:
+        return self._thread is None or not self._thread.is_alive()
+
+    def join(self, timeout: float | None = None) -> bool:
+        if self._thread is not None:
+            self._thread.join(timeout)
+        return self.done

@@ -222,17 +222,28 @@ class BuildOperatorMixin:
         prepared = self._prepare(context)
         if prepared is None:
             return {"CANCELLED"}
+        return self._start_build(context, prepared)
+
+    def _start_build(self, context, prepared) -> set:
+        """Build ``prepared`` in the worker, polled by :meth:`modal`, or finish at once when nothing is to build."""
         if not prepared.tasks:
+            self._end_modal(context)
             return self._finish(context, prepared, [])
         self._prepared = prepared
         self._job = BuildJob(prepared.tasks)
         self._job.start()
+        self._begin_modal(context)
+        self._status(context, "Building ADF… (Esc to cancel)")
+        return {"RUNNING_MODAL"}
+
+    def _begin_modal(self, context):
+        """Progress bar, timer and modal handler, once per run (a planning phase may have started them)."""
+        if getattr(self, "_timer", None) is not None:
+            return
         wm = context.window_manager
         wm.progress_begin(0.0, 1.0)
         self._timer = wm.event_timer_add(0.1, window=context.window)
         wm.modal_handler_add(self)
-        self._status(context, "Building ADF… (Esc to cancel)")
-        return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
         job = self._job

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import math
+import traceback
 from dataclasses import dataclass, field
 
 import bpy
@@ -37,7 +38,8 @@ from ..core.mesh import Mesh
 from ..planning import view as view_plan
 from . import store
 from .geometry import evaluated_triangles
-from .operators import BuildOperatorMixin, Prepared, _in_object_mode, gpu_pack_function
+from .job import CallJob
+from .operators import NAVIGATION_EVENTS, BuildOperatorMixin, Prepared, _in_object_mode, gpu_pack_function
 from .prefs import get_prefs
 
 #: Scene custom property holding the last plan (JSON).
@@ -140,6 +142,20 @@ def scene_placements(context, depsgraph) -> ScenePlacements:
 
 
 @dataclass
+class PlanInputs:
+    """What the planner needs, read from Blender on the main thread (plain data afterwards)."""
+
+    scene: ScenePlacements
+    camera: view_plan.ViewCamera
+    pixel_error: float
+    kind: str
+    max_level: int
+    gpu_budget_mb: float | None
+    max_memory_mb: float
+    source: str
+
+
+@dataclass
 class ViewPrepared(Prepared):
     plan: view_plan.ViewPlan | None = None
     source: str = "camera"
@@ -184,7 +200,9 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
             prefs, "scene_gpu_budget_mb", 0.0)
         return float(value) if value > 0 else None
 
-    def _prepare(self, context) -> ViewPrepared | None:
+    # ------------------------------------------------------------ planning
+    def _inputs(self, context) -> PlanInputs | None:
+        """Everything the planner needs, read on the main thread; None (after an error report) when unusable."""
         prefs = get_prefs(context)
         depsgraph = context.evaluated_depsgraph_get()
         pixel_error = float(self.pixel_error)
@@ -196,24 +214,32 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
         except ParameterError as exc:
             self.report({"ERROR"}, f"Build for View: {exc}; nothing was built")
             return None
-        scene = scene_placements(context, depsgraph)
+        return PlanInputs(
+            scene=scene_placements(context, depsgraph), camera=camera, pixel_error=pixel_error,
+            kind=self.kind.lower(), max_level=int(self.max_level), gpu_budget_mb=self._budget(prefs),
+            max_memory_mb=float(prefs.max_memory_mb), source="viewport" if self.use_viewport else "camera")
+
+    @staticmethod
+    def _plan(inputs: PlanInputs, progress=None) -> view_plan.ViewPlan:
+        """The core's plan (no bpy: this runs in the planning thread of an interactive run)."""
         if len(_PROBES) > _MAX_PROBES:
             _PROBES.clear()
-        try:
-            plan = view_plan.plan_view(
-                scene.objects, camera, pixel_error, kind=self.kind.lower(), max_level=int(self.max_level),
-                gpu_budget_mb=self._budget(prefs), max_memory_mb=float(prefs.max_memory_mb), probes=_PROBES)
-        except ADFError as exc:
-            self.report({"ERROR"}, f"Build for View: {exc}; nothing was built")
-            return None
-        prepared = ViewPrepared(errors=list(scene.errors), plan=plan,
-                                source="viewport" if self.use_viewport else "camera")
+        return view_plan.plan_view(
+            inputs.scene.objects, inputs.camera, inputs.pixel_error, kind=inputs.kind, max_level=inputs.max_level,
+            gpu_budget_mb=inputs.gpu_budget_mb, max_memory_mb=inputs.max_memory_mb, probes=_PROBES,
+            progress=progress)
+
+    def _tasks_for(self, context, inputs: PlanInputs, plan: view_plan.ViewPlan) -> ViewPrepared | None:
+        """Build tasks of the planned ADFs (main thread: reads the evaluated meshes); None when none."""
+        prefs = get_prefs(context)
+        depsgraph = context.evaluated_depsgraph_get()
+        prepared = ViewPrepared(errors=list(inputs.scene.errors), plan=plan, source=inputs.source)
         pack_fn = gpu_pack_function(prefs)
         for key, adf in plan.adfs.items():
             overrides = {"kind": adf.params.kind, "error_mode": "error", "error": adf.threshold,
                          "max_level": adf.level}
             try:
-                task = self._task(scene.owner[key], depsgraph, prefs, overrides, pack_fn)
+                task = self._task(inputs.scene.owner[key], depsgraph, prefs, overrides, pack_fn)
             except ADFError as exc:
                 prepared.errors.append(f"{key}: {exc}")
                 continue
@@ -236,6 +262,77 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
             return None
         return prepared
 
+    def _prepare(self, context) -> ViewPrepared | None:
+        """Synchronous runs (scripts, background mode, redo): plan and prepare in this thread."""
+        inputs = self._inputs(context)
+        if inputs is None:
+            return None
+        try:
+            plan = self._plan(inputs)
+        except ADFError as exc:
+            self.report({"ERROR"}, f"Build for View: {exc}; nothing was built")
+            return None
+        return self._tasks_for(context, inputs, plan)
+
+    # ------------------------------------------------- interactive: plan in a thread, then build
+    def invoke(self, context, event):
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        inputs = self._inputs(context)
+        if inputs is None:
+            return {"CANCELLED"}
+        self._inputs_taken = inputs
+        self._planner = CallJob(lambda progress: self._plan(inputs, progress))
+        self._planner.start()
+        self._begin_modal(context)
+        self._status(context, "Planning ADFs for the view… (Esc to cancel)")
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        planner = getattr(self, "_planner", None)
+        if planner is None:
+            return BuildOperatorMixin.modal(self, context, event)  # building: Build ADF's own loop
+        if event.type == "ESC" and event.value == "PRESS" and not planner.cancel_requested:
+            planner.cancel()
+            self._status(context, "Cancelling Build for View (after the current probe)…")
+        if event.type == "TIMER":
+            context.window_manager.progress_update(planner.fraction)
+            if not planner.cancel_requested:
+                self._status(context, f"Planning ADFs for the view: {planner.phase} (Esc to cancel)")
+            if planner.done:
+                self._planner = None
+                return self._planned(context, planner)
+        if event.type in NAVIGATION_EVENTS:
+            return {"PASS_THROUGH"}
+        return {"RUNNING_MODAL"}
+
+    def _planned(self, context, planner: CallJob) -> set:
+        """The planning thread finished: report its failure, or build what it planned."""
+        if planner.cancelled or planner.cancel_requested:
+            self._end_modal(context)
+            self.report({"INFO"}, "Build for View cancelled; nothing changed")
+            return {"CANCELLED"}
+        if planner.exception is not None:
+            self._end_modal(context)
+            if isinstance(planner.exception, ADFError):
+                self.report({"ERROR"}, f"Build for View: {planner.exception}; nothing was built")
+            else:
+                traceback.print_exception(planner.exception)
+                self.report({"ERROR"}, f"Build for View failed: {planner.exception!r} (details in the console)")
+            return {"CANCELLED"}
+        prepared = self._tasks_for(context, self._inputs_taken, planner.result)
+        if prepared is None:
+            self._end_modal(context)
+            return {"CANCELLED"}
+        return self._start_build(context, prepared)
+
+    def cancel(self, context):
+        planner = getattr(self, "_planner", None)
+        if planner is not None:
+            planner.cancel()
+            planner.join(timeout=10.0)
+        BuildOperatorMixin.cancel(self, context)
+
     def _finish(self, context, prepared: ViewPrepared, results: list) -> set:
         plan = prepared.plan
         for r in results:
@@ -244,7 +341,7 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
             adf = plan.adfs.get(r.task.name)
             if adf is not None:
                 r.stats["view"] = _view_stats(adf, prepared.source, _band_max(r.stats))
-        outcome = super()._finish(context, prepared, results)
+        outcome = BuildOperatorMixin._finish(self, context, prepared, results)
         self._write_plan(context, prepared, results)
         for adf in plan.relaxed:
             self.report({"INFO"}, f"Budget: '{adf.key}' relaxed to {adf.predicted_pixel_error:.2f} px "

@@ -31,8 +31,9 @@ explicit build settings. No bpy, no GL: the Blender operator
 * **Budget.** When the predicted GPU bytes of all ADFs exceed the budget, the
   ADFs are coarsened one level at a time (a lower max-level ceiling for the
   same target), in rounds over all of them, the least screen area first, until
-  the plan fits or every ADF is at ``min_level``; each keeps the pixel error
-  it ends with (``predicted_pixel_error``) and is marked ``relaxed``.
+  the plan fits or every ADF is at ``min_level``; levels the fit turns out not
+  to need are then given back, largest on screen first. Each relaxed ADF
+  keeps the pixel error it ends with (``predicted_pixel_error``).
 * **Skipped** (no settings, their stored ADFs untouched): objects wholly
   behind the camera, beyond its clip range or outside its field of view (the
   bounding box first, then surface samples), objects whose world matrix is
@@ -468,7 +469,8 @@ def _check_positive(name: str, value) -> float:
 def plan_view(objects, camera: ViewCamera, pixel_error: float = 1.0, *, kind: str = "boundary",
               max_level: int | None = None, gpu_budget_mb: float | None = None,
               max_memory_mb: float = DEFAULT_MAX_MEMORY_MB, min_level: int = MIN_LEVEL,
-              samples: int = SAMPLE_POINTS, probes: dict | None = None, seed: int = 0) -> ViewPlan:
+              samples: int = SAMPLE_POINTS, probes: dict | None = None, seed: int = 0,
+              progress=None) -> ViewPlan:
     """Per-object build settings for what ``camera`` sees (see the module docstring).
 
     Args:
@@ -483,6 +485,8 @@ def plan_view(objects, camera: ViewCamera, pixel_error: float = 1.0, *, kind: st
         samples: random surface points per object besides its vertices.
         probes: a cache ``{mesh.content_hash: tradeoff_model.Probe}`` read and filled here,
             so re-planning (a moved camera) probes nothing again.
+        progress: ``progress(phase, fraction)`` before each object and each probe; it may raise to
+            cancel (the exception propagates, nothing is returned).
 
     Raises:
         ParameterError: a non-positive pixel error or budget, an unmodelled kind, a bad level.
@@ -499,14 +503,20 @@ def plan_view(objects, camera: ViewCamera, pixel_error: float = 1.0, *, kind: st
                              f"got {min_level}, {max_level}")
     probes = {} if probes is None else probes
     objects = list(objects)
-    placements = [see(o, camera, samples, seed) for o in objects]
+    placements = []
+    for i, o in enumerate(objects):
+        if progress is not None:
+            progress(f"view: {o.name}", 0.2 * i / max(len(objects), 1))
+        placements.append(see(o, camera, samples, seed))
     result = ViewPlan(pixel_error, None if gpu_budget_mb is None else int(gpu_budget_mb * MIB), placements)
 
     groups: dict = {}
     for obj, p in zip(objects, placements, strict=True):
         if p.visible:
             groups.setdefault(p.key, []).append((obj, p))
-    for key, members in groups.items():
+    for i, (key, members) in enumerate(groups.items()):
+        if progress is not None:
+            progress(f"plan: {key}", 0.2 + 0.8 * i / len(groups))
         mesh = members[0][0].mesh
         demand = max(p.px_per_local for _, p in members)
         digest = mesh.content_hash
@@ -537,17 +547,35 @@ def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: in
     Rounds rather than one object at a time: relaxing one far object to
     ``min_level`` saves little, so each round takes one level from every
     ADF that still has one, smallest on screen first, and stops as soon as
-    the plan fits (so the small ones are the ones relaxed when a round ends
-    early).
+    the plan fits. Then levels the fit did not need are given back, largest
+    on screen first (a small object relaxed early may have saved almost
+    nothing), so every ADF left relaxed would break the budget one level finer.
     """
     order = sorted(result.adfs.values(), key=lambda a: (a.screen_area, a.key))
+    wanted = {a.key: (a.params, a.info) for a in order}
+
+    def replan(a, level):
+        if level >= wanted[a.key][0].max_level:
+            a.params, a.info = wanted[a.key]
+            a.relaxed = False
+        else:
+            a.params, a.info = _plan_one(a.mesh, kind, a.target_error, level, max_memory_mb,
+                                         probes[a.mesh.content_hash])
+            a.relaxed = True
+
     while not result.fits:
         movable = [a for a in order if a.level > min_level]
         if not movable:
             return
         for a in movable:
-            a.params, a.info = _plan_one(a.mesh, kind, a.target_error, a.level - 1, max_memory_mb,
-                                         probes[a.mesh.content_hash])
-            a.relaxed = True
+            replan(a, a.level - 1)
             if result.fits:
-                return
+                break
+    for a in reversed(order):
+        while a.relaxed:
+            before = (a.params, a.info)
+            replan(a, a.level + 1)
+            if not result.fits:
+                a.params, a.info = before
+                a.relaxed = True
+                break

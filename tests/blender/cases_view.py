@@ -265,3 +265,80 @@ def case_view_status_marks(tmp):
     # The panels draw the mark and the plan without raising.
     texts = json.dumps([c for c in draw_panels() if c])
     assert "Build for View" in texts or "adf_build_for_view" in texts, texts[:400]
+
+
+def _fake_view_operator(**props):
+    """The operator's own planning/modal/finish code on a stand-in instance (background mode has no window)."""
+    from types import SimpleNamespace
+
+    import bpy
+    from cases_build import _FakeWindowManager, _FakeWorkspace
+
+    from adf_addon.blender.view_ops import OBJECT_OT_adf_build_for_view as Op
+
+    names = ("modal", "cancel", "_planned", "_tasks_for", "_inputs", "_plan", "_budget", "_write_plan", "_finish",
+             "_task", "_up_to_date", "_start_build", "_begin_modal", "_end_modal", "_status")
+    fake = type("FakeViewOp", (), {n: next(k.__dict__[n] for k in Op.__mro__ if n in k.__dict__) for n in names})
+    op = fake()
+    op.reports = []
+    op.report = lambda kind, message: op.reports.append((next(iter(kind)), message))
+    values = {"pixel_error": 1.0, "gpu_budget_mb": 0.0, "max_level": 10, "kind": "BOUNDARY", "use_viewport": False}
+    values.update(props)
+    for k, v in values.items():
+        setattr(op, k, v)
+    op.properties = SimpleNamespace(is_property_set=lambda name: name in props)
+    op._timer = "timer"  # as _begin_modal leaves it in a real run
+    c = bpy.context
+    context = SimpleNamespace(window_manager=_FakeWindowManager(), workspace=_FakeWorkspace(), scene=c.scene,
+                              preferences=c.preferences, view_layer=c.view_layer,
+                              evaluated_depsgraph_get=c.evaluated_depsgraph_get)
+    return op, context
+
+
+def case_view_modal_plan_then_build(tmp):
+    """Interactive runs plan in a thread (Esc cancels), then build with Build ADF's modal loop."""
+    import bpy
+    from bpy_helpers import data_counts, snapshot
+    from cases_build import _drive, _event
+
+    from adf_addon.blender import view_ops
+    from adf_addon.blender.job import CallJob
+
+    cam, suzannes, behind, outside = _scene()
+    for obj in suzannes[2:]:
+        bpy.data.objects.remove(obj)
+
+    def start(op, context):
+        inputs = op._inputs(context)
+        op._inputs_taken = inputs
+        op._planner = CallJob(lambda progress: op._plan(inputs, progress))
+        op._planner.start()
+
+    # Esc while planning (fresh probes): nothing changes.
+    view_ops._PROBES.clear()
+    before = {m.name: snapshot(m) for m in bpy.data.meshes}
+    counts = data_counts()
+    op, context = _fake_view_operator()
+    start(op, context)
+    assert op.modal(context, _event("MOUSEMOVE")) == {"PASS_THROUGH"}
+    assert _drive(op, context, first=_event("ESC", "PRESS")) == {"CANCELLED"}
+    assert {m.name: snapshot(m) for m in bpy.data.meshes} == before and data_counts() == counts
+    assert any("cancelled" in msg for _, msg in op.reports), op.reports
+    assert context.window_manager.timers_removed == 1 and context.workspace.texts[-1] is None
+
+    # A full run: plan in the thread, then the build worker, then the write on the main thread.
+    op, context = _fake_view_operator()
+    start(op, context)
+    assert _drive(op, context) == {"FINISHED"}
+    assert all(_stats(o)["view"]["measured_pixel_error"] <= 1.5 for o in suzannes[:2])
+    assert _stats(behind) is None and _plan()["rows"][0]["built"]
+    assert context.window_manager.timers_removed == 1 and context.window_manager.ended == 1
+    assert any("Built ADF" in msg for _, msg in op.reports), op.reports
+
+    # A planning failure (an unmodelled kind reaching the core) is reported, nothing is written.
+    before = {m.name: snapshot(m) for m in bpy.data.meshes}
+    op, context = _fake_view_operator(kind="GLOBAL")
+    start(op, context)
+    assert _drive(op, context) == {"CANCELLED"}
+    assert any(kind == "ERROR" and "trade-off model" in msg for kind, msg in op.reports), op.reports
+    assert {m.name: snapshot(m) for m in bpy.data.meshes} == before
