@@ -122,7 +122,7 @@ def scene_placements(context, depsgraph) -> ScenePlacements:
                 continue
             name = original.name
         data = original.data
-        key = data.name
+        key = data.name_full  # equal to the name for local meshes (the only ones built)
         if key not in meshes:
             try:
                 vertices, triangles = evaluated_triangles(original, depsgraph)

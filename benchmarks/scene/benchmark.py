@@ -108,8 +108,20 @@ def run(quick: bool, out: Path) -> dict:
     tight = plan_view(objects, cam, PIXEL_ERROR, kind="boundary", max_level=MAX_LEVEL, probes=probes,
                       gpu_budget_mb=budget_mb)
     tight_plan_seconds = time.perf_counter() - t0
-    tight_built = {k: (built[k] if a.params == view.adfs[k].params else _build(mesh, a.params, distance))
-                   for k, a in tight.adfs.items()}
+    cache = {view.adfs[k].params: b for k, b in built.items()}  # one build per distinct settings
+
+    def build_cached(params):
+        if params not in cache:
+            cache[params] = _build(mesh, params, distance)
+        return cache[params]
+
+    tight_built = {k: build_cached(a.params) for k, a in tight.adfs.items()}
+    # The literal layout: all five exactly on the camera axis (the nearest hides the others; the
+    # planner does not consider occlusion, so it plans them all the same).
+    axis = plan_view(sc.objects(mesh, scale, size, on_axis=True), cam, PIXEL_ERROR, kind="boundary",
+                     max_level=MAX_LEVEL, probes=probes)
+    axis_built = {k: build_cached(a.params) for k, a in axis.adfs.items()}
+    axis_nearest = build_cached(axis.adfs[names[0]].params)
     load["after_builds"] = os.getloadavg()
 
     images = {
@@ -151,6 +163,11 @@ def run(quick: bool, out: Path) -> dict:
                    "predicted_gpu_bytes": tight.predicted_gpu_bytes, "plan_seconds": tight_plan_seconds,
                    "gpu_bytes": total(tight_rows, "gpu_bytes"),
                    "relaxed": {a.key: a.predicted_pixel_error for a in tight.relaxed}},
+        "on_axis": {"rows": [_row(k, axis.adfs[k], axis_built[k]) for k in axis.adfs],
+                    "skipped": {p.name: p.reason for p in axis.skipped},
+                    "gpu_bytes": sum(b["gpu_bytes"] for b in axis_built.values()),
+                    "nearest_gpu_bytes": len(axis.adfs) * axis_nearest["gpu_bytes"],
+                    "same_settings_as_spread": all(axis.adfs[k].params == view.adfs[k].params for k in names)},
         "images": comparisons,
         "pictures": pictures,
         "load": load,

@@ -91,6 +91,24 @@ def write_report(d: dict) -> str:
             f"{r['build_seconds']:.2f} |")
     for name, reason in d["skipped"].items():
         lines.append(f"| {name} | skipped: {reason} | | | | | | | | |")
+    ax = d.get("on_axis")
+    if ax:
+        lines += [
+            "",
+            "### Exactly on the camera axis",
+            "",
+            "The issue's literal layout (each Suzanne straight ahead; the nearest hides the others, and the "
+            "planner does not consider occlusion): settings "
+            + ("identical to the spread layout's" if ax["same_settings_as_spread"] else "as below") + "; GPU "
+            f"{_mib(ax['gpu_bytes'])} MiB = {ax['gpu_bytes'] / ax['nearest_gpu_bytes']:.1%} of all five at the "
+            "nearest one's level; skipped: " + ", ".join(f"{k} ({v})" for k, v in ax["skipped"].items()) + ".",
+            "",
+            "| object | max level | reached | predicted px | measured px |",
+            "|---|---|---|---|---|",
+        ]
+        for r in ax["rows"]:
+            lines.append(f"| {r['name']} | {r['max_level']} | {r['level_reached']} | "
+                         f"{r['predicted_pixel_error']:.2f} | {r['measured_pixel_error']:.2f} |")
     lines += [
         "",
         "## View plan against one level for the scene",
@@ -146,7 +164,8 @@ def write_report(d: dict) -> str:
         f"Budget {_mib(b['budget_bytes'])} MiB (half the view plan's predicted {_mib(v['predicted_gpu_bytes'])}); "
         f"the plan {'fits' if b['fits'] else 'does not fit'} at {_mib(b['predicted_gpu_bytes'])} MiB predicted, "
         f"{_mib(b['gpu_bytes'])} MiB measured (hash). The relaxation coarsens one level at a time, in rounds over "
-        "the ADFs, least screen area first, until the prediction fits.",
+        "the ADFs, least screen area first, until the prediction fits, then gives back the levels the fit did "
+        "not need, largest on screen first.",
         "",
         "| object | screen px | max level | relaxed | predicted px | measured px | GPU MiB |",
         "|---|---|---|---|---|---|---|",
@@ -162,8 +181,15 @@ def write_report(d: dict) -> str:
         "level 6 up, plus hashed deeper cells), while Build ADF stores the `hash` layout: the predictions "
         "above are the model's, the measurements each pack's own `bytes['total']`, so both follow changes of "
         "the GPU layout. The scene budget acts on the prediction; the stored packs came out smaller.",
+        "* The budget is only as good as the model's prediction: on Suzanne it over-predicts the deep levels "
+        "(compare *predicted GPU* with *grid* per object above), so relaxing the nearest copy by a level "
+        "saved far less in the stored packs than predicted, and the relaxed objects' measured pixel errors "
+        "stayed well below their predicted ones (the measured band error of this open mesh stalls near its "
+        "eye holes, so a level less costs little accuracy there).",
         "* Occlusion is not considered: an object in the frustum but hidden behind another is planned "
         "as if visible.",
+        "* Depth error maxima are single silhouette pixels where a grazing ray meets the surface at a very "
+        "different depth in the two images (an ear's edge in front of the head); the p99 is the figure to read.",
         "",
         "## Provenance",
         "",
