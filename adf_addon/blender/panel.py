@@ -165,6 +165,16 @@ class VIEW3D_PT_adf_stats(_MeshSubPanel, bpy.types.Panel):
         band = ((stats.get("error") or {}).get("band") or {}).get("max")
         if isinstance(band, (int, float)):
             line("Max error near surface", _length(context, band))
+        view = stats.get("view")
+        if isinstance(view, dict):
+            # Build for View: what it was planned for and what that error is on screen.
+            measured = view.get("measured_pixel_error")
+            line("Built for view", f"{view.get('pixel_error', 0):g} px ({view.get('source', 'camera')})")
+            line("On screen then", f"{measured:.2f} px measured" if isinstance(measured, (int, float))
+                 else f"{view.get('predicted_pixel_error', 0):.2f} px predicted")
+            if view.get("relaxed"):
+                col.label(text=f"Relaxed by the scene GPU budget to ~{view.get('planned_pixel_error', 0):.2f} px",
+                          icon="INFO")
         if stats.get("budget_limited"):
             col.label(text="Stopped by the memory budget", icon="ERROR")
         crack = stats.get("crack_free")
@@ -235,7 +245,7 @@ class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
             layout.label(text="No plan yet", icon="INFO")
             return
         try:
-            self.draw_plan(layout, context, plan)
+            VIEW3D_PT_adf_view.draw_plan(layout, context, plan)
         except Exception as exc:  # noqa: BLE001 - damaged plan text must not break the panel
             layout.label(text=f"Plan unreadable: {exc}", icon="ERROR")
 

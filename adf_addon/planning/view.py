@@ -390,7 +390,7 @@ def plan_view(objects, camera: ViewCamera, pixel_error: float = 1.0, *, kind: st
         demand = max(p.px_per_local for _, p in members)
         digest = mesh.content_hash
         if digest not in probes:
-            probes[digest] = tm.probe(mesh, surface=kind == "surface")
+            probes[digest] = tm.probe(mesh)  # with the surface probe, as plan() itself probes: serves both kinds
             result.probe_seconds += probes[digest].seconds
         target = pixel_error / demand
         params, info = _plan_one(mesh, kind, target, ceiling, max_memory_mb, probes[digest])

@@ -8,7 +8,6 @@ would need level 12: see docs/benchmarks/scene.md); the figures are the
 issue's.
 """
 
-import json
 import math
 
 SCALE = 0.06
@@ -262,9 +261,16 @@ def case_view_status_marks(tmp):
     cam.location = (0.0, 30.0, 0.0)
     bpy.context.view_layer.update()
     assert "Not seen" in status.view_mark(obj, bpy.context, header)[1]
-    # The panels draw the mark and the plan without raising.
-    texts = json.dumps([c for c in draw_panels() if c])
-    assert "Build for View" in texts or "adf_build_for_view" in texts, texts[:400]
+    # The panels draw the mark, the view stats and the plan without raising.
+    cam.location = (0.0, 4.0, 0.0)
+    bpy.context.view_layer.update()
+    calls = draw_panels()
+    labels = [c[1] for c in calls if isinstance(c, tuple) and c[0] == "label"]
+    assert ("operator", "object.adf_build_for_view") in calls
+    assert any("Coarser than this view needs" in t for t in labels), labels
+    assert "Built for view" in labels and any("px measured" in t for t in labels), labels
+    assert any(t.startswith(f"{obj.name}: level ") for t in labels), labels  # the plan's row
+    assert any("predicted" in t and "measured" in t and "GPU" in t for t in labels), labels
 
 
 def _fake_view_operator(**props):
