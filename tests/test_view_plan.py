@@ -69,8 +69,11 @@ def test_what_the_camera_does_not_see(torus):
     assert vp.see(placed(torus, (40, 5, 0)), cam).reason == vp.SKIP_OUTSIDE
     assert vp.see(placed(torus, (0, 150, 0)), cam).reason == vp.SKIP_FAR
     assert vp.see(placed(torus, (0, 5, 0), scale=(1.0, 0.0, 1.0)), cam).reason == vp.SKIP_ZERO_SCALE
-    # A sphere around the eye: the camera is inside it.
-    assert vp.see(placed(demo_mesh("sphere"), (0, 0.2, 0)), cam).reason == vp.SKIP_INSIDE
+    # A sphere around the eye: the camera is inside it, mirrored or not.
+    sphere = demo_mesh("sphere")
+    assert vp.see(placed(sphere, (0, 0.2, 0)), cam).reason == vp.SKIP_INSIDE
+    assert vp.see(placed(sphere, (0, 0.2, 0), scale=(-1.0, 1.0, 1.0)), cam).reason == vp.SKIP_INSIDE
+    assert vp.see(placed(sphere, (0, 0.2, 0), scale=(0.1, 0.1, 0.1)), cam).visible  # a small one ahead
     # In the torus's hole (a ring in the XY plane around the eye): not inside the solid, the ring ahead is seen.
     ring = vp.see(placed(torus, (0, 0, 0), scale=5.0), cam)
     assert ring.visible and ring.distance == pytest.approx(5 * 0.65, rel=1e-3)
@@ -85,6 +88,15 @@ def test_a_visible_object_demands_pixels_per_local_unit_from_its_nearest_point(t
     assert p.px_per_world == pytest.approx(cam.focal_px / near, rel=0.02)
     assert p.px_per_local == pytest.approx(2.0 * p.px_per_world)
     assert 0 < p.screen_area < W * H
+    # A mirror image is as near and as demanding; a rotated uniform scale uses the cached local tree.
+    m = vp.see(placed(torus, (0, 10, 0), scale=(-0.5, 0.5, 2.0)), cam)
+    assert m.distance == pytest.approx(p.distance) and m.px_per_local == pytest.approx(p.px_per_local, rel=1e-6)
+    rot = placed(torus, (0, 10, 0))
+    c, s_ = math.cos(0.7), math.sin(0.7)
+    rot.world[:3, :3] = 0.5 * np.array([[1, 0, 0], [0, c, -s_], [0, s_, c]])
+    r = vp.see(rot, cam)
+    exact = np.linalg.norm(vp.surface_samples(torus, 0) @ rot.world[:3, :3].T + rot.world[:3, 3], axis=1).min()
+    assert r.distance <= exact + 1e-12 and r.distance == pytest.approx(exact, rel=1e-2)
 
 
 def test_levels_never_increase_with_distance_and_the_target_is_the_plans(torus, probes):

@@ -60,6 +60,9 @@ from .view_camera import ViewCamera, look_at
 
 #: Surface points sampled per object (area-weighted, besides its vertices and the point nearest the eye).
 SAMPLE_POINTS = 2048
+#: At most this many of a mesh's vertices are tested (a random subset of larger meshes): the exact
+#: nearest point and the area samples cover what a subset could miss.
+MAX_VERTEX_SAMPLES = 50_000
 #: |winding number| of the eye above which the camera is inside an object. Higher than the core's
 #: 0.5: a camera just above a large open sheet (a ground plane) sees a winding number close to 0.5.
 INSIDE_WINDING = 0.75
@@ -130,12 +133,15 @@ class Placement:
 
 
 def surface_samples(mesh: Mesh, n: int = SAMPLE_POINTS, seed: int = 0) -> np.ndarray:
-    """(V + n, 3) float64: the vertices used by faces and ``n`` area-weighted random points on the triangles."""
+    """(V' + n, 3) float64: the vertices used by faces (at most ``MAX_VERTEX_SAMPLES`` of them, drawn at
+    random beyond that) and ``n`` area-weighted random points on the triangles."""
+    rng = np.random.default_rng(seed)
     used = mesh.vertices[np.unique(mesh.faces)]
+    if len(used) > MAX_VERTEX_SAMPLES:
+        used = used[np.sort(rng.choice(len(used), MAX_VERTEX_SAMPLES, replace=False))]
     area = mesh.face_areas
     if n <= 0 or not area.sum() > 0:
         return used
-    rng = np.random.default_rng(seed)
     tri = mesh.faces[rng.choice(len(mesh.faces), size=n, p=area / area.sum())]
     a, b, c = (mesh.vertices[tri[:, k]] for k in range(3))
     r1, r2 = rng.random(n), rng.random(n)
@@ -170,27 +176,62 @@ def _box_reason(camera: ViewCamera, mesh: Mesh, world: np.ndarray) -> str | None
     return None
 
 
-def _eye_inside(eye: np.ndarray, mesh: Mesh, world: np.ndarray) -> bool:
-    """|generalized winding number| of the eye (world) w.r.t. the placed mesh > ``INSIDE_WINDING``."""
-    import igl
+class MeshQueries:
+    """What the camera tests ask of one mesh, kept across its placements (instances) and re-plans.
 
-    v = np.ascontiguousarray(_to_world(world, mesh.vertices))
-    w = igl.winding_number(v, np.ascontiguousarray(mesh.faces, dtype=np.int64), np.ascontiguousarray(eye[None]))
-    return bool(abs(float(w[0])) > INSIDE_WINDING)
+    Attributes:
+        samples: (M, 3) float64 local surface samples (:func:`surface_samples`, vertices capped at
+            ``MAX_VERTEX_SAMPLES``).
+    """
+
+    def __init__(self, mesh: Mesh, samples: int = SAMPLE_POINTS, seed: int = 0):
+        self.mesh = mesh
+        self.samples = surface_samples(mesh, samples, seed)
+        self._faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+        self._vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+        self._tree = None
+
+    def winding_number(self, local_point: np.ndarray) -> float:
+        """Exact generalized winding number of one local point (libigl; O(F), one point)."""
+        import igl
+
+        return float(igl.winding_number(self._vertices, self._faces, np.ascontiguousarray(local_point[None]))[0])
+
+    def nearest_local(self, local_point: np.ndarray) -> np.ndarray:
+        """(3,) the surface point nearest ``local_point`` in the local metric (a cached libigl AABB tree)."""
+        import igl
+
+        if self._tree is None:
+            self._tree = igl.AABB()
+            self._tree.init(self._vertices, self._faces)
+        _, _, c = self._tree.squared_distance(self._vertices, self._faces, np.ascontiguousarray(local_point[None]))
+        return c.reshape(3)
+
+    def nearest_world(self, eye: np.ndarray, world: np.ndarray, similarity: bool) -> np.ndarray:
+        """(3,) the placed mesh's surface point nearest the world point ``eye`` (world metric, exact).
+
+        A similarity (rotation, uniform scale, translation) keeps nearest points, so the cached local
+        tree answers; any other matrix changes the metric, and a tree over the placed vertices does.
+        """
+        if similarity:
+            return _to_world(world, self.nearest_local(_to_local(world, eye))[None])[0]
+        import igl
+
+        v = np.ascontiguousarray(_to_world(world, self._vertices))
+        _, _, c = igl.point_mesh_squared_distance(np.ascontiguousarray(eye[None]), v, self._faces)
+        return c.reshape(3)
 
 
-def _nearest_point(eye: np.ndarray, mesh: Mesh, world: np.ndarray) -> np.ndarray:
-    """(1, 3) the placed mesh's surface point nearest the eye (world metric, exact: libigl)."""
-    import igl
-
-    v = np.ascontiguousarray(_to_world(world, mesh.vertices))
-    _, _, c = igl.point_mesh_squared_distance(np.ascontiguousarray(eye[None]), v,
-                                              np.ascontiguousarray(mesh.faces, dtype=np.int64))
-    return c.reshape(1, 3)
+def _to_local(world: np.ndarray, point: np.ndarray) -> np.ndarray:
+    return np.linalg.solve(world[:3, :3], np.asarray(point, dtype=np.float64) - world[:3, 3])
 
 
-def see(obj: SceneObject, camera: ViewCamera, samples: int = SAMPLE_POINTS, seed: int = 0) -> Placement:
-    """How ``camera`` sees ``obj`` (see the module docstring for the rules)."""
+def see(obj: SceneObject, camera: ViewCamera, samples: int = SAMPLE_POINTS, seed: int = 0,
+        queries: MeshQueries | None = None) -> Placement:
+    """How ``camera`` sees ``obj`` (see the module docstring for the rules).
+
+    ``queries``: the :class:`MeshQueries` of ``obj.mesh`` when several placements share it.
+    """
     out = Placement(obj.name, obj.key, visible=False)
     if len(obj.mesh.faces) == 0:
         out.reason = SKIP_NO_FACES
@@ -205,13 +246,16 @@ def see(obj: SceneObject, camera: ViewCamera, samples: int = SAMPLE_POINTS, seed
     if reason is not None:
         out.reason = reason
         return out
+    queries = queries or MeshQueries(obj.mesh, samples, seed)
     eye = camera.position
-    if camera.is_perspective and _eye_inside(eye, obj.mesh, obj.world):
+    # |w| is invariant under the placement (an affine map negates it when it mirrors).
+    if camera.is_perspective and abs(queries.winding_number(_to_local(obj.world, eye))) > INSIDE_WINDING:
         out.reason = SKIP_INSIDE
         return out
-    pts = _to_world(obj.world, surface_samples(obj.mesh, samples, seed))
+    pts = _to_world(obj.world, queries.samples)
     if camera.is_perspective:
-        pts = np.vstack([pts, _nearest_point(eye, obj.mesh, obj.world)])
+        similarity = bool(sv.max() - sv.min() <= 1e-9 * sv.max())
+        pts = np.vstack([pts, queries.nearest_world(eye, obj.world, similarity)[None]])
     pts = pts[camera.in_view(pts)]
     if len(pts) == 0:
         out.reason = f"{SKIP_OUTSIDE} (no surface sample in view)"
@@ -372,11 +416,14 @@ def plan_view(objects, camera: ViewCamera, pixel_error: float = 1.0, *, kind: st
                              f"got {min_level}, {max_level}")
     probes = {} if probes is None else probes
     objects = list(objects)
-    placements = []
+    placements, queries = [], {}
     for i, o in enumerate(objects):
         if progress is not None:
             progress(f"view: {o.name}", 0.2 * i / max(len(objects), 1))
-        placements.append(see(o, camera, samples, seed))
+        q = queries.get(id(o.mesh))
+        if q is None:
+            q = queries[id(o.mesh)] = MeshQueries(o.mesh, samples, seed)
+        placements.append(see(o, camera, samples, seed, queries=q))
     result = ViewPlan(pixel_error, None if gpu_budget_mb is None else int(gpu_budget_mb * MIB), placements)
 
     groups: dict = {}
@@ -450,5 +497,5 @@ def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: in
                 break
 
 
-__all__ = ["ViewCamera", "look_at", "SceneObject", "Placement", "PlannedADF", "ViewPlan", "see", "plan_view",
-           "surface_samples"]
+__all__ = ["ViewCamera", "look_at", "SceneObject", "Placement", "PlannedADF", "ViewPlan", "MeshQueries", "see",
+           "plan_view", "surface_samples"]
