@@ -38,6 +38,7 @@ def figures(d: dict) -> list:
 
 def write_report(d: dict) -> str:
     v, n, b = d["view"], d["nearest"], d["budget"]
+    near = v["rows"][0]
     w, h = d["size"]
     lines = [
         "# Scene benchmark: ADFs for what the camera sees" + (" (quick)" if d["quick"] else ""),
@@ -58,10 +59,12 @@ def write_report(d: dict) -> str:
         f"{n['threshold']:.3g}): one level for the whole scene.",
         "* **budget**: the view plan with a scene GPU budget of half the view plan's predicted bytes.",
         "",
-        "Suzanne is scaled down because at scale 1 the nearest copy overfills the frame at 3 units (1,300 px "
-        "for her 3-unit width) and would need level 12 at 1 px: the model's floor for open meshes is 2 finest "
-        "cells (her eye holes), and the measured band error of Suzanne stalls near 0.0014 of her size beyond "
-        "level 9 (`tradeoff.md`), about 1.8 px there. At this scale the nearest needs level 10.",
+        "Suzanne is scaled down because at scale 1 the nearest copy overfills the frame at 3 units (her "
+        "2.7-unit width spans about 1,200 px) and no level gets her to 1.5 px: the trade-off sweep measured her "
+        "band max error at 0.0012-0.0014 of her size from level 9 on, whatever the threshold (`tradeoff.md`: "
+        "her open eye rims keep it from halving per level), which is 1.6-1.8 px at scale 1 and 3 units; the "
+        "model's floor for open meshes (2 finest cells) would ask for level 12. At this scale the nearest needs "
+        f"level {near['max_level']}.",
         "",
         "## The issue's figures",
         "",
