@@ -264,7 +264,8 @@ class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
             if not row.get("built"):
                 box.label(text=f"{row.get('name')}: skipped, {row.get('skipped')}", icon="HIDE_ON")
                 continue
-            icon = "ERROR" if row.get("relaxed") else "CHECKMARK"
+            short = row.get("relaxed") or row.get("meets_target") is False
+            icon = "ERROR" if short else "CHECKMARK"
             box.label(text=f"{row.get('name')}: level {row.get('level')}, threshold "
                            f"{_length(context, row.get('threshold'))}", icon=icon)
             box.label(text=f"GPU {_bytes(row.get('predicted_gpu_bytes'))} predicted, "
@@ -272,6 +273,7 @@ class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
             measured = row.get("measured_pixel_error")
             box.label(text=f"Error {row.get('predicted_pixel_error', 0):.2f} px predicted, "
                            + (f"{measured:.2f} px measured" if isinstance(measured, (int, float)) else "not measured")
-                           + (" (relaxed by the budget)" if row.get("relaxed") else ""))
+                           + (" (relaxed by the budget)" if row.get("relaxed") else
+                              " (out of reach at Max Level)" if row.get("meets_target") is False else ""))
             if row.get("shared_with"):
                 box.label(text=f"Shares its ADF with {', '.join(row['shared_with'])}")

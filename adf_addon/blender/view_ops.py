@@ -249,6 +249,11 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
                 prepared.tasks.append(task)
         for p in plan.skipped:
             self.report({"INFO"}, f"Skipped '{p.name}': {p.reason} (its ADF, if any, is left as it is)")
+        for adf in plan.adfs.values():
+            if not adf.relaxed and not adf.info.get("meets_target", True):
+                self.report({"WARNING"}, f"'{adf.key}' needs more than Max Level {inputs.max_level} (or the "
+                                         f"memory budget) for {adf.pixel_error:g} px: planned "
+                                         f"~{adf.predicted_pixel_error:.2f} px")
         if not plan.fits:
             self.report({"WARNING"}, f"The planned ADFs ({_mib(plan.predicted_gpu_bytes)}) do not fit the "
                                      f"{_mib(plan.gpu_budget_bytes)} GPU budget even at level "

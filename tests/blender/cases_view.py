@@ -125,6 +125,12 @@ def case_view_five_suzannes(tmp):
             assert row["predicted_pixel_error"] == relaxed["relaxed"][row["key"]]
     assert sum(stored_gpu_bytes(o.data) for o in suzannes) <= sum(gpu)
 
+    # A Max Level too shallow for the nearest: built at the ceiling, and the plan says it misses the pixel error.
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0, max_level=5) == {"FINISHED"}
+    row = {r["name"]: r for r in _plan()["rows"]}[suzannes[0].name]
+    assert row["level"] == 5 and row["meets_target"] is False and row["predicted_pixel_error"] > 1.0, row
+    assert _stats(suzannes[0])["max_level"] == 5
+
 
 def case_view_shared_meshes_and_instances(tmp):
     """Linked duplicates and collection instances share one ADF, built for the most demanding placement."""
