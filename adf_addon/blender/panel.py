@@ -266,8 +266,12 @@ class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
                 continue
             short = row.get("relaxed") or row.get("meets_target") is False
             icon = "ERROR" if short else "CHECKMARK"
-            box.label(text=f"{row.get('name')}: level {row.get('level')}, threshold "
-                           f"{_length(context, row.get('threshold'))}", icon=icon)
+            if row.get("kept"):
+                box.label(text=f"{row.get('name')}: kept, level {row.get('measured_level')} still fits this view",
+                          icon="CHECKMARK")
+            else:
+                box.label(text=f"{row.get('name')}: level {row.get('level')}, threshold "
+                               f"{_length(context, row.get('threshold'))}", icon=icon)
             box.label(text=f"GPU {_bytes(row.get('predicted_gpu_bytes'))} predicted, "
                            f"{_bytes(row.get('measured_gpu_bytes'))} measured")
             measured = row.get("measured_pixel_error")

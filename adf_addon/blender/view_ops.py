@@ -153,12 +153,47 @@ class PlanInputs:
     gpu_budget_mb: float | None
     max_memory_mb: float
     source: str
+    keep_fitting: bool = True
 
 
 @dataclass
 class ViewPrepared(Prepared):
     plan: view_plan.ViewPlan | None = None
     source: str = "camera"
+    #: Keys whose stored view-built ADF still fits this view (also in ``up_to_date``).
+    kept: list = field(default_factory=list)
+
+
+def still_fits(obj, depsgraph, planned: view_plan.PlannedADF) -> float | None:
+    """The on-screen error of ``obj``'s stored view-built ADF for this plan, when it may stay; else None.
+
+    It stays when it was built for a view from this very geometry and kind, its
+    measured near-surface error seen from the new view is within what the plan
+    allows (the pixel error, or the relaxed one), it is no deeper than planned
+    (the scene budget counts on that), and the view does not ask for half its
+    accuracy or less (``status.FINER_FACTOR``: then memory could be saved).
+    """
+    from .status import FINER_FACTOR, cached_geometry_hash
+
+    mesh = obj.data
+    try:
+        header = store.read_header(mesh)
+        if header is None or header.get("geometry_hash") != cached_geometry_hash(obj, depsgraph):
+            return None
+        store.load_adf(mesh, copy=False)  # validated, then dropped at once
+    except ADFError:
+        return None
+    stats = header.get("stats") or {}
+    built = stats.get("view")
+    band = _band_max(stats)
+    if not isinstance(built, dict) or band is None or (header.get("settings") or {}).get("kind") != planned.params.kind:
+        return None
+    if not isinstance(stats.get("max_level"), int) or stats["max_level"] > planned.level:
+        return None
+    if planned.px_per_local <= FINER_FACTOR * float(built.get("px_per_local") or 0.0):
+        return None
+    now = planned.pixel_error_of(band)
+    return now if now <= max(planned.pixel_error, planned.predicted_pixel_error) else None
 
 
 def _mib(n) -> str:
@@ -186,6 +221,11 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
             description="Deepest level any ADF gets, however close its object is"),
         "kind": EnumProperty(name="Kind", items=VIEW_KIND_ITEMS, default="BOUNDARY", options={"SKIP_SAVE"},
                              description="Which cells are refined (the trade-off model's kinds)"),
+        "keep_fitting": BoolProperty(
+            name="Keep Fitting ADFs", default=True, options={"SKIP_SAVE"},
+            description="Keep view-built ADFs that already meet this view (measured error within Pixel Error, "
+                        "no deeper than planned, not twice as fine as needed) instead of rebuilding them for a "
+                        "slightly different camera"),
         "use_viewport": BoolProperty(
             name="From Viewport", default=False, options={"SKIP_SAVE"},
             description="Plan for the 3D viewport's view and size instead of the scene camera and render size"),
@@ -217,7 +257,8 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
         return PlanInputs(
             scene=scene_placements(context, depsgraph), camera=camera, pixel_error=pixel_error,
             kind=self.kind.lower(), max_level=int(self.max_level), gpu_budget_mb=self._budget(prefs),
-            max_memory_mb=float(prefs.max_memory_mb), source="viewport" if self.use_viewport else "camera")
+            max_memory_mb=float(prefs.max_memory_mb), source="viewport" if self.use_viewport else "camera",
+            keep_fitting=bool(self.keep_fitting))
 
     @staticmethod
     def _plan(inputs: PlanInputs, progress=None) -> view_plan.ViewPlan:
@@ -236,10 +277,18 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
         prepared = ViewPrepared(errors=list(inputs.scene.errors), plan=plan, source=inputs.source)
         pack_fn = gpu_pack_function(prefs)
         for key, adf in plan.adfs.items():
+            owner = inputs.scene.owner[key]
+            kept = still_fits(owner, depsgraph, adf) if inputs.keep_fitting else None
+            if kept is not None:
+                # Built for a slightly different view and still good for this one: no churn of rebuilds.
+                self.report({"INFO"}, f"ADF of '{key}' still fits this view (~{kept:.2f} px): kept")
+                prepared.up_to_date.append(key)
+                prepared.kept.append(key)
+                continue
             overrides = {"kind": adf.params.kind, "error_mode": "error", "error": adf.threshold,
                          "max_level": adf.level}
             try:
-                task = self._task(inputs.scene.owner[key], depsgraph, prefs, overrides, pack_fn)
+                task = self._task(owner, depsgraph, prefs, overrides, pack_fn)
             except ADFError as exc:
                 prepared.errors.append(f"{key}: {exc}")
                 continue
@@ -361,6 +410,8 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
             measured[key] = _measured(mesh) if mesh is not None else {}
         rows = plan.rows()
         for row in rows:
+            if row["built"]:
+                row["kept"] = row["key"] in prepared.kept
             m = measured.get(row["key"]) if row["built"] else None
             if m:
                 row["measured_gpu_bytes"] = m.get("gpu_bytes")

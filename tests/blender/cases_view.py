@@ -113,6 +113,28 @@ def case_view_five_suzannes(tmp):
     assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
     assert {o.name: snapshot(o.data) for o in suzannes} == snap
 
+    # The camera moves a little: the ADFs still fit this view and are kept (no rebuild churn) ...
+    cam.location = (0.0, 0.05, 0.0)
+    bpy.context.view_layer.update()
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
+    assert {o.name: snapshot(o.data) for o in suzannes} == snap
+    moved = {r["name"]: r for r in _plan()["rows"]}
+    assert all(moved[o.name]["kept"] for o in suzannes), moved
+    # ... unless asked to rebuild them for the exact view.
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0, keep_fitting=False) == {"FINISHED"}
+    assert not any(r.get("kept") for r in _plan()["rows"])
+    # Much closer: the nearest needs more and is rebuilt finer, the far ones are kept.
+    cam.location = (0.0, 1.5, 0.0)
+    bpy.context.view_layer.update()
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
+    closer = {r["name"]: r for r in _plan()["rows"]}
+    _print("closer", [(n, r.get("level"), r.get("kept")) for n, r in closer.items()])
+    assert not closer[suzannes[0].name]["kept"] and _stats(suzannes[0])["max_level"] > levels[0]
+    assert closer[suzannes[-1].name]["kept"]
+    assert all(closer[o.name]["measured_pixel_error"] <= 1.5 for o in suzannes if closer[o.name]["built"])
+    cam.location = (0.0, 0.0, 0.0)
+    bpy.context.view_layer.update()
+
     # Half of the unconstrained plan's predicted GPU bytes: the plan fits and says what it relaxed.
     half = plan["predicted_gpu_bytes"] / 2 / 2**20
     assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=half) == {"FINISHED"}
@@ -294,7 +316,8 @@ def _fake_view_operator(**props):
     op = fake()
     op.reports = []
     op.report = lambda kind, message: op.reports.append((next(iter(kind)), message))
-    values = {"pixel_error": 1.0, "gpu_budget_mb": 0.0, "max_level": 10, "kind": "BOUNDARY", "use_viewport": False}
+    values = {"pixel_error": 1.0, "gpu_budget_mb": 0.0, "max_level": 10, "kind": "BOUNDARY", "use_viewport": False,
+              "keep_fitting": True}
     values.update(props)
     for k, v in values.items():
         setattr(op, k, v)
