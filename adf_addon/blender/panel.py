@@ -240,6 +240,9 @@ class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
 
         layout = self.layout
         layout.operator("object.adf_build_for_view", icon="CAMERA_DATA")
+        prefs = get_prefs(context)
+        if prefs is not DEFAULTS:  # the budget the next run uses unless the operator is given one
+            layout.prop(prefs, "scene_gpu_budget_mb")
         plan = last_plan(context.scene)
         if plan is None:
             layout.label(text="No plan yet", icon="INFO")

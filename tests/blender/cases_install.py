@@ -65,6 +65,24 @@ def case_installed_zip(tmp):
     assert "adf" in obj.data.keys()
     store = sys.modules[f"{module}.blender.store"]
     assert store.load_adf(obj.data).leaf_count > 0
+
+    # Build for View with the real preferences (their scene GPU budget), and its panel drawing them.
+    assert ("prop", "scene_gpu_budget_mb") in drawn.layout.calls
+    import math
+    from types import SimpleNamespace
+
+    from stub_layout import StubLayout
+
+    cam = bpy.data.objects.new("view-camera", bpy.data.cameras.new("view-camera"))
+    bpy.context.scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0.0, -8.0, 0.0), (math.pi / 2, 0.0, 0.0)
+    bpy.context.scene.camera = cam
+    bpy.context.view_layer.update()
+    assert bpy.ops.object.adf_build_for_view(max_level=6) == {"FINISHED"}
+    assert store.read_header(obj.data)["stats"]["view"]["measured_pixel_error"] > 0
+    panel = SimpleNamespace(layout=StubLayout())
+    sys.modules[f"{module}.blender.panel"].VIEW3D_PT_adf_view.draw(panel, bpy.context)
+    assert ("prop", "scene_gpu_budget_mb") in panel.layout.calls, panel.layout.calls
     import igl
 
     assert Path(igl.__file__).resolve().is_relative_to(site.resolve()), igl.__file__
