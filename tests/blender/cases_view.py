@@ -377,3 +377,40 @@ def case_view_modal_plan_then_build(tmp):
     assert _drive(op, context) == {"CANCELLED"}
     assert any(kind == "ERROR" and "trade-off model" in msg for kind, msg in op.reports), op.reports
     assert {m.name: snapshot(m) for m in bpy.data.meshes} == before
+
+
+def case_view_camera_matches_blender(tmp):
+    """The planner's camera projects world points where Blender's own camera does (sensor fit, shift, resolution
+    percentage, clip range, orthographic)."""
+    import bpy
+    import numpy as np
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+
+    from adf_addon.blender.view_ops import scene_camera
+
+    cam, *_ = _scene()
+    scene = bpy.context.scene
+    rng = np.random.default_rng(3)
+    for setup in ({"sensor_fit": "AUTO"}, {"sensor_fit": "VERTICAL", "shift_x": 0.1, "lens": 35.0},
+                  {"sensor_fit": "HORIZONTAL", "shift_y": -0.05, "percentage": 50},
+                  {"type": "ORTHO", "ortho_scale": 7.0}):
+        pct = setup.pop("percentage", 100)
+        scene.render.resolution_percentage = pct
+        for k, v in setup.items():
+            setattr(cam.data, k, v)
+        cam.location, cam.rotation_euler = (0.3, -1.0, 0.2), (math.pi / 2 - 0.1, 0.0, 0.2)
+        bpy.context.view_layer.update()
+        vc = scene_camera(scene, bpy.context.evaluated_depsgraph_get())
+        assert (vc.width, vc.height) == (960 * pct // 100, 540 * pct // 100)
+        pts = rng.uniform((-4, 2, -3), (4, 20, 3), size=(200, 3))
+        theirs = np.array([world_to_camera_view(scene, cam, Vector(p))[:] for p in pts])
+        mine = vc.pixels(pts)
+        front = vc.eye_space(pts)[:, 2] < 0
+        expected = np.stack([theirs[:, 0] * vc.width, (1.0 - theirs[:, 1]) * vc.height], axis=1)
+        np.testing.assert_allclose(mine[front], expected[front], atol=1e-3, err_msg=str(setup))
+        near, far = cam.data.clip_start, cam.data.clip_end
+        inside = (theirs[:, 0] >= 0) & (theirs[:, 0] <= 1) & (theirs[:, 1] >= 0) & (theirs[:, 1] <= 1) \
+            & (theirs[:, 2] >= near) & (theirs[:, 2] <= far)
+        assert (vc.in_view(pts) == inside).mean() > 0.99, setup
+        _print("camera", setup, f"{pct}%", "in view", int(inside.sum()), "of", len(pts))
