@@ -131,8 +131,11 @@ def write_report(d: dict) -> str:
         f"{max(n['measured_pixel_error']):.2f} | |",
         "",
         "Build seconds are single runs taken in the same process one after the other (ratios are what to "
-        "read; the machine is shared, load below); the planning probes (two level-5/6 builds of the mesh, "
-        "once per distinct mesh) are counted under plan seconds, not build seconds.",
+        "read; the machine is shared, load below): the five identical builds of the one-level scene took "
+        f"{min(n['build_seconds_each']):.2f} / {d['median_build_seconds_nearest']:.2f} / "
+        f"{max(n['build_seconds_each']):.2f} s (min / median / max), which shows the noise. The planning "
+        "probes (two level-5/6 builds of the mesh, once per distinct mesh) are counted under plan seconds, "
+        "not build seconds.",
         "",
         "## Camera images",
         "",
