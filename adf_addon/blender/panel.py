@@ -8,6 +8,8 @@ from .prefs import DEFAULTS, get_prefs
 from .settings import BuildSettings
 from .store import pack_info
 
+#: Rows of the last view plan the Build for View sub-panel lists (a big scene has thousands of placements).
+MAX_PLAN_ROWS = 40
 ICONS = {status.NONE: "INFO", status.OK: "CHECKMARK", status.STALE: "ERROR", status.CORRUPT: "CANCEL"}
 
 
@@ -262,7 +264,8 @@ class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
                        + (f", budget {_bytes(budget)}" if budget else ""))
         if not plan.get("fits", True):
             col.label(text="Over the budget even at the coarsest level", icon="ERROR")
-        for row in plan.get("rows") or []:
+        rows = plan.get("rows") or []
+        for row in rows[:MAX_PLAN_ROWS]:
             box = layout.box().column(align=True)
             if not row.get("built"):
                 box.label(text=f"{row.get('name')}: skipped, {row.get('skipped')}", icon="HIDE_ON")
@@ -283,4 +286,8 @@ class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
                            + (" (relaxed by the budget)" if row.get("relaxed") else
                               " (out of reach at Max Level)" if row.get("meets_target") is False else ""))
             if row.get("shared_with"):
-                box.label(text=f"Shares its ADF with {', '.join(row['shared_with'])}")
+                shared = row["shared_with"]
+                box.label(text=f"Shares its ADF with {', '.join(shared[:3])}"
+                               + (f" and {len(shared) - 3} more" if len(shared) > 3 else ""))
+        if len(rows) > MAX_PLAN_ROWS:
+            layout.label(text=f"… and {len(rows) - MAX_PLAN_ROWS} more objects (scene['adf_view_plan'] has all)")
