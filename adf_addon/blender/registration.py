@@ -15,9 +15,10 @@ from .overlay import handlers as overlay_handlers
 from .overlay import programs as overlay_programs
 from .overlay.cache import CACHE as OVERLAY_CACHE
 from .overlay.draw import draw_callback
-from .panel import VIEW3D_PT_adf, VIEW3D_PT_adf_build, VIEW3D_PT_adf_display, VIEW3D_PT_adf_stats
+from .panel import VIEW3D_PT_adf, VIEW3D_PT_adf_build, VIEW3D_PT_adf_display, VIEW3D_PT_adf_stats, VIEW3D_PT_adf_view
 from .prefs import ADFPreferences
 from .props import ADFBuildSettings, ADFDisplaySettings
+from .view_ops import OBJECT_OT_adf_build_for_view
 
 #: Classes in registration order (property groups before what points to them,
 #: parent panels before their children).
@@ -27,10 +28,12 @@ CLASSES = (
     ADFPreferences,
     OBJECT_OT_adf_build,
     OBJECT_OT_adf_delete,
+    OBJECT_OT_adf_build_for_view,
     VIEW3D_PT_adf,
     VIEW3D_PT_adf_build,
     VIEW3D_PT_adf_stats,
     VIEW3D_PT_adf_display,
+    VIEW3D_PT_adf_view,
 )
 
 
