@@ -1,0 +1,1 @@
+def adf_to_vdb(*a, **k): raise NotImplementedError
