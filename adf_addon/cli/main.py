@@ -11,7 +11,7 @@ import json
 import sys
 
 from ..core.errors import ADFError
-from . import commands
+from . import commands, export_commands
 
 EXIT_USER_ERROR = 2
 
@@ -67,6 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("adf", help="ADF .npz")
     st.add_argument("--json", action="store_true")
     st.set_defaults(func=commands.stats_command)
+
+    export_commands.register(sub)  # mesh, vdb
 
     _register_optional(sub)
     return parser
