@@ -63,7 +63,7 @@ def band_grid(band: Band, background: float, name: str = "density", shift: float
     starts = np.flatnonzero(np.r_[True, np.any(block[1:] != block[:-1], axis=1)])
     ends = np.r_[starts[1:], len(block)]
     dense = np.empty((BLOCK, BLOCK, BLOCK), dtype=np.float32)
-    for s, e in zip(starts, ends):
+    for s, e in zip(starts, ends, strict=True):
         corner = block[s] * BLOCK
         dense.fill(np.float32(background))
         local = ijk[s:e] - corner

@@ -42,6 +42,13 @@ def non_manifold_vertices(faces: np.ndarray, n_vertices: int) -> int:
     return int(np.count_nonzero(np.bincount(fans[:, 0], minlength=n_vertices) > 1))
 
 
+def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
+    """Enclosed volume (> 0 when the faces wind counter-clockwise seen from outside)."""
+    v = vertices - vertices.mean(axis=0)  # relative to a near point: no cancellation far from the origin
+    a, b, c = v[faces[:, 0]], v[faces[:, 1]], v[faces[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
 def check_mesh(vertices: np.ndarray, faces: np.ndarray) -> dict:
     """``{"watertight", "winding_consistent", "manifold", "non_manifold_vertices", "outward",
     "volume", "components"}`` of the mesh (vertices (V, 3) float, faces (F, 3) int)."""
@@ -52,7 +59,7 @@ def check_mesh(vertices: np.ndarray, faces: np.ndarray) -> dict:
     watertight = bool(mesh.is_watertight)
     consistent = bool(mesh.is_winding_consistent)
     bad_vertices = non_manifold_vertices(mesh.faces, len(mesh.vertices)) if watertight else None
-    volume = float(mesh.volume) if watertight and consistent else None
+    volume = signed_volume(mesh.vertices, mesh.faces) if watertight and consistent else None
     return {
         "watertight": watertight,
         "winding_consistent": consistent,
