@@ -201,3 +201,16 @@ class VIEW3D_PT_adf_display(_MeshSubPanel, bpy.types.Panel):
                 row = layout.row()
                 row.alert = report[0] == "ERROR"
                 row.label(text=report[1], icon=report[0])
+
+
+class VIEW3D_PT_adf_export(_MeshSubPanel, bpy.types.Panel):
+    """The field out again: a mesh at an iso level, or an OpenVDB level set (+ Volume object)."""
+
+    bl_label = "Export"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        col = self.layout.column(align=True)
+        col.operator("object.adf_to_mesh", icon="MESH_DATA")
+        col.operator("object.adf_export_vdb", icon="VOLUME_DATA")
+        col.label(text="Iso and Adaptivity: Adjust Last Operation (F9)", icon="INFO")

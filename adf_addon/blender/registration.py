@@ -9,7 +9,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from ..core.errors import StorageError
-from . import status, store
+from . import export_ops, panel, status, store
 from .operators import OBJECT_OT_adf_build, OBJECT_OT_adf_delete, draw_object_menu
 from .overlay import handlers as overlay_handlers
 from .overlay import programs as overlay_programs
@@ -27,10 +27,13 @@ CLASSES = (
     ADFPreferences,
     OBJECT_OT_adf_build,
     OBJECT_OT_adf_delete,
+    export_ops.OBJECT_OT_adf_to_mesh,
+    export_ops.OBJECT_OT_adf_export_vdb,
     VIEW3D_PT_adf,
     VIEW3D_PT_adf_build,
     VIEW3D_PT_adf_stats,
     VIEW3D_PT_adf_display,
+    panel.VIEW3D_PT_adf_export,
 )
 
 
@@ -60,7 +63,11 @@ def _pointers():
 
 
 def _menus():
-    return ((bpy.types.VIEW3D_MT_object, draw_object_menu),)
+    return (
+        (bpy.types.VIEW3D_MT_object, draw_object_menu),
+        (bpy.types.VIEW3D_MT_object, export_ops.draw_object_menu),
+        (bpy.types.TOPBAR_MT_file_export, export_ops.draw_export_menu),
+    )
 
 
 def _handlers():

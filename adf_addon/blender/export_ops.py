@@ -1,0 +1,346 @@
+"""ADF to Mesh and Export ADF as OpenVDB… — the field out again, as Blender data.
+
+*ADF to Mesh* meshes the stored ADF of each selected object at an iso level
+(:func:`adf_addon.export.adf_to_mesh`) into a new mesh object next to the
+source: same collections, same transform (the ADF is in object space). One
+undo step; Iso and Adaptivity are in the redo panel.
+
+*Export ADF as OpenVDB…* writes the active object's ADF as a level set
+(:func:`adf_addon.export.adf_to_vdb`) through a file browser, then adds a
+Volume object on that file at the source's transform, so Volume to Mesh, Grid
+to Mesh or Sample Grid can use it at once. Nothing here uses grid nodes, so it
+works the same on Blender 4.5 (where they are experimental) and 5.x.
+
+Long work runs in a worker thread polled by a timer (progress in the status
+bar and cursor, Esc cancels) when invoked from the UI; scripts and background
+mode run it synchronously. Every failure (no ADF, a damaged one, an empty
+iso level, an unwritable path, no OpenVDB) is reported and creates nothing.
+"""
+
+import os
+import traceback
+
+import bpy
+import numpy as np
+from bpy_extras.io_utils import ExportHelper
+
+from ..core.errors import ADFError
+from ..export.mesh_check import check_mesh
+from ..export.mesh_file import check_output_path
+from ..export.to_mesh import DEFAULT_ADAPTIVITY, adf_to_mesh, check_options
+from ..export.to_vdb import DEFAULT_HALF_WIDTH, GRID_NAME, adf_to_vdb
+from . import store
+from .export_job import ExportJob
+from .operators import NAVIGATION_EVENTS
+
+
+def _interactive(context) -> bool:
+    return not bpy.app.background and getattr(context, "window", None) is not None
+
+
+def _poll(cls, context, action: str) -> bool:
+    if context.mode != "OBJECT":
+        cls.poll_message_set(f"Switch to Object Mode to {action}")
+        return False
+    obj = context.active_object
+    if obj is None or obj.type != "MESH":
+        cls.poll_message_set(f"Select a mesh object with an ADF to {action}")
+        return False
+    return True
+
+
+def source_adf(obj):
+    """The stored ADF of ``obj``'s mesh; :class:`ADFError` when it has none or it is damaged."""
+    if obj is None or obj.type != "MESH":
+        raise ADFError(f"'{getattr(obj, 'name', None)}' is not a mesh object")
+    adf = store.load_adf(obj.data)  # StorageError (an ADFError) when damaged
+    if adf is None:
+        raise ADFError(f"'{obj.name}' has no ADF: build one first (Build ADF)")
+    return adf
+
+
+def link_beside(new_obj, source) -> None:
+    """Put ``new_obj`` in ``source``'s collections at ``source``'s world transform."""
+    collections = list(source.users_collection) or [bpy.context.scene.collection]
+    for collection in collections:
+        collection.objects.link(new_obj)
+    new_obj.matrix_world = source.matrix_world.copy()
+
+
+def mesh_from_arrays(name: str, vertices: np.ndarray, faces: np.ndarray):
+    """A new mesh data-block of (V, 3) vertices and (F, 3) triangles, written with ``foreach_set``."""
+    mesh = bpy.data.meshes.new(name)
+    mesh.vertices.add(len(vertices))
+    mesh.loops.add(faces.size)
+    mesh.polygons.add(len(faces))
+    mesh.vertices.foreach_set("co", np.ascontiguousarray(vertices, dtype=np.float32).ravel())
+    mesh.loops.foreach_set("vertex_index", np.ascontiguousarray(faces, dtype=np.int32).ravel())
+    mesh.polygons.foreach_set("loop_start", np.arange(0, faces.size, 3, dtype=np.int32))
+    mesh.update(calc_edges=True)
+    return mesh
+
+
+def _select_only(context, objects) -> None:
+    for obj in context.view_layer.objects:
+        obj.select_set(False)
+    for obj in objects:
+        obj.select_set(True)
+    if objects:
+        context.view_layer.objects.active = objects[0]
+
+
+class _ExportModal:
+    """Runs ``self._work`` as an :class:`ExportJob`: synchronously, or modally with Esc."""
+
+    _verb = "Export"
+
+    def _run(self, context, work):
+        job = ExportJob(work)
+        if not getattr(self, "_from_ui", False) or not _interactive(context):
+            wm = context.window_manager if _interactive(context) else None
+            if wm is not None:
+                wm.progress_begin(0.0, 1.0)
+            try:
+                job.run(progress=(lambda _p, f: wm.progress_update(f)) if wm is not None else None)
+            finally:
+                if wm is not None:
+                    wm.progress_end()
+            return self._end(context, job)
+        self._job = job
+        job.start()
+        wm = context.window_manager
+        wm.progress_begin(0.0, 1.0)
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.modal_handler_add(self)
+        self._status(context, f"{self._verb}… (Esc to cancel)")
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        job = self._job
+        if event.type == "ESC" and event.value == "PRESS" and not job.cancel_requested:
+            job.cancel()
+            self._status(context, f"Cancelling {self._verb}…")
+        if event.type == "TIMER":
+            context.window_manager.progress_update(job.fraction)
+            if not job.cancel_requested:
+                self._status(context, f"{self._verb}: {job.phase} {job.fraction:.0%} (Esc to cancel)")
+            if job.done:
+                self._stop_modal(context)
+                return self._end(context, job)
+        if event.type in NAVIGATION_EVENTS:
+            return {"PASS_THROUGH"}
+        return {"RUNNING_MODAL"}
+
+    def cancel(self, context):
+        job = getattr(self, "_job", None)
+        if job is not None:
+            job.cancel()
+            job.join(timeout=10.0)
+        self._stop_modal(context)
+
+    def _stop_modal(self, context):
+        timer = getattr(self, "_timer", None)
+        if timer is not None:
+            context.window_manager.event_timer_remove(timer)
+            context.window_manager.progress_end()
+            self._timer = None
+        self._status(context, None)
+
+    @staticmethod
+    def _status(context, text):
+        workspace = getattr(context, "workspace", None)
+        if workspace is not None:
+            workspace.status_text_set(text)
+
+    def _end(self, context, job):
+        if job.exception is not None:
+            traceback.print_exception(job.exception)
+            self.report({"ERROR"}, f"{self._verb} failed: {job.exception!r} (details in the console)")
+            return {"CANCELLED"}
+        if job.cancelled:
+            self.report({"INFO"}, f"{self._verb} cancelled; nothing created")
+            return {"CANCELLED"}
+        if job.error is not None:
+            self.report({"ERROR"}, job.error)
+            return {"CANCELLED"}
+        return self._finish(context, job.result)
+
+
+class OBJECT_OT_adf_to_mesh(_ExportModal, bpy.types.Operator):
+    """Mesh the ADF of each selected object at an iso level: a new watertight mesh object next to it (Esc cancels)"""
+
+    bl_idname = "object.adf_to_mesh"
+    bl_label = "ADF to Mesh"
+    bl_options = {"REGISTER", "UNDO"}
+    _verb = "ADF to Mesh"
+
+    iso: bpy.props.FloatProperty(
+        name="Iso", subtype="DISTANCE", default=0.0, soft_min=-1.0, soft_max=1.0, precision=5,
+        description="Level to mesh, in object units: above 0 an outer shell, below 0 an inner one",
+    )
+    adaptivity: bpy.props.FloatProperty(
+        name="Adaptivity", subtype="FACTOR", default=DEFAULT_ADAPTIVITY, min=0.0, max=1.0,
+        description="Merge flat regions into fewer, larger triangles (0: one quad per crossed voxel face)",
+    )
+
+    @classmethod
+    def poll(cls, context):
+        return _poll(cls, context, "mesh its ADF")
+
+    def _sources(self, context):
+        """``[(object name, ADF)]`` of the selected meshes with an ADF, the active one first; errors."""
+        active = context.active_object
+        objects = [active] + [o for o in context.selected_objects if o is not active and o.type == "MESH"]
+        sources, errors = [], []
+        for obj in objects:
+            try:
+                adf = source_adf(obj)
+                check_options(adf, self.iso, self.adaptivity)
+            except ADFError as exc:
+                errors.append(f"{obj.name}: {exc}")
+                continue
+            sources.append((obj.name, adf))
+        return sources, errors
+
+    def invoke(self, context, event):
+        self._from_ui = True
+        return self.execute(context)
+
+    def execute(self, context):
+        sources, errors = self._sources(context)
+        if not sources:
+            for message in errors:
+                self.report({"ERROR"}, message)
+            return {"CANCELLED"}
+        self._errors = errors
+        iso, adaptivity, n = self.iso, self.adaptivity, len(sources)
+
+        def work(progress):
+            out = []
+            for i, (name, adf) in enumerate(sources):
+                def report(phase, f, i=i, name=name):
+                    progress(f"{name}: {phase}", (i + 0.9 * f) / n)
+                try:
+                    vertices, faces = adf_to_mesh(adf, iso=iso, adaptivity=adaptivity, progress=report)
+                except ADFError as exc:
+                    out.append((name, None, None, str(exc)))
+                    continue
+                progress(f"{name}: checking", (i + 0.9) / n)
+                out.append((name, vertices, faces, check_mesh(vertices, faces)))
+            return out
+
+        return self._run(context, work)
+
+    def _finish(self, context, results):
+        created = []
+        for name, vertices, faces, checks in results:
+            source = bpy.data.objects.get(name)
+            if vertices is None or source is None:
+                self._errors.append(f"{name}: {checks if vertices is None else 'the object disappeared'}")
+                continue
+            label = f"{name} ADF mesh"
+            obj = bpy.data.objects.new(label, mesh_from_arrays(label, vertices, faces))
+            link_beside(obj, source)
+            created.append(obj)
+            closed = "watertight" if checks["watertight"] and checks["manifold"] else "NOT watertight"
+            self.report({"INFO"}, f"ADF to Mesh: '{obj.name}': {len(faces):,} triangles, {closed}")
+        for message in self._errors:
+            self.report({"WARNING" if created else "ERROR"}, message)
+        if not created:
+            return {"CANCELLED"}
+        _select_only(context, created)
+        return {"FINISHED"}
+
+
+class OBJECT_OT_adf_export_vdb(_ExportModal, bpy.types.Operator, ExportHelper):
+    """Write the active object's ADF as an OpenVDB level set (.vdb) and add a Volume object on it (Esc cancels)"""
+
+    bl_idname = "object.adf_export_vdb"
+    bl_label = "Export ADF as OpenVDB…"
+    bl_options = {"REGISTER", "UNDO"}
+    _verb = "OpenVDB export"
+
+    filename_ext = ".vdb"
+    filter_glob: bpy.props.StringProperty(default="*.vdb", options={"HIDDEN"})
+    half_width: bpy.props.FloatProperty(
+        name="Half Width", default=DEFAULT_HALF_WIDTH, min=1.0, max=64.0,
+        description="Narrow-band half-width in voxels (the background is this times the voxel size)",
+    )
+    add_volume: bpy.props.BoolProperty(
+        name="Add Volume Object", default=True,
+        description="Add a Volume object on the written file at the source object's transform",
+    )
+
+    @classmethod
+    def poll(cls, context):
+        return _poll(cls, context, "export its ADF")
+
+    def invoke(self, context, event):
+        obj = context.active_object
+        try:
+            source_adf(obj)  # say so now, not after the file browser
+        except ADFError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        if not self.filepath:
+            folder = os.path.dirname(bpy.data.filepath) if bpy.data.filepath else os.getcwd()
+            self.filepath = os.path.join(folder, bpy.path.clean_name(obj.name) + self.filename_ext)
+        self._from_ui = True
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        source = context.active_object
+        try:
+            adf = source_adf(source)
+            path = check_output_path(bpy.path.abspath(self.filepath), (".vdb",))
+        except ADFError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self._source_name = source.name
+        half_width = self.half_width
+
+        def work(progress):
+            return adf_to_vdb(adf, path, half_width=half_width, progress=progress)
+
+        return self._run(context, work)
+
+    def _finish(self, context, info):
+        self.report({"INFO"}, f"Wrote {info['path']}: {info['active_voxels']:,} active voxels, "
+                              f"{info['bytes'] / 2**20:.2f} MiB, voxel {info['voxel_size']:.4g}")
+        source = bpy.data.objects.get(self._source_name)
+        if not self.add_volume or source is None:
+            return {"FINISHED"}
+        try:
+            obj = add_volume_object(source, info["path"])
+        except ADFError as exc:
+            self.report({"WARNING"}, f"The file was written but Blender cannot load it as a Volume: {exc}")
+            return {"FINISHED"}
+        _select_only(context, [obj])
+        return {"FINISHED"}
+
+
+def add_volume_object(source, path: str):
+    """A Volume object on ``path`` at ``source``'s transform; removes it again if its grids cannot load."""
+    label = f"{source.name} ADF volume"
+    volume = bpy.data.volumes.new(label)
+    volume.filepath = path
+    if not volume.grids.load() or GRID_NAME not in volume.grids:
+        message = volume.grids.error_message or f"no grid named '{GRID_NAME}'"
+        bpy.data.volumes.remove(volume)
+        raise ADFError(message)
+    obj = bpy.data.objects.new(label, volume)
+    link_beside(obj, source)
+    return obj
+
+
+def draw_object_menu(self, context):
+    """Object menu entries (appended to VIEW3D_MT_object after the build entries)."""
+    layout = self.layout
+    layout.operator(OBJECT_OT_adf_to_mesh.bl_idname, icon="MESH_DATA")
+    layout.operator(OBJECT_OT_adf_export_vdb.bl_idname, icon="VOLUME_DATA")
+
+
+def draw_export_menu(self, context):
+    """File › Export entry."""
+    self.layout.operator(OBJECT_OT_adf_export_vdb.bl_idname, text="ADF as OpenVDB (.vdb)")
