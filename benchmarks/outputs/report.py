@@ -92,18 +92,21 @@ def _figures(doc) -> list[str]:
         lines.append(f"| {name} L{level}, iso 0 (adaptivity {o['adaptivity']:g}): watertight, manifold | both | "
                      f"{o['watertight']}, {o['manifold']} | {_yes(ok)} |")
         v = o["in_to_out"]["within_1.5"]
-        lines.append(f"| {name}: input samples within 1.5 cells of the output | ≥ 99.5% | {_pct(v)} | {_yes(v >= 0.995)} |")
+        lines.append(f"| {name}: input samples within 1.5 cells of the output | ≥ 99.5% | {_pct(v)} | "
+                     f"{_yes(v >= 0.995)} |")
         v = o["out_to_in"]["within_1.5"]
         lines.append(f"| {name}: output area within 1.5 cells of the input, caps apart | ≥ 98% | {_pct(v)} "
                      f"(caps {_pct(o['out_to_in']['cap_fraction'])}) | {_yes(v >= 0.98)} |")
         if name == "spot":
             vr = r["blender"]["voxel_remesh"]["triangles"]
-            lines.append(f"| spot: triangles ≤ Voxel Remesh's at the same voxel size | ≤ {vr:,} | {o['triangles']:,} "
+            lines.append(f"| spot: triangles ≤ Voxel Remesh's at the same voxel size | ≤ {vr:,} | "
+                         f"{o['triangles']:,} "
                          f"(adaptivity 0: {r['ours'][0]['triangles']:,}) | {_yes(o['triangles'] <= vr)} |")
         for s in r["shells"]:
+            within = s["within_0.5"]
             lines.append(f"| {name}: iso {s['iso_cells']:+g} cells: shell at that distance ± 0.5 cell (vertices, caps"
-                         f" apart) | ≥ 99% of vertices | {_pct(s["within_0.5"])} (median deviation {_f(s['p50'])} cells) | "
-                         f"{_yes(s['within_0.5'] >= 0.99)} |")
+                         f" apart) | ≥ 99% of vertices | {_pct(within)} (median deviation {_f(s['p50'])} cells) | "
+                         f"{_yes(within >= 0.99)} |")
         w = r["vdb"]["level0_vertices_within_1_voxel"]
         lines.append(f"| {name}: .vdb read back, level-0 polygons within 1 voxel of the input (caps apart) | ≥ 99% | "
                      f"{_pct(w['within'])} | {_yes(w['within'] >= 0.99)} |")
@@ -162,7 +165,8 @@ def write_report(doc: dict, path: Path) -> None:
             "OpenVDB export (half-width 3):",
             "",
             "| seconds | .vdb bytes | ADF bytes | .vdb / ADF | active voxels | level-0 vertices within 1 voxel |"
-            " Blender Volume loads | Volume to Mesh bounds error | Volume bound box beyond the mesh (voxels, min / max side) |",
+            " Blender Volume loads | Volume to Mesh bounds error |"
+            " Volume bound box beyond the mesh (voxels, min / max side) |",
             "|---|---|---|---|---|---|---|---|---|",
             f"| {_f(d['seconds'])} | {d['bytes']:,} | {row['adf_bytes']:,} | {d['bytes_over_adf']:.2f} | "
             f"{d['active_voxels']:,} | {_pct(d['level0_vertices_within_1_voxel']['within'])} | "
