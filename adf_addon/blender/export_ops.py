@@ -29,9 +29,10 @@ from ..export.mesh_check import check_mesh
 from ..export.mesh_file import check_output_path
 from ..export.to_mesh import DEFAULT_ADAPTIVITY, adf_to_mesh, check_options
 from ..export.to_vdb import DEFAULT_HALF_WIDTH, GRID_NAME, adf_to_vdb
-from . import store
+from . import status, store
 from .export_job import ExportJob
 from .operators import NAVIGATION_EVENTS
+from .prefs import get_prefs
 
 
 def _interactive(context) -> bool:
@@ -57,6 +58,16 @@ def source_adf(obj):
     if adf is None:
         raise ADFError(f"'{obj.name}' has no ADF: build one first (Build ADF)")
     return adf
+
+
+def warn_if_stale(op, context, obj) -> None:
+    """Report a WARNING when ``obj``'s ADF no longer matches its mesh or settings (it is used anyway)."""
+    try:
+        st = status.object_status(obj, context.evaluated_depsgraph_get(), get_prefs(context))
+    except Exception:  # noqa: BLE001 - a status check must not stop an export
+        return
+    if st.state == status.STALE:
+        op.report({"WARNING"}, f"'{obj.name}': {st.message}; using the stored ADF (rebuild for the current mesh)")
 
 
 def link_beside(new_obj, source) -> None:
@@ -199,6 +210,7 @@ class OBJECT_OT_adf_to_mesh(_ExportModal, bpy.types.Operator):
             except ADFError as exc:
                 errors.append(f"{obj.name}: {exc}")
                 continue
+            warn_if_stale(self, context, obj)
             sources.append((obj.name, adf))
         return sources, errors
 
@@ -297,6 +309,7 @@ class OBJECT_OT_adf_export_vdb(_ExportModal, bpy.types.Operator, ExportHelper):
         except ADFError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
+        warn_if_stale(self, context, source)
         self._source_name = source.name
         half_width = self.half_width
 

@@ -70,6 +70,12 @@ def case_export_adf_to_mesh(tmp):
     assert bpy.ops.object.adf_to_mesh(adaptivity=0.6) == {"FINISHED"}
     assert len(bpy.context.active_object.data.polygons) < len(f2)
 
+    # A stale ADF (the mesh changed since the build) is still meshed, with a warning.
+    select_only(src)
+    src.modifiers.new("Subdivision", "SUBSURF").levels = 1
+    bpy.context.view_layer.update()
+    assert bpy.ops.object.adf_to_mesh() == {"FINISHED"}
+
 
 def case_export_to_mesh_errors(tmp):
     import bpy
