@@ -12,8 +12,9 @@ cube:
 2. each candidate leaf of span ``s`` finest cells owns the ``s^3`` lattice
    points of its half-open box ``[c s, (c+1) s)^3`` — the half-open boxes of
    all leaves tile the lattice, so every point is evaluated once; a leaf whose
-   corners straddle ``iso`` gives its whole closed box (duplicates keep the
-   owner's value);
+   corners straddle ``iso`` gives its closed box (the points near ``iso`` and
+   both ends of every box edge the level crosses; duplicates keep the owner's
+   value);
 3. values: the leaf's trilinear interpolant, one (8, s^3) weight matrix per
    level; points that are stored samples take the stored value itself (at a
    T-junction the coarse leaf's interpolant and the finer neighbour's sample
@@ -34,6 +35,7 @@ import numpy as np
 
 from ..core import lattice
 from ..core.adf import ADF
+from ..core.errors import ADFError
 
 #: Points are gathered within this x the band's width, then filtered again after
 #: :func:`_use_stored_samples` (a T-junction's sample can move a point into the band).
@@ -115,6 +117,12 @@ def narrow_band(adf: ADF, iso: float = 0.0, half_width: float = 3.0) -> Band:
     gather = PREFILTER_SLACK * width
     leaves, crosses = candidate_leaves(adf, iso, gather)
     levels = adf.leaf_level[leaves]
+    if len(levels) and (1 << (adf.max_level - int(levels.min()))) ** 3 > CHUNK_POINTS:
+        raise ADFError(
+            f"a level-{int(levels.min())} leaf of this level-{adf.max_level} ADF lies at the iso level: it is too "
+            "coarse there to be sampled on the finest lattice (a build stopped by its memory budget?); "
+            "rebuild with a larger budget or a lower max level"
+        )
     ijk_parts, value_parts, owned_parts = [], [], []
     for level in np.unique(levels):
         span = 1 << (adf.max_level - int(level))
@@ -131,7 +139,9 @@ def narrow_band(adf: ADF, iso: float = 0.0, half_width: float = 3.0) -> Band:
                 corners = adf.sample_value[adf.leaf_corner[chunk]].astype(np.float64)  # (K, 8)
                 values = corners @ w.T  # (K, s^3)
                 base = adf.leaf_coord[chunk] * span  # (K, 3)
-                keep = (np.abs(values - iso) < gather) | closed
+                keep = np.abs(values - iso) < gather
+                if closed:
+                    keep |= _flips_in_box(values > iso, span + 1)
                 k_idx, o_idx = np.nonzero(keep)
                 ijk_parts.append(base[k_idx] + off[o_idx])
                 value_parts.append(values[k_idx, o_idx])
@@ -141,42 +151,63 @@ def narrow_band(adf: ADF, iso: float = 0.0, half_width: float = 3.0) -> Band:
                     origin=adf.origin.copy(), iso=float(iso), width=width)
     ijk = np.concatenate(ijk_parts)
     value = np.concatenate(value_parts)
-    ijk, value = _distinct(ijk, value, np.concatenate(owned_parts), adf.max_level)
-    keys = lattice.sample_keys(ijk, adf.max_level)
+    keys, ijk, value = _distinct(ijk, value, np.concatenate(owned_parts), adf.max_level)
     _use_stored_samples(adf, keys, value)
-    inside = (np.abs(value - iso) < width) | _sign_change(adf, ijk, keys, value > iso)
+    inside = np.abs(value - iso) < width
+    far = np.flatnonzero(~inside)
+    inside[far[_flips_to_any(adf, keys, ijk[far], value > iso, value[far] > iso)]] = True
     return Band(ijk=ijk[inside].astype(np.int32), value=value[inside].astype(np.float32), voxel_size=h,
                 origin=adf.origin.copy(), iso=float(iso), width=width)
 
 
+def _flips_in_box(above: np.ndarray, n: int) -> np.ndarray:
+    """(K, n^3) bool: points of each leaf's closed box (an n^3 grid) with a 6-neighbour in the box on the
+    other side of the level — the ends of the lattice edges a cap crosses."""
+    grid = above.reshape(-1, n, n, n)
+    out = np.zeros_like(grid)
+    for axis in (1, 2, 3):
+        a = [slice(None)] * 4
+        b = [slice(None)] * 4
+        a[axis], b[axis] = slice(1, None), slice(None, -1)
+        flip = grid[tuple(a)] != grid[tuple(b)]
+        out[tuple(a)] |= flip
+        out[tuple(b)] |= flip
+    return out.reshape(above.shape)
+
+
 def _distinct(ijk, value, owned, max_level):
-    """One entry per lattice point: the owning leaf's (half-open box) value where there is one."""
+    """``(keys, ijk, value)`` sorted by key, one entry per lattice point: the owning leaf's value
+    (its half-open box) where there is one."""
     keys = lattice.sample_keys(ijk, max_level)
-    order = np.lexsort((~owned, keys))
+    order = np.argsort(keys * 2 + (~owned), kind="stable")  # owner's entry first; keys < 2^37
     first = np.r_[True, keys[order][1:] != keys[order][:-1]]
     pick = order[first]
-    return ijk[pick], value[pick]
+    return keys[pick], ijk[pick], value[pick]
 
 
-def _sign_change(adf: ADF, ijk: np.ndarray, keys: np.ndarray, above: np.ndarray) -> np.ndarray:
-    """(P,) bool: points with a 6-neighbour among the same points on the other side of the level."""
-    order = np.argsort(keys)
-    sorted_keys = keys[order]
+def _flips_to_any(adf: ADF, sorted_keys, points, above_all, above) -> np.ndarray:
+    """(Q,) bool: which of ``points`` (Q, 3) have a 6-neighbour among all the gathered points
+    (``sorted_keys``, ``above_all``) on the other side of the level.
+
+    The in-box test (:func:`_flips_in_box`) sees the edges inside a straddling leaf's closed box;
+    this one also sees an edge whose far end a neighbouring leaf owns with a different sign (a
+    T-junction where the coarse interpolant and the finer sample disagree). Only the few points far
+    from the level in value need it: the others are in the band anyway.
+    """
+    out = np.zeros(len(points), dtype=bool)
+    if len(points) == 0:
+        return out
     n = 1 << adf.max_level
-    flagged = np.zeros(len(keys), dtype=bool)
     for axis in range(3):
-        step = np.zeros(3, np.int64)
-        step[axis] = 1
-        nb = ijk + step
-        valid = nb[:, axis] <= n
-        pos = np.searchsorted(sorted_keys, lattice.sample_keys(nb, adf.max_level))
-        pos = np.minimum(pos, len(keys) - 1)
-        found = valid & (sorted_keys[pos] == lattice.sample_keys(nb, adf.max_level))
-        other = order[pos]
-        change = found & (above != above[other])
-        flagged |= change
-        flagged[other[change]] = True
-    return flagged
+        for step in (-1, 1):
+            nb = points.copy()
+            nb[:, axis] += step
+            valid = (nb[:, axis] >= 0) & (nb[:, axis] <= n)
+            k = lattice.sample_keys(np.clip(nb, 0, n), adf.max_level)
+            pos = np.minimum(np.searchsorted(sorted_keys, k), len(sorted_keys) - 1)
+            found = valid & (sorted_keys[pos] == k)
+            out |= found & (above_all[pos] != above)
+    return out
 
 
 def _use_stored_samples(adf: ADF, keys: np.ndarray, value: np.ndarray) -> None:
