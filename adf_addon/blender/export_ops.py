@@ -225,7 +225,12 @@ class OBJECT_OT_adf_to_mesh(_ExportModal, bpy.types.Operator):
                 self.report({"ERROR"}, message)
             return {"CANCELLED"}
         self._errors = errors
-        iso, adaptivity, n = self.iso, self.adaptivity, len(sources)
+        return self._run(context, self.make_work(sources, self.iso, self.adaptivity))
+
+    @staticmethod
+    def make_work(sources, iso: float, adaptivity: float):
+        """``work(progress)`` meshing every ``(name, ADF)``: ``[(name, vertices, faces, checks | message)]``."""
+        n = len(sources)
 
         def work(progress):
             out = []
@@ -241,7 +246,7 @@ class OBJECT_OT_adf_to_mesh(_ExportModal, bpy.types.Operator):
                 out.append((name, vertices, faces, check_mesh(vertices, faces)))
             return out
 
-        return self._run(context, work)
+        return work
 
     def _finish(self, context, results):
         created = []
@@ -311,12 +316,12 @@ class OBJECT_OT_adf_export_vdb(_ExportModal, bpy.types.Operator, ExportHelper):
             return {"CANCELLED"}
         warn_if_stale(self, context, source)
         self._source_name = source.name
-        half_width = self.half_width
+        return self._run(context, self.make_work(adf, path, self.half_width))
 
-        def work(progress):
-            return adf_to_vdb(adf, path, half_width=half_width, progress=progress)
-
-        return self._run(context, work)
+    @staticmethod
+    def make_work(adf, path: str, half_width: float):
+        """``work(progress)`` writing ``adf`` to ``path``: returns :func:`adf_to_vdb`'s info."""
+        return lambda progress: adf_to_vdb(adf, path, half_width=half_width, progress=progress)
 
     def _finish(self, context, info):
         self.report({"INFO"}, f"Wrote {info['path']}: {info['active_voxels']:,} active voxels, "

@@ -20,6 +20,8 @@ def check_output_path(path: str, suffixes: tuple[str, ...]) -> str:
     folder = os.path.dirname(path)
     if not os.path.isdir(folder):
         raise ADFError(f"output folder does not exist: {folder}")
+    if os.path.isdir(path):
+        raise ADFError(f"cannot write to {path}: it is a folder")
     if not os.access(folder, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
         raise ADFError(f"cannot write to {path}: permission denied")
     return path

@@ -57,7 +57,7 @@ def adf_to_vdb(adf: ADF, path: str, half_width: float = DEFAULT_HALF_WIDTH, *, n
     grid = band_grid(band, background, name=name)
     grid["adf_kind"] = adf.kind
     grid["adf_max_level"] = int(adf.max_level)
-    report("write", 0.8)
+    report("write", 0.8)  # the last point where a cancel (raised by ``progress``) can stop the export
     tmp = f"{path}.tmp-{os.getpid()}.vdb"
     try:
         vdb.write(tmp, [grid])
@@ -66,7 +66,8 @@ def adf_to_vdb(adf: ADF, path: str, half_width: float = DEFAULT_HALF_WIDTH, *, n
         if os.path.exists(tmp):
             os.remove(tmp)
         raise ADFError(f"cannot write {path}: {exc}") from None
-    report("done", 1.0)
+    # No progress report after the write: a cancel from here on would leave a file that the
+    # caller believes was not written.
     lo, hi = grid.evalActiveVoxelBoundingBox()
     return {
         "path": path,

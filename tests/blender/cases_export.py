@@ -215,3 +215,88 @@ def case_export_panel_and_menus(tmp):
     assert export_ops.draw_object_menu.__qualname__ in fns
     fns = [getattr(f, "__qualname__", "") for f in bpy.types.TOPBAR_MT_file_export._dyn_ui_initialize()]
     assert export_ops.draw_export_menu.__qualname__ in fns
+
+
+def _fake_modal(op_class, job, **attrs):
+    """The operator's own modal/finish/cleanup code on a stand-in instance (background mode has no window)."""
+    from types import SimpleNamespace
+
+    import bpy
+    from cases_build import _FakeWindowManager, _FakeWorkspace
+
+    class FakeOp:
+        modal = op_class.modal
+        cancel = op_class.cancel
+        _end = op_class._end
+        _finish = op_class._finish
+        _stop_modal = op_class._stop_modal
+        _status = staticmethod(op_class._status)
+        _verb = op_class._verb
+
+        def report(self, kind, message):
+            self.reports.append((next(iter(kind)), message))
+
+    op = FakeOp()
+    op.reports, op._job, op._timer = [], job, "timer"
+    for name, value in attrs.items():
+        setattr(op, name, value)
+    context = SimpleNamespace(window_manager=_FakeWindowManager(), workspace=_FakeWorkspace(),
+                              view_layer=bpy.context.view_layer)
+    return op, context
+
+
+def case_export_modal_and_esc(tmp):
+    """From the UI both operators run in a worker thread polled by timer events; Esc creates nothing."""
+    import bpy
+    from bpy_helpers import data_counts
+    from cases_build import _drive, _event
+
+    from adf_addon.blender import store
+    from adf_addon.blender.export_job import ExportJob
+    from adf_addon.blender.export_ops import OBJECT_OT_adf_export_vdb as VDB
+    from adf_addon.blender.export_ops import OBJECT_OT_adf_to_mesh as ToMesh
+
+    obj = _built_monkey(5)
+    adf = store.load_adf(obj.data)
+
+    # ADF to Mesh: a full modal run, then Esc before the worker's first progress report.
+    job = ExportJob(ToMesh.make_work([(obj.name, adf)], 0.0, 0.1))
+    op, context = _fake_modal(ToMesh, job, _errors=[])
+    assert op.modal(context, _event("MOUSEMOVE")) == {"PASS_THROUGH"}
+    assert op.modal(context, _event("A", "PRESS")) == {"RUNNING_MODAL"}
+    job.start()
+    assert _drive(op, context) == {"FINISHED"}
+    assert bpy.context.view_layer.objects.active.name == f"{obj.name} ADF mesh"
+    wm = context.window_manager
+    assert wm.progress and wm.timers_removed == 1 and wm.ended == 1 and context.workspace.texts[-1] is None
+
+    counts = data_counts()
+    job = ExportJob(ToMesh.make_work([(obj.name, adf)], 0.0, 0.1))
+    op, context = _fake_modal(ToMesh, job, _errors=[])
+    assert op.modal(context, _event("ESC", "PRESS")) == {"RUNNING_MODAL"}
+    job.start()
+    assert _drive(op, context) == {"CANCELLED"} and data_counts() == counts
+    assert any("cancelled" in msg for _, msg in op.reports), op.reports
+
+    # Export as OpenVDB: modal run adds the Volume; Esc writes no file and adds nothing.
+    path = str(tmp / "modal.vdb")
+    job = ExportJob(VDB.make_work(adf, path, 3.0))
+    op, context = _fake_modal(VDB, job, _source_name=obj.name, add_volume=True)
+    job.start()
+    assert _drive(op, context) == {"FINISHED"}
+    assert bpy.context.view_layer.objects.active.type == "VOLUME"
+    volumes = len(bpy.data.volumes)
+    path = str(tmp / "cancelled.vdb")
+    job = ExportJob(VDB.make_work(adf, path, 3.0))
+    op, context = _fake_modal(VDB, job, _source_name=obj.name, add_volume=True)
+    assert op.modal(context, _event("ESC", "PRESS")) == {"RUNNING_MODAL"}
+    job.start()
+    assert _drive(op, context) == {"CANCELLED"}
+    assert len(bpy.data.volumes) == volumes and not (tmp / "cancelled.vdb").exists()
+
+    # Blender aborting the operator (a file load) stops the worker too.
+    job = ExportJob(ToMesh.make_work([(obj.name, adf)], 0.0, 0.1))
+    op, context = _fake_modal(ToMesh, job, _errors=[])
+    job.start()
+    op.cancel(context)
+    assert job.done and context.window_manager.timers_removed == 1

@@ -35,7 +35,8 @@ def case_register_cycle_50(tmp):
     for i in range(50):
         adf_addon.register()
         on = _footprint()
-        assert on["handlers"] == len(registration._handlers()) == 9 and on["menu"] == 1, (i, on)
+        object_menus = sum(1 for menu, _fn in registration._menus() if menu is bpy.types.VIEW3D_MT_object)
+        assert on["handlers"] == len(registration._handlers()) == 9 and on["menu"] == object_menus, (i, on)
         assert on["draw_handlers"] == 1 and all(on["pointers"]), (i, on)
         assert {"OBJECT_OT_adf_build", "OBJECT_OT_adf_delete", "VIEW3D_PT_adf"} <= set(on["types"]), on
         assert bpy.ops.object.adf_build.poll()
