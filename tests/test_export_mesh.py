@@ -131,3 +131,17 @@ def test_non_manifold_vertex_is_found():
     assert non_manifold_vertices(faces, len(v)) == 1
     checks = check_mesh(v, faces)
     assert checks["watertight"] and not checks["manifold"]
+
+
+@pytest.mark.parametrize("kind", ["global", "boundary", "surface"])
+@pytest.mark.parametrize("level", [2, 6])
+def test_every_kind_and_coarse_levels_give_closed_meshes(kind, level):
+    """At level 2 the band reaches past the cube (its 5% padding is a fraction of a cell): still closed."""
+    from adf_addon.cli.demo_shapes import demo_mesh
+    from adf_addon.core import BuildParams, build
+
+    adf = build(demo_mesh("torus"), BuildParams(kind=kind, max_level=level))
+    v, f = adf_to_mesh(adf)
+    _closed(v, f)
+    assert np.allclose(np.abs(np.hypot(np.hypot(v[:, 0], v[:, 1]) - 1.0, v[:, 2]) - 0.35), 0.0,
+                       atol=1.5 * adf.finest_cell)

@@ -27,6 +27,9 @@ OpenVDB's `volumeToMesh` at an *adaptivity*; quads are split along their shorter
 * **One code path for the mesh and the .vdb**, and the CLI works outside Blender: the bpy wheel's
   bundled `openvdb` module is loaded from its file (`adf_addon/export/openvdb_module.py`), with the
   venv's numpy.
+* **The band is small.** Its points are the grid's active voxels (tables below: 4–5% of the
+  level-8 lattice, filled in about a second); filling the whole 257³ lattice through the CPU
+  sampler instead would evaluate 20× more points for the same mesh.
 * scikit-image's marching cubes would need a dense grid (or hand-written block logic) and is not
   adaptive; it would also be a new dependency. Not used.
 
@@ -164,12 +167,14 @@ def write_report(doc: dict, path: Path) -> None:
             "",
             "OpenVDB export (half-width 3):",
             "",
-            "| seconds | .vdb bytes | ADF bytes | .vdb / ADF | active voxels | level-0 vertices within 1 voxel |"
+            "| seconds | .vdb bytes | ADF bytes | .vdb / ADF | active voxels (of the lattice) |"
+            " level-0 vertices within 1 voxel |"
             " Blender Volume loads | Volume to Mesh bounds error |"
             " Volume bound box beyond the mesh (voxels, min / max side) |",
             "|---|---|---|---|---|---|---|---|---|",
             f"| {_f(d['seconds'])} | {d['bytes']:,} | {row['adf_bytes']:,} | {d['bytes_over_adf']:.2f} | "
-            f"{d['active_voxels']:,} | {_pct(d['level0_vertices_within_1_voxel']['within'])} | "
+            f"{d['active_voxels']:,} ({_pct(d['active_voxels'] / ((1 << row['level']) + 1) ** 3)}) | "
+            f"{_pct(d['level0_vertices_within_1_voxel']['within'])} | "
             f"{_yes(b['loaded'])} ({', '.join(b['grids'])}) | {_f(b['volume_to_mesh_bounds_error_voxels'])} voxel | "
             f"{', '.join(f'{x:.1f}' for x in grown[0])} / {', '.join(f'{x:.1f}' for x in grown[1])} |",
             "",
