@@ -38,8 +38,11 @@ from ..core.adf import ADF
 from ..core.errors import ADFError
 
 #: Points are gathered within this x the band's width, then filtered again after
-#: :func:`_use_stored_samples` (a T-junction's sample can move a point into the band).
-PREFILTER_SLACK = 1.5
+#: :func:`_use_stored_samples`. 1: a T-junction point whose interpolant lies just outside the band
+#: while its stored sample lies just inside is left out — harmless at the band's outer edge, which
+#: the zero level never touches — and the points to test for sign flips stay few (measured on the
+#: level-9 bunny: 1.5 spent 2.6 s of 11.6 s on them).
+PREFILTER_SLACK = 1.0
 #: Lattice points evaluated per chunk (bounds the (K, s^3) temporaries: ~100 MB).
 CHUNK_POINTS = 4_000_000
 

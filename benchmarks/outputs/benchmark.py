@@ -90,8 +90,10 @@ def run_mesh(name, filename, level, adaptivities, n_samples, repeats, tmp, pictu
                             "watertight": checks["watertight"], "manifold": checks["manifold"],
                             "outward": checks["outward"], **metrics.compare(inp, (v, f), h, n=n_samples)})
         kept[a] = (v, f)
+    shells = {}
     for cells in (2.0, -2.0):
         v, f = adf_to_mesh(adf, cells * h, adaptivities[min(1, len(adaptivities) - 1)])
+        shells[cells] = (v, f)
         checks = check_mesh(v, f)
         row["shells"].append({"iso_cells": cells, "triangles": int(len(f)), "watertight": checks["watertight"],
                               "manifold": checks["manifold"], **metrics.shell_distance(inp, v, h, cells)})
@@ -118,6 +120,7 @@ def run_mesh(name, filename, level, adaptivities, n_samples, repeats, tmp, pictu
                                           / peer_info["voxel_remesh"]["seconds"])
     if pictures_dir is not None:
         row["pictures"] = _pictures(name, inp, default, peer_meshes, h, pictures_dir)
+        row["pictures"].append(_shell_picture(name, inp, default, shells, h, pictures_dir))
     return row
 
 
@@ -135,6 +138,36 @@ def _pictures(name, inp, ours, peers, h, folder):
         ("Mesh to SDF Grid → Grid to Mesh", *peers["sdf_grid_to_mesh"], None),
     ], **view)
     return [path.name]
+
+
+def _shell_picture(name, inp, ours, shells, h, folder):
+    from .pictures import sections
+
+    path = Path(folder) / f"outputs-{name}-shells.png"
+    sections(path, [("input", *inp, "black"), ("iso 0", *ours, "tab:blue"),
+                    ("iso +2 cells", *shells[2.0], "tab:red"), ("iso −2 cells", *shells[-2.0], "tab:green")],
+             axis=2, title=f"{name}: section z = middle; shells ±2 finest cells ({2 * h:.3g})")
+    return path.name
+
+
+def run_scaling(filename, levels, repeats):
+    """ADF to Mesh (default adaptivity) across max levels: band size, seconds, triangles, closed."""
+    from adf_addon.core import BuildParams, Mesh, build
+    from adf_addon.export.band import narrow_band
+    from adf_addon.export.mesh_check import check_mesh
+    from adf_addon.export.to_mesh import adf_to_mesh
+
+    mesh = Mesh.from_file(SHARED / filename)
+    rows = []
+    for level in levels:
+        adf = build(mesh, BuildParams(kind="surface", max_level=level))
+        band_seconds, band = _median_time(lambda adf=adf: narrow_band(adf, 0.0, 3.0), repeats)
+        seconds, (v, f) = _median_time(lambda adf=adf: adf_to_mesh(adf), repeats)
+        checks = check_mesh(v, f)
+        rows.append({"level": level, "leaves": adf.leaf_count, "band_points": len(band),
+                     "band_seconds": band_seconds, "mesh_seconds": seconds, "triangles": int(len(f)),
+                     "watertight": checks["watertight"], "manifold": checks["manifold"]})
+    return {"mesh": filename, "rows": rows}
 
 
 def main(argv=None):
@@ -156,9 +189,11 @@ def main(argv=None):
         for name, filename in plan["meshes"].items():
             rows.append(run_mesh(name, filename, plan["level"], plan["adaptivities"], plan["samples"],
                                  plan["repeats"], tmp, out))
+        scaling = None if args.quick else run_scaling(MESHES["bunny"], (7, 8, 9), plan["repeats"])
     from adf_addon.export import openvdb_module
 
     doc = {
+        "scaling": scaling,
         "plan": {k: v for k, v in plan.items() if k != "meshes"} | {"meshes": list(plan["meshes"])},
         "rows": rows,
         "load_average": {"before": load_before, "after": os.getloadavg()},

@@ -60,3 +60,37 @@ def panel(path, meshes, *, up="y", azimuth=30.0, elevation=15.0, dpi=110):
     fig.tight_layout()
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
+
+
+def sections(path, curves, *, axis: int = 2, at: float | None = None, dpi=110, title=""):
+    """Cross-sections of meshes by the plane ``x[axis] = at`` (default: the first mesh's middle).
+
+    ``curves`` is a list of ``(label, vertices, faces, colour)``; each mesh's section is drawn as
+    line segments (trimesh's mesh-plane intersection), so nested offset shells show as nested curves.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from trimesh.intersections import mesh_plane
+
+    normal = np.eye(3)[axis]
+    if at is None:
+        v0 = np.asarray(curves[0][1])
+        at = float((v0[:, axis].min() + v0[:, axis].max()) / 2)
+    keep = [a for a in range(3) if a != axis]
+    fig, ax = plt.subplots(figsize=(6.2, 5.0))
+    for label, v, f, colour in curves:
+        import trimesh
+
+        seg = mesh_plane(trimesh.Trimesh(v, f, process=False), normal, normal * at)
+        ax.add_collection(LineCollection(seg[:, :, keep], colors=colour, linewidths=0.8, label=label))
+    ax.autoscale()
+    ax.set_aspect("equal")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
+    ax.set_title(title, fontsize=9)
+    ax.set_axis_off()
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)

@@ -180,7 +180,23 @@ def write_report(doc: dict, path: Path) -> None:
             "",
         ]
         for pic in row.get("pictures", []):
-            lines += [f"![{row['mesh']}: input, ours, Voxel Remesh, Mesh to SDF Grid]({pic})", ""]
+            what = ("section through the offset shells" if "shells" in pic
+                    else "input, ours, Voxel Remesh, Mesh to SDF Grid")
+            lines += [f"![{row['mesh']}: {what}]({pic})", ""]
+    if doc.get("scaling"):
+        sc = doc["scaling"]
+        lines += [
+            f"## Scaling with the max level ({sc['mesh']}, default adaptivity)",
+            "",
+            "| level | leaves | band points | band seconds | ADF to Mesh seconds (band included) | triangles |"
+            " watertight | manifold |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in sc["rows"]:
+            lines.append(f"| {r['level']} | {r['leaves']:,} | {r['band_points']:,} | {_f(r['band_seconds'])} | "
+                         f"{_f(r['mesh_seconds'])} | {r['triangles']:,} | {_yes(r['watertight'])} | "
+                         f"{_yes(r['manifold'])} |")
+        lines += ["", "The band grows with the surface area in finest cells (about 4× per level); so does the time.", ""]
     lines += [METHOD, NOTES]
     Path(path).write_text("\n".join(lines))
 
