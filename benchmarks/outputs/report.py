@@ -196,8 +196,8 @@ def write_report(doc: dict, path: Path) -> None:
             lines.append(f"| {r['level']} | {r['leaves']:,} | {r['band_points']:,} | {_f(r['band_seconds'])} | "
                          f"{_f(r['mesh_seconds'])} | {r['triangles']:,} | {_yes(r['watertight'])} | "
                          f"{_yes(r['manifold'])} |")
-        lines += ["", "The band grows with the surface area in finest cells (about 4× per level), and so does the time.",
-                  ""]
+        lines += ["", "The band grows with the surface area in finest cells (about 4× per level), and so does "
+                  "the time.", ""]
     lines += [METHOD, NOTES]
     Path(path).write_text("\n".join(lines))
 
