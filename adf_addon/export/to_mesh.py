@@ -29,8 +29,9 @@ from ..core.errors import ADFError, ParameterError
 from .band import Band, narrow_band
 from .level_set import band_grid
 
-#: Default OpenVDB adaptivity (0: one quad per crossed voxel face; 1: coarsest).
-#: 0.1 measured on the bunny and Spot at level 8 — see the report.
+#: Default OpenVDB adaptivity (0: one quad per crossed voxel face; 1: coarsest). Measured on the
+#: level-8 bunny and Spot (docs/benchmarks/outputs.md): 0.1 gives 9.5-16x fewer triangles than 0 with
+#: the largest input-to-output distance still under 1.5 finest cells (1.16 and 0.97); at 0.3 it is 1.8-1.9.
 DEFAULT_ADAPTIVITY = 0.1
 #: Band half-width (finest cells) the mesher reads; 3 is OpenVDB's level-set default.
 MESH_HALF_WIDTH = 3.0

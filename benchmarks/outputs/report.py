@@ -17,9 +17,11 @@ OpenVDB's `volumeToMesh` at an *adaptivity*; quads are split along their shorter
   cannot leave gaps: the usual difficulty of contouring an adaptive octree (dual contouring needs
   crack-free face/edge procedures across level changes) does not arise. A dual-contouring mesher on
   the octree itself would need those procedures in Python; we did not build one.
-* **Adaptive anyway.** OpenVDB's adaptivity merges voxels in flat regions (below: about 10× fewer
-  triangles at 0.1 than at 0, with every distance figure still met), so the output is not the dense
-  voxel mesh the band came from.
+* **Adaptive anyway.** OpenVDB's adaptivity merges voxels in flat regions, so the output is not the
+  dense voxel mesh the band came from. The default, 0.1, is the largest adaptivity tried whose
+  *largest* input-to-output distance stays under 1.5 finest cells on both meshes (tables below:
+  about 10–16× fewer triangles than at 0; at 0.3 the largest distance reaches about 1.8 cells, while
+  the 99.5% figure still holds).
 * **Open scans close.** The ADF's sign comes from the generalized winding number, so its zero level
   caps the scan's holes; there |d| (the distance to the hole's rim) stays large on both sides of the
   sign flip, and a band of |d| < 3 cells alone would have a hole exactly at the cap. Keeping both
