@@ -20,6 +20,9 @@ Storage is per leaf corner, like the distances in ``adf_leaves`` (8 per leaf):
   as in the seed); continuity holds up to the quantisation (~1/127).
 * ``float``: float32 xyz (w = 0), 8 RGBA32F texels per leaf; continuity is
   exact up to float32 rounding.
+* ``oct16``: octahedral 2 x 8 bits (``ox + 256 oy``, :func:`.bricks.encode_oct16`),
+  exact floats, 4 per RGBA32F texel, 2 texels per leaf: the ``brick`` layout's
+  format (its coarse leaves here, the brick lattice points in ``adf_brick_normals``).
 """
 
 from __future__ import annotations
@@ -30,15 +33,16 @@ from ..core.adf import ADF
 from ..core.crack_free import t_junction_hosts
 from ..core.sampling import sample, trilinear_weights
 from . import query_model
+from .bricks import decode_oct16, encode_oct16
 from .texture_layout import fetch
 
-NORMAL_FORMATS = ("rgb8", "float")
+NORMAL_FORMATS = ("rgb8", "float", "oct16")
 #: ``adf_normal_mode`` uniform: 0 no normal texture, then one per format.
-NORMAL_MODE = {"none": 0, "rgb8": 1, "float": 2}
+NORMAL_MODE = {"none": 0, "rgb8": 1, "float": 2, "oct16": 3}
 #: RGBA32F texels per leaf of each format.
-TEXELS_PER_LEAF = {"rgb8": 2, "float": 8}
+TEXELS_PER_LEAF = {"rgb8": 2, "float": 8, "oct16": 2}
 #: Logical bytes per leaf-corner normal of each format (rgb8: the seed's 24-bit texel).
-LOGICAL_BYTES_PER_NORMAL = {"rgb8": 3, "float": 12}
+LOGICAL_BYTES_PER_NORMAL = {"rgb8": 3, "float": 12, "oct16": 2}
 
 
 def _lattice_adf(adf: ADF) -> ADF:
@@ -104,13 +108,19 @@ def decode_rgb8(v: np.ndarray) -> np.ndarray:
     return (q - 128) / 127.0
 
 
-def leaf_normal_texels(adf: ADF, fmt: str) -> np.ndarray:
-    """(N * TEXELS_PER_LEAF[fmt], 4) float32 texels of every leaf's 8 corner normals, leaf order."""
+def leaf_normal_texels(adf: ADF, fmt: str, sample_normal: np.ndarray | None = None) -> np.ndarray:
+    """(N * TEXELS_PER_LEAF[fmt], 4) float32 texels of every leaf's 8 corner normals, leaf order.
+
+    ``sample_normal``: (S, 3) :func:`smooth_sample_normals`, when the caller already has them.
+    """
     if fmt not in NORMAL_FORMATS:
         raise ValueError(f"normal_format must be one of {', '.join(NORMAL_FORMATS)}, got {fmt!r}")
-    corner = smooth_sample_normals(adf)[adf.leaf_corner]  # (N, 8, 3)
+    normal = smooth_sample_normals(adf) if sample_normal is None else sample_normal
+    corner = normal[adf.leaf_corner]  # (N, 8, 3)
     if fmt == "rgb8":
         return encode_rgb8(corner).reshape(-1, 4)
+    if fmt == "oct16":
+        return encode_oct16(corner).astype(np.float32).reshape(-1, 4)
     texels = np.zeros((adf.leaf_count * 8, 4), dtype=np.float32)
     texels[:, :3] = corner.reshape(-1, 3)
     return texels
@@ -121,6 +131,16 @@ def corner_normals(pack, leaf: np.ndarray) -> np.ndarray:
     mode = int(pack.uniforms["adf_normal_mode"])
     tex = pack.textures["adf_normals"]
     leaf = np.asarray(leaf, dtype=np.int64)
+    if mode == NORMAL_MODE["oct16"]:
+        out = np.empty((len(leaf), 8, 3))
+        own = leaf >= 0
+        packed = np.concatenate([fetch(tex, 2 * leaf[own]), fetch(tex, 2 * leaf[own] + 1)], axis=1)
+        out[own] = decode_oct16(packed.astype(np.int64))
+        if not own.all():
+            texel, _ = query_model.brick_texels(pack, leaf[~own])
+            v = query_model.atlas_fetch(pack.textures["adf_brick_normals"], texel)
+            out[~own] = decode_oct16(np.rint(v.astype(np.float64) * 65535).astype(np.int64))
+        return out
     if mode == NORMAL_MODE["rgb8"]:
         packed = np.concatenate([fetch(tex, 2 * leaf), fetch(tex, 2 * leaf + 1)], axis=1)  # (K, 8)
         return decode_rgb8(packed)

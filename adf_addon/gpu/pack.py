@@ -11,6 +11,11 @@ Layouts (see docs/gpu-layout.md):
 * ``grid`` — a (2^G)^3 index texture resolves every point whose leaf has
   level <= G in one fetch; only the cells deeper than G are hashed (with the
   ``hash_opt`` features). About one probe per query.
+* ``brick`` (default) — shared corner samples: a level-(L-2) index grid, and for
+  every deeper cell a 5^3 brick of its finest lattice points, quantised to 16
+  bits relative to the brick's range (``values='float32'`` keeps them exact);
+  no hash, no per-leaf corner copies: about 22 B per leaf instead of ~69
+  (:mod:`.bricks`).
 
 Every pack carries all four samplers (1-texel dummies where a layout or option
 does not use one) and all uniforms, so one shader interface serves all packs.
@@ -23,10 +28,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.adf import ADF
+from ..core import lattice
+from .bricks import VALUE_FORMATS, BrickTextures, brick_normal_atlas, brick_textures
 from .cells import all_cells
 from .grid import DEFAULT_GRID_LEVEL, grid_texture
 from .hash_table import DEFAULT_LOAD_FACTOR, build_table
-from .normals import LOGICAL_BYTES_PER_NORMAL, NORMAL_FORMATS, NORMAL_MODE, TEXELS_PER_LEAF, leaf_normal_texels
+from .normals import (
+    LOGICAL_BYTES_PER_NORMAL,
+    NORMAL_FORMATS,
+    NORMAL_MODE,
+    TEXELS_PER_LEAF,
+    leaf_normal_texels,
+    smooth_sample_normals,
+)
 from .texture_layout import DEFAULT_WIDTH, MAX_EXACT_INT, TextureLimitError, check_exact, wrap_rows
 
 #: layout -> (coarse grid, interior jump hints, per-home probe bounds).
@@ -35,14 +49,26 @@ LAYOUT_FEATURES = {
     "hash_opt": (False, True, True),
     "grid": (True, True, True),
 }
-LAYOUTS = tuple(LAYOUT_FEATURES)
+LAYOUTS = (*LAYOUT_FEATURES, "brick")
+#: What the Blender add-on stores and the tools use unless told otherwise: the smallest
+#: layout, with frames no slower than ``grid`` (docs/benchmarks/gpu-memory.md).
+DEFAULT_LAYOUT = "brick"
 #: Sampler names, equal to ``shaders/lib/adf_query.interface.json``.
-TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid")
+TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid", "adf_bricks", "adf_brick_info",
+                 "adf_brick_normals")
 #: Uniform names the pack sets (the host adds ``adf_size``).
 UNIFORM_NAMES = (
     "adf_max_level", "adf_hash_size", "adf_hash_width", "adf_hash_max_probes", "adf_leaves_width",
-    "adf_grid_level", "adf_normal_mode", "adf_normals_width",
+    "adf_grid_level", "adf_normal_mode", "adf_normals_width", "adf_brick_level", "adf_brick_shift",
 )
+
+
+def _dummy_2d() -> np.ndarray:
+    return np.zeros((1, 1, 4), dtype=np.float32)
+
+
+def _dummy_3d() -> np.ndarray:
+    return np.zeros((1, 1, 1, 1), dtype=np.float32)
 
 
 @dataclass
@@ -50,7 +76,8 @@ class GPUPack:
     """Textures and uniforms of one ADF for the GPU.
 
     Attributes:
-        textures: name -> float32 array, 2D as (H, W, C), 3D as (D, H, W, C), C in {1, 2, 4}.
+        textures: name -> float32 array, 2D as (H, W, C), 3D as (D, H, W, C), C in {1, 2, 4}; a uint16
+            array (the ``brick`` layout's quantised atlases) is an R16 unorm texture: it reads as q / 65535.
         uniforms: name -> int, everything the shader needs except ``adf_size`` (and the origin).
         bytes: GPU bytes per texture, plus ``total``.
         layout: one of :data:`LAYOUTS`.
@@ -66,16 +93,19 @@ class GPUPack:
     stats: dict = field(default_factory=dict)
 
 
-def pack(adf: ADF, normals: bool = False, layout: str = "hash", *, normal_format: str = "rgb8",
+def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, normal_format: str | None = None,
          load_factor: float = DEFAULT_LOAD_FACTOR, grid_level: int | None = None,
-         texture_width: int = DEFAULT_WIDTH) -> GPUPack:
+         texture_width: int = DEFAULT_WIDTH, values: str = "u16") -> GPUPack:
     """Pack ``adf`` for the GPU.
 
     Args:
         normals: also build the smooth-normal texture (seed section 4.4.2).
-        layout: ``hash`` (seed baseline), ``hash_opt`` (same table with probe bounds and jump
-            hints) or ``grid`` (coarse index grid + hash of the deeper cells; fewest probes).
-        normal_format: ``rgb8`` (24-bit, seed) or ``float`` (exact continuity, 4x the bytes).
+        layout: ``brick`` (default: shared, quantised samples, no hash), ``hash`` (seed baseline),
+            ``hash_opt`` (same table with probe bounds and jump hints) or ``grid`` (coarse index grid +
+            hash of the deeper cells).
+        normal_format: ``rgb8`` (24-bit, seed), ``float`` (exact continuity, 4x the bytes) or ``oct16``
+            (octahedral 2 x 8 bits); default ``oct16`` for ``brick`` (the only one it takes), else ``rgb8``.
+        values: ``brick`` only: ``u16`` (16 bits relative to each brick's range) or ``float32``.
         load_factor: fraction of hash slots used.
         grid_level: G of the ``grid`` layout (default min(L, 6)).
         texture_width: row width of the wrapped 2D textures (multiple of 8).
@@ -85,6 +115,14 @@ def pack(adf: ADF, normals: bool = False, layout: str = "hash", *, normal_format
     """
     if layout not in LAYOUTS:
         raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {layout!r}")
+    if normal_format is None:
+        normal_format = "oct16" if layout == "brick" else "rgb8"
+    if values not in VALUE_FORMATS:
+        raise ValueError(f"values must be one of {', '.join(VALUE_FORMATS)}, got {values!r}")
+    if layout == "brick":
+        if normal_format != "oct16":
+            raise ValueError(f"the brick layout stores normals as oct16, got normal_format={normal_format!r}")
+        return _pack_bricks(adf, normals, values)
     if normal_format not in NORMAL_FORMATS:
         raise ValueError(f"normal_format must be one of {', '.join(NORMAL_FORMATS)}, got {normal_format!r}")
     if adf.leaf_count > MAX_EXACT_INT:
@@ -109,7 +147,8 @@ def pack(adf: ADF, normals: bool = False, layout: str = "hash", *, normal_format
     else:
         normal_tex, mode = np.zeros((1, 1, 4), dtype=np.float32), NORMAL_MODE["none"]
 
-    textures = {"adf_hash": hash_tex, "adf_leaves": leaves, "adf_normals": normal_tex, "adf_grid": grid}
+    textures = {"adf_hash": hash_tex, "adf_leaves": leaves, "adf_normals": normal_tex, "adf_grid": grid,
+                "adf_bricks": _dummy_3d(), "adf_brick_info": _dummy_2d(), "adf_brick_normals": _dummy_3d()}
     uniforms = {
         "adf_max_level": adf.max_level,
         "adf_hash_size": table.size,
@@ -119,6 +158,8 @@ def pack(adf: ADF, normals: bool = False, layout: str = "hash", *, normal_format
         "adf_grid_level": g,
         "adf_normal_mode": mode,
         "adf_normals_width": int(normal_tex.shape[1]),
+        "adf_brick_level": -1,
+        "adf_brick_shift": 0,
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
     nbytes["total"] = sum(nbytes.values())
@@ -136,3 +177,49 @@ def pack(adf: ADF, normals: bool = False, layout: str = "hash", *, normal_format
         "logical_bytes_per_leaf": logical["total"] / adf.leaf_count,
     }
     return GPUPack(textures, uniforms, nbytes, layout, logical, stats)
+
+
+def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
+    """The ``brick`` layout (see :mod:`.bricks`)."""
+    bt = brick_textures(adf, values)
+    if bt.count >= 1 << 21:
+        # The shader's leaf handle packs brick id, corner and stride into a 31-bit int.
+        raise TextureLimitError(f"{bt.count} bricks: more than 2^21 do not fit the shader's leaf handle")
+    if normals:
+        sample_normal = smooth_sample_normals(adf)
+        normal_tex = wrap_rows(leaf_normal_texels(adf, "oct16", sample_normal).reshape(-1, 8)[bt.coarse_leaf]
+                               .reshape(-1, 4) if bt.coarse else np.zeros((1, 4), np.float32), name="adf_normals")
+
+        def at(points):
+            keys = lattice.sample_keys(points, adf.max_level)
+            idx = np.clip(np.searchsorted(adf.sample_key, keys), 0, adf.sample_count - 1)
+            return sample_normal[idx]  # a point that is no sample is never read
+
+        normal_atlas = brick_normal_atlas(bt, at)
+        mode = NORMAL_MODE["oct16"]
+    else:
+        normal_tex, normal_atlas, mode = _dummy_2d(), _dummy_3d(), NORMAL_MODE["none"]
+    textures = {
+        "adf_hash": _dummy_2d(), "adf_leaves": bt.leaves, "adf_normals": normal_tex, "adf_grid": bt.grid,
+        "adf_bricks": bt.atlas, "adf_brick_info": bt.info, "adf_brick_normals": normal_atlas,
+    }
+    uniforms = {
+        "adf_max_level": adf.max_level, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 1,
+        "adf_leaves_width": int(bt.leaves.shape[1]), "adf_grid_level": -1, "adf_normal_mode": mode,
+        "adf_normals_width": int(normal_tex.shape[1]), "adf_brick_level": bt.grid_level,
+        "adf_brick_shift": bt.info_shift,
+    }
+    nbytes = {name: int(t.nbytes) for name, t in textures.items()}
+    nbytes["total"] = sum(nbytes.values())
+    logical = dict(nbytes)
+    logical["total"] = nbytes["total"]
+    stats = {
+        "leaves": adf.leaf_count,
+        "bricks": bt.count,
+        "coarse_leaves": bt.coarse,
+        "brick_grid_level": bt.grid_level,
+        "brick_values": values,
+        "bytes_per_leaf": nbytes["total"] / adf.leaf_count,
+        "logical_bytes_per_leaf": logical["total"] / adf.leaf_count,
+    }
+    return GPUPack(textures, uniforms, nbytes, "brick", logical, stats)

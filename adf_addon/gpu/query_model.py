@@ -77,7 +77,12 @@ def hash_lookup(pack, level: np.ndarray, coord: np.ndarray) -> tuple[np.ndarray,
 
 
 def query(pack, u: np.ndarray, level) -> QueryResult:
-    """QUERY of (N, 3) normalised points ``u`` from resume ``level`` (int or (N,) ints)."""
+    """QUERY of (N, 3) normalised points ``u`` from resume ``level`` (int or (N,) ints).
+
+    The ``brick`` layout (``adf_brick_level`` >= 0) needs no walk and ignores ``level``.
+    """
+    if int(pack.uniforms.get("adf_brick_level", -1)) >= 0:
+        return brick_query(pack, u)
     max_level = int(pack.uniforms["adf_max_level"])
     grid_level = int(pack.uniforms["adf_grid_level"])
     fine = fine_cell(u, max_level)
@@ -123,10 +128,93 @@ def local_coords(u: np.ndarray, result: QueryResult, max_level: int) -> np.ndarr
 
 
 def corner_values(pack, leaf: np.ndarray) -> np.ndarray:
-    """(N, 8) float32 corner distances of leaves, read from ``adf_leaves`` (2 texels per leaf)."""
+    """(N, 8) float32 corner distances of leaf handles: ``adf_leaves`` (2 texels per leaf) for
+    handles >= 0, the brick atlas for the ``brick`` layout's negative handles (as ``adf_corners``)."""
     tex = pack.textures["adf_leaves"]
     leaf = np.asarray(leaf, dtype=np.int64)
-    return np.concatenate([fetch(tex, 2 * leaf), fetch(tex, 2 * leaf + 1)], axis=1)
+    out = np.empty((len(leaf), 8), dtype=np.float32)
+    own = leaf >= 0
+    out[own] = np.concatenate([fetch(tex, 2 * leaf[own]), fetch(tex, 2 * leaf[own] + 1)], axis=1)
+    if not own.all():
+        out[~own] = brick_corner_values(pack, leaf[~own])
+    return out
+
+
+# ------------------------------------------------------------------ bricks
+#: Handle of a brick leaf: ``-1 - ((((b * 8 + cz) * 8 + cy) * 8 + cx) * 2 + s)``: brick ``b``, the leaf's
+#: first corner ``c`` in the brick lattice, corner stride ``2^s`` (see ``adf_brick_query`` in the GLSL).
+HANDLE_CORNER_BITS = 3
+
+
+def brick_query(pack, u: np.ndarray) -> QueryResult:
+    """The ``brick`` layout's QUERY: one grid fetch, one header fetch for cells deeper than G."""
+    max_level = int(pack.uniforms["adf_max_level"])
+    g = int(pack.uniforms["adf_brick_level"])
+    depth = max_level - g
+    fine = fine_cell(u, max_level)
+    gc = fine >> depth
+    e = pack.textures["adf_grid"][gc[:, 2], gc[:, 1], gc[:, 0], 0].astype(np.int64)
+    probes = np.ones(len(fine), dtype=np.int64)
+    leaf = np.empty(len(fine), dtype=np.int64)
+    level = np.empty(len(fine), dtype=np.int64)
+    coarse = e < 0
+    code = -1 - e[coarse]
+    level[coarse] = code & 15
+    leaf[coarse] = code >> 4
+    deep = np.flatnonzero(~coarse)
+    if len(deep):
+        b = e[deep]
+        info = _brick_info(pack, b)
+        probes[deep] += 1
+        mask = info[:, 2].astype(np.int64) & 255
+        sub = fine[deep] - (gc[deep] << depth)
+        o = sub >> max(depth - 1, 0)
+        child_is_leaf = (mask >> (o[:, 0] + 2 * o[:, 1] + 4 * o[:, 2])) & 1
+        lv = np.where(child_is_leaf == 1, g + 1, max_level)
+        s = max_level - lv
+        c = (sub >> s[:, None]) << s[:, None]
+        level[deep] = lv
+        leaf[deep] = -1 - ((((b * 8 + c[:, 2]) * 8 + c[:, 1]) * 8 + c[:, 0]) * 2 + s)
+    return QueryResult(leaf, level, probes)
+
+
+def _brick_info(pack, b: np.ndarray) -> np.ndarray:
+    """(K, 4) float32 header texels of bricks ``b``."""
+    shift = int(pack.uniforms["adf_brick_shift"])
+    return pack.textures["adf_brick_info"][b >> shift, b & ((1 << shift) - 1)]
+
+
+def brick_texels(pack, handle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Atlas texels (K, 8, 3) int64 (x, y, z) of the 8 corners of brick-leaf ``handle`` (< 0), and the headers."""
+    h = -1 - np.asarray(handle, dtype=np.int64)
+    s, h = h & 1, h >> 1
+    c = np.stack([h & 7, (h >> 3) & 7, (h >> 6) & 7], axis=1)
+    b = h >> 9
+    info = _brick_info(pack, b)
+    side = (1 << (int(pack.uniforms["adf_max_level"]) - int(pack.uniforms["adf_brick_level"]))) + 1
+    bx = info[:, 2].astype(np.int64) >> 8
+    by = info[:, 3].astype(np.int64) & 511
+    bz = info[:, 3].astype(np.int64) >> 9
+    base = np.stack([bx, by, bz], axis=1) * side + c
+    from ..core.lattice import CORNER_OFFSETS
+
+    return base[:, None, :] + CORNER_OFFSETS[None] * (1 << s)[:, None, None], info
+
+
+def atlas_fetch(tex: np.ndarray, texel: np.ndarray) -> np.ndarray:
+    """(...,) float32 of a 1-channel 3D atlas at (..., 3) texels, as ``texelFetch(...).r`` returns it
+    (an R16 unorm texel reads as q / 65535)."""
+    v = tex[texel[..., 2], texel[..., 1], texel[..., 0], 0]
+    if v.dtype == np.uint16:
+        return (v.astype(np.float64) / 65535.0).astype(np.float32)
+    return v.astype(np.float32)
+
+
+def brick_corner_values(pack, handle: np.ndarray) -> np.ndarray:
+    """(K, 8) float32 corners of brick leaves: ``lo + range * v`` in float32, as the shader computes it."""
+    texel, info = brick_texels(pack, handle)
+    v = atlas_fetch(pack.textures["adf_bricks"], texel)
+    return (info[:, :1] + info[:, 1:2] * v).astype(np.float32)
 
 
 def trilinear_weights(t: np.ndarray) -> np.ndarray:

@@ -1,0 +1,256 @@
+"""The ``brick`` layout: shared corner samples in small bricks, located without a hash.
+
+Neighbouring leaves share most corners; the other layouts copy all 8 corner
+floats into every leaf (32 B per leaf) and find the leaf through a spatial
+hash (16 B per slot, ~2.3 slots per leaf). Here the octree is cut at level
+``G = L - B`` (``B = min(2, L)``, :func:`brick_levels`):
+
+* ``adf_grid`` (R32F, (2^G)^3, texel ``[z, y, x]`` of level-G cell ``(x, y, z)``)
+  holds an exact integer per level-G cell: ``b >= 0`` names the brick of a cell
+  whose leaves are deeper than G; ``-1 - (16 i + l)`` a *coarse* leaf ``i`` of
+  level ``l <= G`` covering the cell.
+* A **brick** is the ``(2^B + 1)^3`` finest-lattice points of one such cell
+  (5^3 at B = 2): every corner of every leaf inside the cell is one of them, so a
+  leaf needs no index at all: its corners are found by position. A lattice point
+  that is no leaf's corner is never read; it holds the brick's minimum.
+  Values are quantised to 16 bits relative to the brick's range,
+  ``d = lo + range * q / 65535`` (``values='u16'``, R16 unorm texels: 2 B per
+  point), or kept as float32 (``values='float32'``, R32F, ``lo = 0, range = 1``).
+  Bricks lie in a 3D atlas ``adf_bricks`` of ``(NZ*P, NY*P, NX*P)`` texels
+  (``P = 2^B + 1``); brick ``b`` occupies block ``(b % NX, b // NX % NY, b // (NX NY))``.
+* ``adf_brick_info`` (RGBA32F, one texel per brick, rows of ``2^adf_brick_shift``):
+  ``(lo, range, mask + 256 bx, by + 512 bz)``: the quantisation, the brick's atlas
+  block and ``mask`` bit ``k`` set when child ``k = dx + 2 dy + 4 dz`` of the
+  level-G cell is a leaf (level G + 1); otherwise that child's leaves have level
+  G + 2 = L (the tree below G is at most B = 2 deep).
+* Coarse leaves (level <= G) keep their 8 float32 corners in ``adf_leaves``
+  (2 RGBA texels each, as in the other layouts), in leaf order.
+
+Quantisation error of a corner: at most ``range / 131070`` (half a step) plus
+float32 rounding, ``range`` being the spread of the brick's samples — at most
+``2^B * sqrt(3)`` finest cells where the field is 1-Lipschitz. That is 5e-5 of a
+finest cell at B = 2, far below the tracer's hit tolerance (0.05 finest cell)
+and any build threshold (:func:`quantisation_bound` gives the exact figure per point).
+
+Normals (``oct16``): every lattice point of a brick gets its smooth sample normal
+in an R16 atlas ``adf_brick_normals`` parallel to ``adf_bricks``, octahedral
+2 x 8 bits (``code = ox + 256 oy``, :func:`encode_oct16`); coarse leaves keep 8 such
+codes (exact floats) in 2 RGBA texels of ``adf_normals``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core import lattice
+from ..core.adf import ADF
+from .texture_layout import MAX_2D_SIDE, MAX_3D_SIDE, MAX_EXACT_INT, TextureLimitError, wrap_rows
+
+#: Levels resolved inside a brick (the brick of a level-G cell is its (2^B + 1)^3 finest lattice points).
+BRICK_DEPTH = 2
+#: Quantisation levels of ``values='u16'``.
+Q_MAX = 65535
+VALUE_FORMATS = ("u16", "float32")
+#: Largest header row width (a power of two: the shader splits a brick id with a shift and a mask).
+MAX_INFO_WIDTH = 4096
+#: Coarse-leaf grid entries pack the level in 4 bits.
+LEVEL_BASE = 16
+
+
+def brick_levels(max_level: int) -> tuple[int, int]:
+    """``(G, B)``: level of the index grid and depth of a brick for an ADF of depth ``max_level``."""
+    b = min(BRICK_DEPTH, int(max_level))
+    return int(max_level) - b, b
+
+
+@dataclass(frozen=True)
+class BrickTextures:
+    """The brick layout's arrays (see module doc); ``count`` bricks, ``coarse`` coarse leaves."""
+
+    grid: np.ndarray          # (n, n, n, 1) float32
+    atlas: np.ndarray         # (NZ*P, NY*P, NX*P, 1) uint16 or float32
+    info: np.ndarray          # (H, W, 4) float32
+    leaves: np.ndarray        # (H, W, 4) float32 coarse-leaf corners
+    count: int
+    coarse: int
+    coarse_leaf: np.ndarray   # (C,) int64 leaf index of every coarse leaf
+    brick_cell: np.ndarray    # (count, 3) int64 level-G coordinate of every brick
+    blocks: tuple             # (NX, NY, NZ)
+    grid_level: int
+    depth: int
+    info_shift: int
+    values: str
+
+
+def _atlas_blocks(count: int, side: int) -> tuple[int, int, int]:
+    """Brick blocks per atlas axis (NX, NY, NZ) for ``count`` bricks of ``side`` texels."""
+    per_side = MAX_3D_SIDE // side
+    nx = max(1, min(count, per_side))
+    ny = max(1, min(-(-count // nx), per_side))
+    nz = max(1, -(-count // (nx * ny)))
+    if nz > per_side:
+        raise TextureLimitError(f"{count} bricks do not fit a {MAX_3D_SIDE}^3 atlas; use a lower max_level")
+    return nx, ny, nz
+
+
+def level_g_cells(adf: ADF, grid_level: int) -> tuple[np.ndarray, np.ndarray]:
+    """(n^3,) leaf index covering each level-G cell (row-major [z, y, x]) and (n^3,) its level."""
+    n = 1 << grid_level
+    z, y, x = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
+    coord = np.stack([x, y, z], axis=-1).reshape(-1, 3).astype(np.int64)
+    start = lattice.morton_encode(coord << (adf.max_level - grid_level))
+    leaf = np.searchsorted(adf.leaf_start, start, side="right") - 1
+    return leaf, adf.leaf_level[leaf].astype(np.int64)
+
+
+def brick_textures(adf: ADF, values: str = "u16") -> BrickTextures:
+    """Build the brick layout's textures of ``adf`` (``values``: ``u16`` or ``float32``)."""
+    if values not in VALUE_FORMATS:
+        raise ValueError(f"values must be one of {', '.join(VALUE_FORMATS)}, got {values!r}")
+    L = adf.max_level
+    G, B = brick_levels(L)
+    if (1 << G) > MAX_3D_SIDE:
+        raise TextureLimitError(f"max_level {L}: the level-{G} index grid exceeds {MAX_3D_SIDE}^3")
+    n, P, span = 1 << G, (1 << B) + 1, 1 << B
+    cell_leaf, cell_level = level_g_cells(adf, G)
+
+    # Coarse leaves (level <= G), in leaf order.
+    coarse_leaf = np.flatnonzero(adf.leaf_level.astype(np.int64) <= G)
+    if len(coarse_leaf) * LEVEL_BASE + LEVEL_BASE >= MAX_EXACT_INT:
+        raise TextureLimitError(f"{len(coarse_leaf)} coarse leaves: grid entries would not be exact in float32")
+    coarse_of_leaf = np.full(adf.leaf_count, -1, dtype=np.int64)
+    coarse_of_leaf[coarse_leaf] = np.arange(len(coarse_leaf))
+
+    # Bricks: the level-G cells whose leaves are deeper, numbered in Morton (leaf) order.
+    deep_cells = np.flatnonzero(cell_level > G)
+    order = np.argsort(cell_leaf[deep_cells], kind="stable")
+    deep_cells = deep_cells[order]
+    count = len(deep_cells)
+    if count >= MAX_EXACT_INT:
+        raise TextureLimitError(f"{count} bricks: brick ids would not be exact in float32")
+    grid = np.empty(n ** 3, dtype=np.float64)
+    shallow = cell_level <= G
+    grid[shallow] = -1.0 - (coarse_of_leaf[cell_leaf[shallow]] * LEVEL_BASE + cell_level[shallow])
+    grid[deep_cells] = np.arange(count)
+    brick_cell = np.stack([deep_cells % n, (deep_cells // n) % n, deep_cells // (n * n)], axis=1).astype(np.int64)
+
+    # Every deep leaf's corners, scattered into its brick's lattice (each lattice point is one sample).
+    deep_leaf = np.flatnonzero(adf.leaf_level.astype(np.int64) > G)
+    brick_of_cell = np.full(n ** 3, -1, dtype=np.int64)
+    brick_of_cell[deep_cells] = np.arange(count)
+    anc = adf.leaf_coord[deep_leaf] >> (adf.leaf_level[deep_leaf].astype(np.int64) - G)[:, None]
+    leaf_brick = brick_of_cell[anc[:, 0] + n * anc[:, 1] + n * n * anc[:, 2]]
+    corners = lattice.corner_lattice(adf.leaf_level[deep_leaf], adf.leaf_coord[deep_leaf], L)  # (K, 8, 3)
+    local = corners - (anc * span)[:, None, :]
+    flat = ((leaf_brick[:, None] * P + local[..., 2]) * P + local[..., 1]) * P + local[..., 0]
+    lattice_value = np.full(count * P ** 3, np.nan, dtype=np.float64)
+    lattice_value[flat.ravel()] = adf.sample_value[adf.leaf_corner[deep_leaf]].ravel()
+    lattice_value = lattice_value.reshape(count, P ** 3)
+    with np.errstate(all="ignore"):
+        lo = np.nanmin(lattice_value, axis=1) if count else np.zeros(0)
+        hi = np.nanmax(lattice_value, axis=1) if count else np.zeros(0)
+    lattice_value = np.where(np.isnan(lattice_value), lo[:, None], lattice_value)
+
+    if values == "u16":
+        lo32 = lo.astype(np.float32)
+        rng32 = (hi - lo32.astype(np.float64)).astype(np.float32)
+        # The range must cover hi after rounding lo to float32: widen by one ulp where needed.
+        short = lo32.astype(np.float64) + rng32.astype(np.float64) < hi
+        rng32[short] = np.nextafter(rng32[short], np.float32(np.inf))
+        scale = np.where(rng32 > 0, rng32.astype(np.float64), 1.0)
+        q = np.rint((lattice_value - lo32.astype(np.float64)[:, None]) / scale[:, None] * Q_MAX)
+        stored = np.clip(q, 0, Q_MAX).astype(np.uint16)
+        info_lo, info_range = lo32, rng32
+    else:
+        stored = lattice_value.astype(np.float32)
+        info_lo, info_range = np.zeros(count, np.float32), np.ones(count, np.float32)
+
+    nx, ny, nz = _atlas_blocks(max(count, 1), P)
+    atlas = np.zeros((nz * P, ny * P, nx * P), dtype=stored.dtype)
+    if count:
+        b = np.arange(count)
+        bx, by, bz = b % nx, (b // nx) % ny, b // (nx * ny)
+        blocks = stored.reshape(count, P, P, P)  # [b, z, y, x]
+        view = atlas.reshape(nz, P, ny, P, nx, P)
+        view[bz, :, by, :, bx, :] = blocks
+    else:
+        bx = by = bz = np.zeros(0, dtype=np.int64)
+
+    # Mask: which level-(G+1) children of each brick cell are leaves.
+    mask = np.zeros(count, dtype=np.int64)
+    child = deep_leaf[adf.leaf_level[deep_leaf].astype(np.int64) == G + 1]
+    if len(child):
+        c = adf.leaf_coord[child]
+        cell = c >> 1
+        octant = (c[:, 0] & 1) + 2 * (c[:, 1] & 1) + 4 * (c[:, 2] & 1)
+        cb = brick_of_cell[cell[:, 0] + n * cell[:, 1] + n * n * cell[:, 2]]
+        np.bitwise_or.at(mask, cb, np.left_shift(1, octant))
+    info_rows = np.stack([info_lo.astype(np.float64), info_range.astype(np.float64),
+                          mask + 256 * bx, by + 512 * bz], axis=1) if count else np.zeros((0, 4))
+    width = 8
+    while width * 2 <= min(max(count, 8), MAX_INFO_WIDTH):
+        width *= 2
+    if -(-max(count, 1) // width) > MAX_2D_SIDE:
+        raise TextureLimitError(f"{count} brick headers do not fit a {MAX_2D_SIDE}-row texture")
+    info = wrap_rows(info_rows.astype(np.float32) if count else np.zeros((1, 4), np.float32), width,
+                     name="adf_brick_info")
+    leaves = wrap_rows(adf.leaf_corner_values()[coarse_leaf].reshape(-1, 4) if len(coarse_leaf)
+                       else np.zeros((1, 4), np.float32), name="adf_leaves")
+    return BrickTextures(
+        grid=grid.astype(np.float32).reshape(n, n, n, 1), atlas=atlas[..., None], info=info, leaves=leaves,
+        count=count, coarse=len(coarse_leaf), coarse_leaf=coarse_leaf, brick_cell=brick_cell,
+        blocks=(nx, ny, nz), grid_level=G, depth=B, info_shift=int(width).bit_length() - 1, values=values,
+    )
+
+
+def lattice_points(bt: BrickTextures) -> np.ndarray:
+    """(count, P^3, 3) int64 finest-lattice point of every brick texel, [b, (z, y, x) flattened]."""
+    P, span = (1 << bt.depth) + 1, 1 << bt.depth
+    z, y, x = np.meshgrid(np.arange(P), np.arange(P), np.arange(P), indexing="ij")
+    local = np.stack([x, y, z], axis=-1).reshape(-1, 3)
+    return bt.brick_cell[:, None, :] * span + local[None]
+
+
+def brick_normal_atlas(bt: BrickTextures, sample_normal_at) -> np.ndarray:
+    """(atlas shape) uint16 oct16 normals of every brick lattice point; ``sample_normal_at(points)``
+    -> (K, 3) normals at (K, 3) lattice points (never-read points may get any normal)."""
+    P = (1 << bt.depth) + 1
+    nx, ny, nz = bt.blocks
+    out = np.zeros(bt.atlas.shape[:3], dtype=np.uint16)
+    if not bt.count:
+        return out[..., None]
+    codes = encode_oct16(sample_normal_at(lattice_points(bt).reshape(-1, 3))).reshape(bt.count, P, P, P)
+    b = np.arange(bt.count)
+    view = out.reshape(nz, P, ny, P, nx, P)
+    view[b // (nx * ny), :, (b // nx) % ny, :, b % nx, :] = codes
+    return out[..., None]
+
+
+def encode_oct16(n: np.ndarray) -> np.ndarray:
+    """(...,) uint16 octahedral codes ``ox + 256 oy`` (8 bits each) of (..., 3) vectors (zero -> +z)."""
+    n = np.asarray(n, dtype=np.float64)
+    s = np.abs(n).sum(axis=-1, keepdims=True)
+    e = np.divide(n, s, out=np.zeros_like(n), where=s > 0)
+    e[..., 2] = np.where(s[..., 0] > 0, e[..., 2], 1.0)
+    x, y = e[..., 0].copy(), e[..., 1].copy()
+    low = e[..., 2] < 0
+    sx = np.where(x >= 0, 1.0, -1.0)
+    sy = np.where(y >= 0, 1.0, -1.0)
+    x[low], y[low] = ((1 - np.abs(e[..., 1])) * sx)[low], ((1 - np.abs(e[..., 0])) * sy)[low]
+    q = np.clip(np.rint((np.stack([x, y], -1) * 0.5 + 0.5) * 255), 0, 255).astype(np.int64)
+    return (q[..., 0] + 256 * q[..., 1]).astype(np.uint16)
+
+
+def decode_oct16(code: np.ndarray) -> np.ndarray:
+    """(..., 3) float64 unit vectors of oct16 codes (the shader's ``adf_decode_oct16``)."""
+    c = np.asarray(code).astype(np.int64)
+    x = (c & 255) / 255.0 * 2 - 1
+    y = (c >> 8) / 255.0 * 2 - 1
+    z = 1 - np.abs(x) - np.abs(y)
+    t = np.clip(-z, 0, None)
+    x = x + np.where(x >= 0, -t, t)
+    y = y + np.where(y >= 0, -t, t)
+    v = np.stack([x, y, z], -1)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
