@@ -62,6 +62,23 @@ def packs(adfs) -> dict[tuple[str, str], object]:
     return {(name, layout): pack(adf, layout=layout) for name, adf in adfs.items() for layout in LAYOUTS}
 
 
+def _assert_same_leaf(adf: ADF, pk, res, expected: np.ndarray) -> None:
+    """``res`` names the leaves ``expected`` (indices from ``locate``).
+
+    The hash and grid layouts return leaf indices. The brick layout returns handles (a coarse
+    leaf's index among the coarse leaves, or a brick position): there the level must match, which
+    with the point fixes the cell, and the handle's corners must be the leaf's corners within the
+    quantisation bound the format guarantees (:func:`query_model.corner_error_bound`).
+    """
+    if pk.layout != "brick":
+        np.testing.assert_array_equal(res.leaf, expected)
+    np.testing.assert_array_equal(res.level, adf.leaf_level[expected])
+    got = query_model.corner_values(pk, res.leaf).astype(np.float64)
+    want = adf.leaf_corner_values()[expected].astype(np.float64)
+    bound = query_model.corner_error_bound(pk, res.leaf)
+    assert np.all(np.abs(got - want) <= bound[:, None])
+
+
 def _face_points(adf: ADF, rng: np.random.Generator, count: int) -> np.ndarray:
     """(count, 3) points on cell faces, edges and corners of every level, box faces u = 0 and 1 included."""
     level = rng.integers(0, adf.max_level + 1, count)
@@ -82,9 +99,7 @@ def test_query_finds_the_leaf_of_locate(adfs, packs, name, layout):
     expected = locate(adf, u)[0]
     # The answer must not depend on where the walk resumes.
     for start in (1, rng.integers(0, adf.max_level + 1, len(u))):
-        res = query(pk, u, start)
-        np.testing.assert_array_equal(res.leaf, expected)
-        np.testing.assert_array_equal(res.level, adf.leaf_level[expected])
+        _assert_same_leaf(adf, pk, query(pk, u, start), expected)
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
@@ -92,10 +107,14 @@ def test_distance_and_gradient_match_the_cpu_oracle(adfs, packs, layout):
     adf, pk = adfs["torus-surface-6"], packs[("torus-surface-6", layout)]
     # float32 points (what the GPU receives); some outside the cube.
     u = np.random.default_rng(2).uniform(-0.1, 1.1, (20_000, 3)).astype(np.float32).astype(np.float64)
-    d, _ = query_model.distance(pk, u, 1, adf.size)
-    np.testing.assert_allclose(d, sample(adf, u), atol=1e-9 * adf.finest_cell)
+    d, res = query_model.distance(pk, u, 1, adf.size)
+    # The brick layout's 16-bit samples err by at most their quantisation bound (0 for float32 corners).
+    bound = query_model.corner_error_bound(pk, res.leaf)
+    assert np.all(np.abs(d - sample(adf, u)) <= bound + 1e-9 * adf.finest_cell)
     g, _ = query_model.gradient(pk, u, 1, adf.size)
-    np.testing.assert_allclose(g, gradient(adf, u), atol=1e-9)
+    # d/dt of the trilinear blend mixes corner differences: each errs by at most 2 bounds, per cell edge.
+    cell = adf.size / np.left_shift(1, res.level)
+    assert np.all(np.abs(g - gradient(adf, u)) <= (2 * bound / cell + 1e-9)[:, None])
 
 
 def test_probe_counts(capsys):
@@ -184,7 +203,9 @@ def test_interface_matches_pack(packs):
 def test_textures_within_limits_and_bytes(packs):
     for pk in packs.values():
         for name, tex in pk.textures.items():
-            assert tex.dtype == np.float32 and tex.shape[-1] in (1, 2, 4), name  # Blender has no RGB32F
+            # Blender has no RGB32F; uint16 (the brick atlases) uploads as R16 unorm.
+            assert tex.shape[-1] in (1, 2, 4), name
+            assert tex.dtype == np.float32 or (tex.dtype == np.uint16 and name in ("adf_bricks", "adf_brick_normals"))
             limit = MAX_2D_SIDE if tex.ndim == 3 else MAX_3D_SIDE
             assert max(tex.shape[:-1]) <= limit, name
             assert pk.bytes[name] == tex.nbytes
@@ -193,13 +214,13 @@ def test_textures_within_limits_and_bytes(packs):
 
 def test_forced_small_width_wraps_without_loss(adfs):
     adf = adfs["torus-surface-6"]
-    pk = pack(adf, normals=True, texture_width=64)
+    pk = pack(adf, normals=True, layout="hash", texture_width=64)
     for name in ("adf_hash", "adf_leaves", "adf_normals"):
         assert pk.textures[name].shape[1] == pk.uniforms[f"{name}_width"] == 64
     assert pk.textures["adf_leaves"].shape[0] == -(-2 * adf.leaf_count // 64)
     u = np.random.default_rng(7).random((20_000, 3))
     np.testing.assert_array_equal(query(pk, u, 1).leaf, locate(adf, u)[0])
-    np.testing.assert_allclose(smooth_normal(adf, pk, u), smooth_normal(adf, pack(adf, normals=True), u))
+    np.testing.assert_allclose(smooth_normal(adf, pk, u), smooth_normal(adf, pack(adf, normals=True, layout="hash"), u))
 
 
 def test_wrap_rows_widens_then_refuses():
@@ -212,7 +233,7 @@ def test_wrap_rows_widens_then_refuses():
 
 def test_integers_are_exact_and_keys_decode(adfs):
     adf = adfs["sphere-boundary-7"]
-    pk = pack(adf, normals=True)
+    pk = pack(adf, normals=True, layout="hash")
     table = pk.textures["adf_hash"].reshape(-1, 4)[: pk.uniforms["adf_hash_size"]]
     assert np.all(table == np.rint(table)) and np.abs(table).max() < MAX_EXACT_INT
     used = table[:, 0] >= 0
@@ -272,7 +293,7 @@ def test_normals_are_unit_and_continuous_across_coarse_fine_faces(adfs):
     eps = 1e-9  # both sides of the face, far below any cell size
     jumps = {}
     for fmt in gpu_normals.NORMAL_FORMATS:
-        pk = pack(adf, normals=True, normal_format=fmt)
+        pk = pack(adf, normals=True, normal_format=fmt, layout="brick" if fmt == "oct16" else "hash")
         inside, outside = smooth_normal(adf, pk, u - eps * d), smooth_normal(adf, pk, u + eps * d)
         np.testing.assert_allclose(np.linalg.norm(inside, axis=1), 1.0, atol=1e-12)
         jumps[fmt] = np.linalg.norm(inside - outside, axis=1).max()
@@ -282,12 +303,13 @@ def test_normals_are_unit_and_continuous_across_coarse_fine_faces(adfs):
     raw_jump = np.linalg.norm(raw_in - raw_out, axis=1).max()
     assert jumps["float"] < 1e-6  # exact continuity, up to float32 storage
     assert jumps["rgb8"] < 2e-2  # continuity up to the 8-bit quantisation
+    assert jumps["oct16"] < 2e-2  # octahedral 2 x 8 bits: the same
     assert raw_jump > 0.05  # while the raw trilinear gradient does jump
 
 
 def test_normals_point_along_the_gradient(adfs):
     adf = adfs["torus-surface-6"]
-    pk = pack(adf, normals=True)
+    pk = pack(adf, normals=True, layout="hash")
     u = np.random.default_rng(9).random((20_000, 3))
     near = np.abs(sample(adf, u)) < 2 * adf.finest_cell
     g = gradient(adf, u[near])
@@ -301,10 +323,10 @@ def test_rgb8_round_trip_and_bytes(adfs):
     decoded = gpu_normals.decode_rgb8(gpu_normals.encode_rgb8(n))
     assert np.abs(decoded - n).max() <= 0.5 / 127 + 1e-12
     adf = adfs["box-global-5"]
-    pk = pack(adf, normals=True)
+    pk = pack(adf, normals=True, layout="hash")
     assert pk.logical_bytes["adf_normals"] == 24 * adf.leaf_count  # the seed's 24-bit texel per corner
     assert pk.bytes["adf_normals"] >= 32 * adf.leaf_count
-    no_normals = pack(adf)
+    no_normals = pack(adf, layout="hash")
     assert no_normals.uniforms["adf_normal_mode"] == 0
     g = gradient(adf, np.full((1, 3), 0.3))
     np.testing.assert_allclose(smooth_normal(adf, no_normals, np.full((1, 3), 0.3)), g / np.linalg.norm(g))
@@ -316,5 +338,5 @@ def test_tiny_trees(level):
     u = np.concatenate([np.random.default_rng(11).random((2000, 3)), np.eye(3), [[0, 0, 0], [1, 1, 1]]])
     for layout in LAYOUTS:
         pk = pack(adf, normals=True, layout=layout)
-        np.testing.assert_array_equal(query(pk, u, 1).leaf, locate(adf, u)[0])
+        _assert_same_leaf(adf, pk, query(pk, u, 1), locate(adf, u)[0])
         assert np.all(np.isfinite(smooth_normal(adf, pk, u)))

@@ -16,7 +16,8 @@ def upload_textures(ctx, textures: dict, iface: ProgramInterface) -> dict:
     """Create one nearest-filtered, edge-clamped texture per sampler of ``iface``.
 
     Args:
-        textures: name → float32 (or int32) array, 2D as (H, W, C), 3D as (D, H, W, C), C in 1..4.
+        textures: name → float32 (or int32) array, 2D as (H, W, C), 3D as (D, H, W, C), C in 1..4; a
+            uint16 array becomes an R16 unorm texture (it reads as q / 65535 in the shader).
             Samplers of ``iface`` absent here are skipped (the caller binds them itself).
 
     Returns:
@@ -32,16 +33,18 @@ def upload_textures(ctx, textures: dict, iface: ProgramInterface) -> dict:
             raise TextureUploadError(f"texture {s.name} has shape {a.shape}; sampler {s.type} needs "
                                      f"{'(D, H, W, C)' if want_3d else '(H, W, C)'} with C in 1..4")
         dtype = "i4" if s.type.startswith("INT") else "u4" if s.type.startswith("UINT") else "f4"
-        a = a.astype({"i4": np.int32, "u4": np.uint32, "f4": np.float32}[dtype], copy=False)
+        if dtype == "f4" and a.dtype == np.uint16:
+            dtype = "nu2"  # normalised 16-bit: the brick layout's quantised samples, 2 bytes per texel
+        a = a.astype({"i4": np.int32, "u4": np.uint32, "f4": np.float32, "nu2": np.uint16}[dtype], copy=False)
         limit = ctx.info["GL_MAX_3D_TEXTURE_SIZE"] if want_3d else ctx.info["GL_MAX_TEXTURE_SIZE"]
         if max(a.shape[:-1]) > limit:
             raise TextureUploadError(f"texture {s.name} of shape {a.shape} exceeds this GPU's limit of {limit} texels")
         if want_3d:
             d, h, w, c = a.shape
-            tex = ctx.texture3d((w, h, d), c, a.tobytes(), dtype=dtype, alignment=4)
+            tex = ctx.texture3d((w, h, d), c, a.tobytes(), dtype=dtype, alignment=a.itemsize)
         else:
             h, w, c = a.shape
-            tex = ctx.texture((w, h), c, a.tobytes(), dtype=dtype, alignment=4)
+            tex = ctx.texture((w, h), c, a.tobytes(), dtype=dtype, alignment=a.itemsize)
         # texelFetch ignores filtering, but a sampler that uses texture() must not blend across cells.
         tex.filter = (ctx.NEAREST, ctx.NEAREST)
         tex.repeat_x = tex.repeat_y = False

@@ -210,6 +210,23 @@ def atlas_fetch(tex: np.ndarray, texel: np.ndarray) -> np.ndarray:
     return v.astype(np.float32)
 
 
+def corner_error_bound(pack, leaf: np.ndarray) -> np.ndarray:
+    """(K,) float64 bound on |stored corner - sample| of each leaf handle, from the format alone.
+
+    0 for float32 corners (every layout's ``adf_leaves``, float32 bricks). A 16-bit brick's
+    corner is ``lo + range * q / 65535`` with ``q`` the nearest step: half a step,
+    ``range / 131070``, plus the float32 rounding of that sum (a few ulps of ``|lo| + range``).
+    """
+    leaf = np.asarray(leaf, dtype=np.int64)
+    out = np.zeros(len(leaf))
+    brick = leaf < 0
+    if brick.any() and pack.textures["adf_bricks"].dtype == np.uint16:
+        _, info = brick_texels(pack, leaf[brick])
+        lo, rng = np.abs(info[:, 0].astype(np.float64)), info[:, 1].astype(np.float64)
+        out[brick] = rng / (2 * 65535) + 4 * np.finfo(np.float32).eps * (lo + rng)
+    return out
+
+
 def brick_corner_values(pack, handle: np.ndarray) -> np.ndarray:
     """(K, 8) float32 corners of brick leaves: ``lo + range * v`` in float32, as the shader computes it."""
     texel, info = brick_texels(pack, handle)

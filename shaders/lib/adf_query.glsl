@@ -1,10 +1,16 @@
 // ADF point queries on the textures of adf_addon.gpu.pack (see docs/gpu-layout.md).
 //
 // GLSL 3.30 body: it declares nothing. The host declares, from
-// adf_query.interface.json, the samplers adf_hash, adf_leaves, adf_normals
-// (sampler2D) and adf_grid (sampler3D) and the int uniforms adf_max_level,
-// adf_hash_size, adf_hash_width, adf_hash_max_probes, adf_leaves_width,
-// adf_grid_level, adf_normal_mode, adf_normals_width, plus float adf_size.
+// adf_query.interface.json, the samplers adf_hash, adf_leaves, adf_normals,
+// adf_brick_info (sampler2D) and adf_grid, adf_bricks, adf_brick_normals
+// (sampler3D) and the int uniforms adf_max_level, adf_hash_size,
+// adf_hash_width, adf_hash_max_probes, adf_leaves_width, adf_grid_level,
+// adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shift, plus
+// float adf_size.
+//
+// Leaf handles: >= 0 is a leaf (hash/grid layouts) or a coarse leaf (brick
+// layout) whose 8 float32 corners are 2 texels of adf_leaves; < 0 is a leaf
+// inside a brick of the brick layout (adf_brick_query), found by position.
 //
 // Points are ADF-local normalised coordinates u = (p - origin) / size, the
 // domain being [0,1]^3. `level` is the resume level of the seed's Algorithm
@@ -74,8 +80,55 @@ ivec3 adf_fine_cell(vec3 u)
 // up; levels <= adf_grid_level are answered by the grid. On return `level`
 // is the leaf's level (the next resume level). At most L + 2 levels are
 // visited, so the loop bound never cuts a valid walk.
+// The brick layout (adf_brick_level = G >= 0): one fetch of the level-G index
+// grid; a coarse leaf ends there, a brick costs one header fetch, whose mask
+// says whether the point's level-(G+1) child is a leaf or its leaves have
+// level L. The handle names the brick, the leaf's first corner in the brick's
+// lattice and the corner stride.
+int adf_brick_query(vec3 u, inout int level, inout int probes)
+{
+    ivec3 fine = adf_fine_cell(u);
+    int depth = adf_max_level - adf_brick_level;
+    ivec3 gc = fine >> depth;
+    float e = texelFetch(adf_grid, gc, 0).r;
+    probes += 1;
+    if (e < 0.0) {
+        int code = -1 - int(e);
+        level = code & 15;
+        return code >> 4;
+    }
+    int b = int(e);
+    vec4 info = texelFetch(adf_brick_info, ivec2(b & ((1 << adf_brick_shift) - 1), b >> adf_brick_shift), 0);
+    probes += 1;
+    ivec3 sub = fine - (gc << depth);
+    ivec3 o = sub >> max(depth - 1, 0);
+    bool child_is_leaf = ((int(info.b) >> (o.x + 2 * o.y + 4 * o.z)) & 1) != 0;
+    int lv = child_is_leaf ? adf_brick_level + 1 : adf_max_level;
+    int s = adf_max_level - lv;
+    ivec3 c = (sub >> s) << s;
+    level = lv;
+    return -1 - ((((b * 8 + c.z) * 8 + c.y) * 8 + c.x) * 2 + s);
+}
+
+// Atlas texel of a brick leaf's first corner, its corner stride and the brick header.
+ivec3 adf_brick_texel(int leaf, out int stride, out vec4 info)
+{
+    int h = -1 - leaf;
+    stride = 1 << (h & 1);
+    h >>= 1;
+    ivec3 c = ivec3(h & 7, (h >> 3) & 7, (h >> 6) & 7);
+    int b = h >> 9;
+    info = texelFetch(adf_brick_info, ivec2(b & ((1 << adf_brick_shift) - 1), b >> adf_brick_shift), 0);
+    int side = (1 << (adf_max_level - adf_brick_level)) + 1;
+    int yz = int(info.a);
+    return ivec3(int(info.b) >> 8, yz & 511, yz >> 9) * side + c;
+}
+
 int adf_query(vec3 u, inout int level, inout int probes)
 {
+    if (adf_brick_level >= 0) {
+        return adf_brick_query(u, level, probes);
+    }
     ivec3 fine = adf_fine_cell(u);
     int lv = clamp(level, 0, adf_max_level);
     for (int i = 0; i < adf_max_level + 3; ++i) {
@@ -108,11 +161,24 @@ vec3 adf_local(vec3 u, int leaf_level)
 }
 
 // Corner distances of a leaf: lo = corners 0..3 (z = 0), hi = corners 4..7;
-// within each, corner = dx + 2 dy.
+// within each, corner = dx + 2 dy. A brick leaf reads its 8 lattice points
+// (an R16 texel reads as q / 65535; float32 bricks have lo = 0, range = 1).
 void adf_corners(int leaf, out vec4 lo, out vec4 hi)
 {
-    lo = texelFetch(adf_leaves, adf_texel(2 * leaf, adf_leaves_width), 0);
-    hi = texelFetch(adf_leaves, adf_texel(2 * leaf + 1, adf_leaves_width), 0);
+    if (leaf >= 0) {
+        lo = texelFetch(adf_leaves, adf_texel(2 * leaf, adf_leaves_width), 0);
+        hi = texelFetch(adf_leaves, adf_texel(2 * leaf + 1, adf_leaves_width), 0);
+        return;
+    }
+    int st;
+    vec4 info;
+    ivec3 p = adf_brick_texel(leaf, st, info);
+    lo = vec4(texelFetch(adf_bricks, p, 0).r, texelFetch(adf_bricks, p + ivec3(st, 0, 0), 0).r,
+              texelFetch(adf_bricks, p + ivec3(0, st, 0), 0).r, texelFetch(adf_bricks, p + ivec3(st, st, 0), 0).r);
+    hi = vec4(texelFetch(adf_bricks, p + ivec3(0, 0, st), 0).r, texelFetch(adf_bricks, p + ivec3(st, 0, st), 0).r,
+              texelFetch(adf_bricks, p + ivec3(0, st, st), 0).r, texelFetch(adf_bricks, p + ivec3(st, st, st), 0).r);
+    lo = info.r + info.g * lo;
+    hi = info.r + info.g * hi;
 }
 
 float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes)
@@ -143,11 +209,41 @@ vec3 adf_unpack_normal(float v)
     return (vec3(float(q & 255u), float((q >> 8) & 255u), float(q >> 16)) - 128.0) / 127.0;
 }
 
+// Octahedral normal of a 16-bit code ox + 256 oy (8 bits each).
+vec3 adf_decode_oct16(int q)
+{
+    vec2 e = vec2(float(q & 255), float(q >> 8)) / 255.0 * 2.0 - 1.0;
+    vec3 n = vec3(e, 1.0 - abs(e.x) - abs(e.y));
+    float t = max(-n.z, 0.0);
+    n.x += n.x >= 0.0 ? -t : t;
+    n.y += n.y >= 0.0 ? -t : t;
+    return normalize(n);
+}
+
 // The 8 corner normals of a leaf (adf_normal_mode 1: 2 texels of 4 packed
-// normals; 2: 8 texels of float xyz).
+// normals; 2: 8 texels of float xyz; 3: oct16, 2 texels of 4 codes per leaf,
+// or for a brick leaf its lattice points in adf_brick_normals).
 void adf_corner_normals(int leaf, out vec3 c[8])
 {
-    if (adf_normal_mode == 1) {
+    if (adf_normal_mode == 3) {
+        if (leaf >= 0) {
+            vec4 a = texelFetch(adf_normals, adf_texel(2 * leaf, adf_normals_width), 0);
+            vec4 b = texelFetch(adf_normals, adf_texel(2 * leaf + 1, adf_normals_width), 0);
+            for (int k = 0; k < 4; ++k) {
+                c[k] = adf_decode_oct16(int(a[k]));
+                c[k + 4] = adf_decode_oct16(int(b[k]));
+            }
+            return;
+        }
+        int st;
+        vec4 info;
+        ivec3 p = adf_brick_texel(leaf, st, info);
+        for (int k = 0; k < 8; ++k) {
+            ivec3 off = ivec3(k & 1, (k >> 1) & 1, k >> 2) * st;
+            c[k] = adf_decode_oct16(int(texelFetch(adf_brick_normals, p + off, 0).r * 65535.0 + 0.5));
+        }
+    }
+    else if (adf_normal_mode == 1) {
         vec4 a = texelFetch(adf_normals, adf_texel(2 * leaf, adf_normals_width), 0);
         vec4 b = texelFetch(adf_normals, adf_texel(2 * leaf + 1, adf_normals_width), 0);
         for (int k = 0; k < 4; ++k) {

@@ -13,6 +13,19 @@ import numpy as np
 #: Texture formats by channel count (the pack only uses 1, 2 and 4 channels;
 #: Blender has no RGB32F and uploads FLOAT buffers only).
 FORMATS = {1: "R32F", 2: "RG32F", 4: "RGBA32F"}
+#: uint16 arrays (the brick layout's quantised samples) become unsigned-normalised 16-bit textures.
+UNORM16_FORMATS = {1: "R16", 2: "RG16", 4: "RGBA16"}
+
+
+def unorm16_upload_values(q: np.ndarray) -> np.ndarray:
+    """float32 values whose float -> unorm16 conversion gives back ``q`` exactly.
+
+    Blender takes FLOAT buffers only, and the driver (or Blender's own
+    conversion) turns each float f into ``round(f * 65535)`` — or, in some
+    conversions, ``floor``. ``(q + 0.25) / 65535`` lands on ``q`` under both;
+    the shader reads ``q / 65535`` back.
+    """
+    return ((np.asarray(q, dtype=np.float64) + 0.25) / 65535.0).astype(np.float32)
 
 
 def texture_size(array: np.ndarray) -> tuple[int, ...]:
@@ -28,8 +41,12 @@ def gpu_texture(array: np.ndarray):
     """A float32 GPUTexture holding ``array`` (texel (x, y[, z]) = ``array[[z,] y, x]``)."""
     import gpu  # lazy: only while drawing, with a GPU context
 
-    a = np.ascontiguousarray(array, dtype=np.float32)
-    if a.shape[-1] not in FORMATS:
-        raise ValueError(f"textures have 1, 2 or 4 channels, got shape {a.shape}")
+    array = np.asarray(array)
+    if array.shape[-1] not in FORMATS:
+        raise ValueError(f"textures have 1, 2 or 4 channels, got shape {array.shape}")
+    if array.dtype == np.uint16:
+        a, fmt = np.ascontiguousarray(unorm16_upload_values(array)), UNORM16_FORMATS[array.shape[-1]]
+    else:
+        a, fmt = np.ascontiguousarray(array, dtype=np.float32), FORMATS[array.shape[-1]]
     buf = gpu.types.Buffer("FLOAT", a.size, a.reshape(-1))
-    return gpu.types.GPUTexture(texture_size(a), format=FORMATS[a.shape[-1]], data=buf)
+    return gpu.types.GPUTexture(texture_size(a), format=fmt, data=buf)
