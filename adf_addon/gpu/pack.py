@@ -27,9 +27,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.adf import ADF
 from ..core import lattice
-from .bricks import VALUE_FORMATS, BrickTextures, brick_normal_atlas, brick_textures
+from ..core.adf import ADF
+from .bricks import VALUE_FORMATS, brick_normal_atlas, brick_textures
 from .cells import all_cells
 from .grid import DEFAULT_GRID_LEVEL, grid_texture
 from .hash_table import DEFAULT_LOAD_FACTOR, build_table
