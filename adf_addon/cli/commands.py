@@ -72,11 +72,24 @@ def sample_command(args) -> None:
 
 
 def stats_command(args) -> dict | None:
-    stats = summary(storage.load(args.adf))
+    adf = storage.load(args.adf)
+    stats = summary(adf)
+    stats.update(gpu_stats(adf))
     if args.json:
         return stats
     print(format_stats(stats))
     return None
+
+
+def gpu_stats(adf) -> dict:
+    """``gpu_bytes`` of the default GPU layout (what the Blender add-on stores), without and with normals."""
+    from ..gpu.bricks import layout_bytes
+    from ..gpu.pack import DEFAULT_LAYOUT
+
+    counts = (adf.max_level, adf.cells_per_level(), adf.leaves_per_level())
+    plain = layout_bytes(*counts)
+    return {"gpu_layout": DEFAULT_LAYOUT, "gpu_bytes": plain, "gpu_bytes_per_leaf": plain / adf.leaf_count,
+            "gpu_bytes_with_normals": layout_bytes(*counts, normals=True)}
 
 
 def format_stats(s: dict) -> str:
@@ -91,6 +104,9 @@ def format_stats(s: dict) -> str:
         f"stored bytes     {s['bytes_total']} ({100 * s['fraction_of_dense']:.2f}% of a dense float32 grid)",
         f"resident bytes   {s['bytes_resident']}",
     ]
+    if s.get("gpu_bytes") is not None:
+        lines.append(f"GPU bytes        {s['gpu_bytes']} ({s['gpu_bytes_per_leaf']:.1f} per leaf, {s['gpu_layout']} layout;"
+                     f" {s['gpu_bytes_with_normals']} with smooth normals)")
     if s.get("build_seconds") is not None:
         secs = ", ".join(f"{k} {v:.3f}" for k, v in s["seconds"].items())
         lines.append(f"build seconds    {secs}")

@@ -2,13 +2,14 @@
 
     python -m adf_addon render ADF.npz -o OUT.png [--size W H] [--view front|back|left|right|top|iso]
         [--camera JSON] [--ortho] [--mode shaded|iterations|levels|normals|wire] [--normals gradient|smooth]
-        [--iso C] [--eps E] [--max-iter N] [--safety F] [--relax] [--omega W] [--layout hash|hash_opt|grid]
-        [--reference MESH] [--repeat N] [--json]
+        [--iso C] [--eps E] [--max-iter N] [--safety F] [--relax] [--omega W] [--layout hash|hash_opt|grid|brick]
+        [--values u16|float32] [--reference MESH] [--repeat N] [--json]
 
 :func:`register` adds the subcommand to the main parser; nothing here imports
 GL until the command runs, so registering it is free. ``--json`` returns a
 dict (the main prints it) with ``mean_iterations``, ``max_iterations``,
-``hit_pixels``, ``capped_pixels``, ``frame_seconds``, ``mean_probes`` and, with
+``hit_pixels``, ``capped_pixels``, ``frame_seconds``, ``mean_probes``, ``gpu_bytes`` (the textures of
+the layout used) and, with
 ``--reference``, the silhouette IoU and depth error against the mesh.
 """
 
@@ -54,7 +55,9 @@ def add_render_arguments(p) -> None:
                    help="step scale in (0, 1] (default 0.9 for surface ADFs, 1 for global/boundary)")
     p.add_argument("--relax", action="store_true", help="over-relaxed sphere tracing (Keinert et al. 2014)")
     p.add_argument("--omega", type=float, default=1.6, help="over-relaxation factor in [1, 2) (default 1.6)")
-    p.add_argument("--layout", choices=("hash", "hash_opt", "grid"), default="hash", help="GPU pack layout")
+    p.add_argument("--layout", choices=("hash", "hash_opt", "grid", "brick"), default="hash", help="GPU pack layout")
+    p.add_argument("--values", choices=("u16", "float32"), default="u16",
+                   help="brick layout: 16-bit samples relative to each brick's range (default) or float32")
     p.add_argument("--reference", default=None,
                    help="mesh file rasterised with the same camera, written to the right of the ADF image")
     p.add_argument("--repeat", type=int, default=5, help="timed frames; frame_seconds is their median (default 5)")
@@ -134,7 +137,12 @@ def _render_trace(adf, camera, size, settings, args):
     from ..gl.metrics import trace_metrics
     from ..gl.renderer import TraceRenderer
 
-    renderer = TraceRenderer(adf, normals=settings.normals, layout=args.layout)
+    from ..gpu import pack
+
+    values = getattr(args, "values", "u16")
+    packed = pack(adf, normals=settings.normals == "smooth", layout=args.layout,
+                  **({"values": values} if args.layout == "brick" else {}))
+    renderer = TraceRenderer(adf, normals=settings.normals, pack=packed)
     try:
         img = renderer.render(camera, size, settings, timing_repeats=args.repeat - 1)
     finally:
@@ -145,7 +153,11 @@ def _render_trace(adf, camera, size, settings, args):
         eps_effective=settings.eps_mesh(adf), step_scale=settings.step_scale(adf.kind),
         max_iter=settings.max_iter, iso=settings.iso, relax=settings.relax, normals=settings.normals,
         layout=args.layout, adf_kind=adf.kind, adf_max_level=adf.max_level, gl=describe(renderer.ctx),
+        gpu_bytes=int(packed.bytes["total"]), gpu_bytes_per_leaf=packed.bytes["total"] / adf.leaf_count,
+        gpu_bytes_per_texture={k: v for k, v in packed.bytes.items() if k != "total"},
     )
+    if args.layout == "brick":
+        metrics["values"] = values
     metrics["_hit"] = (img.hit_mask, img.hit)
     return img.color, metrics
 

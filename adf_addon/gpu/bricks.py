@@ -55,6 +55,8 @@ Q_MAX = 65535
 VALUE_FORMATS = ("u16", "float32")
 #: Largest header row width (a power of two: the shader splits a brick id with a shift and a mask).
 MAX_INFO_WIDTH = 4096
+#: Octahedral steps per axis of oct16 (codes 0..254 of 8 bits: an odd count keeps 0 and +-1 exact).
+OCT_STEPS = 254
 #: Coarse-leaf grid entries pack the level in 4 bits.
 LEVEL_BASE = 16
 
@@ -229,7 +231,7 @@ def brick_normal_atlas(bt: BrickTextures, sample_normal_at) -> np.ndarray:
 
 
 def encode_oct16(n: np.ndarray) -> np.ndarray:
-    """(...,) uint16 octahedral codes ``ox + 256 oy`` (8 bits each) of (..., 3) vectors (zero -> +z)."""
+    """(...,) uint16 octahedral codes ``ox + 256 oy`` (8 bits each, 0..254) of (..., 3) vectors (zero -> +z)."""
     n = np.asarray(n, dtype=np.float64)
     s = np.abs(n).sum(axis=-1, keepdims=True)
     e = np.divide(n, s, out=np.zeros_like(n), where=s > 0)
@@ -239,18 +241,52 @@ def encode_oct16(n: np.ndarray) -> np.ndarray:
     sx = np.where(x >= 0, 1.0, -1.0)
     sy = np.where(y >= 0, 1.0, -1.0)
     x[low], y[low] = ((1 - np.abs(e[..., 1])) * sx)[low], ((1 - np.abs(e[..., 0])) * sy)[low]
-    q = np.clip(np.rint((np.stack([x, y], -1) * 0.5 + 0.5) * 255), 0, 255).astype(np.int64)
+    q = np.clip(np.rint((np.stack([x, y], -1) * 0.5 + 0.5) * OCT_STEPS), 0, OCT_STEPS).astype(np.int64)
     return (q[..., 0] + 256 * q[..., 1]).astype(np.uint16)
 
 
 def decode_oct16(code: np.ndarray) -> np.ndarray:
     """(..., 3) float64 unit vectors of oct16 codes (the shader's ``adf_decode_oct16``)."""
     c = np.asarray(code).astype(np.int64)
-    x = (c & 255) / 255.0 * 2 - 1
-    y = (c >> 8) / 255.0 * 2 - 1
+    x = (c & 255) / OCT_STEPS * 2 - 1
+    y = (c >> 8) / OCT_STEPS * 2 - 1
     z = 1 - np.abs(x) - np.abs(y)
     t = np.clip(-z, 0, None)
     x = x + np.where(x >= 0, -t, t)
     y = y + np.where(y >= 0, -t, t)
     v = np.stack([x, y, z], -1)
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _wrapped_bytes(n: int, channels: int, width: int, itemsize: int = 4) -> int:
+    """Bytes of :func:`.texture_layout.wrap_rows` of ``n`` items (at least one texel)."""
+    n = max(n, 1)
+    w = min(width, max(8, -(-n // 8) * 8), MAX_2D_SIDE)
+    if -(-n // w) > MAX_2D_SIDE:
+        w = MAX_2D_SIDE
+    return -(-n // w) * w * channels * itemsize
+
+
+def layout_bytes(max_level: int, cells_per_level, leaves_per_level, values: str = "u16",
+                 normals: bool = False) -> int:
+    """GPU bytes of the brick layout from the octree's counts alone (equal to ``pack(...).bytes['total']``).
+
+    Lets reports price ADFs that were measured before this layout existed (their rows keep the counts).
+    """
+    G, B = brick_levels(max_level)
+    P = (1 << B) + 1
+    count = int(cells_per_level[G]) - int(leaves_per_level[G])
+    coarse = int(sum(leaves_per_level[: G + 1]))
+    item = 2 if values == "u16" else 4
+    nx, ny, nz = _atlas_blocks(max(count, 1), P)
+    atlas_texels = nx * ny * nz * P ** 3
+    width = 8
+    while width * 2 <= min(max(count, 8), MAX_INFO_WIDTH):
+        width *= 2
+    total = (8 ** G) * 4 + atlas_texels * item + _wrapped_bytes(count, 4, width) + 16  # grid, atlas, info, hash
+    total += _wrapped_bytes(2 * coarse, 4, 4096)  # coarse leaves
+    if normals:
+        total += _wrapped_bytes(2 * coarse, 4, 4096) + atlas_texels * 2
+    else:
+        total += 16 + 4  # the dummy normal textures
+    return total

@@ -209,10 +209,10 @@ vec3 adf_unpack_normal(float v)
     return (vec3(float(q & 255u), float((q >> 8) & 255u), float(q >> 16)) - 128.0) / 127.0;
 }
 
-// Octahedral normal of a 16-bit code ox + 256 oy (8 bits each).
+// Octahedral normal of a 16-bit code ox + 256 oy (8 bits each, 0..254).
 vec3 adf_decode_oct16(int q)
 {
-    vec2 e = vec2(float(q & 255), float(q >> 8)) / 255.0 * 2.0 - 1.0;
+    vec2 e = vec2(float(q & 255), float(q >> 8)) / 254.0 * 2.0 - 1.0;
     vec3 n = vec3(e, 1.0 - abs(e.x) - abs(e.y));
     float t = max(-n.z, 0.0);
     n.x += n.x >= 0.0 ? -t : t;
