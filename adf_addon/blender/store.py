@@ -9,6 +9,14 @@ Everything lives under one custom property, ``mesh["adf"]``, a group::
     adf/pack/header   JSON string: the GPU pack's texture shapes and uniforms
     adf/pack/<name>   one array per packed texture
 
+Pack versions. 2 (this add-on): any layout, by default ``brick`` — the
+quantised sample bricks are uint16 arrays, stored as ``bytes-in-int32`` (2 bytes
+per sample, exact). 1 (before the brick layout): a ``hash``/``grid`` pack
+without the brick samplers. :func:`load_pack` returns None for any other
+version, so the overlay packs such an ADF at draw time (it still draws) and
+:func:`pack_is_outdated` lets the panel say that a rebuild stores the compact
+pack again.
+
 Header::
 
     {"format": "adf-blender", "version": 1,
@@ -59,7 +67,7 @@ HEADER_KEY = "header"
 FORMAT = "adf-blender"
 VERSION = 1
 PACK_FORMAT = "adf-blender-pack"
-PACK_VERSION = 1
+PACK_VERSION = 2
 RAW_DTYPES = (np.dtype(np.float32), np.dtype(np.float64), np.dtype(np.int32))
 #: Buffer formats an ID property array (or a numpy array) reports per storage dtype.
 _BUFFER_FORMATS = {"float32": {"f"}, "float64": {"d"}, "int32": {"i", "l"}}
@@ -333,6 +341,12 @@ def load_pack(idp, copy: bool = False) -> StoredPack | None:
             raise StorageError(f"{source}: GPU pack texture {name} is missing; rebuild the ADF")
         textures[name] = decode(group[name], meta, f"pack/{name}", source, copy)
     return StoredPack(textures, pack_header.get("uniforms") or {}, pack_header.get("extra") or {}, pack_header)
+
+
+def pack_is_outdated(idp) -> bool:
+    """Whether ``idp`` holds a GPU pack of another format version (e.g. a .blend saved before version 2)."""
+    info = pack_info(idp)
+    return info is not None and info.get("format") == PACK_FORMAT and info.get("version") != PACK_VERSION
 
 
 def pack_info(idp) -> dict | None:

@@ -183,6 +183,9 @@ class TextureCache:
             packed = pack(adf, normals=bool((header.get("settings") or {}).get("normals")))
             COUNTERS["packs"] += 1
             arrays, uniforms, source = packed.textures, dict(packed.uniforms), "packed at draw time"
+            if store.pack_is_outdated(mesh):
+                # A .blend saved before the current pack format: drawn from a fresh pack; a build stores it.
+                source += "; stored pack is an older format, Build ADF again to store the compact one"
         nbytes = int(sum(np.asarray(a).nbytes for a in arrays.values()))
         if not self.fits(nbytes, budget_bytes):
             self._refused[mesh.session_uid] = Refusal(key, nbytes, self._over_budget(nbytes, budget_bytes))
