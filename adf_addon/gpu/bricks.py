@@ -50,6 +50,10 @@ from .texture_layout import MAX_2D_SIDE, MAX_3D_SIDE, MAX_EXACT_INT, TextureLimi
 
 #: Levels resolved inside a brick (the brick of a level-G cell is its (2^B + 1)^3 finest lattice points).
 BRICK_DEPTH = 2
+#: Edge of a sample cube (texels): the 3^3 lattice of one cell's 8 children.
+CUBE = 3
+#: Cubes per atlas row (a power of two, 3 * 512 <= 2048 texels).
+MAX_CUBES_PER_ROW = 512
 #: Quantisation levels of ``values='u16'``.
 Q_MAX = 65535
 VALUE_FORMATS = ("u16", "float32")
@@ -72,29 +76,41 @@ class BrickTextures:
     """The brick layout's arrays (see module doc); ``count`` bricks, ``coarse`` coarse leaves."""
 
     grid: np.ndarray          # (n, n, n, 1) float32
-    atlas: np.ndarray         # (NZ*P, NY*P, NX*P, 1) uint16 or float32
-    info: np.ndarray          # (H, W, 4) float32
+    atlas: np.ndarray         # (NZ*3, NY*3, NX*3, 1) uint16 or float32: the sample cubes
+    info: np.ndarray          # (H, W, 4) float32 brick headers
     leaves: np.ndarray        # (H, W, 4) float32 coarse-leaf corners
-    count: int
+    count: int                # bricks
+    cubes: int
     coarse: int
     coarse_leaf: np.ndarray   # (C,) int64 leaf index of every coarse leaf
-    brick_cell: np.ndarray    # (count, 3) int64 level-G coordinate of every brick
-    blocks: tuple             # (NX, NY, NZ)
+    cube_origin: np.ndarray   # (cubes, 3) int64 finest-lattice point of every cube's first texel
+    cube_step: np.ndarray     # (cubes,) int64 its lattice step (finest cells)
+    blocks: tuple             # (NX, NY, NZ) cubes per atlas axis
+    cube_shifts: tuple        # (log2 NX, row shift): cube s is block (s & NX-1, s >> sx & (2^sy - 1), s >> sx >> sy)
     grid_level: int
     depth: int
     info_shift: int
     values: str
 
 
-def _atlas_blocks(count: int, side: int) -> tuple[int, int, int]:
-    """Brick blocks per atlas axis (NX, NY, NZ) for ``count`` bricks of ``side`` texels."""
-    per_side = MAX_3D_SIDE // side
-    nx = max(1, min(count, per_side))
-    ny = max(1, min(-(-count // nx), per_side))
-    nz = max(1, -(-count // (nx * ny)))
+def cube_atlas_blocks(cubes: int) -> tuple[int, int, int, int, int]:
+    """``(NX, NY, NZ, sx, sy)``: cubes per atlas axis and the shifts the shader splits a cube id with.
+
+    NX is a power of two (<= 512), so ``x = s & (NX - 1)``; one z-slab of NY rows when the cubes
+    fit (``sy`` = 30: no row wraps), else NY = 512 rows per slab (``sy`` = 9).
+    """
+    per_side = MAX_3D_SIDE // CUBE
+    nx = 1
+    while nx < min(max(cubes, 1), MAX_CUBES_PER_ROW):
+        nx *= 2
+    rows = max(1, -(-cubes // nx))
+    if rows <= per_side:
+        return nx, rows, 1, nx.bit_length() - 1, 30
+    ny = MAX_CUBES_PER_ROW
+    nz = -(-rows // ny)
     if nz > per_side:
-        raise TextureLimitError(f"{count} bricks do not fit a {MAX_3D_SIDE}^3 atlas; use a lower max_level")
-    return nx, ny, nz
+        raise TextureLimitError(f"{cubes} sample cubes do not fit a {MAX_3D_SIDE}^3 atlas; use a lower max_level")
+    return nx, ny, nz, nx.bit_length() - 1, ny.bit_length() - 1
 
 
 def level_g_cells(adf: ADF, grid_level: int) -> tuple[np.ndarray, np.ndarray]:
@@ -155,32 +171,7 @@ def brick_textures(adf: ADF, values: str = "u16") -> BrickTextures:
         hi = np.nanmax(lattice_value, axis=1) if count else np.zeros(0)
     lattice_value = np.where(np.isnan(lattice_value), lo[:, None], lattice_value)
 
-    if values == "u16":
-        lo32 = lo.astype(np.float32)
-        rng32 = (hi - lo32.astype(np.float64)).astype(np.float32)
-        # The range must cover hi after rounding lo to float32: widen by one ulp where needed.
-        short = lo32.astype(np.float64) + rng32.astype(np.float64) < hi
-        rng32[short] = np.nextafter(rng32[short], np.float32(np.inf))
-        scale = np.where(rng32 > 0, rng32.astype(np.float64), 1.0)
-        q = np.rint((lattice_value - lo32.astype(np.float64)[:, None]) / scale[:, None] * Q_MAX)
-        stored = np.clip(q, 0, Q_MAX).astype(np.uint16)
-        info_lo, info_range = lo32, rng32
-    else:
-        stored = lattice_value.astype(np.float32)
-        info_lo, info_range = np.zeros(count, np.float32), np.ones(count, np.float32)
-
-    nx, ny, nz = _atlas_blocks(max(count, 1), P)
-    atlas = np.zeros((nz * P, ny * P, nx * P), dtype=stored.dtype)
-    if count:
-        b = np.arange(count)
-        bx, by, bz = b % nx, (b // nx) % ny, b // (nx * ny)
-        blocks = stored.reshape(count, P, P, P)  # [b, z, y, x]
-        view = atlas.reshape(nz, P, ny, P, nx, P)
-        view[bz, :, by, :, bx, :] = blocks
-    else:
-        bx = by = bz = np.zeros(0, dtype=np.int64)
-
-    # Mask: which level-(G+1) children of each brick cell are leaves.
+    # Mask: which level-(G+1) children of each brick cell are leaves (all of them when B = 1).
     mask = np.zeros(count, dtype=np.int64)
     child = deep_leaf[adf.leaf_level[deep_leaf].astype(np.int64) == G + 1]
     if len(child):
@@ -189,8 +180,62 @@ def brick_textures(adf: ADF, values: str = "u16") -> BrickTextures:
         octant = (c[:, 0] & 1) + 2 * (c[:, 1] & 1) + 4 * (c[:, 2] & 1)
         cb = brick_of_cell[cell[:, 0] + n * cell[:, 1] + n * n * cell[:, 2]]
         np.bitwise_or.at(mask, cb, np.left_shift(1, octant))
-    info_rows = np.stack([info_lo.astype(np.float64), info_range.astype(np.float64),
-                          mask + 256 * bx, by + 512 * bz], axis=1) if count else np.zeros((0, 4))
+
+    # Cubes: per brick its level-(G+1) lattice (the corners of its leaf children), then the finest
+    # lattice of each interior child, in octant order. Each cube is 3^3 points.
+    lat = lattice_value.reshape(count, P, P, P)  # [b, z, y, x]
+    half = span // 2 if B else 0
+    interior = ((mask[:, None] >> np.arange(8)[None]) & 1) == 0 if B == 2 else np.zeros((count, 8), bool)
+    per_brick = 1 + interior.sum(axis=1)
+    first = np.concatenate([[0], np.cumsum(per_brick)[:-1]]).astype(np.int64) if count else np.zeros(0, np.int64)
+    cubes = int(per_brick.sum()) if count else 0
+    if cubes >= MAX_EXACT_INT:
+        raise TextureLimitError(f"{cubes} sample cubes: cube ids would not be exact in float32")
+    cube_value = np.empty((cubes, CUBE, CUBE, CUBE))
+    cube_origin = np.empty((cubes, 3), dtype=np.int64)
+    cube_step = np.empty(cubes, dtype=np.int64)
+    if count:
+        step = max(half, 1)
+        cube_value[first] = lat[:, ::step, ::step, ::step][:, :CUBE, :CUBE, :CUBE]
+        cube_origin[first] = brick_cell * span
+        cube_step[first] = step
+        bi, k = np.nonzero(interior)
+        if len(bi):
+            rank = np.cumsum(interior, axis=1)[bi, k]  # 1-based among the brick's interior children
+            cid = first[bi] + rank
+            o = np.stack([k & 1, (k >> 1) & 1, k >> 2], axis=1)
+            zz, yy, xx = (2 * o[:, 2])[:, None] + np.arange(CUBE), (2 * o[:, 1])[:, None] + np.arange(CUBE), \
+                (2 * o[:, 0])[:, None] + np.arange(CUBE)
+            cube_value[cid] = lat[bi[:, None, None, None], zz[:, :, None, None], yy[:, None, :, None],
+                                  xx[:, None, None, :]]
+            cube_origin[cid] = brick_cell[bi] * span + 2 * o
+            cube_step[cid] = 1
+    cube_brick = np.repeat(np.arange(count), per_brick) if count else np.zeros(0, np.int64)
+
+    if values == "u16":
+        lo32 = lo.astype(np.float32)
+        rng32 = (hi - lo32.astype(np.float64)).astype(np.float32)
+        # The range must cover hi after rounding lo to float32: widen by one ulp where needed.
+        short = lo32.astype(np.float64) + rng32.astype(np.float64) < hi
+        rng32[short] = np.nextafter(rng32[short], np.float32(np.inf))
+        scale = np.where(rng32 > 0, rng32.astype(np.float64), 1.0)
+        q = np.rint((cube_value - lo32.astype(np.float64)[cube_brick, None, None, None])
+                    / scale[cube_brick, None, None, None] * Q_MAX)
+        stored = np.clip(q, 0, Q_MAX).astype(np.uint16)
+        info_lo, info_range = lo32, rng32
+    else:
+        stored = cube_value.astype(np.float32)
+        info_lo, info_range = np.zeros(count, np.float32), np.ones(count, np.float32)
+
+    nx, ny, nz, shift_x, shift_y = cube_atlas_blocks(cubes)
+    atlas = np.zeros((nz * CUBE, ny * CUBE, nx * CUBE), dtype=stored.dtype)
+    if cubes:
+        cid = np.arange(cubes)
+        cx, cy, cz = cid & (nx - 1), (cid >> shift_x) & ((1 << shift_y) - 1), (cid >> shift_x) >> shift_y
+        view = atlas.reshape(nz, CUBE, ny, CUBE, nx, CUBE)
+        view[cz, :, cy, :, cx, :] = stored
+    info_rows = np.stack([info_lo.astype(np.float64), info_range.astype(np.float64), mask, first],
+                         axis=1) if count else np.zeros((0, 4))
     width = 8
     while width * 2 <= min(max(count, 8), MAX_INFO_WIDTH):
         width *= 2
@@ -202,31 +247,31 @@ def brick_textures(adf: ADF, values: str = "u16") -> BrickTextures:
                        else np.zeros((1, 4), np.float32), name="adf_leaves")
     return BrickTextures(
         grid=grid.astype(np.float32).reshape(n, n, n, 1), atlas=atlas[..., None], info=info, leaves=leaves,
-        count=count, coarse=len(coarse_leaf), coarse_leaf=coarse_leaf, brick_cell=brick_cell,
-        blocks=(nx, ny, nz), grid_level=G, depth=B, info_shift=int(width).bit_length() - 1, values=values,
+        count=count, cubes=cubes, coarse=len(coarse_leaf), coarse_leaf=coarse_leaf, cube_origin=cube_origin,
+        cube_step=cube_step, blocks=(nx, ny, nz), cube_shifts=(shift_x, shift_y), grid_level=G, depth=B,
+        info_shift=int(width).bit_length() - 1, values=values,
     )
 
 
 def lattice_points(bt: BrickTextures) -> np.ndarray:
-    """(count, P^3, 3) int64 finest-lattice point of every brick texel, [b, (z, y, x) flattened]."""
-    P, span = (1 << bt.depth) + 1, 1 << bt.depth
-    z, y, x = np.meshgrid(np.arange(P), np.arange(P), np.arange(P), indexing="ij")
+    """(cubes, 27, 3) int64 finest-lattice point of every cube texel, [cube, (z, y, x) flattened]."""
+    z, y, x = np.meshgrid(np.arange(CUBE), np.arange(CUBE), np.arange(CUBE), indexing="ij")
     local = np.stack([x, y, z], axis=-1).reshape(-1, 3)
-    return bt.brick_cell[:, None, :] * span + local[None]
+    return bt.cube_origin[:, None, :] + local[None] * bt.cube_step[:, None, None]
 
 
 def brick_normal_atlas(bt: BrickTextures, sample_normal_at) -> np.ndarray:
-    """(atlas shape) uint16 oct16 normals of every brick lattice point; ``sample_normal_at(points)``
+    """(atlas shape) uint16 oct16 normals of every cube lattice point; ``sample_normal_at(points)``
     -> (K, 3) normals at (K, 3) lattice points (never-read points may get any normal)."""
-    P = (1 << bt.depth) + 1
-    nx, ny, nz = bt.blocks
     out = np.zeros(bt.atlas.shape[:3], dtype=np.uint16)
-    if not bt.count:
+    if not bt.cubes:
         return out[..., None]
-    codes = encode_oct16(sample_normal_at(lattice_points(bt).reshape(-1, 3))).reshape(bt.count, P, P, P)
-    b = np.arange(bt.count)
-    view = out.reshape(nz, P, ny, P, nx, P)
-    view[b // (nx * ny), :, (b // nx) % ny, :, b % nx, :] = codes
+    codes = encode_oct16(sample_normal_at(lattice_points(bt).reshape(-1, 3))).reshape(bt.cubes, CUBE, CUBE, CUBE)
+    nx, ny, nz = bt.blocks
+    sx, sy = bt.cube_shifts
+    cid = np.arange(bt.cubes)
+    view = out.reshape(nz, CUBE, ny, CUBE, nx, CUBE)
+    view[(cid >> sx) >> sy, :, (cid >> sx) & ((1 << sy) - 1), :, cid & (nx - 1), :] = codes
     return out[..., None]
 
 
@@ -274,12 +319,13 @@ def layout_bytes(max_level: int, cells_per_level, leaves_per_level, values: str 
     Lets reports price ADFs that were measured before this layout existed (their rows keep the counts).
     """
     G, B = brick_levels(max_level)
-    P = (1 << B) + 1
     count = int(cells_per_level[G]) - int(leaves_per_level[G])
     coarse = int(sum(leaves_per_level[: G + 1]))
+    # One cube per brick, plus one per interior level-(G+1) cell when B = 2 (level-L leaves below it).
+    cubes = count + (int(cells_per_level[G + 1]) - int(leaves_per_level[G + 1]) if B == 2 else 0)
     item = 2 if values == "u16" else 4
-    nx, ny, nz = _atlas_blocks(max(count, 1), P)
-    atlas_texels = nx * ny * nz * P ** 3
+    nx, ny, nz, _, _ = cube_atlas_blocks(cubes)
+    atlas_texels = nx * ny * nz * CUBE ** 3
     width = 8
     while width * 2 <= min(max(count, 8), MAX_INFO_WIDTH):
         width *= 2

@@ -60,6 +60,7 @@ TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid", "adf_brick
 UNIFORM_NAMES = (
     "adf_max_level", "adf_hash_size", "adf_hash_width", "adf_hash_max_probes", "adf_leaves_width",
     "adf_grid_level", "adf_normal_mode", "adf_normals_width", "adf_brick_level", "adf_brick_shift",
+    "adf_cube_shift", "adf_cube_rows_shift",
 )
 
 
@@ -160,6 +161,8 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
         "adf_normals_width": int(normal_tex.shape[1]),
         "adf_brick_level": -1,
         "adf_brick_shift": 0,
+        "adf_cube_shift": 0,
+        "adf_cube_rows_shift": 0,
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
     nbytes["total"] = sum(nbytes.values())
@@ -182,9 +185,9 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
 def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
     """The ``brick`` layout (see :mod:`.bricks`)."""
     bt = brick_textures(adf, values)
-    if bt.count >= 1 << 21:
-        # The shader's leaf handle packs brick id, corner and stride into a 31-bit int.
-        raise TextureLimitError(f"{bt.count} bricks: more than 2^21 do not fit the shader's leaf handle")
+    if bt.count >= 1 << 24:
+        # The shader's leaf handle packs brick id, child octant and corner into a 31-bit int.
+        raise TextureLimitError(f"{bt.count} bricks: more than 2^24 do not fit the shader's leaf handle")
     if normals:
         sample_normal = smooth_sample_normals(adf)
         normal_tex = wrap_rows(leaf_normal_texels(adf, "oct16", sample_normal).reshape(-1, 8)[bt.coarse_leaf]
@@ -207,7 +210,7 @@ def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
         "adf_max_level": adf.max_level, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 1,
         "adf_leaves_width": int(bt.leaves.shape[1]), "adf_grid_level": -1, "adf_normal_mode": mode,
         "adf_normals_width": int(normal_tex.shape[1]), "adf_brick_level": bt.grid_level,
-        "adf_brick_shift": bt.info_shift,
+        "adf_brick_shift": bt.info_shift, "adf_cube_shift": bt.cube_shifts[0], "adf_cube_rows_shift": bt.cube_shifts[1],
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
     nbytes["total"] = sum(nbytes.values())
@@ -216,6 +219,7 @@ def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
     stats = {
         "leaves": adf.leaf_count,
         "bricks": bt.count,
+        "cubes": bt.cubes,
         "coarse_leaves": bt.coarse,
         "brick_grid_level": bt.grid_level,
         "brick_values": values,

@@ -141,9 +141,15 @@ def corner_values(pack, leaf: np.ndarray) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ bricks
-#: Handle of a brick leaf: ``-1 - ((((b * 8 + cz) * 8 + cy) * 8 + cx) * 2 + s)``: brick ``b``, the leaf's
-#: first corner ``c`` in the brick lattice, corner stride ``2^s`` (see ``adf_brick_query`` in the GLSL).
-HANDLE_CORNER_BITS = 3
+#: Handle of a brick leaf: ``-1 - ((b * 8 + k) * 8 + c)``: brick ``b``, the level-(G+1) child ``k`` of
+#: its cell holding the point, and for a level-L leaf its corner ``c = cx + 2 cy + 4 cz`` in the child's
+#: cube (see ``adf_brick_query`` in the GLSL).
+
+
+def _popcount8(v: np.ndarray) -> np.ndarray:
+    v = v - ((v >> 1) & 0x55)
+    v = (v & 0x33) + ((v >> 2) & 0x33)
+    return (v + (v >> 4)) & 0x0F
 
 
 def brick_query(pack, u: np.ndarray) -> QueryResult:
@@ -166,15 +172,14 @@ def brick_query(pack, u: np.ndarray) -> QueryResult:
         b = e[deep]
         info = _brick_info(pack, b)
         probes[deep] += 1
-        mask = info[:, 2].astype(np.int64) & 255
+        mask = info[:, 2].astype(np.int64)
         sub = fine[deep] - (gc[deep] << depth)
         o = sub >> max(depth - 1, 0)
-        child_is_leaf = (mask >> (o[:, 0] + 2 * o[:, 1] + 4 * o[:, 2])) & 1
-        lv = np.where(child_is_leaf == 1, g + 1, max_level)
-        s = max_level - lv
-        c = (sub >> s[:, None]) << s[:, None]
-        level[deep] = lv
-        leaf[deep] = -1 - ((((b * 8 + c[:, 2]) * 8 + c[:, 1]) * 8 + c[:, 0]) * 2 + s)
+        k = o[:, 0] + 2 * o[:, 1] + 4 * o[:, 2]
+        leaf_child = ((mask >> k) & 1) == 1
+        c = np.where(leaf_child[:, None], 0, sub - 2 * o)
+        level[deep] = np.where(leaf_child, g + 1, max_level)
+        leaf[deep] = -1 - ((b * 8 + k) * 8 + c[:, 0] + 2 * c[:, 1] + 4 * c[:, 2])
     return QueryResult(leaf, level, probes)
 
 
@@ -186,19 +191,21 @@ def _brick_info(pack, b: np.ndarray) -> np.ndarray:
 
 def brick_texels(pack, handle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Atlas texels (K, 8, 3) int64 (x, y, z) of the 8 corners of brick-leaf ``handle`` (< 0), and the headers."""
-    h = -1 - np.asarray(handle, dtype=np.int64)
-    s, h = h & 1, h >> 1
-    c = np.stack([h & 7, (h >> 3) & 7, (h >> 6) & 7], axis=1)
-    b = h >> 9
-    info = _brick_info(pack, b)
-    side = (1 << (int(pack.uniforms["adf_max_level"]) - int(pack.uniforms["adf_brick_level"]))) + 1
-    bx = info[:, 2].astype(np.int64) >> 8
-    by = info[:, 3].astype(np.int64) & 511
-    bz = info[:, 3].astype(np.int64) >> 9
-    base = np.stack([bx, by, bz], axis=1) * side + c
     from ..core.lattice import CORNER_OFFSETS
 
-    return base[:, None, :] + CORNER_OFFSETS[None] * (1 << s)[:, None, None], info
+    h = -1 - np.asarray(handle, dtype=np.int64)
+    c, k, b = h & 7, (h >> 3) & 7, h >> 6
+    info = _brick_info(pack, b)
+    mask, first = info[:, 2].astype(np.int64), info[:, 3].astype(np.int64)
+    leaf_child = ((mask >> k) & 1) == 1
+    below = ~mask & ((1 << k) - 1) & 255
+    cube = np.where(leaf_child, first, first + 1 + _popcount8(below))
+    corner = np.where(leaf_child, k, c)
+    local = np.stack([corner & 1, (corner >> 1) & 1, corner >> 2], axis=1)
+    sx, sy = int(pack.uniforms["adf_cube_shift"]), int(pack.uniforms["adf_cube_rows_shift"])
+    block = np.stack([cube & ((1 << sx) - 1), (cube >> sx) & ((1 << sy) - 1), (cube >> sx) >> sy], axis=1)
+    base = block * 3 + local
+    return base[:, None, :] + CORNER_OFFSETS[None], info
 
 
 def atlas_fetch(tex: np.ndarray, texel: np.ndarray) -> np.ndarray:

@@ -9,7 +9,8 @@ data-block), all selected, **one** *Build ADF* at ``--level``, the stored
 packs in that layout (the operator's packer is swapped for
 ``pack(adf, layout=...)``: ``hash`` is what the add-on stored before the brick
 layout, ``brick`` what it stores now); the overlay draws every object from one
-camera; the file is saved, reopened, drawn again. Prints one JSON object:
+camera; the file is saved (uncompressed, Blender's default; and a compressed
+copy, *File › Compress*), the uncompressed one reopened and drawn again. Prints one JSON object:
 per layout the file size, the bytes of the stored ADF arrays and packs, the
 build seconds, whether the reopened file drew pixel-identically from its stored
 packs (no build, no packing).
@@ -120,6 +121,9 @@ def run_layout(layout: str, out: Path, suzannes: int, spheres: int, level: int, 
     before = _draw(objs, cam, size)
     stored = _stored_bytes([o.data for o in objs])
     path = out / f"adfs-{layout}.blend"
+    packed_path = out / f"adfs-{layout}-compressed.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(packed_path), compress=True, copy=True)
+    compressed_bytes = os.path.getsize(packed_path)
     bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=False)
     file_bytes = os.path.getsize(path)
 
@@ -131,7 +135,8 @@ def run_layout(layout: str, out: Path, suzannes: int, spheres: int, level: int, 
     sources = {cache.CACHE.entry_for(o.data, 2**40).source for o in objs}
     return {
         "layout": layout, "objects": len(objs), "level": level, "file_bytes": file_bytes,
-        "file_mib": file_bytes / 2**20, "stored": stored, "build_seconds": build_s,
+        "file_mib": file_bytes / 2**20, "compressed_bytes": compressed_bytes,
+        "compressed_mib": compressed_bytes / 2**20, "stored": stored, "build_seconds": build_s,
         "leaves": int(sum(o.data["adf"] and json.loads(o.data["adf"]["header"])["stats"]["leaves"] for o in objs)),
         "drawn_pixels": int((before.color[..., 3] > 0).sum()),
         "reopened_identical": bool(np.array_equal(before.color, after.color) and np.array_equal(before.depth, after.depth)),

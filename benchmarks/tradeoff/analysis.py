@@ -32,6 +32,14 @@ def gpu_bytes(row: dict) -> int:
     return b["total"] - b.get("adf_normals", 0) + 16  # the 1-texel dummy normal texture stays
 
 
+def brick_gpu_bytes(row: dict) -> int:
+    """GPU bytes of the row's ADF in the ``brick`` layout (the add-on's default since the sweep ran),
+    without normals: exact, from the octree counts the row kept (``gpu.bricks.layout_bytes``)."""
+    from adf_addon.gpu.bricks import layout_bytes
+
+    return layout_bytes(row["max_level"], row["cells_per_level"], row["leaves_per_level"])
+
+
 def frame_seconds(row: dict, key: str = "trace") -> float | None:
     """Mean over the three views of the median frame time (``trace``: grid layout, gradient normals)."""
     return ((row.get("render") or {}).get(key) or {}).get("frame_seconds")

@@ -106,7 +106,8 @@ def _findings(data: dict) -> list[str]:
         err, _ = ta.peer_error(data, p["name"], p["level"])
         ours = ta.equal_error_adf(rows, p["name"], err) if err is not None else None
         if ours and p.get("grid_mem_bytes") and p.get("value_bytes"):
-            vdb_ratio.append((p["grid_mem_bytes"] / ours["bytes_resident"], p["value_bytes"] / ours["bytes_total"]))
+            vdb_ratio.append((p["grid_mem_bytes"] / ours["bytes_resident"], p["value_bytes"] / ours["bytes_total"],
+                              ta.gpu_bytes(ours) / p["grid_mem_bytes"], ta.brick_gpu_bytes(ours) / p["grid_mem_bytes"]))
     rel_rows = [r for r in ta.measured(rows) if r["kind"] == "surface" and r["error"].get("relative_max") is not None]
     rel = [r["error"]["relative_max"] for r in rel_rows]
     by_level = {}
@@ -147,12 +148,17 @@ def _findings(data: dict) -> list[str]:
                      " ADF's GPU pack (whose index grid alone is 8 B × 8^min(L, 6)), deeper ones soon are not, and"
                      " the dense grid's exact queries pass the time cap at level 7-8 here.")
     if vdb_ratio:
-        mem, val = ta.summary([a for a, _ in vdb_ratio]), ta.summary([b for _, b in vdb_ratio])
+        mem, val = ta.summary([r[0] for r in vdb_ratio]), ta.summary([r[1] for r in vdb_ratio])
+        grid, brick = ta.summary([r[2] for r in vdb_ratio]), ta.summary([r[3] for r in vdb_ratio])
         lines.append(f"- Blender's narrow-band OpenVDB grid at the same voxel size, against our cheapest ADF of the"
                      f" same band error: in memory **{mem['median']:.2g}×** our resident ADF (median;"
                      f" {mem['min']:.2g}–{mem['max']:.2g}), its bare voxel values **{val['median']:.2g}×** our"
                      f" stored arrays ({val['min']:.2g}–{val['max']:.2g}). On open meshes its meshed zero level"
                      " keeps only part of the surface (area ratio in its table).")
+        lines.append(f"- The preview's GPU memory of that ADF against the OpenVDB grid: {grid['median']:.2g}× in the"
+                     f" `grid` layout this sweep measured ({grid['min']:.2g}–{grid['max']:.2g}), {brick['median']:.2g}×"
+                     f" in the `brick` layout the add-on stores now ({brick['min']:.2g}–{brick['max']:.2g}; priced from"
+                     " the rows' octree counts, see `docs/benchmarks/gpu-memory.md`).")
     return lines + [""]
 
 
@@ -316,11 +322,15 @@ def _blender(data: dict) -> list[str]:
         " (area ratio, Hausdorff / size), the grid's memory: *values* = active voxels × 4 B, *OpenVDB* = its own"
         " in-memory size (whole 8³ leaf nodes with their masks, and the tree). *Ours at equal error*: the"
         " cheapest ADF of the mesh whose band max error is at most that of a grid of exact samples at this voxel"
-        " size (the dense grid's where measured, else our boundary ADF at the finest threshold of that level).",
+        " size (the dense grid's where measured, else our boundary ADF at the finest threshold of that level)."
+        " Its GPU memory in the `grid` layout this sweep packed, and in the `brick` layout the add-on stores"
+        " now (shared 16-bit samples; computed from the row's octree counts, `adf_addon.gpu.bricks.layout_bytes`,"
+        " which equals the packer's bytes; measurements in `docs/benchmarks/gpu-memory.md`).",
         "",
         "| mesh | L | voxel / size | s | SDF only s | area ratio | Hausdorff / size | active voxels | values MiB |"
-        " OpenVDB MiB | error / size | ours (kind L e) | ours stored MiB | ours resident MiB | ours GPU MiB |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        " OpenVDB MiB | error / size | ours (kind L e) | ours stored MiB | ours resident MiB | ours GPU MiB (grid) |"
+        " ours GPU MiB (brick) | brick / OpenVDB |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for p in data["blender"]:
         extent = next(r["extent"] for r in data["rows"] if r["name"] == p["name"])
@@ -334,7 +344,8 @@ def _blender(data: dict) -> list[str]:
             f" {_g(mem / ta.MiB) if mem else '–'} | {_g(err / extent if err is not None else None)} |"
             + (f" {ours['kind']} L{ours['max_level']} e={ours['relative_error']:g} |"
                f" {ours['bytes_total'] / ta.MiB:.3g} | {ours['bytes_resident'] / ta.MiB:.3g} |"
-               f" {ta.gpu_bytes(ours) / ta.MiB:.3g} |" if ours else " – | – | – | – |")
+               f" {ta.gpu_bytes(ours) / ta.MiB:.3g} | {ta.brick_gpu_bytes(ours) / ta.MiB:.3g} |"
+               + (f" {ta.brick_gpu_bytes(ours) / mem:.2f} |" if mem else " – |") if ours else " – | – | – | – | – | – |")
         )
     return lines + [""]
 

@@ -81,10 +81,10 @@ ivec3 adf_fine_cell(vec3 u)
 // is the leaf's level (the next resume level). At most L + 2 levels are
 // visited, so the loop bound never cuts a valid walk.
 // The brick layout (adf_brick_level = G >= 0): one fetch of the level-G index
-// grid; a coarse leaf ends there, a brick costs one header fetch, whose mask
-// says whether the point's level-(G+1) child is a leaf or its leaves have
-// level L. The handle names the brick, the leaf's first corner in the brick's
-// lattice and the corner stride.
+// grid; a coarse leaf ends there, a brick costs one header fetch (lo, range,
+// mask, first cube), whose mask says whether the point's level-(G+1) child k
+// is a leaf (its corners: the brick's first cube) or holds level-L leaves (the
+// cube of that child). The handle names the brick, k and the corner in the cube.
 int adf_brick_query(vec3 u, inout int level, inout int probes)
 {
     ivec3 fine = adf_fine_cell(u);
@@ -102,26 +102,38 @@ int adf_brick_query(vec3 u, inout int level, inout int probes)
     probes += 1;
     ivec3 sub = fine - (gc << depth);
     ivec3 o = sub >> max(depth - 1, 0);
-    bool child_is_leaf = ((int(info.b) >> (o.x + 2 * o.y + 4 * o.z)) & 1) != 0;
-    int lv = child_is_leaf ? adf_brick_level + 1 : adf_max_level;
-    int s = adf_max_level - lv;
-    ivec3 c = (sub >> s) << s;
-    level = lv;
-    return -1 - ((((b * 8 + c.z) * 8 + c.y) * 8 + c.x) * 2 + s);
+    int k = o.x + 2 * o.y + 4 * o.z;
+    bool leaf_child = ((int(info.b) >> k) & 1) != 0;
+    level = leaf_child ? adf_brick_level + 1 : adf_max_level;
+    ivec3 c = leaf_child ? ivec3(0) : sub - 2 * o;
+    return -1 - ((b * 8 + k) * 8 + c.x + 2 * c.y + 4 * c.z);
 }
 
-// Atlas texel of a brick leaf's first corner, its corner stride and the brick header.
-ivec3 adf_brick_texel(int leaf, out int stride, out vec4 info)
+int adf_popcount8(int v)
+{
+    v = v - ((v >> 1) & 0x55);
+    v = (v & 0x33) + ((v >> 2) & 0x33);
+    return (v + (v >> 4)) & 0x0F;
+}
+
+// Atlas texel of a brick leaf's first corner (its 8 corners are the 2x2x2 texels
+// from there) and the brick header.
+ivec3 adf_brick_texel(int leaf, out vec4 info)
 {
     int h = -1 - leaf;
-    stride = 1 << (h & 1);
-    h >>= 1;
-    ivec3 c = ivec3(h & 7, (h >> 3) & 7, (h >> 6) & 7);
-    int b = h >> 9;
+    int c = h & 7;
+    int k = (h >> 3) & 7;
+    int b = h >> 6;
     info = texelFetch(adf_brick_info, ivec2(b & ((1 << adf_brick_shift) - 1), b >> adf_brick_shift), 0);
-    int side = (1 << (adf_max_level - adf_brick_level)) + 1;
-    int yz = int(info.a);
-    return ivec3(int(info.b) >> 8, yz & 511, yz >> 9) * side + c;
+    int mask = int(info.b);
+    int first = int(info.a);
+    bool leaf_child = ((mask >> k) & 1) != 0;
+    int cube = leaf_child ? first : first + 1 + adf_popcount8(~mask & ((1 << k) - 1) & 255);
+    int corner = leaf_child ? k : c;
+    int row = cube >> adf_cube_shift;
+    ivec3 block = ivec3(cube & ((1 << adf_cube_shift) - 1), row & ((1 << adf_cube_rows_shift) - 1),
+                        row >> adf_cube_rows_shift);
+    return block * 3 + ivec3(corner & 1, (corner >> 1) & 1, corner >> 2);
 }
 
 int adf_query(vec3 u, inout int level, inout int probes)
@@ -170,13 +182,12 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
         hi = texelFetch(adf_leaves, adf_texel(2 * leaf + 1, adf_leaves_width), 0);
         return;
     }
-    int st;
     vec4 info;
-    ivec3 p = adf_brick_texel(leaf, st, info);
-    lo = vec4(texelFetch(adf_bricks, p, 0).r, texelFetch(adf_bricks, p + ivec3(st, 0, 0), 0).r,
-              texelFetch(adf_bricks, p + ivec3(0, st, 0), 0).r, texelFetch(adf_bricks, p + ivec3(st, st, 0), 0).r);
-    hi = vec4(texelFetch(adf_bricks, p + ivec3(0, 0, st), 0).r, texelFetch(adf_bricks, p + ivec3(st, 0, st), 0).r,
-              texelFetch(adf_bricks, p + ivec3(0, st, st), 0).r, texelFetch(adf_bricks, p + ivec3(st, st, st), 0).r);
+    ivec3 p = adf_brick_texel(leaf, info);
+    lo = vec4(texelFetch(adf_bricks, p, 0).r, texelFetch(adf_bricks, p + ivec3(1, 0, 0), 0).r,
+              texelFetch(adf_bricks, p + ivec3(0, 1, 0), 0).r, texelFetch(adf_bricks, p + ivec3(1, 1, 0), 0).r);
+    hi = vec4(texelFetch(adf_bricks, p + ivec3(0, 0, 1), 0).r, texelFetch(adf_bricks, p + ivec3(1, 0, 1), 0).r,
+              texelFetch(adf_bricks, p + ivec3(0, 1, 1), 0).r, texelFetch(adf_bricks, p + ivec3(1, 1, 1), 0).r);
     lo = info.r + info.g * lo;
     hi = info.r + info.g * hi;
 }
@@ -235,11 +246,10 @@ void adf_corner_normals(int leaf, out vec3 c[8])
             }
             return;
         }
-        int st;
         vec4 info;
-        ivec3 p = adf_brick_texel(leaf, st, info);
+        ivec3 p = adf_brick_texel(leaf, info);
         for (int k = 0; k < 8; ++k) {
-            ivec3 off = ivec3(k & 1, (k >> 1) & 1, k >> 2) * st;
+            ivec3 off = ivec3(k & 1, (k >> 1) & 1, k >> 2);
             c[k] = adf_decode_oct16(int(texelFetch(adf_brick_normals, p + off, 0).r * 65535.0 + 0.5));
         }
     }

@@ -1,0 +1,141 @@
+"""``docs/benchmarks/gpu-memory.md`` from the JSON of :mod:`.benchmark`."""
+
+from __future__ import annotations
+
+import statistics
+
+MiB = 2**20
+NAMES = {"hash": "hash (seed; stored before)", "grid": "grid", "brick": "brick, 16-bit (default)",
+         "brick-f32": "brick, float32"}
+
+
+def _g(x, digits: int = 3) -> str:
+    return "–" if x is None else f"{x:.{digits}g}"
+
+
+def write_report(data: dict) -> str:
+    m = data["machine"]
+    gl = m.get("gl") or {}
+    plan = data["plan"]
+    lines = [
+        "# GPU memory: shared samples, 16-bit bricks, octahedral normals",
+        "",
+        f"Generated {data['generated']} by `{data['command']}` at git `{data['git']}` on {m.get('platform', '?')}"
+        f" ({m.get('cpus', '?')} CPUs; load average {', '.join(f'{x:.1f}' for x in data['load_average_at_start'])}"
+        f" at the start, {', '.join(f'{x:.1f}' for x in data['load_average_at_end'])} at the end), GL renderer"
+        f" **{gl.get('renderer', '?')}** ({gl.get('version', '?')}); {data['wall_seconds'] / 60:.1f} min.",
+        "",
+        "No real GPU: frame times are Mesa llvmpipe on a shared CPU. They are compared only as ratios, every"
+        f" layout drawn round-robin in one process ({plan['rounds']} rounds × {len(plan['views'])} views,"
+        f" {plan['pixels']}², the ratio is the median over rounds of the per-round ratio to `grid`).",
+        "",
+        "The layout (`docs/gpu-layout.md`, `adf_addon/gpu/bricks.py`): a level-(L−2) index grid (R32F, one exact"
+        " integer per cell: a coarse leaf or a brick), and for every cell with deeper leaves a **brick** of its"
+        " 5³ finest lattice points (R16 unorm: 2 B per point) — every corner of every leaf inside is one of them,"
+        " so leaves need no corner copies and no index; a header per brick (RGBA32F: range, child mask, atlas"
+        " position). Coarse leaves (level ≤ L−2) keep float32 corners. No hash, two fetches to find a leaf.",
+        "",
+        f"## Layouts, level-{plan['level']} surface ADFs",
+        "",
+        "| mesh | leaves | layout | GPU B/leaf | MiB | with normals B/leaf | frame ratio to grid (median of views) |"
+        " IoU vs grid (min) | hit distance vs grid, max (cells) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in data["meshes"]:
+        for key, b in row["bytes"].items():
+            f = row["frames"][key]
+            ratio = statistics.median(v["ratio_to_grid"] for v in f.values())
+            iou = min(v["vs_grid"]["iou"] for v in f.values())
+            gap = max(v["vs_grid"]["hit_distance_max_cells"] for v in f.values())
+            lines.append(
+                f"| {row['name']} | {row['leaves']:,} | {NAMES.get(key, key)} | {b['per_leaf']:.1f} |"
+                f" {b['textures']['total'] / MiB:.2f} | {b['with_normals_per_leaf']:.1f} | {ratio:.3f} |"
+                f" {iou:.5f} | {gap:.3g} |")
+    lines += [
+        "",
+        "Normals: `hash`/`grid` carry `rgb8` (8 × 24 bit per leaf in 2 RGBA32F texels, 32 B/leaf); the brick layout"
+        " octahedral 2 × 8 bits (`oct16`) per brick lattice point in an R16 atlas parallel to the samples.",
+        "",
+        "Frames per view (ms, mean iterations per hit pixel, capped pixels) — the brick layout must not change"
+        " the march, only the fetches:",
+        "",
+        "| mesh | view | " + " | ".join(NAMES.get(k, k) + " ms" for k in data["meshes"][0]["frames"])
+        + " | its (brick / grid) | capped (brick / grid) |",
+        "|---|---|" + "---|" * (len(data["meshes"][0]["frames"]) + 2),
+    ]
+    for row in data["meshes"]:
+        f = row["frames"]
+        for v in f["grid"]:
+            lines.append(
+                f"| {row['name']} | {v} | " + " | ".join(f"{1e3 * f[k][v]['frame_seconds']:.1f}" for k in f)
+                + f" | {f['brick'][v]['mean_iterations']:.2f} / {f['grid'][v]['mean_iterations']:.2f}"
+                f" | {f['brick'][v]['capped_pixels']} / {f['grid'][v]['capped_pixels']} |")
+    lines += [
+        "",
+        "## Error of the 16-bit samples",
+        "",
+        "A brick stores `q = round((d − lo) / range · 65535)`; the shader reads `lo + range · q / 65535`. A corner"
+        " is off by at most half a step, `range / 131070`, plus float32 rounding (`query_model.corner_error_bound`,"
+        " what the conformance tests allow on top of their 1e-5 finest cell). A brick spans 4 finest cells, so"
+        " where the field is 1-Lipschitz `range ≤ 4√3` cells and the bound is ≤ 5.3e-5 finest cell; an open"
+        " mesh's sign flip can double a brick's range. Measured at random and leaf-boundary points against the"
+        " same ADF with float32 bricks:",
+        "",
+        "| mesh | points | max error (finest cells) | p99 | max within 2 cells of the surface | derived bound, max |"
+        " within the bound | tracer ε (cells) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in data["meshes"]:
+        e = row["error"]
+        lines.append(f"| {row['name']} | {e['points']:,} | {_g(e['max_cells'])} | {_g(e['p99_cells'])} |"
+                     f" {_g(e['near_surface_max_cells'])} | {_g(e['bound_max_cells'])} | {e['within_bound']} |"
+                     f" {_g(row['eps_cells'])} |")
+    lines += ["", "The hit tolerance ε is 0.05 finest cell and the build thresholds are ≥ 1e-4 of the mesh size:"
+              " the quantisation is 3 orders of magnitude below both. `values='float32'` keeps exact samples"
+              " (the `brick-f32` rows) where a budget demands it, at 4 instead of 2 B per lattice point.", ""]
+    if data.get("peers"):
+        lines += [
+            "## Against OpenVDB at equal band error",
+            "",
+            "The trade-off sweep's peer rows (`docs/benchmarks/tradeoff.json`, Blender 5.0 *Mesh to SDF Grid*, its"
+            " `file_mem_bytes`): *report pick* is the trade-off report's choice (our cheapest *stored* ADF whose"
+            " band max error is at most that of exact samples at the grid's voxel size), priced in the old `grid`"
+            " layout and in the brick layout (from its octree counts, `gpu.bricks.layout_bytes`, which equals the"
+            " packer's bytes); *cheapest brick* is the ADF among the same sweep's rows meeting that error with the"
+            " fewest brick-layout bytes.",
+            "",
+            "| mesh | L | OpenVDB MiB | report pick | grid MiB (× OpenVDB) | brick MiB (× OpenVDB) | cheapest brick |"
+            " its MiB (× OpenVDB) |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for p in data["peers"]:
+            v = p["openvdb_bytes"]
+            lines.append(
+                f"| {p['mesh']} | {p['level']} | {v / MiB:.2f} | {p['report_pick']} | {p['grid_bytes'] / MiB:.2f}"
+                f" ({p['grid_bytes'] / v:.2f}) | {p['brick_bytes'] / MiB:.2f} ({p['brick_bytes'] / v:.2f}) |"
+                f" {p['cheapest_brick']} | {p['cheapest_brick_bytes'] / MiB:.2f} ({p['cheapest_brick_bytes'] / v:.2f}) |")
+        at8 = [p for p in data["peers"] if p["level"] == 8]
+        if at8:
+            lines += ["", "At level 8 (the issue's figure): " + ", ".join(
+                f"{p['mesh']} {p['brick_bytes'] / p['openvdb_bytes']:.2f}× (was {p['grid_bytes'] / p['openvdb_bytes']:.2f}×)"
+                for p in at8) + ".", ""]
+    if data.get("blend"):
+        lines += [
+            "## The stored pack: a .blend of many ADFs",
+            "",
+            "One *Build ADF* over all objects, saved uncompressed, reopened and drawn again by the overlay"
+            " (`benchmarks/gpu_memory/blend_size.py`, bpy).",
+            "",
+            "| layout stored | objects | level | leaves | .blend MiB | compressed .blend MiB | stored ADF arrays MiB |"
+            " stored packs MiB | build s | reopened draws identical, from the stored packs |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for b in data["blend"]:
+            lines.append(
+                f"| {b['layout']} | {b['objects']} | {b['level']} | {b['leaves']:,} | {b['file_mib']:.1f} |"
+                f" {b['compressed_mib']:.1f} |"
+                f" {b['stored']['adf_arrays'] / MiB:.1f} | {b['stored']['packs'] / MiB:.1f} | {b['build_seconds']:.1f} |"
+                f" {b['reopened_identical'] and b['packed_at_draw_after_reopen'] == 0}"
+                f" ({', '.join(b['reopened_sources'])}) |")
+        lines.append("")
+    return "\n".join(lines) + "\n"

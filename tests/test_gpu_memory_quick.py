@@ -1,0 +1,45 @@
+"""The GPU memory benchmark's quick mode runs end to end (so the committed script never rots).
+
+It needs an OpenGL context (EGL; Mesa llvmpipe is enough) and bpy (its .blend part), and takes
+about 30-60 s on 2 cores.
+"""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from conftest import ROOT
+
+pytestmark = pytest.mark.gl
+
+
+def test_gpu_memory_benchmark_quick(tmp_path):
+    from adf_addon.gl.context import GLContextError, get_context
+
+    try:
+        get_context()
+    except GLContextError as exc:
+        pytest.skip(f"no OpenGL context through EGL: {exc}")
+    proc = subprocess.run([sys.executable, "-m", "benchmarks.gpu_memory", "--quick", "--out", str(tmp_path)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    data = json.loads((tmp_path / "gpu-memory.json").read_text())
+    (row,) = data["meshes"]
+    assert set(row["bytes"]) == {"hash", "grid", "brick", "brick-f32"}
+    # The shared 16-bit samples are the smallest layout, the float32 bricks between it and the old ones.
+    per_leaf = {k: v["per_leaf"] for k, v in row["bytes"].items()}
+    assert per_leaf["brick"] < per_leaf["brick-f32"] < per_leaf["hash"]
+    assert row["error"]["within_bound"] and row["error"]["max_cells"] <= row["error"]["bound_max_cells"]
+    for key, views in row["frames"].items():
+        for v in views.values():
+            assert v["frame_seconds"] > 0 and v["hit_pixels"] > 0
+            assert v["vs_grid"]["iou"] > 0.99, key
+    assert row["frames"]["brick-f32"]["iso"]["vs_grid"]["iou"] == 1.0  # same float32 corners: same picture
+    # The trade-off peers are priced from the committed sweep; the .blend part ran in bpy and reopened.
+    assert all(p["brick_bytes"] < p["grid_bytes"] for p in data["peers"])
+    blend = {b["layout"]: b for b in data["blend"]}
+    assert blend["brick"]["file_bytes"] < blend["hash"]["file_bytes"]
+    assert all(b["reopened_identical"] and b["packed_at_draw_after_reopen"] == 0 for b in blend.values())
+    report = (tmp_path / "gpu-memory.md").read_text()
+    assert "## Against OpenVDB at equal band error" in report and "brick, 16-bit (default)" in report
