@@ -85,7 +85,7 @@ def test_distance_matches_cpu_within_1e5_finest_cell(case):
     adf = case["adf"]
     err = np.abs(case["d_gpu"] - case["d_cpu"])
     excess = err - case["q_bound"]
-    assert excess.max() <= 1e-5 * adf.finest_cell, f"max error {err.max():.3g} = {err.max() / adf.finest_cell:.3g} cells"
+    assert excess.max() <= 1e-5 * adf.finest_cell, f"max error {err.max() / adf.finest_cell:.3g} cells"
     if not case["q_bound"].any():
         assert err.max() <= 1e-5 * adf.finest_cell
 

@@ -105,8 +105,8 @@ def format_stats(s: dict) -> str:
         f"resident bytes   {s['bytes_resident']}",
     ]
     if s.get("gpu_bytes") is not None:
-        lines.append(f"GPU bytes        {s['gpu_bytes']} ({s['gpu_bytes_per_leaf']:.1f} per leaf, {s['gpu_layout']} layout;"
-                     f" {s['gpu_bytes_with_normals']} with smooth normals)")
+        lines.append(f"GPU bytes        {s['gpu_bytes']} ({s['gpu_bytes_per_leaf']:.1f} per leaf,"
+                     f" {s['gpu_layout']} layout; {s['gpu_bytes_with_normals']} with smooth normals)")
     if s.get("build_seconds") is not None:
         secs = ", ".join(f"{k} {v:.3f}" for k, v in s["seconds"].items())
         lines.append(f"build seconds    {secs}")

@@ -136,7 +136,6 @@ def _render_trace(adf, camera, size, settings, args):
     from ..gl.context import describe
     from ..gl.metrics import trace_metrics
     from ..gl.renderer import TraceRenderer
-
     from ..gpu import pack
 
     values = getattr(args, "values", "u16")

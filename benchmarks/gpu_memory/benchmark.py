@@ -255,7 +255,7 @@ def main(argv=None) -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one small ADF, tiny frames, a 2-object .blend")
-    ap.add_argument("--out", default=None, help="output folder (default: docs/benchmarks, or a temp folder with --quick)")
+    ap.add_argument("--out", default=None, help="output folder (default: docs/benchmarks; a temp folder with --quick)")
     ap.add_argument("--report-only", action="store_true", help="rewrite the markdown from the committed JSON")
     args = ap.parse_args(argv)
     out = Path(args.out) if args.out else (Path(tempfile.mkdtemp(prefix="gpu-memory-")) if args.quick else DOCS)

@@ -139,7 +139,8 @@ def run_layout(layout: str, out: Path, suzannes: int, spheres: int, level: int, 
         "compressed_mib": compressed_bytes / 2**20, "stored": stored, "build_seconds": build_s,
         "leaves": int(sum(o.data["adf"] and json.loads(o.data["adf"]["header"])["stats"]["leaves"] for o in objs)),
         "drawn_pixels": int((before.color[..., 3] > 0).sum()),
-        "reopened_identical": bool(np.array_equal(before.color, after.color) and np.array_equal(before.depth, after.depth)),
+        "reopened_identical": bool(np.array_equal(before.color, after.color)
+                                   and np.array_equal(before.depth, after.depth)),
         "reopened_sources": sorted(sources), "packed_at_draw_after_reopen": cache.COUNTERS["packs"] - packs_before,
     }
 

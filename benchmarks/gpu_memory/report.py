@@ -113,11 +113,13 @@ def write_report(data: dict) -> str:
             lines.append(
                 f"| {p['mesh']} | {p['level']} | {v / MiB:.2f} | {p['report_pick']} | {p['grid_bytes'] / MiB:.2f}"
                 f" ({p['grid_bytes'] / v:.2f}) | {p['brick_bytes'] / MiB:.2f} ({p['brick_bytes'] / v:.2f}) |"
-                f" {p['cheapest_brick']} | {p['cheapest_brick_bytes'] / MiB:.2f} ({p['cheapest_brick_bytes'] / v:.2f}) |")
+                f" {p['cheapest_brick']} | {p['cheapest_brick_bytes'] / MiB:.2f}"
+                f" ({p['cheapest_brick_bytes'] / v:.2f}) |")
         at8 = [p for p in data["peers"] if p["level"] == 8]
         if at8:
             lines += ["", "At level 8 (the issue's figure): " + ", ".join(
-                f"{p['mesh']} {p['brick_bytes'] / p['openvdb_bytes']:.2f}× (was {p['grid_bytes'] / p['openvdb_bytes']:.2f}×)"
+                f"{p['mesh']} {p['brick_bytes'] / p['openvdb_bytes']:.2f}×"
+                f" (was {p['grid_bytes'] / p['openvdb_bytes']:.2f}×)"
                 for p in at8) + ".", ""]
     if data.get("blend"):
         lines += [
@@ -134,7 +136,8 @@ def write_report(data: dict) -> str:
             lines.append(
                 f"| {b['layout']} | {b['objects']} | {b['level']} | {b['leaves']:,} | {b['file_mib']:.1f} |"
                 f" {b['compressed_mib']:.1f} |"
-                f" {b['stored']['adf_arrays'] / MiB:.1f} | {b['stored']['packs'] / MiB:.1f} | {b['build_seconds']:.1f} |"
+                f" {b['stored']['adf_arrays'] / MiB:.1f} | {b['stored']['packs'] / MiB:.1f} |"
+                f" {b['build_seconds']:.1f} |"
                 f" {b['reopened_identical'] and b['packed_at_draw_after_reopen'] == 0}"
                 f" ({', '.join(b['reopened_sources'])}) |")
         lines.append("")

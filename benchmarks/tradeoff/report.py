@@ -345,7 +345,8 @@ def _blender(data: dict) -> list[str]:
             + (f" {ours['kind']} L{ours['max_level']} e={ours['relative_error']:g} |"
                f" {ours['bytes_total'] / ta.MiB:.3g} | {ours['bytes_resident'] / ta.MiB:.3g} |"
                f" {ta.gpu_bytes(ours) / ta.MiB:.3g} | {ta.brick_gpu_bytes(ours) / ta.MiB:.3g} |"
-               + (f" {ta.brick_gpu_bytes(ours) / mem:.2f} |" if mem else " – |") if ours else " – | – | – | – | – | – |")
+               + (f" {ta.brick_gpu_bytes(ours) / mem:.2f} |" if mem else " – |")
+               if ours else " – | – | – | – | – | – |")
         )
     return lines + [""]
 
