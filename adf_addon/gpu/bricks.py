@@ -9,20 +9,26 @@ hash (16 B per slot, ~2.3 slots per leaf). Here the octree is cut at level
   holds an exact integer per level-G cell: ``b >= 0`` names the brick of a cell
   whose leaves are deeper than G; ``-1 - (16 i + l)`` a *coarse* leaf ``i`` of
   level ``l <= G`` covering the cell.
-* A **brick** is the ``(2^B + 1)^3`` finest-lattice points of one such cell
-  (5^3 at B = 2): every corner of every leaf inside the cell is one of them, so a
-  leaf needs no index at all: its corners are found by position. A lattice point
-  that is no leaf's corner is never read; it holds the brick's minimum.
+* A **brick** is one such cell. Its samples live in *cubes* of 3^3 lattice
+  points (``CUBE``): cube ``first`` holds the cell's level-(G+1) lattice (the
+  corners of its level-(G+1) children), then one cube per *interior* child, in
+  octant order, holds that child's finest lattice (the corners of its level-L
+  leaves). Every corner of every leaf in the cell is one cube point, so a leaf
+  needs neither corner copies nor an index: its corners are found by position,
+  2 x 2 x 2 adjacent atlas texels. A cube point that is no leaf's corner holds
+  the brick's minimum and is never read.
   Values are quantised to 16 bits relative to the brick's range,
   ``d = lo + range * q / 65535`` (``values='u16'``, R16 unorm texels: 2 B per
   point), or kept as float32 (``values='float32'``, R32F, ``lo = 0, range = 1``).
-  Bricks lie in a 3D atlas ``adf_bricks`` of ``(NZ*P, NY*P, NX*P)`` texels
-  (``P = 2^B + 1``); brick ``b`` occupies block ``(b % NX, b // NX % NY, b // (NX NY))``.
+  Cubes lie in a 3D atlas ``adf_bricks``; cube ``s`` is block
+  ``(s & (NX-1), (s >> sx) & (2^sy - 1), (s >> sx) >> sy)`` of 3^3 texels
+  (:func:`cube_atlas_blocks`: NX a power of two, shifts only in the shader).
 * ``adf_brick_info`` (RGBA32F, one texel per brick, rows of ``2^adf_brick_shift``):
-  ``(lo, range, mask + 256 bx, by + 512 bz)``: the quantisation, the brick's atlas
-  block and ``mask`` bit ``k`` set when child ``k = dx + 2 dy + 4 dz`` of the
-  level-G cell is a leaf (level G + 1); otherwise that child's leaves have level
-  G + 2 = L (the tree below G is at most B = 2 deep).
+  ``(lo, range, mask, first)``: the quantisation, ``mask`` bit ``k`` set when
+  child ``k = dx + 2 dy + 4 dz`` of the level-G cell is a leaf (level G + 1;
+  otherwise its leaves have level G + 2 = L, the tree below G being at most
+  B = 2 deep), and the brick's first cube (the cube of interior child ``k`` is
+  ``first + 1 + popcount(~mask & (2^k - 1))``).
 * Coarse leaves (level <= G) keep their 8 float32 corners in ``adf_leaves``
   (2 RGBA texels each, as in the other layouts), in leaf order.
 
@@ -32,7 +38,7 @@ float32 rounding, ``range`` being the spread of the brick's samples — at most
 finest cell at B = 2, far below the tracer's hit tolerance (0.05 finest cell)
 and any build threshold (:func:`quantisation_bound` gives the exact figure per point).
 
-Normals (``oct16``): every lattice point of a brick gets its smooth sample normal
+Normals (``oct16``): every cube point gets its smooth sample normal
 in an R16 atlas ``adf_brick_normals`` parallel to ``adf_bricks``, octahedral
 2 x 8 bits (``code = ox + 256 oy``, :func:`encode_oct16`); coarse leaves keep 8 such
 codes (exact floats) in 2 RGBA texels of ``adf_normals``.

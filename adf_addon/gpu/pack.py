@@ -12,9 +12,9 @@ Layouts (see docs/gpu-layout.md):
   level <= G in one fetch; only the cells deeper than G are hashed (with the
   ``hash_opt`` features). About one probe per query.
 * ``brick`` (default) — shared corner samples: a level-(L-2) index grid, and for
-  every deeper cell a 5^3 brick of its finest lattice points, quantised to 16
-  bits relative to the brick's range (``values='float32'`` keeps them exact);
-  no hash, no per-leaf corner copies: about 22 B per leaf instead of ~69
+  every deeper cell its children's corners in 3^3 cubes of lattice points,
+  quantised to 16 bits relative to the cell's range (``values='float32'`` keeps
+  them exact); no hash, no per-leaf corner copies: about 16 B per leaf instead of ~69
   (:mod:`.bricks`).
 
 Every pack carries all four samplers (1-texel dummies where a layout or option

@@ -30,10 +30,11 @@ def write_report(data: dict) -> str:
         f" {plan['pixels']}², the ratio is the median over rounds of the per-round ratio to `grid`).",
         "",
         "The layout (`docs/gpu-layout.md`, `adf_addon/gpu/bricks.py`): a level-(L−2) index grid (R32F, one exact"
-        " integer per cell: a coarse leaf or a brick), and for every cell with deeper leaves a **brick** of its"
-        " 5³ finest lattice points (R16 unorm: 2 B per point) — every corner of every leaf inside is one of them,"
-        " so leaves need no corner copies and no index; a header per brick (RGBA32F: range, child mask, atlas"
-        " position). Coarse leaves (level ≤ L−2) keep float32 corners. No hash, two fetches to find a leaf.",
+        " integer per cell: a coarse leaf or a brick); for every cell with deeper leaves (a **brick**) its samples"
+        " in **cubes** of 3³ lattice points (R16 unorm: 2 B per point): one cube with the corners of its level-(L−1)"
+        " leaf children, one per interior child with the corners of its level-L leaves. Every corner of every leaf"
+        " is a cube point, so leaves need no corner copies and no index; a header per brick (RGBA32F: range, child"
+        " mask, first cube). Coarse leaves (level ≤ L−2) keep float32 corners. No hash, two fetches to find a leaf.",
         "",
         f"## Layouts, level-{plan['level']} surface ADFs",
         "",
