@@ -56,7 +56,8 @@ def test_shared_samples_cost_a_third_of_the_grid_layout(torus7):
 
 def test_quantisation_error_within_the_derived_bound(torus7):
     """Corner error <= range / 131070 (+ float32 rounding), the bound the docs and tests state;
-    on this ADF that is below 1e-4 finest cell, while float32 bricks are exact."""
+    on this ADF below 1e-3 finest cell (coarse leaves have wider ranges than bricks), while float32
+    corners are exact."""
     rng = np.random.default_rng(0)
     u = rng.random((100_000, 3)).astype(np.float32).astype(np.float64)
     expected = locate(torus7, torus7.origin + u * torus7.size)[0]
@@ -71,7 +72,8 @@ def test_quantisation_error_within_the_derived_bound(torus7):
         if values == "float32":
             assert err.max() == 0.0 and bound.max() == 0.0
         else:
-            assert 0 < err.max() and bound.max() < 1e-4 * torus7.finest_cell
+            assert 0 < err.max() and bound.max() < 1e-3 * torus7.finest_cell
+            assert bound[res.leaf < 0].max() < 1e-4 * torus7.finest_cell  # inside bricks
             info = pk.textures["adf_brick_info"].reshape(-1, 4)[: pk.stats["bricks"]]
             # The bound is half a step of the brick's range: a brick spans 4 finest cells, so its
             # samples spread over at most 4 sqrt(3) cells where the field is 1-Lipschitz.
@@ -81,14 +83,24 @@ def test_quantisation_error_within_the_derived_bound(torus7):
         assert np.all(np.abs(d - sample(torus7, u * torus7.size + torus7.origin)) <= bound + 1e-9 * torus7.finest_cell)
 
 
-def test_coarse_leaves_keep_float32_corners(adfs):
+def test_coarse_leaves_are_quantised_to_their_own_range(adfs):
     adf = adfs["sphere-boundary-6"]
-    pk = pack(adf, layout="brick")
     g, _ = brick_levels(adf.max_level)
     coarse = np.flatnonzero(adf.leaf_level <= g)
-    assert pk.stats["coarse_leaves"] == len(coarse) > 0
-    np.testing.assert_array_equal(pk.textures["adf_leaves"].reshape(-1, 8)[: len(coarse)],
-                                  adf.leaf_corner_values()[coarse])
+    want = adf.leaf_corner_values()[coarse].astype(np.float64)
+    for values in ("u16", "float32"):
+        pk = pack(adf, layout="brick", values=values)
+        assert pk.stats["coarse_leaves"] == len(coarse) > 0
+        got = query_model.corner_values(pk, np.arange(len(coarse))).astype(np.float64)
+        bound = query_model.corner_error_bound(pk, np.arange(len(coarse)))
+        if values == "float32":
+            np.testing.assert_array_equal(pk.textures["adf_leaves"].reshape(-1, 8)[: len(coarse)], want)
+            assert bound.max() == 0
+        else:
+            assert pk.textures["adf_leaves"].dtype == np.uint16
+            span = want.max(axis=1) - want.min(axis=1)
+            np.testing.assert_allclose(bound, span / 131070, rtol=1e-5, atol=1e-6 * adf.size)
+        assert np.all(np.abs(got - want) <= bound[:, None])
 
 
 def test_oct16_round_trip():

@@ -205,7 +205,8 @@ def test_textures_within_limits_and_bytes(packs):
         for name, tex in pk.textures.items():
             # Blender has no RGB32F; uint16 (the brick atlases) uploads as R16 unorm.
             assert tex.shape[-1] in (1, 2, 4), name
-            assert tex.dtype == np.float32 or (tex.dtype == np.uint16 and name in ("adf_bricks", "adf_brick_normals"))
+            assert tex.dtype == np.float32 or (
+                tex.dtype == np.uint16 and name in ("adf_bricks", "adf_brick_normals", "adf_leaves"))
             limit = MAX_2D_SIDE if tex.ndim == 3 else MAX_3D_SIDE
             assert max(tex.shape[:-1]) <= limit, name
             assert pk.bytes[name] == tex.nbytes

@@ -29,8 +29,10 @@ hash (16 B per slot, ~2.3 slots per leaf). Here the octree is cut at level
   otherwise its leaves have level G + 2 = L, the tree below G being at most
   B = 2 deep), and the brick's first cube (the cube of interior child ``k`` is
   ``first + 1 + popcount(~mask & (2^k - 1))``).
-* Coarse leaves (level <= G) keep their 8 float32 corners in ``adf_leaves``
-  (2 RGBA texels each, as in the other layouts), in leaf order.
+* Coarse leaves (level <= G) keep their 8 corners in ``adf_leaves`` (2 texels
+  each, in leaf order, as in the other layouts), quantised to 16 bits relative to
+  the leaf's own corner range (RGBA16 unorm) with ``(lo, range)`` in ``adf_coarse_info``
+  (RG32F, one texel per coarse leaf); float32 corners and ``(0, 1)`` for ``values='float32'``.
 
 Quantisation error of a corner: at most ``range / 131070`` (half a step) plus
 float32 rounding, ``range`` being the spread of the brick's samples — at most
@@ -84,7 +86,8 @@ class BrickTextures:
     grid: np.ndarray          # (n, n, n, 1) float32
     atlas: np.ndarray         # (NZ*3, NY*3, NX*3, 1) uint16 or float32: the sample cubes
     info: np.ndarray          # (H, W, 4) float32 brick headers
-    leaves: np.ndarray        # (H, W, 4) float32 coarse-leaf corners
+    leaves: np.ndarray        # (H, W, 4) uint16 (or float32) coarse-leaf corners
+    coarse_info: np.ndarray   # (H, W, 2) float32 (lo, range) of every coarse leaf
     count: int                # bricks
     cubes: int
     coarse: int
@@ -219,16 +222,11 @@ def brick_textures(adf: ADF, values: str = "u16") -> BrickTextures:
     cube_brick = np.repeat(np.arange(count), per_brick) if count else np.zeros(0, np.int64)
 
     if values == "u16":
-        lo32 = lo.astype(np.float32)
-        rng32 = (hi - lo32.astype(np.float64)).astype(np.float32)
-        # The range must cover hi after rounding lo to float32: widen by one ulp where needed.
-        short = lo32.astype(np.float64) + rng32.astype(np.float64) < hi
-        rng32[short] = np.nextafter(rng32[short], np.float32(np.inf))
-        scale = np.where(rng32 > 0, rng32.astype(np.float64), 1.0)
-        q = np.rint((cube_value - lo32.astype(np.float64)[cube_brick, None, None, None])
-                    / scale[cube_brick, None, None, None] * Q_MAX)
-        stored = np.clip(q, 0, Q_MAX).astype(np.uint16)
-        info_lo, info_range = lo32, rng32
+        stored, info_lo, info_range = quantise(cube_value, lo[cube_brick], hi[cube_brick])
+        if count:
+            info_lo, info_range = info_lo[first], info_range[first]  # per brick (every cube of a brick alike)
+        else:
+            info_lo, info_range = np.zeros(0, np.float32), np.zeros(0, np.float32)
     else:
         stored = cube_value.astype(np.float32)
         info_lo, info_range = np.zeros(count, np.float32), np.ones(count, np.float32)
@@ -249,14 +247,46 @@ def brick_textures(adf: ADF, values: str = "u16") -> BrickTextures:
         raise TextureLimitError(f"{count} brick headers do not fit a {MAX_2D_SIDE}-row texture")
     info = wrap_rows(info_rows.astype(np.float32) if count else np.zeros((1, 4), np.float32), width,
                      name="adf_brick_info")
-    leaves = wrap_rows(adf.leaf_corner_values()[coarse_leaf].reshape(-1, 4) if len(coarse_leaf)
-                       else np.zeros((1, 4), np.float32), name="adf_leaves")
+    leaves, coarse_info = coarse_textures(adf.leaf_corner_values()[coarse_leaf], values)
     return BrickTextures(
         grid=grid.astype(np.float32).reshape(n, n, n, 1), atlas=atlas[..., None], info=info, leaves=leaves,
+        coarse_info=coarse_info,
         count=count, cubes=cubes, coarse=len(coarse_leaf), coarse_leaf=coarse_leaf, cube_origin=cube_origin,
         cube_step=cube_step, blocks=(nx, ny, nz), cube_shifts=(shift_x, shift_y), grid_level=G, depth=B,
         info_shift=int(width).bit_length() - 1, values=values,
     )
+
+
+def quantise(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """16-bit codes of float64 ``values`` (K, ...) relative to per-row [lo, hi]: (q uint16, lo32, range32)
+    with ``lo32 + range32 * q / 65535`` within half a step of each value."""
+    lo32 = lo.astype(np.float32)
+    rng32 = (hi - lo32.astype(np.float64)).astype(np.float32)
+    # The range must cover hi after rounding lo to float32: widen by one ulp where needed.
+    short = lo32.astype(np.float64) + rng32.astype(np.float64) < hi
+    rng32[short] = np.nextafter(rng32[short], np.float32(np.inf))
+    scale = np.where(rng32 > 0, rng32.astype(np.float64), 1.0)
+    shape = (-1,) + (1,) * (values.ndim - 1)
+    q = np.rint((values - lo32.astype(np.float64).reshape(shape)) / scale.reshape(shape) * Q_MAX)
+    return np.clip(q, 0, Q_MAX).astype(np.uint16), lo32, rng32
+
+
+def coarse_textures(corners: np.ndarray, values: str) -> tuple[np.ndarray, np.ndarray]:
+    """``adf_leaves`` and ``adf_coarse_info`` of the coarse leaves' (C, 8) corners: 16-bit codes relative
+    to each leaf's own corner range (2 RGBA16 texels) and its (lo, range) (one RG32F texel); float32
+    corners with (0, 1) for ``values='float32'``."""
+    c = np.asarray(corners, dtype=np.float64).reshape(-1, 8)
+    if not len(c):
+        dtype = np.uint16 if values == "u16" else np.float32
+        return wrap_rows(np.zeros((1, 4)), name="adf_leaves").astype(dtype), wrap_rows(np.zeros((1, 2)))
+    if values == "u16":
+        q, lo, rng = quantise(c, c.min(axis=1), c.max(axis=1))
+        leaves = wrap_rows(q.reshape(-1, 4).astype(np.float32), name="adf_leaves").astype(np.uint16)
+        info = np.stack([lo, rng], axis=1)
+    else:
+        leaves = wrap_rows(c.astype(np.float32).reshape(-1, 4), name="adf_leaves")
+        info = np.tile(np.array([[0.0, 1.0]], np.float32), (len(c), 1))
+    return leaves, wrap_rows(info, name="adf_coarse_info")
 
 
 def lattice_points(bt: BrickTextures) -> np.ndarray:
@@ -336,7 +366,7 @@ def layout_bytes(max_level: int, cells_per_level, leaves_per_level, values: str 
     while width * 2 <= min(max(count, 8), MAX_INFO_WIDTH):
         width *= 2
     total = (8 ** G) * 4 + atlas_texels * item + _wrapped_bytes(count, 4, width) + 16  # grid, atlas, info, hash
-    total += _wrapped_bytes(2 * coarse, 4, 4096)  # coarse leaves
+    total += _wrapped_bytes(2 * coarse, 4, 4096, item) + _wrapped_bytes(coarse, 2, 4096)  # coarse leaves + ranges
     if normals:
         total += _wrapped_bytes(2 * coarse, 4, 4096) + atlas_texels * 2
     else:

@@ -55,12 +55,12 @@ LAYOUTS = (*LAYOUT_FEATURES, "brick")
 DEFAULT_LAYOUT = "brick"
 #: Sampler names, equal to ``shaders/lib/adf_query.interface.json``.
 TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid", "adf_bricks", "adf_brick_info",
-                 "adf_brick_normals")
+                 "adf_brick_normals", "adf_coarse_info")
 #: Uniform names the pack sets (the host adds ``adf_size``).
 UNIFORM_NAMES = (
     "adf_max_level", "adf_hash_size", "adf_hash_width", "adf_hash_max_probes", "adf_leaves_width",
     "adf_grid_level", "adf_normal_mode", "adf_normals_width", "adf_brick_level", "adf_brick_shift",
-    "adf_cube_shift", "adf_cube_rows_shift",
+    "adf_cube_shift", "adf_cube_rows_shift", "adf_coarse_info_width",
 )
 
 
@@ -149,7 +149,8 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
         normal_tex, mode = np.zeros((1, 1, 4), dtype=np.float32), NORMAL_MODE["none"]
 
     textures = {"adf_hash": hash_tex, "adf_leaves": leaves, "adf_normals": normal_tex, "adf_grid": grid,
-                "adf_bricks": _dummy_3d(), "adf_brick_info": _dummy_2d(), "adf_brick_normals": _dummy_3d()}
+                "adf_bricks": _dummy_3d(), "adf_brick_info": _dummy_2d(), "adf_brick_normals": _dummy_3d(),
+                "adf_coarse_info": np.zeros((1, 1, 2), dtype=np.float32)}
     uniforms = {
         "adf_max_level": adf.max_level,
         "adf_hash_size": table.size,
@@ -163,6 +164,7 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
         "adf_brick_shift": 0,
         "adf_cube_shift": 0,
         "adf_cube_rows_shift": 0,
+        "adf_coarse_info_width": 1,
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
     nbytes["total"] = sum(nbytes.values())
@@ -205,12 +207,14 @@ def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
     textures = {
         "adf_hash": _dummy_2d(), "adf_leaves": bt.leaves, "adf_normals": normal_tex, "adf_grid": bt.grid,
         "adf_bricks": bt.atlas, "adf_brick_info": bt.info, "adf_brick_normals": normal_atlas,
+        "adf_coarse_info": bt.coarse_info,
     }
     uniforms = {
         "adf_max_level": adf.max_level, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 1,
         "adf_leaves_width": int(bt.leaves.shape[1]), "adf_grid_level": -1, "adf_normal_mode": mode,
         "adf_normals_width": int(normal_tex.shape[1]), "adf_brick_level": bt.grid_level,
         "adf_brick_shift": bt.info_shift, "adf_cube_shift": bt.cube_shifts[0], "adf_cube_rows_shift": bt.cube_shifts[1],
+        "adf_coarse_info_width": int(bt.coarse_info.shape[1]),
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
     nbytes["total"] = sum(nbytes.values())

@@ -134,7 +134,12 @@ def corner_values(pack, leaf: np.ndarray) -> np.ndarray:
     leaf = np.asarray(leaf, dtype=np.int64)
     out = np.empty((len(leaf), 8), dtype=np.float32)
     own = leaf >= 0
-    out[own] = np.concatenate([fetch(tex, 2 * leaf[own]), fetch(tex, 2 * leaf[own] + 1)], axis=1)
+    corners = np.concatenate([fetch(tex, 2 * leaf[own]), fetch(tex, 2 * leaf[own] + 1)], axis=1)
+    if int(pack.uniforms.get("adf_brick_level", -1)) >= 0:
+        # A brick layout's coarse leaves: corners relative to their own (lo, range).
+        r = fetch(pack.textures["adf_coarse_info"], leaf[own])
+        corners = (r[:, :1] + r[:, 1:2] * _unorm(corners)).astype(np.float32)
+    out[own] = corners
     if not own.all():
         out[~own] = brick_corner_values(pack, leaf[~own])
     return out
@@ -208,30 +213,37 @@ def brick_texels(pack, handle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return base[:, None, :] + CORNER_OFFSETS[None], info
 
 
-def atlas_fetch(tex: np.ndarray, texel: np.ndarray) -> np.ndarray:
-    """(...,) float32 of a 1-channel 3D atlas at (..., 3) texels, as ``texelFetch(...).r`` returns it
-    (an R16 unorm texel reads as q / 65535)."""
-    v = tex[texel[..., 2], texel[..., 1], texel[..., 0], 0]
+def _unorm(v: np.ndarray) -> np.ndarray:
+    """float32 of texel values as the shader reads them: a 16-bit unorm texel reads as q / 65535."""
     if v.dtype == np.uint16:
         return (v.astype(np.float64) / 65535.0).astype(np.float32)
     return v.astype(np.float32)
 
 
+def atlas_fetch(tex: np.ndarray, texel: np.ndarray) -> np.ndarray:
+    """(...,) float32 of a 1-channel 3D atlas at (..., 3) texels, as ``texelFetch(...).r`` returns it."""
+    return _unorm(tex[texel[..., 2], texel[..., 1], texel[..., 0], 0])
+
+
 def corner_error_bound(pack, leaf: np.ndarray) -> np.ndarray:
     """(K,) float64 bound on |stored corner - sample| of each leaf handle, from the format alone.
 
-    0 for float32 corners (every layout's ``adf_leaves``, float32 bricks). A 16-bit brick's
-    corner is ``lo + range * q / 65535`` with ``q`` the nearest step: half a step,
+    0 for float32 corners (the hash/grid layouts, ``values='float32'`` bricks). A 16-bit corner
+    (brick or coarse leaf) is ``lo + range * q / 65535`` with ``q`` the nearest step: half a step,
     ``range / 131070``, plus the float32 rounding of that sum (a few ulps of ``|lo| + range``).
     """
     leaf = np.asarray(leaf, dtype=np.int64)
     out = np.zeros(len(leaf))
+    if int(pack.uniforms.get("adf_brick_level", -1)) < 0 or pack.textures["adf_bricks"].dtype != np.uint16:
+        return out
     brick = leaf < 0
-    if brick.any() and pack.textures["adf_bricks"].dtype == np.uint16:
-        _, info = brick_texels(pack, leaf[brick])
-        lo, rng = np.abs(info[:, 0].astype(np.float64)), info[:, 1].astype(np.float64)
-        out[brick] = rng / (2 * 65535) + 4 * np.finfo(np.float32).eps * (lo + rng)
-    return out
+    ranges = np.empty((len(leaf), 2))
+    if brick.any():
+        ranges[brick] = brick_texels(pack, leaf[brick])[1][:, :2]
+    if (~brick).any():
+        ranges[~brick] = fetch(pack.textures["adf_coarse_info"], leaf[~brick])
+    lo, rng = np.abs(ranges[:, 0]), ranges[:, 1]
+    return rng / (2 * 65535) + 4 * np.finfo(np.float32).eps * (lo + rng)
 
 
 def brick_corner_values(pack, handle: np.ndarray) -> np.ndarray:

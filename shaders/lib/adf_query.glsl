@@ -180,6 +180,12 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
     if (leaf >= 0) {
         lo = texelFetch(adf_leaves, adf_texel(2 * leaf, adf_leaves_width), 0);
         hi = texelFetch(adf_leaves, adf_texel(2 * leaf + 1, adf_leaves_width), 0);
+        if (adf_brick_level >= 0) {
+            // A brick layout's coarse leaf: 16-bit corners relative to its own range (float32: 0, 1).
+            vec2 r = texelFetch(adf_coarse_info, adf_texel(leaf, adf_coarse_info_width), 0).rg;
+            lo = r.x + r.y * lo;
+            hi = r.x + r.y * hi;
+        }
         return;
     }
     vec4 info;
