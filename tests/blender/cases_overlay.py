@@ -232,7 +232,7 @@ def case_overlay_cache_lifecycle(tmp):
 
     # Over the budget: not drawn, and the panel says why.
     saved = prefs.DEFAULTS.gpu_memory_mb
-    prefs.DEFAULTS.gpu_memory_mb = 0.01
+    prefs.DEFAULTS.gpu_memory_mb = 1e-4  # 105 bytes: below any pack (a level-3 brick pack is ~1 KiB)
     CACHE.clear()
     frame = overlay([twin], cam, size)
     assert not frame.drawn.any() and len(CACHE) == 0
@@ -391,3 +391,56 @@ def case_overlay_collection_instances(tmp):
     # Disabled in viewports: the instances do not show it.
     obj.hide_viewport = True
     assert placements(visible) == []
+
+
+def case_overlay_draws_packs_of_the_previous_format(tmp):
+    """A .blend saved before pack version 2 (the hash layout, no brick samplers) still draws: the overlay
+    packs the ADF at draw time, says a rebuild stores the compact pack, and a rebuild does."""
+    import bpy
+    import numpy as np
+    from overlay_scene import add_camera, overlay, start_with_monkey
+
+    from adf_addon.blender import store
+    from adf_addon.blender.overlay import cache
+    from adf_addon.gpu.pack import pack
+
+    obj = start_with_monkey(5)
+    obj.adf_display.show = True
+    cam = add_camera(EYE)
+    size = (120, 120)
+    new = overlay([obj], cam, size)
+    stored = store.load_pack(obj.data, copy=True)
+    assert stored.extra["layout"] == "brick" and stored.header["version"] == store.PACK_VERSION == 2
+    assert stored.textures["adf_bricks"].dtype == np.uint16
+
+    # What version 1 wrote: a hash-layout pack of the four old samplers, header version 1.
+    old = pack(store.load_adf(obj.data), layout="hash")
+    old.textures = {k: v for k, v in old.textures.items() if k in ("adf_hash", "adf_leaves", "adf_normals", "adf_grid")}
+    real = store.PACK_VERSION
+    store.PACK_VERSION = 1
+    try:
+        store.store_pack(obj.data, old)
+    finally:
+        store.PACK_VERSION = real
+    assert store.pack_is_outdated(obj.data) and store.load_pack(obj.data) is None
+    path = tmp / "old-pack.blend"
+    names = obj.name, cam.name
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    obj, cam = (bpy.data.objects[n] for n in names)
+    packs = cache.COUNTERS["packs"]
+    again = overlay([obj], cam, size)
+    assert cache.COUNTERS["packs"] == packs + 1
+    entry = cache.CACHE.entry_for(obj.data, 2**40)
+    assert entry.source.startswith("packed at draw time") and "Build ADF again" in entry.source
+    icon, text = cache.CACHE.report(obj.data)
+    assert icon == "CHECKMARK" and "older format" in text
+    # The fresh pack is the default layout's: the same picture as the stored brick pack gave.
+    assert np.array_equal(new.color, again.color)
+    # A rebuild stores the current format again.
+    obj.data.adf_build.max_level = 5
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    assert bpy.ops.object.adf_build(max_level=4) == {"FINISHED"}
+    assert not store.pack_is_outdated(obj.data) and store.load_pack(obj.data).extra["layout"] == "brick"
+    _print("old pack format: drawn from a fresh pack with a rebuild note; a rebuild stores version 2")
