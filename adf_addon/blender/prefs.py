@@ -20,6 +20,7 @@ GPU_LAYOUT_ITEMS = [
     ("HASH_OPT", "Hash (optimised)", "The seed's spatial hash with probe bounds and jump hints"),
     ("HASH", "Hash", "The seed's spatial hash (about three lookups per query)"),
 ]
+DEFAULT_SCENE_GPU_BUDGET_MB = 1024.0
 
 
 class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
@@ -33,6 +34,10 @@ class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
     gpu_layout: EnumProperty(name="GPU Layout", items=GPU_LAYOUT_ITEMS, default=DEFAULT_GPU_LAYOUT.upper(),
                              description="How the GPU pack finds a point's leaf (used by the next build, or when "
                                          "an ADF without a stored pack is drawn)")
+    scene_gpu_budget_mb: FloatProperty(
+        name="Scene GPU Budget (MiB)", min=0.0, default=DEFAULT_SCENE_GPU_BUDGET_MB,
+        description="Build for View keeps the predicted GPU memory of all the ADFs it plans within this "
+                    "(0: no limit); objects with the least screen area are coarsened first")
     store_gpu_pack: BoolProperty(name="Store GPU Pack", default=True,
                                  description="Save the packed GPU textures with the ADF in the .blend "
                                              "(faster preview after loading, larger files)")
@@ -49,6 +54,7 @@ class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
         col = layout.column(heading="Preview")
         col.prop(self, "gpu_memory_mb")
         col.prop(self, "gpu_layout")
+        layout.column(heading="Build for View").prop(self, "scene_gpu_budget_mb")
 
 
 #: What :func:`get_prefs` returns when the add-on was registered without the
@@ -59,6 +65,7 @@ DEFAULTS = SimpleNamespace(
     error_points=DEFAULT_ERROR_POINTS,
     store_gpu_pack=True,
     gpu_layout=DEFAULT_GPU_LAYOUT.upper(),
+    scene_gpu_budget_mb=DEFAULT_SCENE_GPU_BUDGET_MB,
 )
 
 

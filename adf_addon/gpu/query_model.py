@@ -77,7 +77,12 @@ def hash_lookup(pack, level: np.ndarray, coord: np.ndarray) -> tuple[np.ndarray,
 
 
 def query(pack, u: np.ndarray, level) -> QueryResult:
-    """QUERY of (N, 3) normalised points ``u`` from resume ``level`` (int or (N,) ints)."""
+    """QUERY of (N, 3) normalised points ``u`` from resume ``level`` (int or (N,) ints).
+
+    The ``brick`` layout (``adf_brick_level`` >= 0) needs no walk and ignores ``level``.
+    """
+    if int(pack.uniforms.get("adf_brick_level", -1)) >= 0:
+        return brick_query(pack, u)
     max_level = int(pack.uniforms["adf_max_level"])
     grid_level = int(pack.uniforms["adf_grid_level"])
     fine = fine_cell(u, max_level)
@@ -123,10 +128,129 @@ def local_coords(u: np.ndarray, result: QueryResult, max_level: int) -> np.ndarr
 
 
 def corner_values(pack, leaf: np.ndarray) -> np.ndarray:
-    """(N, 8) float32 corner distances of leaves, read from ``adf_leaves`` (2 texels per leaf)."""
+    """(N, 8) float32 corner distances of leaf handles: ``adf_leaves`` (2 texels per leaf) for
+    handles >= 0, the brick atlas for the ``brick`` layout's negative handles (as ``adf_corners``)."""
     tex = pack.textures["adf_leaves"]
     leaf = np.asarray(leaf, dtype=np.int64)
-    return np.concatenate([fetch(tex, 2 * leaf), fetch(tex, 2 * leaf + 1)], axis=1)
+    out = np.empty((len(leaf), 8), dtype=np.float32)
+    own = leaf >= 0
+    corners = np.concatenate([fetch(tex, 2 * leaf[own]), fetch(tex, 2 * leaf[own] + 1)], axis=1)
+    if int(pack.uniforms.get("adf_brick_level", -1)) >= 0:
+        # A brick layout's coarse leaves: corners relative to their own (lo, range).
+        r = fetch(pack.textures["adf_coarse_info"], leaf[own])
+        corners = (r[:, :1] + r[:, 1:2] * _unorm(corners)).astype(np.float32)
+    out[own] = corners
+    if not own.all():
+        out[~own] = brick_corner_values(pack, leaf[~own])
+    return out
+
+
+# ------------------------------------------------------------------ bricks
+#: Handle of a brick leaf: ``-1 - ((b * 8 + k) * 8 + c)``: brick ``b``, the level-(G+1) child ``k`` of
+#: its cell holding the point, and for a level-L leaf its corner ``c = cx + 2 cy + 4 cz`` in the child's
+#: cube (see ``adf_brick_query`` in the GLSL).
+
+
+def _popcount8(v: np.ndarray) -> np.ndarray:
+    v = v - ((v >> 1) & 0x55)
+    v = (v & 0x33) + ((v >> 2) & 0x33)
+    return (v + (v >> 4)) & 0x0F
+
+
+def brick_query(pack, u: np.ndarray) -> QueryResult:
+    """The ``brick`` layout's QUERY: one grid fetch, one header fetch for cells deeper than G."""
+    max_level = int(pack.uniforms["adf_max_level"])
+    g = int(pack.uniforms["adf_brick_level"])
+    depth = max_level - g
+    fine = fine_cell(u, max_level)
+    gc = fine >> depth
+    e = pack.textures["adf_grid"][gc[:, 2], gc[:, 1], gc[:, 0], 0].astype(np.int64)
+    probes = np.ones(len(fine), dtype=np.int64)
+    leaf = np.empty(len(fine), dtype=np.int64)
+    level = np.empty(len(fine), dtype=np.int64)
+    coarse = e < 0
+    code = -1 - e[coarse]
+    level[coarse] = code & 15
+    leaf[coarse] = code >> 4
+    deep = np.flatnonzero(~coarse)
+    if len(deep):
+        b = e[deep]
+        info = _brick_info(pack, b)
+        probes[deep] += 1
+        mask = info[:, 2].astype(np.int64)
+        sub = fine[deep] - (gc[deep] << depth)
+        o = sub >> max(depth - 1, 0)
+        k = o[:, 0] + 2 * o[:, 1] + 4 * o[:, 2]
+        leaf_child = ((mask >> k) & 1) == 1
+        c = np.where(leaf_child[:, None], 0, sub - 2 * o)
+        level[deep] = np.where(leaf_child, g + 1, max_level)
+        leaf[deep] = -1 - ((b * 8 + k) * 8 + c[:, 0] + 2 * c[:, 1] + 4 * c[:, 2])
+    return QueryResult(leaf, level, probes)
+
+
+def _brick_info(pack, b: np.ndarray) -> np.ndarray:
+    """(K, 4) float32 header texels of bricks ``b``."""
+    shift = int(pack.uniforms["adf_brick_shift"])
+    return pack.textures["adf_brick_info"][b >> shift, b & ((1 << shift) - 1)]
+
+
+def brick_texels(pack, handle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Atlas texels (K, 8, 3) int64 (x, y, z) of the 8 corners of brick-leaf ``handle`` (< 0), and the headers."""
+    from ..core.lattice import CORNER_OFFSETS
+
+    h = -1 - np.asarray(handle, dtype=np.int64)
+    c, k, b = h & 7, (h >> 3) & 7, h >> 6
+    info = _brick_info(pack, b)
+    mask, first = info[:, 2].astype(np.int64), info[:, 3].astype(np.int64)
+    leaf_child = ((mask >> k) & 1) == 1
+    below = ~mask & ((1 << k) - 1) & 255
+    cube = np.where(leaf_child, first, first + 1 + _popcount8(below))
+    corner = np.where(leaf_child, k, c)
+    local = np.stack([corner & 1, (corner >> 1) & 1, corner >> 2], axis=1)
+    sx, sy = int(pack.uniforms["adf_cube_shift"]), int(pack.uniforms["adf_cube_rows_shift"])
+    block = np.stack([cube & ((1 << sx) - 1), (cube >> sx) & ((1 << sy) - 1), (cube >> sx) >> sy], axis=1)
+    base = block * 3 + local
+    return base[:, None, :] + CORNER_OFFSETS[None], info
+
+
+def _unorm(v: np.ndarray) -> np.ndarray:
+    """float32 of texel values as the shader reads them: a 16-bit unorm texel reads as q / 65535."""
+    if v.dtype == np.uint16:
+        return (v.astype(np.float64) / 65535.0).astype(np.float32)
+    return v.astype(np.float32)
+
+
+def atlas_fetch(tex: np.ndarray, texel: np.ndarray) -> np.ndarray:
+    """(...,) float32 of a 1-channel 3D atlas at (..., 3) texels, as ``texelFetch(...).r`` returns it."""
+    return _unorm(tex[texel[..., 2], texel[..., 1], texel[..., 0], 0])
+
+
+def corner_error_bound(pack, leaf: np.ndarray) -> np.ndarray:
+    """(K,) float64 bound on |stored corner - sample| of each leaf handle, from the format alone.
+
+    0 for float32 corners (the hash/grid layouts, ``values='float32'`` bricks). A 16-bit corner
+    (brick or coarse leaf) is ``lo + range * q / 65535`` with ``q`` the nearest step: half a step,
+    ``range / 131070``, plus the float32 rounding of that sum (a few ulps of ``|lo| + range``).
+    """
+    leaf = np.asarray(leaf, dtype=np.int64)
+    out = np.zeros(len(leaf))
+    if int(pack.uniforms.get("adf_brick_level", -1)) < 0 or pack.textures["adf_bricks"].dtype != np.uint16:
+        return out
+    brick = leaf < 0
+    ranges = np.empty((len(leaf), 2))
+    if brick.any():
+        ranges[brick] = brick_texels(pack, leaf[brick])[1][:, :2]
+    if (~brick).any():
+        ranges[~brick] = fetch(pack.textures["adf_coarse_info"], leaf[~brick])
+    lo, rng = np.abs(ranges[:, 0]), ranges[:, 1]
+    return rng / (2 * 65535) + 4 * np.finfo(np.float32).eps * (lo + rng)
+
+
+def brick_corner_values(pack, handle: np.ndarray) -> np.ndarray:
+    """(K, 8) float32 corners of brick leaves: ``lo + range * v`` in float32, as the shader computes it."""
+    texel, info = brick_texels(pack, handle)
+    v = atlas_fetch(pack.textures["adf_bricks"], texel)
+    return (info[:, :1] + info[:, 1:2] * v).astype(np.float32)
 
 
 def trilinear_weights(t: np.ndarray) -> np.ndarray:
