@@ -37,8 +37,8 @@ def test_gpu_benchmark_quick_and_report_pairing(tmp_path):
     assert ref["software"] and "llvmpipe" in ref["gl"]["renderer"].lower()
     assert (ref["plan"]["width"], ref["plan"]["height"]) == (192, 108)
     (row,) = ref["rows"]
-    assert set(row["fields"]) == {"surface/hash", "surface/grid", "surface/grid/sphere", "boundary/hash",
-                                  "boundary/grid"}
+    assert set(row["fields"]) == {"surface/hash", "surface/grid", "surface/brick", "surface/grid/sphere",
+                                  "boundary/hash", "boundary/grid", "boundary/brick"}
     for e in row["fields"].values():
         assert e["frame_seconds"] > 0 and e["hit_pixels"] > 0 and e["gpu_bytes"] > 0
     # Same ADF, same field: the layout never changes the march; the leaf-aware tracer takes fewer steps.
@@ -62,7 +62,7 @@ def test_gpu_benchmark_quick_and_report_pairing(tmp_path):
     md = (tmp_path / "gpu-quick.md").read_text()
     assert "No GPU run yet" not in md and "driver 550.54" in md and "NVIDIA H100 PCIe" in md
     table = [line for line in md.splitlines() if line.startswith("| torus | surface | 5 |")]
-    assert len(table) == 3 and all(line.rstrip().endswith("| 40× |") for line in table)
+    assert len(table) == 4 and all(line.rstrip().endswith("| 40× |") for line in table)
 
     # Different shaders or ADFs: no ratio.
     gpu["fingerprint"] = "0" * 16

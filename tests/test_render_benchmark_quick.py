@@ -34,7 +34,8 @@ def test_render_benchmark_quick(tmp_path):
     assert data["real_gpu_note"].startswith("real GPU:")
     (row,) = data["rows"]
     fields = row["fields"]
-    assert set(fields) == {f"{k}/{lay}" for k in ("global", "boundary", "surface") for lay in ("hash", "grid")} | {
+    assert set(fields) == {f"{k}/{lay}" for k in ("global", "boundary", "surface")
+                           for lay in ("hash", "grid", "brick")} | {
         "dense", "dense/sphere", "surface/grid/sphere"}
     for kind in ("global", "boundary", "surface"):
         h, g = fields[f"{kind}/hash"], fields[f"{kind}/grid"]
@@ -42,6 +43,9 @@ def test_render_benchmark_quick(tmp_path):
         assert h["mean_iterations"] == g["mean_iterations"] and h["capped_pixels"] == g["capped_pixels"]
         assert h["probes_per_query"] > g["probes_per_query"] >= 1.0
         assert h["frame_seconds"] > 0 and g["frame_seconds"] > 0 and h["hit_pixels"] > 0
+        # The brick layout's 16-bit samples move the field by far less than eps: the same hits, about.
+        b = fields[f"{kind}/brick"]
+        assert abs(b["hit_pixels"] - g["hit_pixels"]) <= 0.002 * g["hit_pixels"] and b["bytes"] < g["bytes"]
     assert fields["dense"]["probes_per_query"] == 0 and fields["dense"]["bytes"] == 4 * 33**3
     # The leaf-aware tracer against the sphere march it replaced: fewer steps, nothing capped, the same image.
     leaf, sphere = fields["surface/grid"], fields["surface/grid/sphere"]

@@ -16,7 +16,8 @@ ROOT_PACKAGE = __package__.rpartition(".")[0]
 DEFAULT_GPU_MEMORY_MB = 1024.0
 DEFAULT_ERROR_POINTS = 20_000
 GPU_LAYOUT_ITEMS = [
-    ("GRID", "Grid", "A coarse 3D index of the leaves: about one lookup per query, the fastest measured"),
+    ("BRICK", "Brick", "Neighbouring leaves share 16-bit corner samples: about a quarter of Grid's memory, as fast"),
+    ("GRID", "Grid", "A coarse 3D index of the leaves: about one lookup per query, float corners per leaf"),
     ("HASH_OPT", "Hash (optimised)", "The seed's spatial hash with probe bounds and jump hints"),
     ("HASH", "Hash", "The seed's spatial hash (about three lookups per query)"),
 ]

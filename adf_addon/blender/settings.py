@@ -20,10 +20,10 @@ from ..core.params import DEFAULT_MAX_MEMORY_MB
 from ..core.tolerance import tol
 
 ERROR_MODES = ("auto", "error", "target")
-#: GPU pack layouts the preview can store (``adf_addon.gpu.pack``), the default first: ``grid`` drew
-#: frames 1.42x faster than the seed's ``hash`` (median over every mesh, kind and level of
-#: docs/benchmarks/render.md) with about one probe per query instead of about three.
-GPU_LAYOUTS = ("grid", "hash_opt", "hash")
+#: GPU pack layouts the preview can store (``adf_addon.gpu.pack``), the default first: ``brick`` (shared
+#: 16-bit samples, about 16 bytes per leaf instead of about 69) drew frames as fast as ``grid`` or faster, and
+#: ``grid`` 1.42x faster than the seed's ``hash`` (docs/benchmarks/render.md measures all three).
+GPU_LAYOUTS = ("brick", "grid", "hash_opt", "hash")
 DEFAULT_GPU_LAYOUT = GPU_LAYOUTS[0]
 #: Version of what :func:`source_hash` covers; bump when it changes meaning.
 HASH_VERSION = b"adf-blender-source-1"

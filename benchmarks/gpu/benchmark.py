@@ -3,7 +3,7 @@
 A GPU may be lent for a few minutes only, so nothing is built there: the ADFs
 are built once beforehand (``--prepare``, into ``--cache``, git-ignored) and
 the run only loads, packs and traces them. Every (mesh, kind, level) is packed
-in both layouts (``hash``, ``grid``); the surface ADF is also traced by the
+in every layout (``hash``, ``grid``, ``brick``); the surface ADF is also traced by the
 sphere march the project used before issue 15 (``surface/grid/sphere``).
 Frames are timed round-robin (``benchmarks.render.measure``) under the render
 benchmark's views, framed for 16:9.
@@ -43,7 +43,7 @@ from ..render.benchmark import RELATIVE_ERROR, ROOT, SHARED
 OUT = ROOT / "docs" / "benchmarks"
 CACHE = ROOT / "benchmarks" / "gpu" / "cache"
 SOFTWARE = ("llvmpipe", "softpipe", "swrast", "lavapipe")
-LAYOUTS = ("hash", "grid")
+LAYOUTS = ("hash", "grid", "brick")
 SPHERE = "surface/grid/sphere"
 #: Mesh bounding boxes in the cache folder (name -> [lo, hi]).
 BOUNDS = "bounds.json"

@@ -78,7 +78,8 @@ def report(gpu: dict | None, reference: dict | None, quick: bool = False) -> str
     lines += [
         "Frame time: median over rounds of a `finish()`-bracketed draw, mean over the views. *ratio*: llvmpipe ms /"
         " GPU ms for the same field (same shaders, same ADF files). *leaf / sphere*: per-round frame-time speed-up of"
-        " the project's leaf-aware tracer over the sphere march it replaced (surface ADF, `grid`).",
+        " the project's leaf-aware tracer over the sphere march it replaced (surface ADF, `grid`); *a / b*: of"
+        " layout b over layout a (> 1: b is faster).",
         "",
         "| mesh | kind | L | layout | leaves | GPU MiB | iterations hit | GPU ms | llvmpipe ms | ratio |",
         "|---|---|---|---|---|---|---|---|---|---|",
@@ -100,14 +101,16 @@ def report(gpu: dict | None, reference: dict | None, quick: bool = False) -> str
                 f" {e['gpu_bytes'] / 2**20:.1f} | {e['mean_iterations']:.2f} | {_ms(gpu_ms)} | {_ms(ref_ms)} |"
                 f" {ratio} |")
     lines += ["", "| mesh | L | leaf / sphere speed-up, GPU | llvmpipe | grid / hash speed-up (surface), GPU |"
-              " llvmpipe |", "|---|---|---|---|---|---|"]
+              " llvmpipe | grid / brick speed-up (surface), GPU | llvmpipe |", "|---|---|---|---|---|---|---|---|"]
     ref_by_row = {(r["name"], r["max_level"]): r["fields"] for r in (reference or {}).get("rows", [])}
     for row in main["rows"]:
         f_gpu = row["fields"] if gpu is not None else {}
         f_ref = ref_by_row.get((row["name"], row["max_level"]), {})
         lines.append(f"| {row['name']} | {row['max_level']} | {_speedup(f_gpu, SPHERE, 'surface/grid')} |"
                      f" {_speedup(f_ref, SPHERE, 'surface/grid')} | {_speedup(f_gpu, 'surface/hash', 'surface/grid')} |"
-                     f" {_speedup(f_ref, 'surface/hash', 'surface/grid')} |")
+                     f" {_speedup(f_ref, 'surface/hash', 'surface/grid')} |"
+                     f" {_speedup(f_gpu, 'surface/grid', 'surface/brick')} |"
+                     f" {_speedup(f_ref, 'surface/grid', 'surface/brick')} |")
     if ratios:
         lines += ["", f"llvmpipe / GPU frame time: median {statistics.median(ratios):.0f}× (fields"
                   f" {min(ratios):.0f}–{max(ratios):.0f}×)."]

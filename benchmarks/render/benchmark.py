@@ -140,8 +140,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small subset (torus, level 5, 128 px, one view)")
     ap.add_argument("--out", type=Path, default=OUT, help="output folder")
+    ap.add_argument("--rounds", type=int, default=None, help="timed rounds per field and view (default: the plan's)")
     args = ap.parse_args()
     plan = QUICK if args.quick else Plan()
+    if args.rounds is not None:
+        if args.rounds < 1:
+            ap.error("--rounds must be at least 1")
+        plan.rounds = args.rounds
     args.out.mkdir(parents=True, exist_ok=True)
     # Quick pictures go to their own folder so a quick run never overwrites the report's pictures.
     picture_dir = args.out / "render-quick-pictures" if args.quick else args.out

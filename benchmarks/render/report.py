@@ -53,8 +53,8 @@ def _header(data: dict) -> list[str]:
                f"{max(x[0] for x in loads):.1f}" if loads else ""
     gl = data.get("gl") or {}
     return [
-        "# Render benchmark: tracing ADFs (hash vs grid layout, leaf-aware tracer vs sphere march) and a dense"
-        " 3D texture",
+        "# Render benchmark: tracing ADFs (hash, grid and brick layouts, leaf-aware tracer vs sphere march) and a"
+        " dense 3D texture",
         "",
         f"Generated {data['generated']} by `python -m benchmarks.render{' --quick' if data['quick'] else ''}`"
         f" at git `{data['git']}` on {data['machine']['platform']} ({data['machine']['cpus']} CPUs) in"
@@ -86,12 +86,14 @@ def _main_table(rows: list[dict]) -> list[str]:
     lines = [
         "", "## Per mesh, kind and level", "",
         "| mesh | kind | L | leaves | iterations mean hit / traced | max | capped px | probes/query hash → grid |"
-        " probes/ray hash → grid | frame ms hash / grid | grid speed-up | GPU MiB hash / grid |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        " probes/ray hash → grid | frame ms hash / grid / brick | grid speed-up | brick / grid frame |"
+        " GPU MiB hash / grid / brick |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         for kind in KINDS:
             h, g = row["fields"].get(f"{kind}/hash"), row["fields"].get(f"{kind}/grid")
+            b = row["fields"].get(f"{kind}/brick") or {}
             if h is None or g is None:
                 continue
             adf = row["adfs"][kind]
@@ -103,8 +105,10 @@ def _main_table(rows: list[dict]) -> list[str]:
                 f" {h['mean_iterations']:.2f} / {h['mean_iterations_traced']:.2f} | {h['max_iterations']} |"
                 f" {h['capped_pixels']} | {h['probes_per_query']:.2f} → {g['probes_per_query']:.2f} |"
                 f" {h['probes_per_ray']:.1f} → {g['probes_per_ray']:.1f} |"
-                f" {_ms(h['frame_seconds'])} / {_ms(g['frame_seconds'])} |"
-                f" {_ratio(_pair(row, f'{kind}/hash', f'{kind}/grid'))} | {_mib(h['bytes'])} / {_mib(g['bytes'])} |"
+                f" {_ms(h['frame_seconds'])} / {_ms(g['frame_seconds'])} / {_ms(b.get('frame_seconds'))} |"
+                f" {_ratio(_pair(row, f'{kind}/hash', f'{kind}/grid'))} |"
+                f" {_ratio(_pair(row, f'{kind}/brick', f'{kind}/grid'))} |"
+                f" {_mib(h['bytes'])} / {_mib(g['bytes'])} / {_mib(b.get('bytes'))} |"
             )
     return lines
 
@@ -326,6 +330,14 @@ def _summary(rows: list[dict], surface_medians: list[float]) -> list[str]:
     if grid_speedups:
         lines.append(f"- `grid` frame-time speed-up over `hash`: median {statistics.median(grid_speedups):.2f}×"
                      f" (configurations {min(grid_speedups):.2f}–{max(grid_speedups):.2f}×).")
+    brick = [_pair(r, f"{k}/brick", f"{k}/grid")["median"] for r in rows for k in KINDS if f"{k}/brick" in r["fields"]]
+    brick = [x for x in brick if x]
+    brick_mem = [r["fields"][f"{k}/brick"]["bytes"] / r["fields"][f"{k}/grid"]["bytes"] for r in rows for k in KINDS
+                 if f"{k}/brick" in r["fields"]]
+    if brick:
+        lines.append(f"- `brick` (shared 16-bit samples, the add-on's stored default) / `grid` frame time: median"
+                     f" {statistics.median(brick):.2f} (configurations {min(brick):.2f}–{max(brick):.2f}); its GPU"
+                     f" bytes {min(brick_mem):.2f}–{max(brick_mem):.2f}× `grid`'s.")
     if dense_ratio:
         lines.append(f"- Surface ADF (`grid`) frame time / dense 3D texture (both traced by the project's tracer):"
                      f" median {statistics.median(dense_ratio):.2f} ({min(dense_ratio):.2f}–{max(dense_ratio):.2f});"

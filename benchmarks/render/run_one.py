@@ -4,10 +4,11 @@
         [--pixels 512] [--views front,top,iso] [--rounds 7] [--dense-cap-s 200]
         [--pictures DIR --picture-pixels 384 --picture-kind surface] [--oblique --oblique-pixels 512]
 
-Builds the ADF of every kind, packs each in the ``hash`` (seed) and ``grid``
-layouts, computes the dense-grid peer of the same finest resolution (exact
-distance at every lattice point, ``benchmarks.tradeoff.dense``; when its
-predicted query time exceeds ``--dense-cap-s``, the global ADF resampled at
+Builds the ADF of every kind, packs each in the ``hash`` (seed), ``grid`` and
+``brick`` (shared 16-bit samples, the add-on's stored default) layouts,
+computes the dense-grid peer of the same finest resolution (exact distance
+at every lattice point, ``benchmarks.tradeoff.dense``; when its predicted
+query time exceeds ``--dense-cap-s``, the global ADF resampled at
 those points instead) and traces all of them
 round-robin under the same cameras (``benchmarks.render.measure``), so the
 frame-time ratios between layouts, kinds and the dense grid are measured
@@ -26,7 +27,7 @@ import time
 import numpy as np
 
 KINDS = ("global", "boundary", "surface")
-LAYOUTS = ("hash", "grid")
+LAYOUTS = ("hash", "grid", "brick")
 #: Label of the sphere march the project traced with before issue 15 (surface ADF, grid layout).
 SPHERE = "surface/grid/sphere"
 DENSE_SPHERE = "dense/sphere"

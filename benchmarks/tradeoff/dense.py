@@ -162,11 +162,14 @@ class DenseGrid:
     def gpu_pack(self):
         """A stand-in for ``GPUPack``: the grid as ``adf_grid``, 1-texel dummies for the other samplers."""
         dummy = np.zeros((1, 1, 4), dtype=np.float32)
+        dummy_3d = np.zeros((1, 1, 1, 1), dtype=np.float32)
         textures = {"adf_hash": dummy, "adf_leaves": dummy, "adf_normals": dummy,
-                    "adf_grid": self.values[..., None]}
+                    "adf_grid": self.values[..., None], "adf_bricks": dummy_3d, "adf_brick_info": dummy,
+                    "adf_brick_normals": dummy_3d, "adf_coarse_info": np.zeros((1, 1, 2), dtype=np.float32)}
         uniforms = {"adf_max_level": self.max_level, "adf_hash_size": 1, "adf_hash_width": 1,
                     "adf_hash_max_probes": 0, "adf_leaves_width": 1, "adf_grid_level": self.max_level,
-                    "adf_normal_mode": 0, "adf_normals_width": 1}
+                    "adf_normal_mode": 0, "adf_normals_width": 1, "adf_brick_level": -1, "adf_brick_shift": 0,
+                    "adf_cube_shift": 0, "adf_cube_rows_shift": 0, "adf_coarse_info_width": 1}
         return _Pack(textures, uniforms, {"adf_grid": self.nbytes, "total": self.nbytes}, "dense")
 
 

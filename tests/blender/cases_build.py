@@ -51,9 +51,9 @@ def case_build_suzanne(tmp):
     if pack is not None:
         stored = store.load_pack(obj.data, copy=True)
         assert stored is not None
-        # The default layout is the fastest measured one (docs/benchmarks/render.md: grid over hash).
-        assert stored.extra["layout"] == "grid"
-        fresh = pack(adf, layout="grid")
+        # The default layout: brick (docs/benchmarks/render.md measures its frames against grid and hash).
+        assert stored.extra["layout"] == "brick"
+        fresh = pack(adf, layout="brick")
         assert set(stored.textures) == set(fresh.textures)
         for name, tex in fresh.textures.items():
             assert stored.textures[name].dtype == tex.dtype and stored.textures[name].shape == tex.shape
@@ -80,7 +80,7 @@ def case_build_suzanne(tmp):
     assert info["faces"] + sum(info["repairs"].values()) > 4 * 500, info  # Suzanne has 968 triangles
     assert state_of(obj).state == status.OK
 
-    # A saved .blend's pack header names the layout: the default, grid.
+    # A saved .blend's pack header names the layout: the default, brick.
     if pack is not None:
         import json
 
@@ -89,7 +89,7 @@ def case_build_suzanne(tmp):
         bpy.ops.wm.save_as_mainfile(filepath=str(path))
         bpy.ops.wm.open_mainfile(filepath=str(path))
         header = json.loads(bpy.data.objects[name].data[store.KEY][store.PACK_KEY][store.HEADER_KEY])
-        assert header["extra"]["layout"] == "grid", header["extra"]
+        assert header["extra"]["layout"] == "brick", header["extra"]
 
 
 def case_build_spot(tmp):
