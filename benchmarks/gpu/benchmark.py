@@ -60,7 +60,9 @@ class Plan:
         "teapot": str(SHARED / "teapot.obj"),
         "torus": "demo:torus",
     })
-    kinds: tuple = ("surface", "boundary", "global")
+    #: No global ADF: at level 8 it takes 10-70 MiB stored and up to 15 min to build here, too much to carry
+    #: to a GPU machine (64 MiB in all) for a kind the preview does not default to.
+    kinds: tuple = ("surface", "boundary")
     levels: tuple = (8,)
     width: int = 1920
     height: int = 1080
