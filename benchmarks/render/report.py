@@ -69,16 +69,18 @@ def _header(data: dict) -> list[str]:
         f" {', '.join(map(str, plan['levels']))}; {plan['pixels']}² pixels; views {', '.join(plan['views'])} framing"
         " the mesh's bounding box (perspective, 35°); default tracer settings (ε = 0.05 finest cell, cap 64"
         " iterations, safety 0.9 for surface ADFs and 1 otherwise, gradient normals). Every (mesh, level) is one"
-        " fresh process that builds the three kinds, packs each in both layouts, computes the dense grid and traces"
-        f" all of them round-robin: {plan['rounds']} rounds, each drawing every field once per view. A frame time is"
-        " the median over rounds of a `finish()`-bracketed draw, averaged over the views; ratios are medians of"
-        " per-round ratios with their min–max in parentheses (the spread is the load's doing: the 2 cores are"
-        f" shared with other work{load_txt}).",
+        " fresh process that builds the three kinds, packs each in the three layouts, traces the surface ADF also"
+        " with the sphere march the project used before issue 15, computes the dense grid (traced by both tracers)"
+        f" and times all of them round-robin: {plan['rounds']} rounds, each drawing every field once per view."
+        " A frame time is the median over rounds of a `finish()`-bracketed draw, averaged over the views; ratios"
+        " are medians of per-round ratios with their min–max in parentheses (the spread is the load's doing: the"
+        f" 2 cores are shared with other work{load_txt}).",
         "",
         "Definitions: *iterations* are march steps per ray, *mean (hit)* over rays that hit (the seed's Fig. 4.3),"
         " *mean (traced)* over every ray that entered the box; *capped* rays reached the cap; *probes* are hash or"
         " grid texel fetches (`adf_hash`/`adf_grid`), per query (one per iteration plus the hit's normal) and per"
-        " traced ray. Iterations and capped pixels are the same in both layouts (same field, same floats).",
+        " traced ray. Iterations and capped pixels are the same in `hash` and `grid` (same field, same floats; the"
+        " table shows `hash`'s), `brick`'s 16-bit samples move them by a hair.",
     ]
 
 
