@@ -23,8 +23,10 @@ cube:
    lattice edge across which the sign flips (see :func:`narrow_band`).
 
 Lattice points on the cube's upper faces (a coordinate = 2^L) belong to no
-half-open box and are never in the band: the build pads the cube by 5% per
-side, so the surface is ``>= 0.05 * 2^L`` voxels away from them.
+half-open box; only a straddling leaf's closed box reaches them. The build pads
+the cube by 5% per side, so at useful levels the band stays clear of the
+cube's faces; at level 2 or 3 it does not, and the meshes still close (the
+grid's inactive outside is +background; tested).
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ class Band:
     """Lattice points of an ADF near a level.
 
     Attributes:
-        ijk: (P, 3) int32 lattice points (= voxel coordinates), unordered.
+        ijk: (P, 3) int32 lattice points (= voxel coordinates), sorted by sample key.
         value: (P,) float32 field value there (mesh units, not shifted by iso).
         voxel_size: the finest cell (mesh units).
         origin: (3,) float64 mesh-space position of lattice point (0, 0, 0).
