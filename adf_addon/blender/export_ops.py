@@ -342,7 +342,8 @@ def add_volume_object(source, path: str):
     """A Volume object on ``path`` at ``source``'s transform; removes it again if its grids cannot load."""
     label = f"{source.name} ADF volume"
     volume = bpy.data.volumes.new(label)
-    volume.filepath = path
+    relative = bpy.data.filepath and bpy.context.preferences.filepaths.use_relative_paths
+    volume.filepath = bpy.path.relpath(path) if relative else path  # as Blender's own file pickers do
     if not volume.grids.load() or GRID_NAME not in volume.grids:
         message = volume.grids.error_message or f"no grid named '{GRID_NAME}'"
         bpy.data.volumes.remove(volume)

@@ -300,3 +300,16 @@ def case_export_modal_and_esc(tmp):
     job.start()
     op.cancel(context)
     assert job.done and context.window_manager.timers_removed == 1
+
+
+def case_export_vdb_relative_path_in_a_saved_file(tmp):
+    """In a saved .blend the Volume refers to the file relatively (Blender's default), and still loads."""
+    import bpy
+    from bpy_helpers import select_only
+
+    obj = _built_monkey(4)
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp / "scene.blend"))
+    select_only(obj)
+    assert bpy.ops.object.adf_export_vdb(filepath=str(tmp / "rel.vdb")) == {"FINISHED"}
+    volume = bpy.context.active_object.data
+    assert volume.filepath == "//rel.vdb" and volume.grids.is_loaded, volume.filepath
