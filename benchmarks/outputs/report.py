@@ -213,7 +213,10 @@ NOTES = """\
   zero level is the ADF's with no half-voxel shift. Checked three ways in the tests: the voxel values
   read back with `openvdb` equal the stored samples; the file's level-0 polygons lie on the input
   (table above); and Blender's Volume to Mesh on the Volume object gives the very vertices OpenVDB
-  gives for the file (`tests/blender/cases_export.py::case_export_vdb_volume`, < 0.001 voxel).
+  gives for the file (`tests/blender/cases_export.py::case_export_vdb_volume`, < 0.001 voxel), as
+  do Blender 5.0's grid nodes *Get Named Grid → Grid to Mesh* on the Volume object, whose
+  *Sample Grid* returns the ADF's own values there (median difference < 0.001 voxel,
+  `case_export_vdb_grid_nodes`).
   (The half-voxel shift Blender is known for belongs to its *Mesh to Volume*, which builds grids
   itself; a grid loaded from a file is used with the file's transform.)
 * **The Volume object's bounding box** is Blender's box of the grid's 8³-voxel leaf nodes that hold

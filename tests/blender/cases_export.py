@@ -313,3 +313,73 @@ def case_export_vdb_relative_path_in_a_saved_file(tmp):
     assert bpy.ops.object.adf_export_vdb(filepath=str(tmp / "rel.vdb")) == {"FINISHED"}
     volume = bpy.context.active_object.data
     assert volume.filepath == "//rel.vdb" and volume.grids.is_loaded, volume.filepath
+
+
+def case_export_vdb_grid_nodes(tmp):
+    """Blender 5.0's grid nodes use the exported Volume at once: Get Named Grid → Grid to Mesh gives
+    OpenVDB's own mesh of the file, and Sample Grid returns the ADF's values. (Blender 4.5 has these
+    nodes only as an experimental option; the export itself uses none, see the other cases.)"""
+    import bpy
+
+    from adf_addon.blender import store
+    from adf_addon.core import sample
+    from adf_addon.export import openvdb_module
+
+    if bpy.app.version < (5, 0, 0):
+        print("grid nodes are experimental before Blender 5.0: skipped")
+        return
+    obj = _built_monkey(6)
+    adf = store.load_adf(obj.data)
+    h = adf.finest_cell
+    path = str(tmp / "nodes.vdb")
+    assert bpy.ops.object.adf_export_vdb(filepath=path) == {"FINISHED"}
+    vol_obj = bpy.context.active_object
+
+    holder = bpy.data.objects.new("grid nodes", bpy.data.meshes.new("grid nodes"))
+    bpy.context.scene.collection.objects.link(holder)
+    holder.matrix_world = vol_obj.matrix_world.copy()
+    ng = bpy.data.node_groups.new("grid nodes", "GeometryNodeTree")
+    ng.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    ng.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    out = ng.nodes.new("NodeGroupOutput")
+    info = ng.nodes.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value = vol_obj
+    info.transform_space = "RELATIVE"
+    get = ng.nodes.new("GeometryNodeGetNamedGrid")
+    get.data_type = "FLOAT"
+    get.inputs["Name"].default_value = "surface"
+    to_mesh = ng.nodes.new("GeometryNodeGridToMesh")
+    to_mesh.inputs["Threshold"].default_value = 0.0
+    to_mesh.inputs["Adaptivity"].default_value = 0.0
+    sampler = ng.nodes.new("GeometryNodeSampleGrid")
+    sampler.data_type = "FLOAT"
+    sampler.inputs["Interpolation"].default_value = "Trilinear"
+    keep = ng.nodes.new("GeometryNodeStoreNamedAttribute")
+    keep.data_type = "FLOAT"
+    keep.inputs["Name"].default_value = "grid_value"
+    ng.links.new(info.outputs["Geometry"], get.inputs["Volume"])
+    ng.links.new(get.outputs["Grid"], to_mesh.inputs["Grid"])
+    ng.links.new(get.outputs["Grid"], sampler.inputs["Grid"])
+    ng.links.new(to_mesh.outputs["Mesh"], keep.inputs["Geometry"])
+    ng.links.new(sampler.outputs["Value"], keep.inputs["Value"])
+    ng.links.new(keep.outputs["Geometry"], out.inputs["Geometry"])
+    holder.modifiers.new("grid nodes", "NODES").node_group = ng
+
+    evaluated = holder.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    mesh = evaluated.to_mesh()
+    try:
+        v, _ = _triangles(mesh)
+        values = np.empty(len(mesh.vertices), np.float32)
+        mesh.attributes["grid_value"].data.foreach_get("value", values)
+    finally:
+        evaluated.to_mesh_clear()
+    grid = openvdb_module.load().readAll(path)[0][0]
+    points = np.asarray(grid.convertToPolygons(0.0, 0.0)[0], np.float64)
+    from scipy.spatial import cKDTree
+
+    assert len(v) == len(points) > 100
+    assert cKDTree(points).query(v)[0].max() < 1e-3 * h
+    # Sample Grid at those vertices: the ADF's own field there (both trilinear in the same lattice values).
+    diff = np.abs(values - sample(adf, v))
+    assert np.median(diff) < 1e-3 * h and np.quantile(diff, 0.99) < 0.05 * h, (np.median(diff) / h,
+                                                                              np.quantile(diff, 0.99) / h)
