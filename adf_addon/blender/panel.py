@@ -213,4 +213,9 @@ class VIEW3D_PT_adf_export(_MeshSubPanel, bpy.types.Panel):
         col = self.layout.column(align=True)
         col.operator("object.adf_to_mesh", icon="MESH_DATA")
         col.operator("object.adf_export_vdb", icon="VOLUME_DATA")
+        stats = (_status(context, _active_mesh_object(context)).header or {}).get("stats") or {}
+        cell = (stats.get("domain") or {}).get("finest_cell") if isinstance(stats, dict) else None
+        if isinstance(cell, (int, float)):
+            # What an iso of "two cells" is in object units, and the .vdb's voxel size.
+            col.label(text=f"Finest cell (voxel): {_length(context, cell)}")
         col.label(text="Iso and Adaptivity: Adjust Last Operation (F9)", icon="INFO")

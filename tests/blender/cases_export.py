@@ -208,6 +208,8 @@ def case_export_panel_and_menus(tmp):
     _built_monkey(4)
     calls = draw_panels()
     names = {c[1] for c in calls if isinstance(c, tuple) and c[0] == "operator"}
+    labels = [c[1] for c in calls if isinstance(c, tuple) and c[0] == "label"]
+    assert any(text.startswith("Finest cell (voxel): ") for text in labels), labels
     assert {"object.adf_to_mesh", "object.adf_export_vdb"} <= names, names
     from adf_addon.blender import export_ops
 
