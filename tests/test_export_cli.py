@@ -27,7 +27,7 @@ def sphere_npz(tmp_path_factory):
 def test_mesh_json(sphere_npz, tmp_path, suffix):
     out = tmp_path / f"m{suffix}"
     proc = run("mesh", sphere_npz, "-o", out, "--json")
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
     info = json.loads(proc.stdout)
     assert {"vertices", "faces", "watertight", "iso", "seconds"} <= set(info)
     assert info["watertight"] and info["manifold"] and info["iso"] == 0.0 and info["faces"] > 100
@@ -46,7 +46,7 @@ def test_mesh_iso_cells_offsets_the_shell(sphere_npz, tmp_path):
 def test_vdb_json(sphere_npz, tmp_path):
     out = tmp_path / "s.vdb"
     proc = run("vdb", sphere_npz, "-o", out, "--half-width", 4, "--json")
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr  # (no nanobind leak report at exit)
     info = json.loads(proc.stdout)
     assert {"voxel_size", "active_voxels", "bytes", "seconds"} <= set(info)
     assert info["bytes"] == os.path.getsize(out) and info["active_voxels"] > 0 and info["half_width"] == 4
