@@ -15,9 +15,10 @@ from .overlay import handlers as overlay_handlers
 from .overlay import programs as overlay_programs
 from .overlay.cache import CACHE as OVERLAY_CACHE
 from .overlay.draw import draw_callback
-from .panel import VIEW3D_PT_adf, VIEW3D_PT_adf_build, VIEW3D_PT_adf_display, VIEW3D_PT_adf_stats
+from .panel import VIEW3D_PT_adf, VIEW3D_PT_adf_build, VIEW3D_PT_adf_display, VIEW3D_PT_adf_stats, VIEW3D_PT_adf_view
 from .prefs import ADFPreferences
 from .props import ADFBuildSettings, ADFDisplaySettings
+from .view_ops import OBJECT_OT_adf_build_for_view
 
 #: Classes in registration order (property groups before what points to them,
 #: parent panels before their children).
@@ -27,12 +28,14 @@ CLASSES = (
     ADFPreferences,
     OBJECT_OT_adf_build,
     OBJECT_OT_adf_delete,
+    OBJECT_OT_adf_build_for_view,
     export_ops.OBJECT_OT_adf_to_mesh,
     export_ops.OBJECT_OT_adf_export_vdb,
     VIEW3D_PT_adf,
     VIEW3D_PT_adf_build,
     VIEW3D_PT_adf_stats,
     VIEW3D_PT_adf_display,
+    VIEW3D_PT_adf_view,
     panel.VIEW3D_PT_adf_export,
 )
 
