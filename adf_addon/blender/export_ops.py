@@ -330,7 +330,7 @@ class OBJECT_OT_adf_export_vdb(_ExportModal, bpy.types.Operator, ExportHelper):
         if not self.add_volume or source is None:
             return {"FINISHED"}
         try:
-            obj = add_volume_object(source, info["path"])
+            obj = add_volume_object(source, info["path"], info["voxel_size"])
         except ADFError as exc:
             self.report({"WARNING"}, f"The file was written but Blender cannot load it as a Volume: {exc}")
             return {"FINISHED"}
@@ -338,8 +338,27 @@ class OBJECT_OT_adf_export_vdb(_ExportModal, bpy.types.Operator, ExportHelper):
         return {"FINISHED"}
 
 
-def add_volume_object(source, path: str):
-    """A Volume object on ``path`` at ``source``'s transform; removes it again if its grids cannot load."""
+#: Blender before 5.0 reads a grid's voxel values as cell centres: its Volume to Mesh (and display)
+#: put voxel ``ijk`` at index ``ijk + 0.5``, i.e. half a voxel along +x, +y, +z from where the file's
+#: transform (and OpenVDB, Houdini, Blender 5.0) put it. Measured with the exported file: the
+#: Volume to Mesh vertices of 4.5.17 are OpenVDB's own mesh of the file moved by (0.5, 0.5, 0.5)
+#: voxels, to 1e-6 voxel; 5.0.1's coincide with it.
+HALF_VOXEL_SHIFT = bpy.app.version < (5, 0, 0)
+
+
+def volume_matrix(source, voxel_size: float):
+    """World matrix of the Volume object: the source's, moved back half a voxel (in the source's own axes)
+    on Blender versions that read voxels as cell centres, so the Volume's level 0 is the ADF's zero level."""
+    from mathutils import Matrix
+
+    if not HALF_VOXEL_SHIFT:
+        return source.matrix_world.copy()
+    return source.matrix_world @ Matrix.Translation((-0.5 * voxel_size,) * 3)
+
+
+def add_volume_object(source, path: str, voxel_size: float):
+    """A Volume object on ``path`` at ``source``'s transform (see :func:`volume_matrix`); removes the
+    data-block again if its grids cannot load."""
     label = f"{source.name} ADF volume"
     volume = bpy.data.volumes.new(label)
     relative = bpy.data.filepath and bpy.context.preferences.filepaths.use_relative_paths
@@ -350,6 +369,7 @@ def add_volume_object(source, path: str):
         raise ADFError(message)
     obj = bpy.data.objects.new(label, volume)
     link_beside(obj, source)
+    obj.matrix_world = volume_matrix(source, voxel_size)
     return obj
 
 

@@ -4,10 +4,11 @@ Alignment: voxel ``ijk`` of the grid holds the ADF's value at lattice point
 ``ijk``, and the grid's linear transform maps index ``ijk`` to
 ``origin + ijk * voxel_size`` — the lattice point's own mesh-space position.
 OpenVDB samples sit at voxel *centres* (index-space integers), so the grid's
-zero level is the ADF's zero level, with no half-voxel shift. (Blender's
-*Mesh to Volume* shifts its own grids by half a voxel; a grid read from a
-file is used with the file's transform, which Blender's Volume to Mesh
-applies as it is.)
+zero level is the ADF's zero level, with no half-voxel shift — as OpenVDB's
+tools, Houdini and Blender 5.0 read it. Blender 4.5 reads voxel values as
+cell centres (its Volume to Mesh puts voxel ``ijk`` at ``ijk + 0.5``, measured);
+the add-on's Volume object compensates there
+(:data:`adf_addon.blender.export_ops.HALF_VOXEL_SHIFT`), the file stays exact.
 
 The band's voxels become active; everything else is inactive background
 ``+half_width * voxel_size``, and OpenVDB's ``signedFloodFill`` turns the

@@ -33,14 +33,24 @@ _MODULE = None
 
 
 def _bundled_candidates() -> list[Path]:
-    """Extension files named ``openvdb*`` in the bpy wheel's bundled site-packages (newest version first)."""
-    spec = importlib.util.find_spec("bpy") if "bpy" not in sys.modules else sys.modules["bpy"].__spec__
-    if spec is None or not spec.origin:
-        return []
-    root = Path(spec.origin).parent
+    """Extension files named ``openvdb*`` in the bpy wheel's bundled site-packages (newest version first).
+
+    bpy's location: its spec before import (the wheel's ``bpy/__init__.so``), or after import the
+    module Blender put in ``sys.modules`` (4.5: ``bpy/4.5/scripts/modules/bpy/__init__.py``), so the
+    folders above it are searched too.
+    """
+    specs = [importlib.util.find_spec("bpy") if "bpy" not in sys.modules else None,
+             getattr(sys.modules.get("bpy"), "__spec__", None)]
     patterns = ("*/python/lib/python3*/site-packages/openvdb*", "*/python/lib/site-packages/openvdb*")
-    found = [p for pattern in patterns for p in root.glob(pattern) if p.suffix in (".so", ".pyd")]
-    return sorted(found, reverse=True)
+    for spec in specs:
+        if spec is None or not spec.origin:
+            continue
+        start = Path(spec.origin).parent
+        for root in [start, *list(start.parents)[:4]]:
+            found = [p for pattern in patterns for p in root.glob(pattern) if p.suffix in (".so", ".pyd")]
+            if found:
+                return sorted(found, reverse=True)
+    return []
 
 
 def _load_file(path: Path):

@@ -210,15 +210,17 @@ NOTES = """\
 
 * **Alignment.** Voxel `ijk` of the grid holds the ADF's value at lattice point `ijk` and the grid's
   transform maps it to that point's position: OpenVDB samples sit at voxel centres, so the grid's
-  zero level is the ADF's with no half-voxel shift. Checked three ways in the tests: the voxel values
-  read back with `openvdb` equal the stored samples; the file's level-0 polygons lie on the input
-  (table above); and Blender's Volume to Mesh on the Volume object gives the very vertices OpenVDB
-  gives for the file (`tests/blender/cases_export.py::case_export_vdb_volume`, < 0.001 voxel), as
-  do Blender 5.0's grid nodes *Get Named Grid → Grid to Mesh* on the Volume object, whose
-  *Sample Grid* returns the ADF's own values there (median difference < 0.001 voxel,
-  `case_export_vdb_grid_nodes`).
-  (The half-voxel shift Blender is known for belongs to its *Mesh to Volume*, which builds grids
-  itself; a grid loaded from a file is used with the file's transform.)
+  zero level is the ADF's with no half-voxel shift. Checked in the tests: the voxel values read back
+  with `openvdb` equal the stored samples; the file's level-0 polygons lie on the input (table
+  above); Blender 5.0's Volume to Mesh on the Volume object gives the very vertices OpenVDB gives
+  for the file (< 0.001 voxel, `tests/blender/cases_export.py::case_export_vdb_volume`), and so do
+  its grid nodes *Get Named Grid → Grid to Mesh*, whose *Sample Grid* returns the ADF's own values
+  there (median difference < 0.001 voxel, `case_export_vdb_grid_nodes`).
+  **Blender 4.5 is different**: it reads voxel values as cell centres, and its Volume to Mesh of the
+  same file comes out moved by exactly (+½, +½, +½) voxel (measured with bpy 4.5.17: to 1e-6 voxel;
+  5.0.1: no shift). The file stays exact for every reader; on Blender < 5.0 the Volume object the add-on
+  adds sits half a voxel back along the source's axes, so in Blender too the Volume's level 0 is the
+  ADF's (the same case passes on 4.5.17 and 5.0.1).
 * **The Volume object's bounding box** is Blender's box of the grid's 8³-voxel leaf nodes that hold
   the band, so it extends beyond the mesh by the band (3 voxels) plus up to one leaf node; what
   matches the mesh within one voxel is the volume's level 0 (Volume to Mesh), as the table shows.

@@ -126,7 +126,13 @@ def case_export_vdb_volume(tmp):
     assert bpy.ops.object.adf_export_vdb(filepath=path, half_width=3.0) == {"FINISHED"}
     vol_obj = bpy.context.active_object
     assert vol_obj.type == "VOLUME" and vol_obj.name == f"{obj.name} ADF volume"
-    assert np.allclose(np.array(vol_obj.matrix_world), np.array(obj.matrix_world))
+    # At the source's transform; before 5.0 moved back half a voxel (Blender read voxels as cells then).
+    from adf_addon.blender.export_ops import HALF_VOXEL_SHIFT
+
+    local = np.array(obj.matrix_world.inverted() @ vol_obj.matrix_world)
+    expected = np.eye(4)
+    expected[:3, 3] = -0.5 * h if HALF_VOXEL_SHIFT else 0.0
+    assert np.allclose(local, expected, atol=1e-4 * h), (local - expected, bpy.app.version_string)
     assert bpy.path.abspath(vol_obj.data.filepath) == path
     grids = vol_obj.data.grids
     assert grids.is_loaded and "surface" in grids, [g.name for g in grids]
@@ -137,11 +143,11 @@ def case_export_vdb_volume(tmp):
     grid = vdb.readAll(path)[0][0]
     assert grid.gridClass == vdb.GridClass.LEVEL_SET and abs(grid.transform.voxelSize()[0] - h) < 1e-12 * h
 
-    # Blender's Volume to Mesh (a modifier of a mesh object reading the Volume object) at the
-    # Volume's transform: exactly OpenVDB's own mesh of the file — no half-voxel shift — in object space.
+    # Blender's Volume to Mesh (a modifier of a mesh object reading the Volume object), seen from the
+    # source's space: exactly OpenVDB's own mesh of the file, on 4.5 and 5.0 alike.
     holder = bpy.data.objects.new("volume mesh", bpy.data.meshes.new("volume mesh"))
     bpy.context.scene.collection.objects.link(holder)
-    holder.matrix_world = vol_obj.matrix_world.copy()
+    holder.matrix_world = obj.matrix_world.copy()
     mod = holder.modifiers.new("to mesh", "VOLUME_TO_MESH")
     mod.object = vol_obj
     mod.grid_name = "surface"
@@ -172,7 +178,8 @@ def case_export_vdb_volume(tmp):
         (v.min(0) - src.min(0)) / h, (v.max(0) - src.max(0)) / h)
     # The Volume object's own bounding box is Blender's box of the grid's 8^3-voxel leaf nodes that
     # hold the band: the mesh's bounds grown by at most the half-width plus one leaf node.
-    box = np.array([c[:] for c in vol_obj.bound_box])
+    to_source = np.array(obj.matrix_world.inverted() @ vol_obj.matrix_world)
+    box = np.array([c[:] for c in vol_obj.bound_box]) @ to_source[:3, :3].T + to_source[:3, 3]
     assert np.all(box.min(0) <= src.min(0)) and np.all(box.max(0) >= src.max(0))
     slack = (3 + 8) * h
     assert np.all(box.min(0) >= src.min(0) - slack) and np.all(box.max(0) <= src.max(0) + slack), (
