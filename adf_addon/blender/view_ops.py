@@ -2,11 +2,13 @@
 
 The planning is the core's (:mod:`adf_addon.planning.view`); this module only
 reads Blender's scene into its inputs and hands its settings to the Build ADF
-machinery: :class:`OBJECT_OT_adf_build_for_view` *is* a Build ADF operator
-(it shares :class:`.operators.BuildOperatorMixin`) whose preparation plans instead of reading the panel's settings,
-so the evaluated-mesh reading, the up-to-date skip, the synchronous and
-modal (Esc cancels) builds, the storing as one undo step and the "nothing
-written on failure" rule are the same code.
+machinery: :class:`OBJECT_OT_adf_build_for_view` shares
+:class:`.operators.BuildOperatorMixin` with Build ADF and only prepares
+differently (it plans instead of reading the panel's settings), so the
+evaluated-mesh reading, the up-to-date skip, the synchronous and modal (Esc
+cancels) builds, the storing as one undo step and the "nothing written on
+failure" rule are the same code. Interactively the planning (probes: seconds
+per new mesh) runs in a thread first (:class:`.job.CallJob`).
 
 * Placements: ``depsgraph.object_instances`` — every visible mesh object and
   every mesh object a visible collection instance (or another instancer)
@@ -20,6 +22,8 @@ written on failure" rule are the same code.
   :meth:`ViewPlan.rows` plus measured GPU MiB and pixel errors) for the
   panel, and each built ADF's stats get a ``view`` entry that the status
   compares with the current view (``status.view_mark``).
+* View-built ADFs that still fit the new view are kept (:func:`still_fits`),
+  so a slightly moved camera does not rebuild the scene.
 """
 
 from __future__ import annotations
