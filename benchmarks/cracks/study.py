@@ -4,8 +4,9 @@ For each case (mesh, kind, level) it builds the ADF, finds clean zoomed-in
 views of level transitions (``benchmarks.render.closeups``) and counts the
 pixels left empty there by three tracers (``benchmarks.render.tracers``):
 ``plain`` (hit when |d - c| < eps: a crack is a hole), ``seed`` (Algorithm
-4.1's d - c < eps) and ``bracket`` (the project's tracer, which draws a
-crack's wall; its wall pixels are counted instead). Then it applies
+4.1's d - c < eps), both edits of the sphere march the project traced with
+before issue 15, and ``bracket`` (the project's tracer, which draws a crack's
+wall; its wall pixels are counted instead). Then it applies
 
 * (a) the seed's eps cover: the same ADF traced with a larger eps;
 * (b) subdivision: a rebuild with a 4x smaller error threshold, and the seed's
@@ -129,6 +130,7 @@ def study_case(name, spec, kind, level, views_wanted, pixels, picture_dir=None) 
     from adf_addon.cli.commands import load_mesh
     from adf_addon.core import BuildParams, SignedDistance, build
     from adf_addon.core.crack_free import constrain_t_junctions
+    from adf_addon.gl.renderer import TraceRenderer
 
     from ..render import split as render_split
 
@@ -144,7 +146,14 @@ def study_case(name, spec, kind, level, views_wanted, pixels, picture_dir=None) 
             "finest_cell": adf.finest_cell, "pixels": pixels}
 
     base = _renderers(adf)
-    views = closeups.clean_views(base["bracket"], adf, mesh, size, views_wanted)
+    # Views are chosen with the sphere march the project traced with before issue 15 (whose cracks the
+    # study was made for; its iteration count tells a ray that starts inside), so a crack the leaf-aware
+    # tracer opened would show here as its empty pixels instead of costing the view.
+    chooser = TraceRenderer(adf, layout="grid", search_path=tracers.search_path("sphere"))
+    try:
+        views = closeups.clean_views(chooser, adf, mesh, size, views_wanted)
+    finally:
+        chooser.release()
     case["views"] = len(views)
     _, ref_images = trace_counts(base["bracket"], adf, views, size, eps, "bracket", keep=True)
 
