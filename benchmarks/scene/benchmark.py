@@ -6,8 +6,10 @@ axis — spread across the image so none hides another — one behind the
 camera and one outside the frustum; camera FOV 40 degrees, 960 x 540.
 
 Three builds of it, all boundary ADFs built by ``core.build`` with explicit
-settings and packed by ``adf_addon.gpu.pack`` (the ``hash`` layout, which is
-what Build ADF stores in Blender):
+settings and packed by ``adf_addon.gpu.pack`` in the layout Build ADF stores
+by default (``blender.settings.DEFAULT_GPU_LAYOUT``), and, for comparison, in
+the ``hash`` layout and the ``grid`` layout with its index level fitted to
+each ADF:
 
 * ``view``: :func:`planning.view.plan_view` at 1 px;
 * ``nearest``: every visible object with the nearest one's settings (the
@@ -15,13 +17,13 @@ what Build ADF stores in Blender):
 * ``budget``: the view plan under a GPU budget of half the unconstrained
   plan's predicted bytes.
 
-Reported: GPU bytes (measured from each pack; predicted by the trade-off
-model, which predicts the ``grid`` layout, so that pack's bytes are given
-too), build seconds, each object's level and near-surface error on screen
-(its measured band max error times the planner's pixels per local unit), and
-camera images traced by ``adf_addon.gl`` compared with each other and with
-the exact meshes rasterised by the same camera (silhouette IoU; depth error:
-the distance between the hit points of a pixel, in pixels on screen).
+Reported: GPU bytes (measured from each pack's ``bytes``; predicted by the
+trade-off model, which predicts the ``grid`` layout), build seconds, each
+object's level and near-surface error on screen (its measured band max
+error times the planner's pixels per local unit), and camera images traced
+by ``adf_addon.gl`` compared with each other and with the exact meshes
+rasterised by the same camera (silhouette IoU; depth error: the distance
+between the hit points of a pixel, in pixels on screen).
 
     .venv/bin/python -m benchmarks.scene            # docs/benchmarks/scene.md (+ json, pictures)
     .venv/bin/python -m benchmarks.scene --quick    # smaller Suzannes, smaller image, into --out
@@ -39,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from adf_addon.blender.settings import DEFAULT_GPU_LAYOUT
+
 from ..common import provenance
 from . import scene as sc
 
@@ -51,6 +55,8 @@ QUICK_SIZE = (480, 270)
 MAX_LEVEL = 11
 PIXEL_ERROR = 1.0
 ERROR_POINTS = 50_000
+#: The layout Build ADF stores by default (the preferences' GPU Layout): what the overlay uploads.
+STORED_LAYOUT = DEFAULT_GPU_LAYOUT
 
 
 def _build(mesh, params, distance):
@@ -61,11 +67,15 @@ def _build(mesh, params, distance):
     t0 = time.perf_counter()
     adf = build(mesh, params, distance=distance)
     seconds = time.perf_counter() - t0
-    hashed = pack(adf)
-    grid = pack(adf, layout="grid")
+    stored = pack(adf, layout=STORED_LAYOUT)
+    hashed = pack(adf, layout="hash")
+    # The grid layout with its index level chosen per ADF (pack's grid_level), the smallest pack.
+    fitted = min(int(pack(adf, layout="grid", grid_level=g).bytes["total"])
+                 for g in range(min(2, adf.max_level), min(adf.max_level, 6) + 1))
     band = measure_error(adf, distance, n_points=ERROR_POINTS)["band"]["max"]
-    return {"adf": adf, "pack": hashed, "seconds": seconds, "band_max": band,
-            "gpu_bytes": int(hashed.bytes["total"]), "gpu_bytes_grid": int(grid.bytes["total"]),
+    return {"adf": adf, "pack": stored, "seconds": seconds, "band_max": band,
+            "gpu_bytes": int(stored.bytes["total"]), "gpu_bytes_hash": int(hashed.bytes["total"]),
+            "gpu_bytes_grid_fitted": fitted,
             "level": int(adf.leaf_level.max()), "max_level": adf.max_level, "leaves": adf.leaf_count}
 
 
@@ -74,7 +84,8 @@ def _row(name, a, b) -> dict:
     return {"name": name, "max_level": a.level, "level_reached": b["level"], "threshold": a.threshold,
             "target_error": a.target_error, "px_per_local": a.px_per_local, "screen_area": a.screen_area,
             "relaxed": a.relaxed, "predicted_gpu_bytes": a.predicted_gpu_bytes, "gpu_bytes": b["gpu_bytes"],
-            "gpu_bytes_grid": b["gpu_bytes_grid"], "predicted_pixel_error": a.predicted_pixel_error,
+            "gpu_bytes_hash": b["gpu_bytes_hash"], "gpu_bytes_grid_fitted": b["gpu_bytes_grid_fitted"],
+            "predicted_pixel_error": a.predicted_pixel_error,
             "measured_pixel_error": a.pixel_error_of(b["band_max"]), "band_max": b["band_max"],
             "build_seconds": b["seconds"], "leaves": b["leaves"]}
 
@@ -145,16 +156,19 @@ def run(quick: bool, out: Path) -> dict:
     view_rows = [_row(k, view.adfs[k], built[k]) for k in names]
     tight_rows = [_row(k, tight.adfs[k], tight_built[k]) for k in names]
     data = {
-        "quick": quick, "size": list(size), "scale": scale, "pixel_error": PIXEL_ERROR, "max_level": MAX_LEVEL,
+        "quick": quick, "stored_layout": STORED_LAYOUT,
+        "size": list(size), "scale": scale, "pixel_error": PIXEL_ERROR, "max_level": MAX_LEVEL,
         "fov_deg": sc.FOV_DEG, "distances": list(sc.DISTANCES),
         "skipped": {p.name: p.reason for p in view.skipped},
         "view": {"rows": view_rows, "plan_seconds": plan_seconds, "probe_seconds": view.probe_seconds,
-                 "gpu_bytes": total(view_rows, "gpu_bytes"), "gpu_bytes_grid": total(view_rows, "gpu_bytes_grid"),
+                 "gpu_bytes": total(view_rows, "gpu_bytes"), "gpu_bytes_hash": total(view_rows, "gpu_bytes_hash"),
+                 "gpu_bytes_grid_fitted": total(view_rows, "gpu_bytes_grid_fitted"),
                  "predicted_gpu_bytes": view.predicted_gpu_bytes,
                  "build_seconds": total(view_rows, "build_seconds")},
         "nearest": {"max_level": nearest.level, "threshold": nearest.threshold,
                     "gpu_bytes": sum(b["gpu_bytes"] for b in one_level.values()),
-                    "gpu_bytes_grid": sum(b["gpu_bytes_grid"] for b in one_level.values()),
+                    "gpu_bytes_hash": sum(b["gpu_bytes_hash"] for b in one_level.values()),
+                    "gpu_bytes_grid_fitted": sum(b["gpu_bytes_grid_fitted"] for b in one_level.values()),
                     "predicted_gpu_bytes": len(names) * nearest.predicted_gpu_bytes,
                     "build_seconds": sum(b["seconds"] for b in one_level.values()),
                     "build_seconds_each": [b["seconds"] for b in one_level.values()],
@@ -175,7 +189,8 @@ def run(quick: bool, out: Path) -> dict:
         "git": provenance.git_revision(),
         "machine": provenance.machine(),
     }
-    data["view"]["gpu_fraction_of_nearest"] = data["view"]["gpu_bytes"] / data["nearest"]["gpu_bytes"]
+    for key in ("gpu_bytes", "gpu_bytes_hash", "gpu_bytes_grid_fitted"):
+        data["view"][key.replace("gpu_bytes", "gpu_fraction_of_nearest")] = data["view"][key] / data["nearest"][key]
     data["view"]["build_seconds_ratio"] = data["view"]["build_seconds"] / data["nearest"]["build_seconds"]
     data["median_build_seconds_nearest"] = statistics.median(data["nearest"]["build_seconds_each"])
     return data

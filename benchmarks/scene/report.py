@@ -17,6 +17,9 @@ def figures(d: dict) -> list:
     mono = all(a >= b for a, b in zip(max_levels, max_levels[1:], strict=False)) and all(
         a >= b for a, b in zip(levels, levels[1:], strict=False))
     frac = d["view"]["gpu_fraction_of_nearest"]
+    frac_hash = d["view"]["gpu_fraction_of_nearest_hash"]
+    frac_fit = d["view"]["gpu_fraction_of_nearest_grid_fitted"]
+    layout = d.get("stored_layout", "grid")
     worst = max(r["measured_pixel_error"] for r in rows)
     iou = d["images"]["view_vs_nearest"]["iou"]
     b = d["budget"]
@@ -26,7 +29,9 @@ def figures(d: dict) -> list:
         ("behind the camera / outside the frustum get no ADF", "both skipped",
          "; ".join(f"{k}: {v}" for k, v in d["skipped"].items()), set(d["skipped"]) == {"behind", "outside"}),
         ("total GPU bytes vs all five at the nearest one's level", "<= 40%",
-         f"{frac:.1%} ({_mib(d['view']['gpu_bytes'])} of {_mib(d['nearest']['gpu_bytes'])} MiB)", frac <= 0.40),
+         f"stored `{layout}` packs: {frac:.1%} ({_mib(d['view']['gpu_bytes'])} of "
+         f"{_mib(d['nearest']['gpu_bytes'])} MiB); `hash` packs {frac_hash:.1%}; `grid` with its index level "
+         f"fitted per ADF {frac_fit:.1%}", frac <= 0.40),
         ("each object's measured near-surface error, projected from its nearest point", "<= 1.5 px",
          f"worst {worst:.2f} px", worst <= 1.5),
         ("camera image against the all-at-one-level scene: silhouette IoU", ">= 0.99", f"{iou:.4f}", iou >= 0.99),
@@ -50,7 +55,8 @@ def write_report(d: dict) -> str:
         f"{', '.join(f'{x:g}' for x in d['distances'])} units along the camera axis, spread across the image so "
         "that none hides another, one behind the camera and one outside the frustum; camera FOV "
         f"{d['fov_deg']:g} degrees across {w} x {h}. Boundary ADFs, built with explicit settings and packed by "
-        "`adf_addon.gpu.pack` (the `hash` layout Build ADF stores in Blender).",
+        f"`adf_addon.gpu.pack` in the layout Build ADF stores by default (`{d.get('stored_layout', 'grid')}`; "
+        "also in `hash` and in `grid` with its index level fitted to each ADF, for comparison).",
         "",
         f"* **view**: `planning.view.plan_view` at {d['pixel_error']:g} px (max level {d['max_level']}): each "
         "object's pixel error becomes a target error in its local units, which the trade-off model turns into "
@@ -79,18 +85,21 @@ def write_report(d: dict) -> str:
         "",
         "Pixel errors: the measured band max error (within two finest cells of the surface, "
         f"{50_000:,} fresh points) times the object's pixels per local unit from its most demanding visible "
-        "point (the planner's measure). GPU: the stored pack's bytes (hash layout); *grid*: the same ADF "
-        "packed in the grid layout, which is what the trade-off model's `predicted_gpu_bytes` predicts.",
+        "point (the planner's measure). GPU: the packs' own byte counts: *stored* in the default layout "
+        f"(`{d.get('stored_layout', 'grid')}`, what the trade-off model's `predicted_gpu_bytes` predicts), "
+        "*hash*, and *fitted*: the grid layout with the index level (`pack(grid_level=...)`) that makes the "
+        "smallest pack of that ADF.",
         "",
         "| object | max level | reached | threshold | px / local unit | predicted px | measured px | "
-        "predicted GPU MiB (grid) | GPU MiB hash / grid | build s |",
+        "predicted GPU MiB | GPU MiB stored / hash / fitted | build s |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in v["rows"]:
         lines.append(
             f"| {r['name']} | {r['max_level']} | {r['level_reached']} | {r['threshold']:.3g} | "
             f"{r['px_per_local']:.1f} | {r['predicted_pixel_error']:.2f} | {r['measured_pixel_error']:.2f} | "
-            f"{_mib(r['predicted_gpu_bytes'])} | {_mib(r['gpu_bytes'])} / {_mib(r['gpu_bytes_grid'])} | "
+            f"{_mib(r['predicted_gpu_bytes'])} | {_mib(r['gpu_bytes'])} / {_mib(r['gpu_bytes_hash'])} / "
+            f"{_mib(r['gpu_bytes_grid_fitted'])} | "
             f"{r['build_seconds']:.2f} |")
     for name, reason in d["skipped"].items():
         lines.append(f"| {name} | skipped: {reason} | | | | | | | | |")
@@ -118,10 +127,12 @@ def write_report(d: dict) -> str:
         "",
         "| | view | nearest | ratio |",
         "|---|---|---|---|",
-        f"| GPU MiB (hash, stored) | {_mib(v['gpu_bytes'])} | {_mib(n['gpu_bytes'])} | "
+        f"| GPU MiB (stored, `{d.get('stored_layout', 'grid')}`) | {_mib(v['gpu_bytes'])} | {_mib(n['gpu_bytes'])} | "
         f"{v['gpu_bytes'] / n['gpu_bytes']:.3f} |",
-        f"| GPU MiB (grid) | {_mib(v['gpu_bytes_grid'])} | {_mib(n['gpu_bytes_grid'])} | "
-        f"{v['gpu_bytes_grid'] / n['gpu_bytes_grid']:.3f} |",
+        f"| GPU MiB (`hash`) | {_mib(v['gpu_bytes_hash'])} | {_mib(n['gpu_bytes_hash'])} | "
+        f"{v['gpu_bytes_hash'] / n['gpu_bytes_hash']:.3f} |",
+        f"| GPU MiB (`grid`, index level fitted) | {_mib(v['gpu_bytes_grid_fitted'])} | "
+        f"{_mib(n['gpu_bytes_grid_fitted'])} | {v['gpu_bytes_grid_fitted'] / n['gpu_bytes_grid_fitted']:.3f} |",
         f"| predicted GPU MiB (model, grid) | {_mib(v['predicted_gpu_bytes'])} | {_mib(n['predicted_gpu_bytes'])} | "
         f"{v['predicted_gpu_bytes'] / n['predicted_gpu_bytes']:.3f} |",
         f"| build seconds (sum of the five) | {v['build_seconds']:.2f} | {n['build_seconds']:.2f} | "
@@ -169,9 +180,9 @@ def write_report(d: dict) -> str:
         "",
         f"Budget {_mib(b['budget_bytes'])} MiB (half the view plan's predicted {_mib(v['predicted_gpu_bytes'])}); "
         f"the plan {'fits' if b['fits'] else 'does not fit'} at {_mib(b['predicted_gpu_bytes'])} MiB predicted, "
-        f"{_mib(b['gpu_bytes'])} MiB measured (hash). The relaxation coarsens one level at a time, in rounds over "
-        "the ADFs, least screen area first, until the prediction fits, then gives back the levels the fit did "
-        "not need, largest on screen first.",
+        f"{_mib(b['gpu_bytes'])} MiB measured (stored layout). The relaxation coarsens one level at a time, in "
+        "rounds over the ADFs, least screen area first, until the prediction fits, then gives back the levels "
+        "the fit did not need, largest on screen first.",
         "",
         "| object | screen px | max level | relaxed | predicted px | measured px | GPU MiB |",
         "|---|---|---|---|---|---|---|",
@@ -183,12 +194,16 @@ def write_report(d: dict) -> str:
         "",
         "## Notes",
         "",
-        "* The trade-off model predicts GPU bytes of the `grid` layout (a (2^6)^3 index texture, 2 MiB from "
-        "level 6 up, plus hashed deeper cells), while Build ADF stores the `hash` layout: the predictions "
-        "above are the model's, the measurements each pack's own `bytes['total']`, so both follow changes of "
-        "the GPU layout. The scene budget acts on the prediction; the stored packs came out smaller.",
+        "* **The 40% figure and the grid layout.** Build ADF now stores the `grid` layout by default: a "
+        "(2^min(L,6))^3 index texture (8 bytes a texel: 2 MiB from level 6 up) plus the hashed deeper cells. "
+        "That index is the same 2 MiB for a Suzanne 6 pixels wide as for one filling the frame, so in the "
+        "stored packs the far objects cost about as much as the near ones and the view plan saves less than "
+        "the ADFs themselves do (see the *hash* column, which grows with the cells). With the index level "
+        "chosen per ADF (`fitted`), the grid layout keeps the savings. Sizing the index to the ADF belongs "
+        "to the GPU layout (`adf_addon.gpu.pack`); these figures are each pack's own `bytes['total']`, so "
+        "they follow it when it changes.",
         "* The budget is only as good as the model's prediction: on Suzanne it over-predicts the deep levels "
-        "(compare *predicted GPU* with *grid* per object above), so relaxing the nearest copy by a level "
+        "(compare *predicted GPU* with *stored* per object above), so relaxing the nearest copy by a level "
         "saved far less in the stored packs than predicted, and the relaxed objects' measured pixel errors "
         "stayed well below their predicted ones (the measured band error of this open mesh stalls near its "
         "eye holes, so a level less costs little accuracy there).",
