@@ -131,13 +131,13 @@ def view_mark(obj, context, header: dict) -> tuple[str, str] | None:
            camera.height, world.tobytes())
     if key in _view_cache:
         return _view_cache[key]
-    mesh = _mesh_cache.get((obj.as_pointer(), geometry))
-    if mesh is None:
+    queries = _mesh_cache.get((obj.as_pointer(), geometry))
+    if queries is None:  # the mesh, its samples and its distance tree, kept while the camera moves
         vertices, triangles = evaluated_triangles(obj, depsgraph)
-        mesh = Mesh.from_arrays(vertices.astype(np.float64), triangles)
+        queries = view_plan.MeshQueries(Mesh.from_arrays(vertices.astype(np.float64), triangles), samples=256)
         _mesh_cache.clear()
-        _mesh_cache[(obj.as_pointer(), geometry)] = mesh
-    seen = view_plan.see(view_plan.SceneObject(obj.name, mesh, world), camera, samples=256)
+        _mesh_cache[(obj.as_pointer(), geometry)] = queries
+    seen = view_plan.see(view_plan.SceneObject(obj.name, queries.mesh, world), camera, queries=queries)
     if len(_view_cache) > 16:
         _view_cache.clear()
     _view_cache[key] = mark = _mark(seen, built)
