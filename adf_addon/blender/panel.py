@@ -291,3 +291,14 @@ class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
                                + (f" and {len(shared) - 3} more" if len(shared) > 3 else ""))
         if len(rows) > MAX_PLAN_ROWS:
             layout.label(text=f"… and {len(rows) - MAX_PLAN_ROWS} more objects (scene['adf_view_plan'] has all)")
+class VIEW3D_PT_adf_export(_MeshSubPanel, bpy.types.Panel):
+    """The field out again: a mesh at an iso level, or an OpenVDB level set (+ Volume object)."""
+
+    bl_label = "Export"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        col = self.layout.column(align=True)
+        col.operator("object.adf_to_mesh", icon="MESH_DATA")
+        col.operator("object.adf_export_vdb", icon="VOLUME_DATA")
+        col.label(text="Iso and Adaptivity: Adjust Last Operation (F9)", icon="INFO")
