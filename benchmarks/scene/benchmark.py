@@ -8,8 +8,8 @@ camera and one outside the frustum; camera FOV 40 degrees, 960 x 540.
 Three builds of it, all boundary ADFs built by ``core.build`` with explicit
 settings and packed by ``adf_addon.gpu.pack`` in the layout Build ADF stores
 by default (``blender.settings.DEFAULT_GPU_LAYOUT``), and, for comparison, in
-the ``hash`` layout and the ``grid`` layout with its index level fitted to
-each ADF:
+the ``hash`` and ``brick`` layouts and the ``grid`` layout with its index
+level fitted to each ADF:
 
 * ``view``: :func:`planning.view.plan_view` at 1 px;
 * ``nearest``: every visible object with the nearest one's settings (the
@@ -69,12 +69,14 @@ def _build(mesh, params, distance):
     seconds = time.perf_counter() - t0
     stored = pack(adf, layout=STORED_LAYOUT)
     hashed = pack(adf, layout="hash")
+    brick = pack(adf, layout="brick")
     # The grid layout with its index level chosen per ADF (pack's grid_level), the smallest pack.
     fitted = min(int(pack(adf, layout="grid", grid_level=g).bytes["total"])
                  for g in range(min(2, adf.max_level), min(adf.max_level, 6) + 1))
     band = measure_error(adf, distance, n_points=ERROR_POINTS)["band"]["max"]
     return {"adf": adf, "pack": stored, "seconds": seconds, "band_max": band,
             "gpu_bytes": int(stored.bytes["total"]), "gpu_bytes_hash": int(hashed.bytes["total"]),
+            "gpu_bytes_brick": int(brick.bytes["total"]),
             "gpu_bytes_grid_fitted": fitted,
             "level": int(adf.leaf_level.max()), "max_level": adf.max_level, "leaves": adf.leaf_count}
 
@@ -84,7 +86,8 @@ def _row(name, a, b) -> dict:
     return {"name": name, "max_level": a.level, "level_reached": b["level"], "threshold": a.threshold,
             "target_error": a.target_error, "px_per_local": a.px_per_local, "screen_area": a.screen_area,
             "relaxed": a.relaxed, "predicted_gpu_bytes": a.predicted_gpu_bytes, "gpu_bytes": b["gpu_bytes"],
-            "gpu_bytes_hash": b["gpu_bytes_hash"], "gpu_bytes_grid_fitted": b["gpu_bytes_grid_fitted"],
+            "gpu_bytes_hash": b["gpu_bytes_hash"], "gpu_bytes_brick": b["gpu_bytes_brick"],
+            "gpu_bytes_grid_fitted": b["gpu_bytes_grid_fitted"],
             "predicted_pixel_error": a.predicted_pixel_error,
             "measured_pixel_error": a.pixel_error_of(b["band_max"]), "band_max": b["band_max"],
             "build_seconds": b["seconds"], "leaves": b["leaves"]}
@@ -162,12 +165,14 @@ def run(quick: bool, out: Path) -> dict:
         "skipped": {p.name: p.reason for p in view.skipped},
         "view": {"rows": view_rows, "plan_seconds": plan_seconds, "probe_seconds": view.probe_seconds,
                  "gpu_bytes": total(view_rows, "gpu_bytes"), "gpu_bytes_hash": total(view_rows, "gpu_bytes_hash"),
+                 "gpu_bytes_brick": total(view_rows, "gpu_bytes_brick"),
                  "gpu_bytes_grid_fitted": total(view_rows, "gpu_bytes_grid_fitted"),
                  "predicted_gpu_bytes": view.predicted_gpu_bytes,
                  "build_seconds": total(view_rows, "build_seconds")},
         "nearest": {"max_level": nearest.level, "threshold": nearest.threshold,
                     "gpu_bytes": sum(b["gpu_bytes"] for b in one_level.values()),
                     "gpu_bytes_hash": sum(b["gpu_bytes_hash"] for b in one_level.values()),
+                    "gpu_bytes_brick": sum(b["gpu_bytes_brick"] for b in one_level.values()),
                     "gpu_bytes_grid_fitted": sum(b["gpu_bytes_grid_fitted"] for b in one_level.values()),
                     "predicted_gpu_bytes": len(names) * nearest.predicted_gpu_bytes,
                     "build_seconds": sum(b["seconds"] for b in one_level.values()),
@@ -189,7 +194,7 @@ def run(quick: bool, out: Path) -> dict:
         "git": provenance.git_revision(),
         "machine": provenance.machine(),
     }
-    for key in ("gpu_bytes", "gpu_bytes_hash", "gpu_bytes_grid_fitted"):
+    for key in ("gpu_bytes", "gpu_bytes_hash", "gpu_bytes_brick", "gpu_bytes_grid_fitted"):
         data["view"][key.replace("gpu_bytes", "gpu_fraction_of_nearest")] = data["view"][key] / data["nearest"][key]
     data["view"]["build_seconds_ratio"] = data["view"]["build_seconds"] / data["nearest"]["build_seconds"]
     data["median_build_seconds_nearest"] = statistics.median(data["nearest"]["build_seconds_each"])

@@ -19,6 +19,7 @@ def figures(d: dict) -> list:
     frac = d["view"]["gpu_fraction_of_nearest"]
     frac_hash = d["view"]["gpu_fraction_of_nearest_hash"]
     frac_fit = d["view"]["gpu_fraction_of_nearest_grid_fitted"]
+    frac_brick = d["view"].get("gpu_fraction_of_nearest_brick")
     layout = d.get("stored_layout", "grid")
     worst = max(r["measured_pixel_error"] for r in rows)
     iou = d["images"]["view_vs_nearest"]["iou"]
@@ -30,8 +31,9 @@ def figures(d: dict) -> list:
          "; ".join(f"{k}: {v}" for k, v in d["skipped"].items()), set(d["skipped"]) == {"behind", "outside"}),
         ("total GPU bytes vs all five at the nearest one's level", "<= 40%",
          f"stored `{layout}` packs: {frac:.1%} ({_mib(d['view']['gpu_bytes'])} of "
-         f"{_mib(d['nearest']['gpu_bytes'])} MiB); `hash` packs {frac_hash:.1%}; `grid` with its index level "
-         f"fitted per ADF {frac_fit:.1%}", frac <= 0.40),
+         f"{_mib(d['nearest']['gpu_bytes'])} MiB); `hash` packs {frac_hash:.1%}; "
+         + (f"`brick` packs {frac_brick:.1%}; " if frac_brick is not None else "")
+         + f"`grid` with its index level fitted per ADF {frac_fit:.1%}", frac <= 0.40),
         ("each object's measured near-surface error, projected from its nearest point", "<= 1.5 px",
          f"worst {worst:.2f} px", worst <= 1.5),
         ("camera image against the all-at-one-level scene: silhouette IoU", ">= 0.99", f"{iou:.4f}", iou >= 0.99),
@@ -87,11 +89,11 @@ def write_report(d: dict) -> str:
         f"{50_000:,} fresh points) times the object's pixels per local unit from its most demanding visible "
         "point (the planner's measure). GPU: the packs' own byte counts: *stored* in the default layout "
         f"(`{d.get('stored_layout', 'grid')}`, what the trade-off model's `predicted_gpu_bytes` predicts), "
-        "*hash*, and *fitted*: the grid layout with the index level (`pack(grid_level=...)`) that makes the "
-        "smallest pack of that ADF.",
+        "*hash*, *brick* (16-bit sample bricks, `adf_addon.gpu.pack`'s own default), and *fitted*: the grid "
+        "layout with the index level (`pack(grid_level=...)`) that makes the smallest pack of that ADF.",
         "",
         "| object | max level | reached | threshold | px / local unit | predicted px | measured px | "
-        "predicted GPU MiB | GPU MiB stored / hash / fitted | build s |",
+        "predicted GPU MiB | GPU MiB stored / hash / brick / fitted | build s |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in v["rows"]:
@@ -99,6 +101,7 @@ def write_report(d: dict) -> str:
             f"| {r['name']} | {r['max_level']} | {r['level_reached']} | {r['threshold']:.3g} | "
             f"{r['px_per_local']:.1f} | {r['predicted_pixel_error']:.2f} | {r['measured_pixel_error']:.2f} | "
             f"{_mib(r['predicted_gpu_bytes'])} | {_mib(r['gpu_bytes'])} / {_mib(r['gpu_bytes_hash'])} / "
+            f"{_mib(r.get('gpu_bytes_brick', 0))} / "
             f"{_mib(r['gpu_bytes_grid_fitted'])} | "
             f"{r['build_seconds']:.2f} |")
     for name, reason in d["skipped"].items():
@@ -131,6 +134,8 @@ def write_report(d: dict) -> str:
         f"{v['gpu_bytes'] / n['gpu_bytes']:.3f} |",
         f"| GPU MiB (`hash`) | {_mib(v['gpu_bytes_hash'])} | {_mib(n['gpu_bytes_hash'])} | "
         f"{v['gpu_bytes_hash'] / n['gpu_bytes_hash']:.3f} |",
+        f"| GPU MiB (`brick`) | {_mib(v.get('gpu_bytes_brick', 0))} | {_mib(n.get('gpu_bytes_brick', 0))} | "
+        f"{v.get('gpu_bytes_brick', 0) / max(n.get('gpu_bytes_brick', 0), 1):.3f} |",
         f"| GPU MiB (`grid`, index level fitted) | {_mib(v['gpu_bytes_grid_fitted'])} | "
         f"{_mib(n['gpu_bytes_grid_fitted'])} | {v['gpu_bytes_grid_fitted'] / n['gpu_bytes_grid_fitted']:.3f} |",
         f"| predicted GPU MiB (model, grid) | {_mib(v['predicted_gpu_bytes'])} | {_mib(n['predicted_gpu_bytes'])} | "
