@@ -209,8 +209,8 @@ def write_report(d: dict) -> str:
         "they follow it when it changes.",
         "* The `brick` layout (16-bit sample bricks; `adf_addon.gpu.pack`'s default, not offered by the "
         "add-on's preferences) is the smallest for the shallow far copies but grows steeply with the level of "
-        "these threshold-limited ADFs (compare the *brick* column per object): it stores each interior "
-        "child's finest lattice, and a level-10 ADF whose leaves stop at many levels has many such lattices.",
+        "these threshold-limited ADFs (compare the *brick* column per object: 12x the `hash` pack at level "
+        "10); measured here, not analysed.",
         "* The budget is only as good as the model's prediction: on Suzanne it over-predicts the deep levels "
         "(compare *predicted GPU* with *stored* per object above), so relaxing the nearest copy by a level "
         "saved far less in the stored packs than predicted, and the relaxed objects' measured pixel errors "
