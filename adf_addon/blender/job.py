@@ -10,11 +10,12 @@ Cancelling sets an event that the core's progress callback checks; it raises
 :class:`BuildCancelled` inside the worker, the core lets it propagate and
 nothing half-built survives. A failed build of one object (an ADFError) is a
 result with a message, not an exception, so the others still finish.
+The thread, progress and cancel handover is :class:`.thread_job.ThreadJob`'s,
+shared with the export job.
 """
 
 from __future__ import annotations
 
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -27,6 +28,7 @@ from ..core.errors import ADFError
 from ..core.stats import measure_error, summary
 from ..planning import planned_build
 from .settings import BuildSettings
+from .thread_job import ThreadJob
 
 #: Where each phase sits on a task's progress bar. The core reports a
 #: fraction per phase ("build", then "assemble"), so they are mapped here.
@@ -128,22 +130,15 @@ def run_task(task: BuildTask, progress: Callable[[str, float], None]) -> BuildRe
 
 
 @dataclass
-class BuildJob:
+class BuildJob(ThreadJob):
     """Tasks built one after another, synchronously (:meth:`run`) or in a thread (:meth:`start`)."""
+
+    cancelled_error = BuildCancelled
+    thread_name = "adf-build"
 
     tasks: list
     results: list = field(default_factory=list)
-    #: An unexpected exception of the worker (a bug), re-raised by the caller.
-    exception: BaseException | None = None
-    cancelled: bool = False
-    phase: str = "starting"
-    fraction: float = 0.0
 
-    def __post_init__(self):
-        self._cancel = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    # ------------------------------------------------------------- control
     def run(self, progress: Callable[[str, float], None] | None = None) -> list:
         """Build every task in this thread; returns the results (empty when cancelled).
 
@@ -155,9 +150,7 @@ class BuildJob:
         try:
             for i, task in enumerate(self.tasks):
                 def report(phase, f, i=i, task=task):
-                    if self._cancel.is_set():
-                        raise BuildCancelled()
-                    self.phase, self.fraction = f"{task.name}: {phase}", (i + f) / n
+                    self._progress(f"{task.name}: {phase}", (i + f) / n)
                     if progress is not None:
                         progress(self.phase, self.fraction)
 
@@ -167,40 +160,12 @@ class BuildJob:
             self.results = []
         return self.results
 
-    def start(self) -> None:
-        """Run :meth:`run` in a daemon worker thread."""
-        self._thread = threading.Thread(target=self._worker, name="adf-build", daemon=True)
-        self._thread.start()
-
-    def _worker(self) -> None:
-        try:
-            self.run()
-        except BaseException as exc:  # noqa: BLE001 - handed to the main thread, which reports it
-            self.exception = exc
-            self.results = []
-
-    def cancel(self) -> None:
-        """Ask the build to stop at its next progress report."""
-        self._cancel.set()
-
-    @property
-    def cancel_requested(self) -> bool:
-        return self._cancel.is_set()
-
-    @property
-    def done(self) -> bool:
-        """Whether the worker has finished (always True for :meth:`run`)."""
-        return self._thread is None or not self._thread.is_alive()
-
-    def join(self, timeout: float | None = None) -> bool:
-        """Wait for the worker; whether it has finished."""
-        if self._thread is not None:
-            self._thread.join(timeout)
-        return self.done
+    def _drop_result(self) -> None:
+        self.results = []
 
 
 @dataclass
-class CallJob:
+class CallJob(ThreadJob):
     """One function run in a worker thread, e.g. the view planning before a build (no bpy in ``fn``).
 
     ``fn(progress)`` gets a ``progress(phase, fraction)`` callback that raises
@@ -209,21 +174,11 @@ class CallJob:
     unexpected exception in :attr:`exception` (the main thread reports it).
     """
 
+    cancelled_error = BuildCancelled
+    thread_name = "adf-plan"
+
     fn: Callable
     result: object = None
-    exception: BaseException | None = None
-    cancelled: bool = False
-    phase: str = "starting"
-    fraction: float = 0.0
-
-    def __post_init__(self):
-        self._cancel = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def _progress(self, phase: str, fraction: float) -> None:
-        if self._cancel.is_set():
-            raise BuildCancelled()
-        self.phase, self.fraction = phase, fraction
 
     def run(self):
         """Call ``fn`` in this thread (what the worker does); returns its result (None when cancelled)."""
@@ -232,29 +187,3 @@ class CallJob:
         except BuildCancelled:
             self.cancelled, self.result = True, None
         return self.result
-
-    def start(self) -> None:
-        self._thread = threading.Thread(target=self._worker, name="adf-plan", daemon=True)
-        self._thread.start()
-
-    def _worker(self) -> None:
-        try:
-            self.run()
-        except BaseException as exc:  # noqa: BLE001 - handed to the main thread, which reports it
-            self.exception = exc
-
-    def cancel(self) -> None:
-        self._cancel.set()
-
-    @property
-    def cancel_requested(self) -> bool:
-        return self._cancel.is_set()
-
-    @property
-    def done(self) -> bool:
-        return self._thread is None or not self._thread.is_alive()
-
-    def join(self, timeout: float | None = None) -> bool:
-        if self._thread is not None:
-            self._thread.join(timeout)
-        return self.done
