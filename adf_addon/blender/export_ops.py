@@ -31,7 +31,7 @@ from ..export.to_mesh import DEFAULT_ADAPTIVITY, adf_to_mesh, check_options
 from ..export.to_vdb import DEFAULT_HALF_WIDTH, GRID_NAME, adf_to_vdb
 from . import status, store
 from .export_job import ExportJob
-from .operators import NAVIGATION_EVENTS
+from .modal import ModalJobMixin
 from .prefs import get_prefs
 
 
@@ -100,7 +100,7 @@ def _select_only(context, objects) -> None:
         context.view_layer.objects.active = objects[0]
 
 
-class _ExportModal:
+class _ExportModal(ModalJobMixin):
     """Runs ``self._work`` as an :class:`ExportJob`: synchronously, or modally with Esc."""
 
     _verb = "Export"
@@ -119,49 +119,22 @@ class _ExportModal:
             return self._end(context, job)
         self._job = job
         job.start()
-        wm = context.window_manager
-        wm.progress_begin(0.0, 1.0)
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.modal_handler_add(self)
+        self._begin_modal(context)
         self._status(context, f"{self._verb}… (Esc to cancel)")
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
-        job = self._job
-        if event.type == "ESC" and event.value == "PRESS" and not job.cancel_requested:
-            job.cancel()
-            self._status(context, f"Cancelling {self._verb}…")
-        if event.type == "TIMER":
-            context.window_manager.progress_update(job.fraction)
-            if not job.cancel_requested:
-                self._status(context, f"{self._verb}: {job.phase} {job.fraction:.0%} (Esc to cancel)")
-            if job.done:
-                self._stop_modal(context)
-                return self._end(context, job)
-        if event.type in NAVIGATION_EVENTS:
-            return {"PASS_THROUGH"}
-        return {"RUNNING_MODAL"}
+        return self._poll_job(context, event, self._job, f"Cancelling {self._verb}…",
+                              lambda job: f"{self._verb}: {job.phase} {job.fraction:.0%} (Esc to cancel)",
+                              lambda job: self._ended(context, job))
+
+    def _ended(self, context, job) -> set:
+        self._end_modal(context)
+        return self._end(context, job)
 
     def cancel(self, context):
-        job = getattr(self, "_job", None)
-        if job is not None:
-            job.cancel()
-            job.join(timeout=10.0)
-        self._stop_modal(context)
-
-    def _stop_modal(self, context):
-        timer = getattr(self, "_timer", None)
-        if timer is not None:
-            context.window_manager.event_timer_remove(timer)
-            context.window_manager.progress_end()
-            self._timer = None
-        self._status(context, None)
-
-    @staticmethod
-    def _status(context, text):
-        workspace = getattr(context, "workspace", None)
-        if workspace is not None:
-            workspace.status_text_set(text)
+        self._stop_job(getattr(self, "_job", None))
+        self._end_modal(context)
 
     def _end(self, context, job):
         if job.exception is not None:

@@ -24,16 +24,10 @@ from ..core.errors import ADFError, StorageError
 from . import status, store
 from .geometry import evaluated_triangles
 from .job import BuildJob, BuildTask
+from .modal import ModalJobMixin
 from .prefs import get_prefs, gpu_layout
 from .props import BuildSettingsProps, skip_save
 from .settings import BuildSettings, geometry_hash, source_hash
-
-#: Events passed on to Blender during a modal build: view navigation only, so
-#: the scene cannot change under the build.
-NAVIGATION_EVENTS = {
-    "MOUSEMOVE", "INBETWEEN_MOUSEMOVE", "MIDDLEMOUSE", "WHEELUPMOUSE", "WHEELDOWNMOUSE",
-    "TRACKPADPAN", "TRACKPADZOOM", "MOUSEROTATE", "MOUSESMARTZOOM", "NDOF_MOTION",
-}
 
 
 def gpu_pack_function(prefs):
@@ -125,7 +119,7 @@ class Prepared:
     errors: list = field(default_factory=list)
 
 
-class BuildOperatorMixin:
+class BuildOperatorMixin(ModalJobMixin):
     """What every building operator shares: tasks from evaluated meshes, the synchronous and modal
     (Esc cancels) builds and the one-undo-step write of the results.
 
@@ -153,6 +147,18 @@ class BuildOperatorMixin:
             geometry_hash=geometry, source_hash=digest, error_points=int(prefs.error_points),
             pack_fn=_safe_pack(pack_fn) if pack_fn is not None else None,
         )
+
+    def _add_task(self, prepared: Prepared, name: str, obj, depsgraph, prefs, overrides, pack_fn) -> None:
+        """:meth:`_task` of ``obj`` into ``prepared``: a task, ``name`` as up to date, or ``name: error``."""
+        try:
+            task = self._task(obj, depsgraph, prefs, overrides, pack_fn)
+        except ADFError as exc:
+            prepared.errors.append(f"{name}: {exc}")
+            return
+        if task is None:
+            prepared.up_to_date.append(name)
+        else:
+            prepared.tasks.append(task)
 
     @staticmethod
     def _up_to_date(mesh, digest: str) -> bool:
@@ -240,60 +246,27 @@ class BuildOperatorMixin:
         self._status(context, "Building ADF… (Esc to cancel)")
         return {"RUNNING_MODAL"}
 
-    def _begin_modal(self, context):
-        """Progress bar, timer and modal handler, once per run (a planning phase may have started them)."""
-        if getattr(self, "_timer", None) is not None:
-            return
-        wm = context.window_manager
-        wm.progress_begin(0.0, 1.0)
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.modal_handler_add(self)
-
     def modal(self, context, event):
-        job = self._job
-        if event.type == "ESC" and event.value == "PRESS" and not job.cancel_requested:
-            job.cancel()
-            self._status(context, "Cancelling ADF build…")
-        if event.type == "TIMER":
-            context.window_manager.progress_update(job.fraction)
-            if not job.cancel_requested:
-                self._status(context, f"ADF {job.phase}: {job.fraction:.0%} (Esc to cancel)")
-            if job.done:
-                self._end_modal(context)
-                if job.exception is not None:
-                    traceback.print_exception(job.exception)
-                    self.report({"ERROR"}, f"ADF build failed: {job.exception!r} (details in the console)")
-                    return {"CANCELLED"}
-                if job.cancel_requested or job.cancelled:
-                    self.report({"INFO"}, "ADF build cancelled; nothing changed")
-                    return {"CANCELLED"}
-                return self._finish(context, self._prepared, job.results)
-        if event.type in NAVIGATION_EVENTS:
-            return {"PASS_THROUGH"}
-        return {"RUNNING_MODAL"}
+        return self._poll_job(context, event, self._job, "Cancelling ADF build…",
+                              lambda job: f"ADF {job.phase}: {job.fraction:.0%} (Esc to cancel)",
+                              lambda job: self._built(context, job))
+
+    def _built(self, context, job) -> set:
+        """The build worker ended (last timer event): report a bug or a cancel, or write the results."""
+        self._end_modal(context)
+        if job.exception is not None:
+            traceback.print_exception(job.exception)
+            self.report({"ERROR"}, f"ADF build failed: {job.exception!r} (details in the console)")
+            return {"CANCELLED"}
+        if job.cancel_requested or job.cancelled:
+            self.report({"INFO"}, "ADF build cancelled; nothing changed")
+            return {"CANCELLED"}
+        return self._finish(context, self._prepared, job.results)
 
     def cancel(self, context):
         """Blender aborts the modal operator (file load, window closed): stop the worker, change nothing."""
-        job = getattr(self, "_job", None)
-        if job is not None:
-            job.cancel()
-            job.join(timeout=10.0)
+        self._stop_job(getattr(self, "_job", None))
         self._end_modal(context)
-
-    def _end_modal(self, context):
-        wm = context.window_manager
-        timer = getattr(self, "_timer", None)
-        if timer is not None:
-            wm.event_timer_remove(timer)
-            self._timer = None
-            wm.progress_end()
-        self._status(context, None)
-
-    @staticmethod
-    def _status(context, text):
-        workspace = getattr(context, "workspace", None)
-        if workspace is not None:
-            workspace.status_text_set(text)
 
 
 class OBJECT_OT_adf_build(BuildOperatorMixin, bpy.types.Operator):
@@ -336,15 +309,7 @@ class OBJECT_OT_adf_build(BuildOperatorMixin, bpy.types.Operator):
                 self.report({"WARNING"}, f"'{obj.name}' shares its mesh with '{seen[mesh.as_pointer()]}': built once")
                 continue
             seen[mesh.as_pointer()] = obj.name
-            try:
-                task = self._task(obj, depsgraph, prefs, overrides, pack_fn)
-            except ADFError as exc:
-                prepared.errors.append(f"{obj.name}: {exc}")
-                continue
-            if task is None:
-                prepared.up_to_date.append(obj.name)
-            else:
-                prepared.tasks.append(task)
+            self._add_task(prepared, obj.name, obj, depsgraph, prefs, overrides, pack_fn)
         if not prepared.tasks and not prepared.up_to_date:
             for message in prepared.errors:
                 self.report({"ERROR"}, message)

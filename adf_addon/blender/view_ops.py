@@ -43,7 +43,7 @@ from ..planning import view as view_plan
 from . import store
 from .geometry import evaluated_triangles
 from .job import CallJob
-from .operators import NAVIGATION_EVENTS, BuildOperatorMixin, Prepared, _in_object_mode, gpu_pack_function
+from .operators import BuildOperatorMixin, Prepared, _in_object_mode, gpu_pack_function
 from .prefs import get_prefs
 
 #: Scene custom property holding the last plan (JSON).
@@ -291,15 +291,7 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
                 continue
             overrides = {"kind": adf.params.kind, "error_mode": "error", "error": adf.threshold,
                          "max_level": adf.level}
-            try:
-                task = self._task(owner, depsgraph, prefs, overrides, pack_fn)
-            except ADFError as exc:
-                prepared.errors.append(f"{key}: {exc}")
-                continue
-            if task is None:
-                prepared.up_to_date.append(key)
-            else:
-                prepared.tasks.append(task)
+            self._add_task(prepared, key, owner, depsgraph, prefs, overrides, pack_fn)
         for p in plan.skipped:
             self.report({"INFO"}, f"Skipped '{p.name}': {p.reason} (its ADF, if any, is left as it is)")
         for adf in plan.adfs.values():
@@ -350,19 +342,13 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
         planner = getattr(self, "_planner", None)
         if planner is None:
             return BuildOperatorMixin.modal(self, context, event)  # building: Build ADF's own loop
-        if event.type == "ESC" and event.value == "PRESS" and not planner.cancel_requested:
-            planner.cancel()
-            self._status(context, "Cancelling Build for View (after the current probe)…")
-        if event.type == "TIMER":
-            context.window_manager.progress_update(planner.fraction)
-            if not planner.cancel_requested:
-                self._status(context, f"Planning ADFs for the view: {planner.phase} (Esc to cancel)")
-            if planner.done:
-                self._planner = None
-                return self._planned(context, planner)
-        if event.type in NAVIGATION_EVENTS:
-            return {"PASS_THROUGH"}
-        return {"RUNNING_MODAL"}
+
+        def planned(planner):
+            self._planner = None
+            return self._planned(context, planner)
+
+        return self._poll_job(context, event, planner, "Cancelling Build for View (after the current probe)…",
+                              lambda job: f"Planning ADFs for the view: {job.phase} (Esc to cancel)", planned)
 
     def _planned(self, context, planner: CallJob) -> set:
         """The planning thread finished: report its failure, or build what it planned."""
@@ -385,10 +371,7 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
         return self._start_build(context, prepared)
 
     def cancel(self, context):
-        planner = getattr(self, "_planner", None)
-        if planner is not None:
-            planner.cancel()
-            planner.join(timeout=10.0)
+        self._stop_job(getattr(self, "_planner", None))
         BuildOperatorMixin.cancel(self, context)
 
     def _finish(self, context, prepared: ViewPrepared, results: list) -> set:

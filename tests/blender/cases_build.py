@@ -329,8 +329,11 @@ def _fake_modal_operator(job, prepared):
     class FakeOp:
         modal = Op.modal
         cancel = Op.cancel
+        _poll_job = Op._poll_job
+        _built = Op._built
         _finish = Op._finish
         _end_modal = Op._end_modal
+        _stop_job = staticmethod(Op._stop_job)
         _status = staticmethod(Op._status)
 
         def report(self, kind, message):

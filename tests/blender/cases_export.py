@@ -238,7 +238,10 @@ def _fake_modal(op_class, job, **attrs):
         cancel = op_class.cancel
         _end = op_class._end
         _finish = op_class._finish
-        _stop_modal = op_class._stop_modal
+        _poll_job = op_class._poll_job
+        _ended = op_class._ended
+        _end_modal = op_class._end_modal
+        _stop_job = staticmethod(op_class._stop_job)
         _status = staticmethod(op_class._status)
         _verb = op_class._verb
 

@@ -321,7 +321,8 @@ def _fake_view_operator(**props):
     from adf_addon.blender.view_ops import OBJECT_OT_adf_build_for_view as Op
 
     names = ("modal", "cancel", "_planned", "_tasks_for", "_inputs", "_plan", "_budget", "_write_plan", "_finish",
-             "_task", "_up_to_date", "_start_build", "_begin_modal", "_end_modal", "_status")
+             "_task", "_add_task", "_up_to_date", "_start_build", "_begin_modal", "_end_modal", "_status",
+             "_poll_job", "_built", "_stop_job")
     fake = type("FakeViewOp", (), {n: next(k.__dict__[n] for k in Op.__mro__ if n in k.__dict__) for n in names})
     op = fake()
     op.reports = []
