@@ -13,25 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import camera_matrix
 from ..core.errors import ParameterError
 
 
 def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     """(4, 4) float64 world -> camera matrix of an eye at ``eye`` looking at ``target`` (camera looks down -z)."""
-    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
-    f = target - eye
-    if not np.linalg.norm(f) > 0:
-        raise ParameterError("the camera's target must differ from its position")
-    f /= np.linalg.norm(f)
-    s = np.cross(f, up)
-    if np.linalg.norm(s) < 1e-12:
-        raise ParameterError("the camera's up vector is parallel to its view direction")
-    s /= np.linalg.norm(s)
-    u = np.cross(s, f)
-    m = np.eye(4)
-    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
-    m[:3, 3] = -m[:3, :3] @ eye
-    return m
+    return camera_matrix.look_at(eye, target, up)
 
 
 def _resolution(w, h) -> tuple[int, int]:
@@ -77,10 +65,7 @@ class ViewCamera:
             raise ParameterError(f"clip range must satisfy 0 < near < far, got {near!r}, {far!r}")
         t = math.tan(math.radians(fov_deg) / 2.0)
         tx, ty = (t, t * height / width) if width >= height else (t * width / height, t)
-        p = np.zeros((4, 4))
-        p[0, 0], p[1, 1] = 1.0 / tx, 1.0 / ty
-        p[2, 2], p[2, 3] = (far + near) / (near - far), 2.0 * far * near / (near - far)
-        p[3, 2] = -1.0
+        p = camera_matrix.perspective_matrix(1.0 / tx, 1.0 / ty, near, far)
         return cls(look_at(position, target, up), p, width, height)
 
     @classmethod
@@ -93,9 +78,7 @@ class ViewCamera:
             raise ParameterError("orthographic scale must be positive and the clip range 0 < near < far")
         hx, hy = (scale / 2, scale / 2 * height / width) if width >= height else (scale / 2 * width / height,
                                                                                   scale / 2)
-        p = np.eye(4)
-        p[0, 0], p[1, 1] = 1.0 / hx, 1.0 / hy
-        p[2, 2], p[2, 3] = -2.0 / (far - near), -(far + near) / (far - near)
+        p = camera_matrix.orthographic_matrix(1.0 / hx, 1.0 / hy, near, far)
         return cls(look_at(position, target, up), p, width, height)
 
     @property

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import camera_matrix
 from .errors import CameraError
 
 VIEWS = ("front", "back", "left", "right", "top", "iso")
@@ -95,37 +96,19 @@ class Camera:
 
 # ------------------------------------------------------------------ matrices
 def look_at(eye, target, up) -> np.ndarray:
-    """(4, 4) float64 view matrix of an eye at ``eye`` looking at ``target``."""
-    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
-    f = target - eye
-    f /= np.linalg.norm(f)
-    s = np.cross(f, up)
-    if np.linalg.norm(s) < 1e-12:
-        raise CameraError("camera up vector is parallel to the view direction")
-    s /= np.linalg.norm(s)
-    u = np.cross(s, f)
-    m = np.eye(4)
-    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
-    m[:3, 3] = -m[:3, :3] @ eye
-    return m
+    """(4, 4) float64 view matrix of an eye at ``eye`` looking at ``target`` (:class:`CameraError` when degenerate)."""
+    return camera_matrix.look_at(eye, target, up, error=CameraError)
 
 
 def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
     """(4, 4) float64 OpenGL perspective projection (vertical field of view in degrees)."""
     f = 1.0 / math.tan(math.radians(fov_y_deg) / 2.0)
-    m = np.zeros((4, 4))
-    m[0, 0], m[1, 1] = f / aspect, f
-    m[2, 2], m[2, 3] = (far + near) / (near - far), 2.0 * far * near / (near - far)
-    m[3, 2] = -1.0
-    return m
+    return camera_matrix.perspective_matrix(f / aspect, f, near, far)
 
 
 def orthographic(half_height: float, aspect: float, near: float, far: float) -> np.ndarray:
     """(4, 4) float64 OpenGL orthographic projection of a view volume ``2*half_height`` tall."""
-    m = np.eye(4)
-    m[0, 0], m[1, 1] = 1.0 / (half_height * aspect), 1.0 / half_height
-    m[2, 2], m[2, 3] = -2.0 / (far - near), -(far + near) / (far - near)
-    return m
+    return camera_matrix.orthographic_matrix(1.0 / (half_height * aspect), 1.0 / half_height, near, far)
 
 
 def frame_box(origin, size: float, view: str = "iso", aspect: float = 1.0, ortho: bool = False,
