@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from ..common import provenance
-from ..render.benchmark import RELATIVE_ERROR, ROOT, SHARED
+from ..render.benchmark import RELATIVE_ERROR, ROOT, project_meshes
 
 OUT = ROOT / "docs" / "benchmarks"
 CACHE = ROOT / "benchmarks" / "gpu" / "cache"
@@ -51,13 +51,7 @@ SPHERE = "surface/grid/sphere"
 class Plan:
     """What one run measures (the same plan on both machines, so their rows pair up)."""
 
-    meshes: dict = field(default_factory=lambda: {
-        "bunny": str(SHARED / "stanford-bunny.obj"),
-        "spot": str(SHARED / "spot.obj"),
-        "suzanne": str(SHARED / "suzanne.obj"),
-        "teapot": str(SHARED / "teapot.obj"),
-        "torus": "demo:torus",
-    })
+    meshes: dict = field(default_factory=project_meshes)
     kinds: tuple = ("surface", "boundary", "global")
     levels: tuple = (8,)
     width: int = 1920

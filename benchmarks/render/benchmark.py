@@ -35,17 +35,23 @@ OUT = ROOT / "docs" / "benchmarks"
 RELATIVE_ERROR = 1e-4 / 0.155
 
 
-@dataclass
-class Plan:
-    """What one invocation measures."""
-
-    meshes: dict = field(default_factory=lambda: {
+def project_meshes() -> dict:
+    """The rendering benchmarks' meshes, name -> path or ``demo:<shape>``: the four shared real meshes and
+    the analytic torus (a fresh dict per call: a plan may change its own)."""
+    return {
         "bunny": str(SHARED / "stanford-bunny.obj"),
         "spot": str(SHARED / "spot.obj"),
         "suzanne": str(SHARED / "suzanne.obj"),
         "teapot": str(SHARED / "teapot.obj"),
         "torus": "demo:torus",
-    })
+    }
+
+
+@dataclass
+class Plan:
+    """What one invocation measures."""
+
+    meshes: dict = field(default_factory=project_meshes)
     levels: tuple = (6, 7, 8)
     pixels: int = 512
     views: tuple = ("front", "top", "iso")
