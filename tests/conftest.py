@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 
@@ -42,12 +43,26 @@ def sphere_mesh():
     return mesh, tess
 
 
-@pytest.fixture(scope="session")
-def ctx():
-    """The headless moderngl context (EGL); the GL tests are skipped where none can be made."""
+def require_gl():
+    """The headless moderngl context (EGL; Mesa llvmpipe is enough); skips the calling test where none can be made."""
     from adf_addon.gl.context import GLContextError, get_context
 
     try:
         return get_context()
     except GLContextError as exc:
         pytest.skip(f"no OpenGL context through EGL: {exc}")
+
+
+def run_benchmark(module: str, *args: str, timeout: float = 300):
+    """Run ``python -m <module> <args>`` in the project root (a benchmark's ``--quick``) and assert it exits 0,
+    with the end of its stderr as the message; returns the finished process."""
+    proc = subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return proc
+
+
+@pytest.fixture(scope="session")
+def ctx():
+    """The headless moderngl context (EGL); the GL tests are skipped where none can be made."""
+    return require_gl()

@@ -6,25 +6,16 @@ About 20-40 s on 2 cores (it builds the ADF and its three remedies).
 """
 
 import json
-import subprocess
-import sys
 
 import pytest
-from conftest import ROOT
+from conftest import require_gl, run_benchmark
 
 pytestmark = pytest.mark.gl
 
 
 def test_cracks_quick_no_new_cracks(tmp_path):
-    from adf_addon.gl.context import GLContextError, get_context
-
-    try:
-        get_context()
-    except GLContextError as exc:
-        pytest.skip(f"no OpenGL context through EGL: {exc}")
-    proc = subprocess.run([sys.executable, "-m", "benchmarks.cracks", "--quick", "--out", str(tmp_path)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    require_gl()
+    run_benchmark("benchmarks.cracks", "--quick", "--out", str(tmp_path), timeout=600)
     (case,) = json.loads((tmp_path / "cracks-quick.json").read_text())["cases"]
     assert case["views"] >= 2
     for label, entry in case["remedies"].items():

@@ -6,32 +6,19 @@ the same document with another renderer and other frame times, which is all the 
 
 import copy
 import json
-import subprocess
-import sys
 
 import pytest
-from conftest import ROOT
+from conftest import require_gl, run_benchmark
 
 pytestmark = pytest.mark.gl
 
 
-def _gl_or_skip():
-    from adf_addon.gl.context import GLContextError, get_context
-
-    try:
-        get_context()
-    except GLContextError as exc:
-        pytest.skip(f"no OpenGL context through EGL: {exc}")
-
-
 def _run(*args):
-    proc = subprocess.run([sys.executable, "-m", "benchmarks.gpu", *args], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    run_benchmark("benchmarks.gpu", *args, timeout=300)
 
 
 def test_gpu_benchmark_quick_and_report_pairing(tmp_path):
-    _gl_or_skip()
+    require_gl()
     _run("--quick", "--out", str(tmp_path))
     ref = json.loads((tmp_path / "gpu-quick-llvmpipe.json").read_text())
     assert ref["software"] and "llvmpipe" in ref["gl"]["renderer"].lower()

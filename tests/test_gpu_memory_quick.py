@@ -5,25 +5,16 @@ about 30-60 s on 2 cores.
 """
 
 import json
-import subprocess
-import sys
 
 import pytest
-from conftest import ROOT
+from conftest import require_gl, run_benchmark
 
 pytestmark = pytest.mark.gl
 
 
 def test_gpu_memory_benchmark_quick(tmp_path):
-    from adf_addon.gl.context import GLContextError, get_context
-
-    try:
-        get_context()
-    except GLContextError as exc:
-        pytest.skip(f"no OpenGL context through EGL: {exc}")
-    proc = subprocess.run([sys.executable, "-m", "benchmarks.gpu_memory", "--quick", "--out", str(tmp_path)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    require_gl()
+    run_benchmark("benchmarks.gpu_memory", "--quick", "--out", str(tmp_path), timeout=600)
     data = json.loads((tmp_path / "gpu-memory.json").read_text())
     (row,) = data["meshes"]
     assert set(row["bytes"]) == {"hash", "grid", "brick", "brick-f32"}

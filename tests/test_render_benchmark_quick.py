@@ -5,31 +5,16 @@ It needs an OpenGL context (EGL; Mesa llvmpipe is enough) and takes about
 """
 
 import json
-import subprocess
-import sys
 
 import pytest
-from conftest import ROOT
+from conftest import require_gl, run_benchmark
 
 pytestmark = pytest.mark.gl
 
 
-def _gl_or_skip():
-    from adf_addon.gl.context import GLContextError, get_context
-
-    try:
-        get_context()
-    except GLContextError as exc:
-        pytest.skip(f"no OpenGL context through EGL: {exc}")
-
-
 def test_render_benchmark_quick(tmp_path):
-    _gl_or_skip()
-    proc = subprocess.run(
-        [sys.executable, "-m", "benchmarks.render", "--quick", "--out", str(tmp_path)],
-        cwd=ROOT, capture_output=True, text=True, timeout=300,
-    )
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    require_gl()
+    run_benchmark("benchmarks.render", "--quick", "--out", str(tmp_path), timeout=300)
     data = json.loads((tmp_path / "render-quick.json").read_text())
     assert data["real_gpu_note"].startswith("real GPU:")
     (row,) = data["rows"]
