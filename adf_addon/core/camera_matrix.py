@@ -55,3 +55,13 @@ def orthographic_matrix(sx: float, sy: float, near: float, far: float) -> np.nda
     m[0, 0], m[1, 1] = sx, sy
     m[2, 2], m[2, 3] = -2.0 / (far - near), -(far + near) / (far - near)
     return m
+
+
+def is_perspective(projection: np.ndarray) -> bool:
+    """Whether a (4, 4) projection is perspective: True unless its last row is (0, 0, 0, 1) (orthographic)."""
+    return not np.allclose(projection[3], (0.0, 0.0, 0.0, 1.0))
+
+
+def eye_position(view: np.ndarray) -> np.ndarray:
+    """(3,) float64 eye position of a (4, 4) world -> camera ``view`` matrix (its inverse's translation)."""
+    return np.linalg.inv(view)[:3, 3]

@@ -83,12 +83,12 @@ class ViewCamera:
 
     @property
     def is_perspective(self) -> bool:
-        return not np.allclose(self.projection[3], (0.0, 0.0, 0.0, 1.0))
+        return camera_matrix.is_perspective(self.projection)
 
     @property
     def position(self) -> np.ndarray:
         """(3,) float64 eye position in world coordinates."""
-        return np.linalg.inv(self.view)[:3, 3]
+        return camera_matrix.eye_position(self.view)
 
     @property
     def focal_px(self) -> float:

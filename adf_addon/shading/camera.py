@@ -59,12 +59,12 @@ class Camera:
     @property
     def is_perspective(self) -> bool:
         """True unless the projection's last row is (0, 0, 0, 1) (orthographic)."""
-        return not np.allclose(self.projection[3], (0.0, 0.0, 0.0, 1.0))
+        return camera_matrix.is_perspective(self.projection)
 
     @property
     def position(self) -> np.ndarray:
         """(3,) float64 eye position in mesh coordinates (the view's inverse translation)."""
-        return np.linalg.inv(self.view)[:3, 3]
+        return camera_matrix.eye_position(self.view)
 
     def to_dict(self) -> dict:
         return {"view": self.view.tolist(), "projection": self.projection.tolist()}
