@@ -7,8 +7,9 @@ At the same voxel size ``H`` (the ADF's finest cell), on the same input triangle
 * **Voxel Remesh** — the Remesh modifier in Voxel mode (adaptivity 0), Blender's one-click
   watertight remesh (OpenVDB level set of the mesh, then its zero level);
 * **Mesh to SDF Grid → Grid to Mesh** — the Geometry Nodes pipeline (Blender 5.0), band 3,
-  threshold 0, adaptivity 0 (the same tree as ``benchmarks/peers/blender_sdf_grid.py``,
-  built here because this benchmark needs the output mesh, not only its statistics);
+  threshold 0, adaptivity 0 (the tree of ``benchmarks/peers/blender_sdf_grid.py``,
+  ``sdf_grid_to_mesh_tree``, used here with its mesh as the output because this benchmark needs the
+  output mesh, not only its statistics);
 * **our .vdb as a Blender Volume** — the file loaded by a Volume data-block, meshed by the
   Volume to Mesh modifier (threshold 0, adaptivity 0): its bounds against the input's.
 
@@ -29,35 +30,16 @@ sys.path.insert(0, str(ROOT))
 
 
 def _mesh_object(bpy, name, vertices, faces):
-    mesh = bpy.data.meshes.new(name)
-    mesh.vertices.add(len(vertices))
-    mesh.loops.add(faces.size)
-    mesh.polygons.add(len(faces))
-    mesh.vertices.foreach_set("co", vertices.astype(np.float32).ravel())
-    mesh.loops.foreach_set("vertex_index", faces.astype(np.int32).ravel())
-    mesh.polygons.foreach_set("loop_start", np.arange(0, faces.size, 3, dtype=np.int32))
-    mesh.update(calc_edges=True)
-    obj = bpy.data.objects.new(name, mesh)
-    bpy.context.scene.collection.objects.link(obj)
-    return obj
+    from benchmarks.peers.blender_sdf_grid import mesh_object
 
-
-def _triangles(mesh):
-    if mesh is None:
-        return np.zeros((0, 3)), np.zeros((0, 3), np.int64), 0
-    mesh.calc_loop_triangles()
-    v = np.empty(len(mesh.vertices) * 3, np.float32)
-    mesh.vertices.foreach_get("co", v)
-    t = np.empty(len(mesh.loop_triangles) * 3, np.int32)
-    mesh.loop_triangles.foreach_get("vertices", t)
-    return v.reshape(-1, 3).astype(np.float64), t.reshape(-1, 3).astype(np.int64), len(mesh.polygons)
+    return mesh_object(bpy, name, name, vertices, faces, calc_edges=True)
 
 
 def _timed(bpy, obj, repeats):
-    from benchmarks.peers.blender_sdf_grid import _evaluate
+    from benchmarks.peers.blender_sdf_grid import _evaluate, mesh_triangles
 
     seconds, geo = _evaluate(bpy, obj, repeats)
-    return seconds, _triangles(geo.mesh)
+    return seconds, mesh_triangles(geo.mesh)
 
 
 def voxel_remesh(bpy, vertices, faces, h, repeats):
@@ -73,18 +55,9 @@ def voxel_remesh(bpy, vertices, faces, h, repeats):
 
 def sdf_grid_to_mesh(bpy, vertices, faces, h, repeats):
     obj = _mesh_object(bpy, "sdf_grid_in", vertices, faces)
-    ng = bpy.data.node_groups.new("sdf_grid_to_mesh", "GeometryNodeTree")
-    ng.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
-    ng.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
-    n_in, n_out = ng.nodes.new("NodeGroupInput"), ng.nodes.new("NodeGroupOutput")
-    sdf = ng.nodes.new("GeometryNodeMeshToSDFGrid")
-    sdf.inputs["Voxel Size"].default_value = h
-    sdf.inputs["Band Width"].default_value = 3
-    to_mesh = ng.nodes.new("GeometryNodeGridToMesh")
-    to_mesh.inputs["Threshold"].default_value = 0.0
-    to_mesh.inputs["Adaptivity"].default_value = 0.0
-    ng.links.new(n_in.outputs["Geometry"], sdf.inputs["Mesh"])
-    ng.links.new(sdf.outputs["SDF Grid"], to_mesh.inputs["Grid"])
+    from benchmarks.peers.blender_sdf_grid import sdf_grid_to_mesh_tree
+
+    ng, _, to_mesh, n_out = sdf_grid_to_mesh_tree(bpy, "sdf_grid_to_mesh", h, 3)
     ng.links.new(to_mesh.outputs["Mesh"], n_out.inputs["Geometry"])
     obj.modifiers.new("sdf", "NODES").node_group = ng
     seconds, (v, f, polygons) = _timed(bpy, obj, repeats)
@@ -112,7 +85,9 @@ def our_volume(bpy, vdb_path, vertices, h):
     mod.resolution_mode = "GRID"
     depsgraph = bpy.context.evaluated_depsgraph_get()
     evaluated = holder.evaluated_get(depsgraph)
-    v, f, _ = _triangles(evaluated.to_mesh())
+    from benchmarks.peers.blender_sdf_grid import mesh_triangles
+
+    v, f, _ = mesh_triangles(evaluated.to_mesh())
     evaluated.to_mesh_clear()
     box = np.array([c[:] for c in vol_obj.bound_box])
     lo, hi = vertices.min(0), vertices.max(0)

@@ -79,6 +79,52 @@ def _vdb_voxel_count(path):
     return vdb_int64_metadata(path, b"file_voxel_count")
 
 
+def mesh_object(bpy, mesh_name: str, obj_name: str, vertices, faces, calc_edges: bool = False):
+    """A new object of a new mesh, linked to the scene: (V, 3) ``vertices`` and (F, 3) triangle ``faces``
+    written with ``foreach_set`` (float32 / int32, no per-vertex Python loop); edges only with ``calc_edges``."""
+    mesh = bpy.data.meshes.new(mesh_name)
+    mesh.vertices.add(len(vertices))
+    mesh.loops.add(faces.size)
+    mesh.polygons.add(len(faces))
+    mesh.vertices.foreach_set("co", vertices.astype(np.float32).ravel())
+    mesh.loops.foreach_set("vertex_index", faces.astype(np.int32).ravel())
+    mesh.polygons.foreach_set("loop_start", np.arange(0, faces.size, 3, dtype=np.int32))
+    mesh.update(calc_edges=calc_edges)
+    obj = bpy.data.objects.new(obj_name, mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def mesh_triangles(mesh):
+    """``(vertices (V, 3) float64, loop triangles (T, 3) int64, polygon count)`` of a mesh; empty for None."""
+    if mesh is None:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64), 0
+    mesh.calc_loop_triangles()
+    v = np.empty(len(mesh.vertices) * 3, np.float32)
+    mesh.vertices.foreach_get("co", v)
+    t = np.empty(len(mesh.loop_triangles) * 3, np.int32)
+    mesh.loop_triangles.foreach_get("vertices", t)
+    return v.reshape(-1, 3).astype(np.float64), t.reshape(-1, 3).astype(np.int64), len(mesh.polygons)
+
+
+def sdf_grid_to_mesh_tree(bpy, name: str, voxel_size: float, band_width: float):
+    """A new Geometry Nodes tree ``Group Input -> Mesh to SDF Grid -> Grid to Mesh`` (threshold 0,
+    adaptivity 0), the Group Output not linked yet; returns ``(tree, sdf node, grid-to-mesh node, output node)``."""
+    ng = bpy.data.node_groups.new(name, "GeometryNodeTree")
+    ng.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    ng.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    n_in, n_out = ng.nodes.new("NodeGroupInput"), ng.nodes.new("NodeGroupOutput")
+    sdf = ng.nodes.new("GeometryNodeMeshToSDFGrid")
+    sdf.inputs["Voxel Size"].default_value = voxel_size
+    sdf.inputs["Band Width"].default_value = band_width
+    to_mesh = ng.nodes.new("GeometryNodeGridToMesh")
+    to_mesh.inputs["Threshold"].default_value = 0.0
+    to_mesh.inputs["Adaptivity"].default_value = 0.0
+    ng.links.new(n_in.outputs["Geometry"], sdf.inputs["Mesh"])
+    ng.links.new(sdf.outputs["SDF Grid"], to_mesh.inputs["Grid"])
+    return ng, sdf, to_mesh, n_out
+
+
 def _evaluate(bpy, obj, repeats):
     """Best wall time of re-evaluating obj's modifier stack, and the last GeometrySet."""
     depsgraph = bpy.context.evaluated_depsgraph_get()
@@ -98,31 +144,12 @@ def mesh_to_sdf_grid(vertices, faces, voxel_size, band_width=3, repeats=1) -> di
 
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
     faces = np.ascontiguousarray(faces, dtype=np.int64)
-    mesh = bpy.data.meshes.new("sdf_peer_mesh")
-    mesh.vertices.add(len(vertices))
-    mesh.loops.add(faces.size)
-    mesh.polygons.add(len(faces))
-    mesh.vertices.foreach_set("co", vertices.astype(np.float32).ravel())
-    mesh.loops.foreach_set("vertex_index", faces.astype(np.int32).ravel())
-    mesh.polygons.foreach_set("loop_start", np.arange(0, faces.size, 3, dtype=np.int32))
-    mesh.update()
-    obj = bpy.data.objects.new("sdf_peer_obj", mesh)
-    bpy.context.scene.collection.objects.link(obj)
+    obj = mesh_object(bpy, "sdf_peer_mesh", "sdf_peer_obj", vertices, faces)
+    mesh = obj.data
 
-    ng = bpy.data.node_groups.new("sdf_peer_nodes", "GeometryNodeTree")
-    ng.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
-    ng.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
-    n_in, n_out = ng.nodes.new("NodeGroupInput"), ng.nodes.new("NodeGroupOutput")
-    sdf = ng.nodes.new("GeometryNodeMeshToSDFGrid")
-    sdf.inputs["Voxel Size"].default_value = voxel_size
-    sdf.inputs["Band Width"].default_value = band_width
-    to_mesh = ng.nodes.new("GeometryNodeGridToMesh")
-    to_mesh.inputs["Threshold"].default_value = 0.0
-    to_mesh.inputs["Adaptivity"].default_value = 0.0
+    ng, sdf, to_mesh, n_out = sdf_grid_to_mesh_tree(bpy, "sdf_peer_nodes", voxel_size, band_width)
     store = ng.nodes.new("GeometryNodeStoreNamedGrid")  # SDF-only branch (FLOAT grid)
     store.inputs["Name"].default_value = "sdf"
-    ng.links.new(n_in.outputs["Geometry"], sdf.inputs["Mesh"])
-    ng.links.new(sdf.outputs["SDF Grid"], to_mesh.inputs["Grid"])
     ng.links.new(sdf.outputs["SDF Grid"], store.inputs["Grid"])
     obj.modifiers.new("sdf_peer_mod", "NODES").node_group = ng
 
@@ -141,17 +168,7 @@ def mesh_to_sdf_grid(vertices, faces, voxel_size, band_width=3, repeats=1) -> di
         # Full pipeline: SDF grid meshed at its zero level.
         ng.links.new(to_mesh.outputs["Mesh"], n_out.inputs["Geometry"])
         seconds, geo = _evaluate(bpy, obj, repeats)
-        out = geo.mesh
-        if out is None:
-            ov, otri, n_faces = np.zeros((0, 3)), np.zeros((0, 3), np.int64), 0
-        else:
-            out.calc_loop_triangles()
-            ov = np.empty(len(out.vertices) * 3, np.float32)
-            out.vertices.foreach_get("co", ov)
-            otri = np.empty(len(out.loop_triangles) * 3, np.int32)
-            out.loop_triangles.foreach_get("vertices", otri)
-            ov, otri = ov.reshape(-1, 3).astype(np.float64), otri.reshape(-1, 3).astype(np.int64)
-            n_faces = len(out.polygons)
+        ov, otri, n_faces = mesh_triangles(geo.mesh)
     finally:
         bpy.data.objects.remove(obj)
         bpy.data.meshes.remove(mesh)
