@@ -320,27 +320,28 @@ class _FakeWorkspace:
         self.texts.append(text)
 
 
+#: The modal scaffolding every stand-in operator needs (``modal.ModalJobMixin`` and the operator's loop).
+MODAL_METHODS = ("modal", "cancel", "_poll_job", "_end_modal", "_stop_job", "_status", "_finish")
+
+
+def stand_in(op_class, names):
+    """A plain object with ``op_class``'s own attributes ``names`` (looked up along its MRO, as Python would)
+    and a ``report`` collecting ``(kind, message)`` in ``.reports``: the operator's code without registering it."""
+    attrs = {n: next(k.__dict__[n] for k in op_class.__mro__ if n in k.__dict__) for n in names}
+    attrs["report"] = lambda self, kind, message: self.reports.append((next(iter(kind)), message))
+    op = type(f"Fake{op_class.__name__}", (), attrs)()
+    op.reports = []
+    return op
+
+
 def _fake_modal_operator(job, prepared):
     """The operator's own modal/finish/cleanup code on a stand-in instance (background mode has no window)."""
     from types import SimpleNamespace
 
     from adf_addon.blender.operators import OBJECT_OT_adf_build as Op
 
-    class FakeOp:
-        modal = Op.modal
-        cancel = Op.cancel
-        _poll_job = Op._poll_job
-        _built = Op._built
-        _finish = Op._finish
-        _end_modal = Op._end_modal
-        _stop_job = staticmethod(Op._stop_job)
-        _status = staticmethod(Op._status)
-
-        def report(self, kind, message):
-            self.reports.append((next(iter(kind)), message))
-
-    op = FakeOp()
-    op.reports, op._job, op._prepared, op._timer = [], job, prepared, "timer"
+    op = stand_in(Op, MODAL_METHODS + ("_built",))
+    op._job, op._prepared, op._timer = job, prepared, "timer"
     context = SimpleNamespace(window_manager=_FakeWindowManager(), workspace=_FakeWorkspace())
     return op, context
 

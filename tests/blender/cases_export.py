@@ -231,25 +231,10 @@ def _fake_modal(op_class, job, **attrs):
     from types import SimpleNamespace
 
     import bpy
-    from cases_build import _FakeWindowManager, _FakeWorkspace
+    from cases_build import MODAL_METHODS, _FakeWindowManager, _FakeWorkspace, stand_in
 
-    class FakeOp:
-        modal = op_class.modal
-        cancel = op_class.cancel
-        _end = op_class._end
-        _finish = op_class._finish
-        _poll_job = op_class._poll_job
-        _ended = op_class._ended
-        _end_modal = op_class._end_modal
-        _stop_job = staticmethod(op_class._stop_job)
-        _status = staticmethod(op_class._status)
-        _verb = op_class._verb
-
-        def report(self, kind, message):
-            self.reports.append((next(iter(kind)), message))
-
-    op = FakeOp()
-    op.reports, op._job, op._timer = [], job, "timer"
+    op = stand_in(op_class, MODAL_METHODS + ("_ended", "_end", "_verb"))
+    op._job, op._timer = job, "timer"
     for name, value in attrs.items():
         setattr(op, name, value)
     context = SimpleNamespace(window_manager=_FakeWindowManager(), workspace=_FakeWorkspace(),

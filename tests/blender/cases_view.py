@@ -316,17 +316,13 @@ def _fake_view_operator(**props):
     from types import SimpleNamespace
 
     import bpy
-    from cases_build import _FakeWindowManager, _FakeWorkspace
+    from cases_build import MODAL_METHODS, _FakeWindowManager, _FakeWorkspace, stand_in
 
     from adf_addon.blender.view_ops import OBJECT_OT_adf_build_for_view as Op
 
-    names = ("modal", "cancel", "_planned", "_tasks_for", "_inputs", "_plan", "_budget", "_write_plan", "_finish",
-             "_task", "_add_task", "_up_to_date", "_start_build", "_begin_modal", "_end_modal", "_status",
-             "_poll_job", "_built", "_stop_job")
-    fake = type("FakeViewOp", (), {n: next(k.__dict__[n] for k in Op.__mro__ if n in k.__dict__) for n in names})
-    op = fake()
-    op.reports = []
-    op.report = lambda kind, message: op.reports.append((next(iter(kind)), message))
+    op = stand_in(Op, MODAL_METHODS + ("_built", "_planned", "_tasks_for", "_inputs", "_plan", "_budget",
+                                       "_write_plan", "_task", "_add_task", "_up_to_date", "_start_build",
+                                       "_begin_modal"))
     values = {"pixel_error": 1.0, "gpu_budget_mb": 0.0, "max_level": 10, "kind": "BOUNDARY", "use_viewport": False,
               "keep_fitting": True}
     values.update(props)
