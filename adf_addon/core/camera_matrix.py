@@ -57,11 +57,20 @@ def orthographic_matrix(sx: float, sy: float, near: float, far: float) -> np.nda
     return m
 
 
-def is_perspective(projection: np.ndarray) -> bool:
-    """Whether a (4, 4) projection is perspective: True unless its last row is (0, 0, 0, 1) (orthographic)."""
-    return not np.allclose(projection[3], (0.0, 0.0, 0.0, 1.0))
 
+class ViewProjection:
+    """What follows from a camera's (4, 4) float64 ``view`` and ``projection`` attributes alone; both
+    camera classes (``planning.view_camera.ViewCamera``, ``shading.camera.Camera``) derive from it."""
 
-def eye_position(view: np.ndarray) -> np.ndarray:
-    """(3,) float64 eye position of a (4, 4) world -> camera ``view`` matrix (its inverse's translation)."""
-    return np.linalg.inv(view)[:3, 3]
+    view: np.ndarray
+    projection: np.ndarray
+
+    @property
+    def is_perspective(self) -> bool:
+        """True unless the projection's last row is (0, 0, 0, 1) (orthographic)."""
+        return not np.allclose(self.projection[3], (0.0, 0.0, 0.0, 1.0))
+
+    @property
+    def position(self) -> np.ndarray:
+        """(3,) float64 eye position in the coordinates ``view`` maps from (its inverse's translation)."""
+        return np.linalg.inv(self.view)[:3, 3]

@@ -29,7 +29,7 @@ def _resolution(w, h) -> tuple[int, int]:
 
 
 @dataclass(frozen=True)
-class ViewCamera:
+class ViewCamera(camera_matrix.ViewProjection):
     """What the planner needs of a camera.
 
     Attributes:
@@ -80,15 +80,6 @@ class ViewCamera:
                                                                                   scale / 2)
         p = camera_matrix.orthographic_matrix(1.0 / hx, 1.0 / hy, near, far)
         return cls(look_at(position, target, up), p, width, height)
-
-    @property
-    def is_perspective(self) -> bool:
-        return camera_matrix.is_perspective(self.projection)
-
-    @property
-    def position(self) -> np.ndarray:
-        """(3,) float64 eye position in world coordinates."""
-        return camera_matrix.eye_position(self.view)
 
     @property
     def focal_px(self) -> float:

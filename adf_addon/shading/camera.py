@@ -41,7 +41,7 @@ DEFAULT_FOV_DEG = 35.0
 
 
 @dataclass(frozen=True)
-class Camera:
+class Camera(camera_matrix.ViewProjection):
     """A view and a projection matrix, (4, 4) float64 each, mesh coordinates."""
 
     view: np.ndarray
@@ -55,16 +55,6 @@ class Camera:
             if abs(np.linalg.det(m)) < 1e-300 or not np.all(np.isfinite(np.linalg.inv(m))):
                 raise CameraError(f"camera {name} matrix is singular")
             object.__setattr__(self, name, m)
-
-    @property
-    def is_perspective(self) -> bool:
-        """True unless the projection's last row is (0, 0, 0, 1) (orthographic)."""
-        return camera_matrix.is_perspective(self.projection)
-
-    @property
-    def position(self) -> np.ndarray:
-        """(3,) float64 eye position in mesh coordinates (the view's inverse translation)."""
-        return camera_matrix.eye_position(self.view)
 
     def to_dict(self) -> dict:
         return {"view": self.view.tolist(), "projection": self.projection.tolist()}
