@@ -150,15 +150,25 @@ class SampleCache:
             dist[groups] = bound.boundary_distance(self.distance._local(self.origin + centre[groups] * self.step))
             boundary = np.repeat(dist - spread, c)
         reach = bound.certified_radius(radius, strength, boundary)  # (M*C,)
+        # Try each point's nearest neighbours in turn; most are settled by the first.
         cell, j = np.divmod(request, k)
-        slot = cell[:, None] * c + nearest[j]  # (N, C') the new points' nearest neighbours
-        ok = reach[slot] > r[which[j]]
-        chosen = np.argmax(ok, axis=1)
-        found = ok[np.arange(len(request)), chosen]
-        q = slot[np.arange(len(request)), chosen][found]
-        rq = r[which[j]][np.arange(len(request)), chosen][found]
-        left = np.abs(margin[q]) - bound.change_bound(radius[q], rq, None if boundary is None else boundary[q])
+        base = cell * c
+        r_of = r[which]  # (K, C') |p - q| of each point's candidate neighbours
         inherited = np.zeros(len(request))
-        # The closed-form reach may round past the bound: check the remainder itself.
-        inherited[found] = np.where(left > tol.winding_error_allowance, np.sign(margin[q]) * left, 0.0)
+        todo = np.arange(len(request))
+        for s in range(nearest.shape[1]):
+            if not len(todo):
+                break
+            jt = j[todo]
+            q = base[todo] + nearest[jt, s]
+            rq = r_of[jt, s]
+            hit = np.flatnonzero(reach[q] > rq)
+            q, rq = q[hit], rq[hit]
+            left = np.abs(margin[q]) - bound.change_bound(radius[q], rq, None if boundary is None else boundary[q])
+            # The closed-form reach may round past the bound: check the remainder itself.
+            good = left > tol.winding_error_allowance
+            inherited[todo[hit[good]]] = np.sign(margin[q[good]]) * left[good]
+            settled = np.zeros(len(todo), dtype=bool)
+            settled[hit[good]] = True
+            todo = todo[~settled]
         return inherited
