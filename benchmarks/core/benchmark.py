@@ -9,6 +9,7 @@ measured under the same conditions.
     .venv/bin/python -m benchmarks.core --quick       # small subset (CI)
     .venv/bin/python -m benchmarks.core --speed-only  # rerun only the speed section (:mod:`.speed`)
                                                       # into the committed JSON, and rewrite the report
+    .venv/bin/python -m benchmarks.core --report-only # rewrite the report from the committed JSON
 """
 
 from __future__ import annotations
@@ -214,7 +215,8 @@ def report(data: dict) -> str:
             " no query can be skipped without changing the ADF).",
             "- Mesh to SDF Grid rasterises triangles into a 3-voxel band and never computes a global inside/outside:"
             " it does less work and, on an open scan, gets the sign wrong almost everywhere. Each exact query here"
-            " pays for a BVH descent (AABB) and a Barnes-Hut winding number; about 70% of the time is libigl.",
+            " pays for a BVH descent (libigl's AABB, |d|); most signs are inherited from a neighbour"
+            " (`docs/sign-inheritance.md`), the rest pay for a Barnes-Hut winding number.",
             "- Timings on this 2-core machine vary by up to 2x with background load; both sides of each ratio are"
             " measured in the same run.",
         ]
@@ -226,7 +228,13 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="small subset (levels 5-6, bunny, 64 voxels)")
     ap.add_argument("--out", type=Path, default=OUT, help="output folder")
     ap.add_argument("--speed-only", action="store_true", help="rerun the speed section into the committed JSON")
+    ap.add_argument("--report-only", action="store_true", help="rewrite the report from the committed JSON")
     args = ap.parse_args()
+    if args.report_only:
+        data = json.loads((args.out / "core.json").read_text())
+        (args.out / "core.md").write_text(report(data))
+        print(f"wrote {args.out / 'core'}.md (from the JSON)", file=sys.stderr)
+        return
     if args.speed_only:
         path = args.out / "core.json"
         data = json.loads(path.read_text())

@@ -118,4 +118,17 @@ def report(entries: list[dict]) -> list[str]:
                 + "".join(f" {ph[k] or 0.0:.2f} |" for k in PHASES)
                 + f" {r['exact_queries']} | {r['sign_inherited']} | {r['winding_queries']} |"
             )
+    floor = [e for e in entries if e["level"] == 8]
+    if floor:
+        lines += [
+            "",
+            "The AABB alone (the *unsigned* column: one exact |d| per sample the builder must know) takes "
+            + ", ".join(
+                f"{e['name']} {e['inherit']['phases']['distance_unsigned'] / e['node_seconds']:.2f}×"
+                for e in floor
+            )
+            + " the node's whole time in this run: with libigl's tree and this many queries the bars cannot be"
+            " reached by a faster sign or less numpy overhead alone; every query decides a split or is a stored"
+            " sample (the Frisken test points of the cells that stay leaves decide that they do).",
+        ]
     return lines
