@@ -7,7 +7,7 @@ JSON's ``model`` entry (the report's "Model check" section):
 
     python -m benchmarks.tradeoff.modelcheck docs/benchmarks/tradeoff.json
 
-(``tradeoff_benchmark`` runs it at the end of a sweep.)
+(``python -m benchmarks.tradeoff`` runs it at the end of a sweep.)
 """
 
 from __future__ import annotations
