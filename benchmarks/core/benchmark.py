@@ -114,6 +114,7 @@ def sweep(quick: bool) -> dict:
         "speed": speed_entries,
         "speed_generated": {"time": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "git": _git_revision(), "load": _load()},
         "quick": quick,
+        "load": _load(),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "processor": platform.processor()},
         "versions": _versions(),
         "git": _git_revision(),
@@ -141,7 +142,9 @@ def report(data: dict) -> str:
         "# Core benchmark: build cost of ADFs",
         "",
         f"Generated {data['generated']} by `python -m benchmarks.core{' --quick' if data['quick'] else ''}`"
-        f" at git `{data['git']}` on {data['machine']['platform']} ({data['machine']['cpus']} CPUs);"
+        f" at git `{data['git']}` on {data['machine']['platform']} ({data['machine']['cpus']} CPUs"
+        + (f"; load averages at the end {data['load']}" if data.get("load") else "")
+        + ");"
         f" versions {', '.join(f'{k} {v}' for k, v in data['versions'].items())}.",
         "",
         f"Error threshold: {data['relative_error']:.3g} × the mesh's largest extent (1e-4 on the bunny)."
