@@ -31,7 +31,7 @@ from ..export.to_mesh import DEFAULT_ADAPTIVITY, adf_to_mesh, check_options
 from ..export.to_vdb import DEFAULT_HALF_WIDTH, GRID_NAME, adf_to_vdb
 from . import status, store
 from .export_job import ExportJob
-from .operators import NAVIGATION_EVENTS
+from .modal import ModalJobMixin
 from .prefs import get_prefs
 
 
@@ -100,7 +100,7 @@ def _select_only(context, objects) -> None:
         context.view_layer.objects.active = objects[0]
 
 
-class _ExportModal:
+class _ExportModal(ModalJobMixin):
     """Runs ``self._work`` as an :class:`ExportJob`: synchronously, or modally with Esc."""
 
     _verb = "Export"
@@ -119,49 +119,22 @@ class _ExportModal:
             return self._end(context, job)
         self._job = job
         job.start()
-        wm = context.window_manager
-        wm.progress_begin(0.0, 1.0)
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.modal_handler_add(self)
+        self._begin_modal(context)
         self._status(context, f"{self._verb}… (Esc to cancel)")
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
-        job = self._job
-        if event.type == "ESC" and event.value == "PRESS" and not job.cancel_requested:
-            job.cancel()
-            self._status(context, f"Cancelling {self._verb}…")
-        if event.type == "TIMER":
-            context.window_manager.progress_update(job.fraction)
-            if not job.cancel_requested:
-                self._status(context, f"{self._verb}: {job.phase} {job.fraction:.0%} (Esc to cancel)")
-            if job.done:
-                self._stop_modal(context)
-                return self._end(context, job)
-        if event.type in NAVIGATION_EVENTS:
-            return {"PASS_THROUGH"}
-        return {"RUNNING_MODAL"}
+        return self._poll_job(context, event, self._job, f"Cancelling {self._verb}…",
+                              lambda job: f"{self._verb}: {job.phase} {job.fraction:.0%} (Esc to cancel)",
+                              lambda job: self._ended(context, job))
+
+    def _ended(self, context, job) -> set:
+        self._end_modal(context)
+        return self._end(context, job)
 
     def cancel(self, context):
-        job = getattr(self, "_job", None)
-        if job is not None:
-            job.cancel()
-            job.join(timeout=10.0)
-        self._stop_modal(context)
-
-    def _stop_modal(self, context):
-        timer = getattr(self, "_timer", None)
-        if timer is not None:
-            context.window_manager.event_timer_remove(timer)
-            context.window_manager.progress_end()
-            self._timer = None
-        self._status(context, None)
-
-    @staticmethod
-    def _status(context, text):
-        workspace = getattr(context, "workspace", None)
-        if workspace is not None:
-            workspace.status_text_set(text)
+        self._stop_job(getattr(self, "_job", None))
+        self._end_modal(context)
 
     def _end(self, context, job):
         if job.exception is not None:
@@ -330,7 +303,7 @@ class OBJECT_OT_adf_export_vdb(_ExportModal, bpy.types.Operator, ExportHelper):
         if not self.add_volume or source is None:
             return {"FINISHED"}
         try:
-            obj = add_volume_object(source, info["path"])
+            obj = add_volume_object(source, info["path"], info["voxel_size"])
         except ADFError as exc:
             self.report({"WARNING"}, f"The file was written but Blender cannot load it as a Volume: {exc}")
             return {"FINISHED"}
@@ -338,17 +311,38 @@ class OBJECT_OT_adf_export_vdb(_ExportModal, bpy.types.Operator, ExportHelper):
         return {"FINISHED"}
 
 
-def add_volume_object(source, path: str):
-    """A Volume object on ``path`` at ``source``'s transform; removes it again if its grids cannot load."""
+#: Blender before 5.0 reads a grid's voxel values as cell centres: its Volume to Mesh (and display)
+#: put voxel ``ijk`` at index ``ijk + 0.5``, i.e. half a voxel along +x, +y, +z from where the file's
+#: transform (and OpenVDB, Houdini, Blender 5.0) put it. Measured with the exported file: the
+#: Volume to Mesh vertices of 4.5.17 are OpenVDB's own mesh of the file moved by (0.5, 0.5, 0.5)
+#: voxels, to 1e-6 voxel; 5.0.1's coincide with it.
+HALF_VOXEL_SHIFT = bpy.app.version < (5, 0, 0)
+
+
+def volume_matrix(source, voxel_size: float):
+    """World matrix of the Volume object: the source's, moved back half a voxel (in the source's own axes)
+    on Blender versions that read voxels as cell centres, so the Volume's level 0 is the ADF's zero level."""
+    from mathutils import Matrix
+
+    if not HALF_VOXEL_SHIFT:
+        return source.matrix_world.copy()
+    return source.matrix_world @ Matrix.Translation((-0.5 * voxel_size,) * 3)
+
+
+def add_volume_object(source, path: str, voxel_size: float):
+    """A Volume object on ``path`` at ``source``'s transform (see :func:`volume_matrix`); removes the
+    data-block again if its grids cannot load."""
     label = f"{source.name} ADF volume"
     volume = bpy.data.volumes.new(label)
-    volume.filepath = path
+    relative = bpy.data.filepath and bpy.context.preferences.filepaths.use_relative_paths
+    volume.filepath = bpy.path.relpath(path) if relative else path  # as Blender's own file pickers do
     if not volume.grids.load() or GRID_NAME not in volume.grids:
         message = volume.grids.error_message or f"no grid named '{GRID_NAME}'"
         bpy.data.volumes.remove(volume)
         raise ADFError(message)
     obj = bpy.data.objects.new(label, volume)
     link_beside(obj, source)
+    obj.matrix_world = volume_matrix(source, voxel_size)
     return obj
 
 

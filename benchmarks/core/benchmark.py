@@ -9,6 +9,7 @@ measured under the same conditions.
     .venv/bin/python -m benchmarks.core --quick       # small subset (CI)
     .venv/bin/python -m benchmarks.core --speed-only  # rerun only the speed section (:mod:`.speed`)
                                                       # into the committed JSON, and rewrite the report
+    .venv/bin/python -m benchmarks.core --report-only # rewrite the report from the committed JSON
 """
 
 from __future__ import annotations
@@ -113,6 +114,7 @@ def sweep(quick: bool) -> dict:
         "speed": speed_entries,
         "speed_generated": {"time": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "git": _git_revision(), "load": _load()},
         "quick": quick,
+        "load": _load(),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "processor": platform.processor()},
         "versions": _versions(),
         "git": _git_revision(),
@@ -140,7 +142,9 @@ def report(data: dict) -> str:
         "# Core benchmark: build cost of ADFs",
         "",
         f"Generated {data['generated']} by `python -m benchmarks.core{' --quick' if data['quick'] else ''}`"
-        f" at git `{data['git']}` on {data['machine']['platform']} ({data['machine']['cpus']} CPUs);"
+        f" at git `{data['git']}` on {data['machine']['platform']} ({data['machine']['cpus']} CPUs"
+        + (f"; load averages at the end {data['load']}" if data.get("load") else "")
+        + ");"
         f" versions {', '.join(f'{k} {v}' for k, v in data['versions'].items())}.",
         "",
         f"Error threshold: {data['relative_error']:.3g} × the mesh's largest extent (1e-4 on the bunny)."
@@ -214,7 +218,8 @@ def report(data: dict) -> str:
             " no query can be skipped without changing the ADF).",
             "- Mesh to SDF Grid rasterises triangles into a 3-voxel band and never computes a global inside/outside:"
             " it does less work and, on an open scan, gets the sign wrong almost everywhere. Each exact query here"
-            " pays for a BVH descent (AABB) and a Barnes-Hut winding number; about 70% of the time is libigl.",
+            " pays for a BVH descent (libigl's AABB, |d|); most signs are inherited from a neighbour"
+            " (`docs/sign-inheritance.md`), the rest pay for a Barnes-Hut winding number.",
             "- Timings on this 2-core machine vary by up to 2x with background load; both sides of each ratio are"
             " measured in the same run.",
         ]
@@ -226,7 +231,13 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="small subset (levels 5-6, bunny, 64 voxels)")
     ap.add_argument("--out", type=Path, default=OUT, help="output folder")
     ap.add_argument("--speed-only", action="store_true", help="rerun the speed section into the committed JSON")
+    ap.add_argument("--report-only", action="store_true", help="rewrite the report from the committed JSON")
     args = ap.parse_args()
+    if args.report_only:
+        data = json.loads((args.out / "core.json").read_text())
+        (args.out / "core.md").write_text(report(data))
+        print(f"wrote {args.out / 'core'}.md (from the JSON)", file=sys.stderr)
+        return
     if args.speed_only:
         path = args.out / "core.json"
         data = json.loads(path.read_text())

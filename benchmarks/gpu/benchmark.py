@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from ..common import provenance
-from ..render.benchmark import RELATIVE_ERROR, ROOT, SHARED
+from ..render.benchmark import RELATIVE_ERROR, ROOT, project_meshes
 
 OUT = ROOT / "docs" / "benchmarks"
 CACHE = ROOT / "benchmarks" / "gpu" / "cache"
@@ -53,13 +53,7 @@ BOUNDS = "bounds.json"
 class Plan:
     """What one run measures (the same plan on both machines, so their rows pair up)."""
 
-    meshes: dict = field(default_factory=lambda: {
-        "bunny": str(SHARED / "stanford-bunny.obj"),
-        "spot": str(SHARED / "spot.obj"),
-        "suzanne": str(SHARED / "suzanne.obj"),
-        "teapot": str(SHARED / "teapot.obj"),
-        "torus": "demo:torus",
-    })
+    meshes: dict = field(default_factory=project_meshes)
     #: No global ADF: at level 8 it takes 10-70 MiB stored and up to 15 min to build here, too much to carry
     #: to a GPU machine (64 MiB in all) for a kind the preview does not default to.
     kinds: tuple = ("surface", "boundary")

@@ -126,7 +126,13 @@ def case_export_vdb_volume(tmp):
     assert bpy.ops.object.adf_export_vdb(filepath=path, half_width=3.0) == {"FINISHED"}
     vol_obj = bpy.context.active_object
     assert vol_obj.type == "VOLUME" and vol_obj.name == f"{obj.name} ADF volume"
-    assert np.allclose(np.array(vol_obj.matrix_world), np.array(obj.matrix_world))
+    # At the source's transform; before 5.0 moved back half a voxel (Blender read voxels as cells then).
+    from adf_addon.blender.export_ops import HALF_VOXEL_SHIFT
+
+    local = np.array(obj.matrix_world.inverted() @ vol_obj.matrix_world)
+    expected = np.eye(4)
+    expected[:3, 3] = -0.5 * h if HALF_VOXEL_SHIFT else 0.0
+    assert np.allclose(local, expected, atol=1e-4 * h), (local - expected, bpy.app.version_string)
     assert bpy.path.abspath(vol_obj.data.filepath) == path
     grids = vol_obj.data.grids
     assert grids.is_loaded and "surface" in grids, [g.name for g in grids]
@@ -137,11 +143,11 @@ def case_export_vdb_volume(tmp):
     grid = vdb.readAll(path)[0][0]
     assert grid.gridClass == vdb.GridClass.LEVEL_SET and abs(grid.transform.voxelSize()[0] - h) < 1e-12 * h
 
-    # Blender's Volume to Mesh (a modifier of a mesh object reading the Volume object) at the
-    # Volume's transform: exactly OpenVDB's own mesh of the file — no half-voxel shift — in object space.
+    # Blender's Volume to Mesh (a modifier of a mesh object reading the Volume object), seen from the
+    # source's space: exactly OpenVDB's own mesh of the file, on 4.5 and 5.0 alike.
     holder = bpy.data.objects.new("volume mesh", bpy.data.meshes.new("volume mesh"))
     bpy.context.scene.collection.objects.link(holder)
-    holder.matrix_world = vol_obj.matrix_world.copy()
+    holder.matrix_world = obj.matrix_world.copy()
     mod = holder.modifiers.new("to mesh", "VOLUME_TO_MESH")
     mod.object = vol_obj
     mod.grid_name = "surface"
@@ -172,7 +178,8 @@ def case_export_vdb_volume(tmp):
         (v.min(0) - src.min(0)) / h, (v.max(0) - src.max(0)) / h)
     # The Volume object's own bounding box is Blender's box of the grid's 8^3-voxel leaf nodes that
     # hold the band: the mesh's bounds grown by at most the half-width plus one leaf node.
-    box = np.array([c[:] for c in vol_obj.bound_box])
+    to_source = np.array(obj.matrix_world.inverted() @ vol_obj.matrix_world)
+    box = np.array([c[:] for c in vol_obj.bound_box]) @ to_source[:3, :3].T + to_source[:3, 3]
     assert np.all(box.min(0) <= src.min(0)) and np.all(box.max(0) >= src.max(0))
     slack = (3 + 8) * h
     assert np.all(box.min(0) >= src.min(0) - slack) and np.all(box.max(0) <= src.max(0) + slack), (
@@ -208,6 +215,8 @@ def case_export_panel_and_menus(tmp):
     _built_monkey(4)
     calls = draw_panels()
     names = {c[1] for c in calls if isinstance(c, tuple) and c[0] == "operator"}
+    labels = [c[1] for c in calls if isinstance(c, tuple) and c[0] == "label"]
+    assert any(text.startswith("Finest cell (voxel): ") for text in labels), labels
     assert {"object.adf_to_mesh", "object.adf_export_vdb"} <= names, names
     from adf_addon.blender import export_ops
 
@@ -222,22 +231,10 @@ def _fake_modal(op_class, job, **attrs):
     from types import SimpleNamespace
 
     import bpy
-    from cases_build import _FakeWindowManager, _FakeWorkspace
+    from cases_build import MODAL_METHODS, _FakeWindowManager, _FakeWorkspace, stand_in
 
-    class FakeOp:
-        modal = op_class.modal
-        cancel = op_class.cancel
-        _end = op_class._end
-        _finish = op_class._finish
-        _stop_modal = op_class._stop_modal
-        _status = staticmethod(op_class._status)
-        _verb = op_class._verb
-
-        def report(self, kind, message):
-            self.reports.append((next(iter(kind)), message))
-
-    op = FakeOp()
-    op.reports, op._job, op._timer = [], job, "timer"
+    op = stand_in(op_class, MODAL_METHODS + ("_ended", "_end", "_verb"))
+    op._job, op._timer = job, "timer"
     for name, value in attrs.items():
         setattr(op, name, value)
     context = SimpleNamespace(window_manager=_FakeWindowManager(), workspace=_FakeWorkspace(),
@@ -300,3 +297,86 @@ def case_export_modal_and_esc(tmp):
     job.start()
     op.cancel(context)
     assert job.done and context.window_manager.timers_removed == 1
+
+
+def case_export_vdb_relative_path_in_a_saved_file(tmp):
+    """In a saved .blend the Volume refers to the file relatively (Blender's default), and still loads."""
+    import bpy
+    from bpy_helpers import select_only
+
+    obj = _built_monkey(4)
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp / "scene.blend"))
+    select_only(obj)
+    assert bpy.ops.object.adf_export_vdb(filepath=str(tmp / "rel.vdb")) == {"FINISHED"}
+    volume = bpy.context.active_object.data
+    assert volume.filepath == "//rel.vdb" and volume.grids.is_loaded, volume.filepath
+
+
+def case_export_vdb_grid_nodes(tmp):
+    """Blender 5.0's grid nodes use the exported Volume at once: Get Named Grid → Grid to Mesh gives
+    OpenVDB's own mesh of the file, and Sample Grid returns the ADF's values. (Blender 4.5 has these
+    nodes only as an experimental option; the export itself uses none, see the other cases.)"""
+    import bpy
+
+    from adf_addon.blender import store
+    from adf_addon.core import sample
+    from adf_addon.export import openvdb_module
+
+    if bpy.app.version < (5, 0, 0):
+        print("grid nodes are experimental before Blender 5.0: skipped")
+        return
+    obj = _built_monkey(6)
+    adf = store.load_adf(obj.data)
+    h = adf.finest_cell
+    path = str(tmp / "nodes.vdb")
+    assert bpy.ops.object.adf_export_vdb(filepath=path) == {"FINISHED"}
+    vol_obj = bpy.context.active_object
+
+    holder = bpy.data.objects.new("grid nodes", bpy.data.meshes.new("grid nodes"))
+    bpy.context.scene.collection.objects.link(holder)
+    holder.matrix_world = vol_obj.matrix_world.copy()
+    ng = bpy.data.node_groups.new("grid nodes", "GeometryNodeTree")
+    ng.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    ng.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    out = ng.nodes.new("NodeGroupOutput")
+    info = ng.nodes.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value = vol_obj
+    info.transform_space = "RELATIVE"
+    get = ng.nodes.new("GeometryNodeGetNamedGrid")
+    get.data_type = "FLOAT"
+    get.inputs["Name"].default_value = "surface"
+    to_mesh = ng.nodes.new("GeometryNodeGridToMesh")
+    to_mesh.inputs["Threshold"].default_value = 0.0
+    to_mesh.inputs["Adaptivity"].default_value = 0.0
+    sampler = ng.nodes.new("GeometryNodeSampleGrid")
+    sampler.data_type = "FLOAT"
+    sampler.inputs["Interpolation"].default_value = "Trilinear"
+    keep = ng.nodes.new("GeometryNodeStoreNamedAttribute")
+    keep.data_type = "FLOAT"
+    keep.inputs["Name"].default_value = "grid_value"
+    ng.links.new(info.outputs["Geometry"], get.inputs["Volume"])
+    ng.links.new(get.outputs["Grid"], to_mesh.inputs["Grid"])
+    ng.links.new(get.outputs["Grid"], sampler.inputs["Grid"])
+    ng.links.new(to_mesh.outputs["Mesh"], keep.inputs["Geometry"])
+    ng.links.new(sampler.outputs["Value"], keep.inputs["Value"])
+    ng.links.new(keep.outputs["Geometry"], out.inputs["Geometry"])
+    holder.modifiers.new("grid nodes", "NODES").node_group = ng
+
+    evaluated = holder.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    mesh = evaluated.to_mesh()
+    try:
+        v, _ = _triangles(mesh)
+        values = np.empty(len(mesh.vertices), np.float32)
+        mesh.attributes["grid_value"].data.foreach_get("value", values)
+    finally:
+        evaluated.to_mesh_clear()
+    grid = openvdb_module.load().readAll(path)[0][0]
+    points = np.asarray(grid.convertToPolygons(0.0, 0.0)[0], np.float64)
+    from scipy.spatial import cKDTree
+
+    assert len(v) == len(points) > 100
+    assert cKDTree(points).query(v)[0].max() < 1e-3 * h
+    # Sample Grid at those vertices: the ADF's own field there (both trilinear in the same lattice values).
+    diff = np.abs(values - sample(adf, v))
+    assert np.median(diff) < 1e-3 * h and np.quantile(diff, 0.99) < 0.05 * h, (np.median(diff) / h,
+                                                                              np.quantile(diff, 0.99) / h)
