@@ -21,21 +21,18 @@ from .interface import load_program
 from .trace_settings import TraceSettings, trace_block, trace_uniforms
 from .ubo import pack_block
 
-#: Texture formats by channel count (Blender uploads FLOAT buffers only).
-_FORMATS = {1: "R32F", 2: "RG32F", 4: "RGBA32F"}
 _CUBE = np.array([[i & 1, (i >> 1) & 1, (i >> 2) & 1] for i in range(8)], dtype=np.float32)
 _CUBE_TRIS = [(0, 2, 3), (0, 3, 1), (4, 5, 7), (4, 7, 6), (0, 1, 5), (0, 5, 4),
               (2, 6, 7), (2, 7, 3), (0, 4, 6), (0, 6, 2), (1, 3, 7), (1, 7, 5)]
 
 
 def gpu_texture(array: np.ndarray):
-    """A ``gpu.types.GPUTexture`` of a float32 (H, W, C) or (D, H, W, C) array."""
-    import gpu
+    """A ``gpu.types.GPUTexture`` of a pack array, (H, W, C) or (D, H, W, C): the viewport overlay's own upload,
+    so the brick layout's uint16 samples become R16 unorm textures here too (a float upload of their codes
+    drew nothing)."""
+    from ..blender.overlay.upload import gpu_texture as overlay_texture
 
-    a = np.ascontiguousarray(array, dtype=np.float32)
-    size = (a.shape[1], a.shape[0]) if a.ndim == 3 else (a.shape[2], a.shape[1], a.shape[0])
-    buf = gpu.types.Buffer("FLOAT", a.size, a.ravel().tolist())
-    return gpu.types.GPUTexture(size, format=_FORMATS[a.shape[-1]], data=buf)
+    return overlay_texture(array)
 
 
 def _column_major(m) -> list[float]:
