@@ -197,7 +197,7 @@ void main()
   }
 
   vec3 p_hit = ro + t * rd;
-  vec4 clip = u_to_clip * vec4(p_hit, 1.0);
+  vec4 clip = params.u_to_clip * vec4(p_hit, 1.0);
   float depth = clamp(0.5 * (clip.z / clip.w) + 0.5, 0.0, 1.0);
   bool drawn = status == STATUS_HIT || (status == STATUS_CAPPED && params.view_mode == VIEW_ITERATIONS);
   if (!drawn) {

@@ -5,5 +5,5 @@
 
 void main()
 {
-  gl_Position = u_to_clip * vec4(pos, 1.0);
+  gl_Position = params.u_to_clip * vec4(pos, 1.0);
 }

@@ -52,9 +52,9 @@ def test_trace_interface_merges_library_first():
     assert [s.name for s in iface.samplers[: len(lib_samplers)]] == lib_samplers
     assert [s.slot for s in iface.samplers] == list(range(len(iface.samplers)))
     names = {u.name for u in iface.uniforms}
-    assert {u["name"] for u in lib["uniforms"]} <= names and "u_to_clip" in names
+    assert {u["name"] for u in lib["uniforms"]} <= names and "u_to_clip" not in names  # it is a block member
     block = iface.block("TraceParams")
-    assert block.size % 16 == 0 and block.size == 128
+    assert block.size % 16 == 0 and block.size == 192
     assert iface.depth_write == "any"
 
 
@@ -170,7 +170,8 @@ def test_explain_log_names_body_files():
 def test_blender_recipe_of_trace():
     rec = blender_info.recipe(load_program("trace"))
     calls = rec.calls
-    assert ("push_constant", "MAT4", "u_to_clip") in calls
+    # u_to_clip is in the block: the query library's push constants alone stay well below Blender's 128 bytes.
+    assert not any(c[0] == "push_constant" and c[-1] == "u_to_clip" for c in calls) and rec.push_constant_bytes <= 64
     assert ("sampler", 0, "FLOAT_2D", "adf_hash") in calls and ("sampler", 3, "FLOAT_3D", "adf_grid") in calls
     assert ("uniform_buf", 0, "TraceParams", "params") in calls
     assert ("vertex_in", 0, "VEC3", "pos") in calls
@@ -189,12 +190,14 @@ def test_ubo_packing_is_column_major_std140():
     m = np.arange(16, dtype=np.float64).reshape(4, 4)
     values = {mem.name: 0 for mem in block.members}
     values.update(clip_to_u=m, viewport=(1, 2, 3, 4), iso=0.5, max_iter=64)
+    values.update(u_to_clip=2 * m)
     data = pack_block(block, values)
-    assert len(data) == 128
+    assert len(data) == 192
     floats = np.frombuffer(data, dtype=np.float32)
     assert np.array_equal(floats[:16].reshape(4, 4), m.T)  # first column = first 4 floats
     assert floats[16:20].tolist() == [1, 2, 3, 4] and floats[20] == 0.5
     assert np.frombuffer(data, dtype=np.int32)[22] == 64
+    assert np.array_equal(floats[32:48].reshape(4, 4), 2 * m.T)  # u_to_clip, after the scalars
     with pytest.raises(ParameterError, match="no value"):
         pack_block(block, {"iso": 1.0})
 

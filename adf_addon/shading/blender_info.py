@@ -6,7 +6,7 @@ plus the ``GPUStageInterfaceInfo`` blocks they refer to, e.g.::
 
     ("define", "ADF_HOST_BLENDER", "1")
     ("typedef_source", "struct TraceParams {...};")
-    ("push_constant", "MAT4", "u_to_clip")
+    ("push_constant", "FLOAT", "adf_size")
     ("sampler", 0, "FLOAT_2D", "adf_cells")
     ("uniform_buf", 0, "TraceParams", "params")
     ("vertex_in", 0, "VEC3", "pos")

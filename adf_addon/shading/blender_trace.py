@@ -18,7 +18,7 @@ import numpy as np
 from . import camera as cam
 from .blender_info import create_shader
 from .interface import load_program
-from .trace_settings import TraceSettings, trace_block, trace_uniforms
+from .trace_settings import TraceSettings, trace_block
 from .ubo import pack_block
 
 _CUBE = np.array([[i & 1, (i >> 1) & 1, (i >> 2) & 1] for i in range(8)], dtype=np.float32)
@@ -33,10 +33,6 @@ def gpu_texture(array: np.ndarray):
     from ..blender.overlay.upload import gpu_texture as overlay_texture
 
     return overlay_texture(array)
-
-
-def _column_major(m) -> list[float]:
-    return np.asarray(m, dtype=np.float64).T.reshape(-1).tolist()
 
 
 def trace_offscreen(adf, camera: cam.Camera, size, settings: TraceSettings | None = None, pack=None) -> np.ndarray:
@@ -75,7 +71,6 @@ def trace_offscreen(adf, camera: cam.Camera, size, settings: TraceSettings | Non
         for name, value in {**pack.uniforms, "adf_size": adf.size}.items():
             kind = iface.uniform(name).type
             (shader.uniform_int if kind.is_integer else shader.uniform_float)(name, value)
-        shader.uniform_float("u_to_clip", _column_major(trace_uniforms(camera, adf.origin, adf.size)["u_to_clip"]))
         for name, tex in textures.items():
             shader.uniform_sampler(name, tex)
         shader.uniform_block("params", ubo)

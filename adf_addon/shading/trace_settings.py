@@ -92,19 +92,23 @@ def _finite(x) -> bool:
 
 
 def trace_uniforms(camera: cam.Camera, origin, size: float) -> dict:
-    """Plain uniforms of the trace program (besides the library's): ``u_to_clip``."""
-    return {"u_to_clip": cam.u_to_clip(camera, origin, size)}
+    """Plain uniforms of the trace program besides the library's: none (``u_to_clip`` is in the block, so the
+    push constants stay within Blender's 128 bytes however the query library grows)."""
+    return {}
 
 
-def trace_block(settings: TraceSettings, camera: cam.Camera, adf, viewport) -> dict:
+def trace_block(settings: TraceSettings, camera: cam.Camera, adf, viewport, depth_camera=None) -> dict:
     """Members of the ``TraceParams`` block.
 
     Args:
         adf: the ADF (its origin, size and kind).
         viewport: (x, y, width, height) in pixels.
+        depth_camera: the camera whose ``u_to_clip`` places the proxy and the depth (default ``camera``; the
+            viewport overlay passes a depth-biased one, while the rays keep ``camera``'s exact inverse).
     """
     viewport = np.asarray(viewport, dtype=np.float64).reshape(4)
     return {
+        "u_to_clip": cam.u_to_clip(depth_camera or camera, adf.origin, adf.size),
         "clip_to_u": cam.clip_to_u(camera, adf.origin, adf.size),
         "viewport": viewport,
         "iso": float(settings.iso),

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...shading import camera as cam
-from ...shading.trace_settings import TraceSettings, trace_block, trace_uniforms
+from ...shading.trace_settings import TraceSettings, trace_block
 from ...shading.ubo import pack_block
 
 #: Unit cube of u space (corner = dx + 2 dy + 4 dz) and its 12 triangles, outward-facing counter-clockwise.
@@ -59,7 +59,7 @@ def draw_trace(program, entry, camera: cam.Camera, viewport, settings: TraceSett
         viewport: (x, y, width, height) of the framebuffer region, pixels.
         depth_camera: the same camera with a depth-biased projection (Over mode), or None.
             The shader takes its rays from ``params.clip_to_u`` and its depth from
-            ``u_to_clip``, so the bias goes into ``u_to_clip`` (and the proxy) only:
+            ``params.u_to_clip``, so the bias goes into ``u_to_clip`` (and the proxy) only:
             the rays stay exact (an unprojection through a biased inverse can
             land beyond infinity when the far plane is far).
     """
@@ -69,8 +69,9 @@ def draw_trace(program, entry, camera: cam.Camera, viewport, settings: TraceSett
     depth_camera = depth_camera or camera
     batch, proxy = proxy_batch(shader, depth_camera, entry)
     block = iface.block("params")
-    ubo = gpu.types.GPUUniformBuf(pack_block(block, trace_block(settings, camera, entry, viewport)))
-    u2c = trace_uniforms(depth_camera, entry.origin, entry.size)["u_to_clip"]
+    members = trace_block(settings, camera, entry, viewport, depth_camera=depth_camera)
+    ubo = gpu.types.GPUUniformBuf(pack_block(block, members))
+    u2c = members["u_to_clip"]
     gpu.state.face_culling_set("NONE" if proxy == "screen" else ("BACK" if proxy == "front" else "FRONT"))
     # A mirroring matrix (negative scale, or a mirroring camera) reverses the cube's winding.
     gpu.state.front_facing_set(bool(np.linalg.det(u2c) > 0))
@@ -78,7 +79,6 @@ def draw_trace(program, entry, camera: cam.Camera, viewport, settings: TraceSett
         shader.bind()
         for name, value in {**entry.uniforms, "adf_size": entry.size}.items():
             set_uniform(shader, iface, name, value)
-        shader.uniform_float("u_to_clip", column_major(u2c))
         for name, texture in entry.textures.items():
             shader.uniform_sampler(name, texture)
         shader.uniform_block("params", ubo)
