@@ -43,6 +43,10 @@ from .errors import BudgetError, ParameterError
 from .mesh import Mesh
 from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BYTES_PER_FACE, BuildParams
 from .sample_cache import SampleCache
+from .sheets import resolve_thickness, sheet_field, sheets_of
+from . import threshold as threshold_rule
+from .threshold import report as threshold_report
+from .threshold import split_threshold
 from .tolerance import tol
 
 #: (27, 3) int64 points of a cell's 3x3x3 half-lattice, index a + 3b + 9c.
@@ -91,7 +95,7 @@ def leaf_crossing(adf) -> np.ndarray:
     return (absmin <= half_diag) | sign_change
 
 
-def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_half_diag):
+def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_half_diag, crossing_self=None):
     """(m,) bool: must boundary/surface cells with 27-grid values (m, 27) and estimates (m,) split?
 
     The children's corners are known from the 27 grid, so the decision is
@@ -109,7 +113,24 @@ def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_
     else:
         absmin = np.abs(children).min(axis=-1)
         keep_child = np.where(crossing, e > threshold, e >= surface_tolerance * absmin)
-    return keep_child.any(axis=1)
+    split = keep_child.any(axis=1)
+    if crossing_self is not None and threshold_rule.PROMISE_NEAR_SURFACE:
+        # The threshold is promised near the surface: a crossing cell above it splits even when
+        # none of its children crosses (they are still within its half diagonal of the surface).
+        split |= crossing_self & (err > threshold)
+    return split
+
+
+def _check_max_level(adf: ADF, threshold: float, kind: str, warnings: list) -> None:
+    """Record in ``adf.info["threshold_unmet"]`` the max-level leaves predicted to miss the threshold (no queries)."""
+    found = threshold_report(adf, threshold, kind)
+    adf.info["threshold_unmet"] = found
+    if found["leaves"]:
+        warnings.append(
+            f"max_level {adf.max_level} stops {found['leaves']:,} leaves ({100 * found['volume_fraction']:.3g}% of"
+            f" the cube) from meeting the error threshold {threshold:.3g} (predicted error up to"
+            f" {found['max_predicted_error']:.3g}): raise max_level or the threshold"
+        )
 
 
 def check_tree_budget(faces: int, params: BuildParams) -> int:
@@ -191,7 +212,12 @@ def build(
         )
     budget = params.max_memory_bytes
     step = size / (1 << L)
-    cache = SampleCache(distance, origin, step, L)
+    # Sheets get a thin closed shell in the field itself (core/sheets.py), so
+    # every consumer of the samples sees it; `field` is `distance` when none.
+    thickness = resolve_thickness(params.thickness, step)
+    field = sheet_field(distance, thickness, step)
+    sheets = sheets_of(distance, thickness, step)
+    cache = SampleCache(field, origin, step, L)
 
     if tree_bytes + BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > budget:
         raise BudgetError(f"memory budget of {params.max_memory_mb} MiB cannot hold even one cell")
@@ -259,11 +285,13 @@ def build(
             )
             predicted = corner_values[idx] @ _PREDICT.T
             err = np.abs(values27[:, _TEST27] - predicted).max(axis=1)
+            # The threshold is a promise: split with a calibrated margin below it (core/threshold.py).
             if params.kind == "global":
-                split_local = err > threshold
+                split_local = err > split_threshold(threshold)
             else:
                 split_local = _split_by_children(
-                    params.kind, values27, err, threshold, params.surface_tolerance, half_diag / 2.0
+                    params.kind, values27, err, split_threshold(threshold), params.surface_tolerance, half_diag / 2.0,
+                    crossing[idx],
                 )
             split[idx] = split_local
             stayed = ~split_local
@@ -304,6 +332,7 @@ def build(
         "exact_queries": len(cache),
         "plan": None,
         "surface_stopped_by_max_level": stopped_by_max_level if params.kind == "surface" else None,
+        "sheets": sheets.summary(mesh, thickness) if sheets is not None else None,
         "seconds": {
             "distance_tree": t_tree,
             "distance_queries": cache.seconds,
@@ -333,6 +362,7 @@ def build(
         adf = constrain_t_junctions(adf)  # same octree, C0 field; records info["crack_free"]
         info = adf.info
     info["seconds"]["assemble"] = time.perf_counter() - t0
+    _check_max_level(adf, threshold, params.kind, adf.info.setdefault("warnings", []))
     info["seconds"]["total"] = time.perf_counter() - t_start + t_tree
     report("assemble", 1.0)
     return adf

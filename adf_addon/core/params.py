@@ -58,6 +58,11 @@ class BuildParams:
             leaf's interpolant there (:func:`.crack_free.constrain_t_junctions`):
             the field becomes continuous, so no tracer sees cracks between
             levels; no bytes added, band RMS error +14-21% in the cracks study.
+        thickness: full thickness, in mesh units, of the closed shell given to
+            sheets — zero-thickness parts and parts thinner than it (or than one
+            finest cell), see :mod:`.sheets`. None (default): one finest cell,
+            the least that keeps sheets visible; 0: off (sheets vanish as
+            before). Closed parts away from sheets are not offset.
     """
 
     kind: str = "surface"
@@ -68,6 +73,7 @@ class BuildParams:
     max_memory_mb: float = DEFAULT_MAX_MEMORY_MB
     padding: float = tol.domain_padding
     crack_free: bool = False
+    thickness: float | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -99,6 +105,8 @@ class BuildParams:
             raise ParameterError(f"padding must be in [0, 1], got {self.padding!r}")
         if not isinstance(self.crack_free, bool):
             raise ParameterError(f"crack_free must be True or False, got {self.crack_free!r}")
+        if self.thickness is not None:
+            _positive_finite("thickness", self.thickness, allow_zero=True)
 
     @property
     def level_ceiling(self) -> int:

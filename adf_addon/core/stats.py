@@ -15,6 +15,7 @@ from .adf import ADF
 from .build import leaf_crossing
 from .distance import SignedDistance
 from .sampling import locate, sample
+from .sheets import field_of
 from .tolerance import tol
 
 
@@ -59,6 +60,7 @@ def measure_error(adf: ADF, distance: SignedDistance, n_points: int = tol.error_
     ``max_level``, which the rule may have wanted split (the build's
     ``info["surface_stopped_by_max_level"]`` counts them).
     """
+    distance = field_of(adf, distance)  # the field the ADF sampled: with its sheets' shell, if any
     rng = np.random.default_rng(seed)
     box = adf.origin + rng.random((n_points, 3)) * adf.size
     exact_box = distance.signed(box)

@@ -49,6 +49,16 @@ class Tolerance:
     #: keys (< 2^63) and 8^12 Morton codes (< 2^63); deeper would overflow the
     #: int64 keys and no memory budget on a 24 GiB machine could hold it.
     max_level_ceiling: int = 12
+    #: A cell splits when its 19-point error estimate exceeds this fraction of
+    #: the threshold: the worst ratio of a leaf's true max error (20,000 fresh
+    #: points) to its estimate measured on a sphere and a torus at levels 5-7
+    #: was 2.45 (kinks of the medial axis between test points); see
+    #: core/threshold.py and benchmarks/threshold.
+    error_test_margin: float = 0.4
+    #: Default shell thickness of sheets (zero-thickness and sub-cell-thin
+    #: parts), in finest cells: the least that keeps a sheet between two
+    #: lattice planes visible (see core/sheets.py).
+    sheet_thickness_cells: float = 1.0
     #: Default number of fresh random points used to measure the error.
     error_points: int = 100_000
 

@@ -1,0 +1,215 @@
+"""Sheets: zero-thickness and sub-cell-thin parts, given a thin closed shell in the field.
+
+A sheet (a leaf card, a Blender *Plane*, a cape, a roof plane) has no inside:
+the generalized winding number stays below 0.5 on both sides, so the signed
+distance is >= 0 everywhere and its samples straddle the sheet at up to half a
+cell — the trilinear field never reaches the tracer's hit tolerance and the
+sheet vanishes. A closed part thinner than a finest cell vanishes the same way.
+
+Detection (:func:`detect`), per triangle: probe the winding number at the
+centroid pushed ``offset`` along the unit normal to each side. A triangle of a
+closed part thicker than ``offset`` has one probe inside (w > 0.5) and one
+outside; a triangle is a *sheet* when both probes are outside (w < 0.5 on both
+sides). That covers open sheets (w -> +-0.5 at the surface, just below 0.5 on
+the inner side), closed parts thinner than ``offset`` (the inner probe comes
+out on the far side) and the thin margin of an open scan's rim where the
+winding number's cap meets the surface tangentially. Triangles buried inside a
+solid (both probes inside) are not sheets: they cannot be seen. ``offset`` is
+the shell thickness but never less than one finest cell.
+
+Field (:class:`SheetField`): ``f = min(d_signed, d_sheet - thickness / 2)``
+with ``d_sheet`` the exact unsigned distance to the sheet triangles only (a
+second libigl AABB over that subset). It is 1-Lipschitz like ``d_signed`` (a
+min of 1-Lipschitz functions), so the builder's crossing test, the surface
+rule and a sphere tracer's step stay valid; it equals ``d_signed`` wherever no
+sheet triangle is within ``thickness / 2`` + |d|, so closed parts are not
+offset away from sheets. The field is built into the ADF's samples, so the
+CPU oracle, the GPU tracer, the Blender overlay and the stats all see the same
+shell without any change to them.
+
+Default thickness (``BuildParams.thickness = None``): one finest cell. Why:
+between two lattice planes a sheet is at least ``a`` and ``h - a`` away from
+the planes' samples (``h`` the finest cell), so the trilinear interpolant of
+``|d| - t`` dips to ``min(a, h - a) - t``, which is <= 0 for every ``a`` only
+when ``t >= h / 2``; a thinner shell lets sheets between lattice planes break
+up again (the build warns).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .distance import SignedDistance
+from .mesh import Mesh
+from .tolerance import tol
+
+#: Parts reported individually in the stats (largest first).
+MAX_REPORTED_PARTS = 8
+
+
+@dataclass(frozen=True)
+class Sheets:
+    """Which triangles of a mesh are sheets.
+
+    Attributes:
+        faces: (F,) bool, True for a sheet triangle.
+        winding: (F, 2) float64 winding number at the front and back probes.
+        offset: probe distance from the centroid along the normal, mesh units.
+    """
+
+    faces: np.ndarray
+    winding: np.ndarray
+    offset: float
+
+    @property
+    def count(self) -> int:
+        return int(np.count_nonzero(self.faces))
+
+    def summary(self, mesh: Mesh, thickness: float) -> dict:
+        """JSON-able facts: how many triangles, how much area, and where (up to 8 parts, largest first)."""
+        idx = np.flatnonzero(self.faces)
+        area = mesh.face_areas
+        out = {
+            "faces": int(len(idx)),
+            "area": float(area[idx].sum()),
+            "area_fraction": float(area[idx].sum() / max(area.sum(), 1e-300)),
+            "thickness": float(thickness),
+            "probe_offset": float(self.offset),
+            "parts": 0,
+            "largest_parts": [],
+        }
+        if not len(idx):
+            return out
+        labels = _components(mesh.faces[idx])
+        parts = []
+        for label in np.unique(labels):
+            members = idx[labels == label]
+            pts = mesh.vertices[mesh.faces[members].ravel()]
+            parts.append({
+                "faces": int(len(members)),
+                "area": float(area[members].sum()),
+                "bounds": [pts.min(axis=0).tolist(), pts.max(axis=0).tolist()],
+            })
+        parts.sort(key=lambda p: -p["area"])
+        out["parts"] = len(parts)
+        out["largest_parts"] = parts[:MAX_REPORTED_PARTS]
+        return out
+
+
+def detect(mesh: Mesh, distance: SignedDistance, offset: float) -> Sheets:
+    """Classify every triangle of ``mesh`` as sheet or not (see the module docstring).
+
+    Args:
+        mesh: the mesh ``distance`` was built for.
+        distance: its oracle (the winding-number tree is reused).
+        offset: probe distance, mesh units (> 0).
+    """
+    v, f = mesh.vertices, mesh.faces
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    normal = np.cross(b - a, c - a)
+    normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
+    centroid = (a + b + c) / 3.0
+    probes = np.concatenate([centroid + offset * normal, centroid - offset * normal])
+    w = distance.winding_number(probes).reshape(2, -1).T
+    sheet = w.max(axis=1) < tol.winding_inside
+    return Sheets(faces=sheet, winding=w, offset=float(offset))
+
+
+def resolve_thickness(thickness: float | None, finest_cell: float) -> float:
+    """Shell thickness in mesh units: ``None`` → ``tol.sheet_thickness_cells`` finest cells; 0 → off."""
+    if thickness is None:
+        return tol.sheet_thickness_cells * finest_cell
+    return float(thickness)
+
+
+def probe_offset(thickness: float, finest_cell: float) -> float:
+    """Probe distance of :func:`detect`: parts thinner than this are sheets (at least one finest cell)."""
+    return max(float(thickness), finest_cell)
+
+
+class SheetField(SignedDistance):
+    """``min(d_signed, d_sheet - thickness / 2)``: the signed distance with a closed shell around sheets.
+
+    Shares the trees of the plain oracle it wraps (nothing of the mesh is
+    rebuilt) and adds one AABB over the sheet triangles. ``unsigned`` and
+    ``winding_number`` stay the mesh's own; ``signed`` is the field the ADF
+    samples.
+    """
+
+    def __init__(self, base: SignedDistance, sheets: Sheets, thickness: float):  # noqa: D107 - see class
+        import igl
+
+        self.__dict__.update(base.__dict__)
+        self.base = base
+        self.sheets = sheets
+        self.thickness = float(thickness)
+        self._sheet_f = np.ascontiguousarray(self._f[sheets.faces])
+        self._sheet_tree = igl.AABB()
+        self._sheet_tree.init(self._v, self._sheet_f)
+
+    def signed(self, points, progress=None) -> np.ndarray:
+        d = self.base.signed(points, progress=progress)
+        self.queries = self.base.queries
+        q = self._local(points)
+        d2, _, _ = self._sheet_tree.squared_distance(self._v, self._sheet_f, q)
+        return np.minimum(d, np.sqrt(d2) - 0.5 * self.thickness)
+
+
+def sheet_field(distance: SignedDistance, thickness: float, finest_cell: float) -> SignedDistance:
+    """The oracle an ADF with this shell ``thickness`` samples: ``distance`` itself when off or sheet-free.
+
+    Memoised on ``distance`` (detection costs two winding numbers per triangle),
+    so a build and the error measurement after it share one classification.
+    """
+    base = getattr(distance, "base", distance)
+    if thickness <= 0:
+        return base
+    offset = probe_offset(thickness, finest_cell)
+    memo = base.__dict__.setdefault("_sheet_fields", {})
+    key = (float(thickness), float(offset))
+    if key not in memo:
+        sheets = detect(base.mesh, base, offset)
+        memo[key] = SheetField(base, sheets, thickness) if sheets.count else _NoSheets(base, sheets)
+    found = memo[key]
+    return found.base if isinstance(found, _NoSheets) else found
+
+
+def sheets_of(distance: SignedDistance, thickness: float, finest_cell: float) -> Sheets | None:
+    """The classification :func:`sheet_field` used (None when off)."""
+    if thickness <= 0:
+        return None
+    sheet_field(distance, thickness, finest_cell)
+    base = getattr(distance, "base", distance)
+    found = base.__dict__["_sheet_fields"][(float(thickness), float(probe_offset(thickness, finest_cell)))]
+    return found.sheets
+
+
+def field_of(adf, distance: SignedDistance) -> SignedDistance:
+    """The exact field ``adf`` was sampled from (its recorded shell), for error measurements."""
+    recorded = (adf.info or {}).get("sheets") or {}
+    if not recorded.get("faces"):
+        return getattr(distance, "base", distance)
+    return sheet_field(distance, recorded["thickness"], adf.finest_cell)
+
+
+@dataclass(frozen=True)
+class _NoSheets:
+    """Memo entry of a classification that found nothing."""
+
+    base: SignedDistance
+    sheets: Sheets
+
+
+def _components(faces: np.ndarray) -> np.ndarray:
+    """(k,) int labels of the vertex-connected parts of ``faces`` (k, 3)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    k = len(faces)
+    verts, inverse = np.unique(faces.ravel(), return_inverse=True)
+    rows = np.repeat(np.arange(k), 3)
+    graph = coo_matrix((np.ones(3 * k), (rows, k + inverse)), shape=(k + len(verts), k + len(verts)))
+    _, labels = connected_components(graph, directed=False)
+    return labels[:k]

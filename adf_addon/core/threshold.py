@@ -1,0 +1,127 @@
+"""The error threshold as a promise: a calibrated split test, and the leaves the max level left unmet.
+
+The builder estimates a cell's error at its 19 test points (centre, face
+centres, edge midpoints). That is exact up to cubic terms for a smooth field,
+but the distance field has kinks (its medial axis: a sphere's centre, a torus's
+core circle, creases of a scan) and a kink between test points hides error:
+at 20,000 fresh points on a sphere and a torus at levels 5-7 a leaf's true max
+error reached 2.45x its estimate. So a cell splits when its estimate exceeds
+:data:`MARGIN` (``tol.error_test_margin``) times the threshold; the margin is
+calibrated by ``python -m benchmarks.threshold`` (docs/benchmarks/tradeoff.md,
+"The threshold as a promise").
+
+No margin helps the cells the max level stops: near a kink the interpolation
+error only halves per level, so a threshold can be out of reach at the chosen
+level. :func:`unmet_leaves` finds those leaves *from the ADF alone*: a
+max-level leaf's parent split, and the parent's 19 test points are exactly the
+corners of its 8 children, all stored samples; so the parent's estimate is
+recomputed without any exact query (and the grandparent's, for the rate at
+which the error decays there), and a leaf is unmet when its predicted error
+still exceeds the split test. The build
+records them (``info["threshold_unmet"]``) and warns; the promise is the
+threshold everywhere else (global ADFs) or within two finest cells of the
+surface (boundary and surface ADFs: their crossing leaves).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import lattice
+from .tolerance import tol
+
+#: Fraction of the threshold above which a cell's 19-point estimate splits it.
+MARGIN = tol.error_test_margin
+#: Error decay per level assumed where no grandparent tells (a kink: linear in the cell size).
+KINK_DECAY = 0.5
+#: Boundary and surface ADFs: a crossing cell above the split test splits even when no child crosses.
+PROMISE_NEAR_SURFACE = True
+
+#: (27, 3) the 3x3x3 half-cell grid, index a + 3b + 9c; corners where no coordinate is 1.
+_GRID27 = np.array([[a, b, c] for c in range(3) for b in range(3) for a in range(3)], dtype=np.int64)
+_IS_CORNER = np.all(_GRID27 != 1, axis=1)
+
+
+def split_threshold(threshold: float) -> float:
+    """The estimate above which a cell splits: :data:`MARGIN` x ``threshold``."""
+    return MARGIN * threshold
+
+
+def ancestor_estimates(adf, candidates: np.ndarray, generations: int = 1) -> np.ndarray:
+    """(N,) float64: the 19-point error estimate of each max-level candidate leaf's ancestor.
+
+    ``generations`` 1 is the parent, 2 the grandparent. Read from the ADF's own
+    samples (see the module docstring): an ancestor's 27 half-cell points are
+    corners of its children, which are leaves or split cells, so they are all
+    samples. 0 where a point is missing (cannot happen in a plain build) and
+    outside the candidates.
+    """
+    out = np.zeros(len(adf.leaf_level))
+    L = adf.max_level
+    idx = np.flatnonzero(candidates & (adf.leaf_level == L))
+    if not len(idx) or L < generations:
+        return out
+    span = 1 << (generations - 1)  # the ancestor's half cell in finest cells
+    anc = adf.leaf_coord[idx] >> generations
+    anc, inverse = np.unique(anc, axis=0, return_inverse=True)
+    grid = anc[:, None, :] * (2 * span) + _GRID27[None] * span  # (k, 27, 3) on the level-L lattice
+    keys = lattice.sample_keys(grid, L)
+    pos = np.minimum(np.searchsorted(adf.sample_key, keys), len(adf.sample_key) - 1)
+    present = (adf.sample_key[pos] == keys).all(axis=1)
+    values = adf.sample_value.astype(np.float64)[pos]
+    t = _GRID27[~_IS_CORNER] / 2.0  # (19, 3)
+    cg = _GRID27[_IS_CORNER] // 2  # (8, 3) corner offsets in grid order
+    w = np.prod(np.where(cg[None, :, :] == 1, t[:, None, :], 1.0 - t[:, None, :]), axis=2)  # (19, 8)
+    err = np.abs(values[:, ~_IS_CORNER] - values[:, _IS_CORNER] @ w.T).max(axis=1)
+    out[idx] = np.where(present, err, 0.0)[inverse.ravel()]
+    return out
+
+
+def predicted_errors(adf, candidates: np.ndarray) -> np.ndarray:
+    """(N,) float64: predicted error of each max-level candidate leaf (0 elsewhere).
+
+    The parent's estimate times the decay from the grandparent to the parent,
+    clamped to [1/4 (smooth: quadratic convergence), 1 (no convergence)]: a
+    kink decays 2x per level, a smooth region 4x.
+    """
+    parent = ancestor_estimates(adf, candidates, 1)
+    grand = ancestor_estimates(adf, candidates, 2)
+    decay = np.where(grand > 0, parent / np.maximum(grand, 1e-300), KINK_DECAY)
+    return parent * np.clip(decay, 0.25, 1.0)
+
+
+def unmet_leaves(adf, threshold: float, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(unmet (N,) bool, predicted (N,) float64)``: max-level leaves predicted to miss the threshold."""
+    predicted = predicted_errors(adf, candidates)
+    if threshold <= 0:
+        return np.zeros(len(predicted), dtype=bool), predicted
+    return predicted > split_threshold(threshold), predicted
+
+
+def promised_leaves(adf) -> np.ndarray:
+    """(N,) bool: leaves where the threshold is promised (global: all; others: crossing), unmet ones excluded."""
+    from .build import leaf_crossing  # build imports this module
+
+    threshold = float((adf.info or {}).get("threshold") or 0.0)
+    candidates = np.ones(len(adf.leaf_level), dtype=bool) if adf.kind == "global" else leaf_crossing(adf)
+    unmet, _ = unmet_leaves(adf, threshold, candidates)
+    return candidates & ~unmet
+
+
+def report(adf, threshold: float, kind: str) -> dict:
+    """JSON-able ``info["threshold_unmet"]``: count, volume fraction, worst predicted error, bounds."""
+    from .build import leaf_crossing
+
+    candidates = adf.leaf_level == adf.max_level
+    if kind != "global":
+        candidates &= leaf_crossing(adf)
+    unmet, predicted = unmet_leaves(adf, threshold, candidates)
+    idx = np.flatnonzero(unmet)
+    out = {"checked_leaves": int(candidates.sum()), "leaves": int(len(idx)), "volume_fraction": 0.0,
+           "max_predicted_error": float(predicted.max()) if len(predicted) else 0.0, "bounds": None}
+    if len(idx):
+        cell = adf.finest_cell
+        out["volume_fraction"] = float(len(idx) * (cell / adf.size) ** 3)
+        lo = adf.origin + adf.leaf_coord[idx] * cell
+        out["bounds"] = [lo.min(axis=0).tolist(), (lo.max(axis=0) + cell).tolist()]
+    return out
