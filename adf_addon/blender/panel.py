@@ -106,6 +106,10 @@ class VIEW3D_PT_adf_build(_MeshSubPanel, bpy.types.Panel):
         col.prop(owner, "max_memory_mb")
         col.prop(owner, "normals")
         col.prop(owner, "crack_free")
+        col.prop(owner, "sheets")
+        sub = col.column()
+        sub.active = owner.sheets
+        sub.prop(owner, "thickness")
 
 
 class VIEW3D_PT_adf_stats(_MeshSubPanel, bpy.types.Panel):
@@ -155,6 +159,18 @@ class VIEW3D_PT_adf_stats(_MeshSubPanel, bpy.types.Panel):
         crack = stats.get("crack_free")
         if isinstance(crack, dict):
             line("Crack-free", f"{crack.get('t_junctions', 0):,} samples constrained")
+        sheets = stats.get("sheets")
+        if isinstance(sheets, dict) and sheets.get("faces"):
+            # Where the mesh was treated as having sheets: the largest part's box, in local units.
+            line("Sheets", f"{sheets.get('faces', 0):,} triangles, {sheets.get('parts', 0)} parts")
+            line("Shell thickness", _length(context, sheets.get("thickness")))
+            for part in (sheets.get("largest_parts") or [])[:2]:
+                lo, hi = part.get("bounds") or ([0, 0, 0], [0, 0, 0])
+                col.label(text="  in " + " .. ".join("(" + ", ".join(f"{x:.3g}" for x in v) + ")" for v in (lo, hi)),
+                          icon="MOD_SOLIDIFY")
+        unmet = stats.get("threshold_unmet")
+        if isinstance(unmet, dict) and unmet.get("leaves"):
+            line("Threshold missed", f"{unmet['leaves']:,} max-level leaves")
         plan = stats.get("plan")
         if isinstance(plan, dict) and plan.get("model") == "tradeoff_model":
             # The target field's choice, from the trade-off report's model, next to what was measured.

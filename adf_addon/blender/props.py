@@ -51,6 +51,13 @@ class BuildSettingsProps:
     crack_free: BoolProperty(name="Crack-Free", default=_D.crack_free,
                              description="Make the field continuous where coarse and fine cells meet (no cracks "
                                          "between levels; no extra memory, slightly larger error there)")
+    sheets: BoolProperty(name="Sheets", default=_D.sheets,
+                         description="Give zero-thickness and sub-cell-thin parts (planes, cards, capes) a thin "
+                                     "closed shell so they show up; closed parts away from them are unchanged")
+    thickness: FloatProperty(name="Thickness", subtype="DISTANCE", min=0.0, default=_D.thickness, precision=5,
+                             step=0.01,
+                             description="Full thickness of the sheets' shell in the object's local space "
+                                         "(0: automatic, one finest cell, the least that keeps sheets visible)")
 
 
 # Set while the operator writes settings back, so the update below does not

@@ -39,6 +39,10 @@ class BuildSettings:
         normals: also pack a normals texture for the GPU preview.
         crack_free: constrain T-junction samples so the field is continuous
             (``BuildParams.crack_free``).
+        sheets: give sheets (zero-thickness and sub-cell-thin parts) a thin
+            closed shell so they show up (``BuildParams.thickness``; off: 0).
+        thickness: that shell's full thickness in local units; 0: automatic
+            (one finest cell).
     """
 
     kind: str = "surface"
@@ -49,6 +53,8 @@ class BuildSettings:
     max_memory_mb: float = DEFAULT_MAX_MEMORY_MB
     normals: bool = False
     crack_free: bool = False
+    sheets: bool = True
+    thickness: float = 0.0
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -88,6 +94,7 @@ class BuildSettings:
             surface_tolerance=_f32(self.surface_tolerance),
             max_memory_mb=c["max_memory_mb"],
             crack_free=bool(self.crack_free),
+            thickness=c.get("thickness", None if self.sheets else 0.0),
         )
 
     def canonical(self) -> dict:
@@ -110,6 +117,13 @@ class BuildSettings:
         # Added later: left out when off, so ADFs built before it keep their hash (not "stale").
         if d.pop("crack_free"):
             d["crack_free"] = True
+        # Sheets (added later): the default (on, automatic thickness) is left out, so ADFs of closed meshes
+        # built before it keep their hash; an ADF of a mesh *with* sheets built before it needs a rebuild.
+        sheets, thickness = d.pop("sheets"), d.pop("thickness")
+        if not sheets:
+            d["thickness"] = 0.0
+        elif thickness > 0:
+            d["thickness"] = _f32(thickness)
         return d
 
 

@@ -34,6 +34,7 @@ def build_command(args) -> dict | None:
         target_error=args.target_error,
         surface_tolerance=args.surface_tolerance,
         crack_free=args.crack_free,
+        thickness=getattr(args, "thickness", None),
     )
     if args.max_memory is not None:
         kwargs["max_memory_mb"] = args.max_memory
@@ -114,6 +115,24 @@ def format_stats(s: dict) -> str:
         c = s["crack_free"]
         lines.append(
             f"crack-free       {c['t_junctions']} T-junction samples constrained (largest move {c['max_change']:.3g})"
+        )
+    sheets = s.get("sheets")
+    if sheets and sheets.get("faces"):
+        where = "; ".join(
+            f"{p['faces']} faces in [{', '.join(f'{x:.3g}' for x in p['bounds'][0])}] .. "
+            f"[{', '.join(f'{x:.3g}' for x in p['bounds'][1])}]" for p in sheets["largest_parts"][:3]
+        )
+        lines.append(
+            f"sheets           {sheets['faces']} triangles ({100 * sheets['area_fraction']:.3g}% of the area,"
+            f" {sheets['parts']} parts) given a shell {sheets['thickness']:.3g} thick: {where}"
+        )
+    elif sheets is not None:
+        lines.append(f"sheets           none found (shell thickness {sheets['thickness']:.3g})")
+    unmet = s.get("threshold_unmet")
+    if unmet and unmet.get("leaves"):
+        lines.append(
+            f"threshold        missed in {unmet['leaves']} max-level leaves ({100 * unmet['volume_fraction']:.3g}%"
+            f" of the cube), predicted error up to {unmet['max_predicted_error']:.3g}"
         )
     plan = s.get("plan")
     if plan:

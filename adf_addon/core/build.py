@@ -36,6 +36,7 @@ from collections.abc import Callable
 import numpy as np
 
 from . import lattice
+from . import threshold as threshold_rule
 from .adf import ADF
 from .crack_free import constrain_t_junctions
 from .distance import SignedDistance
@@ -43,8 +44,7 @@ from .errors import BudgetError, ParameterError
 from .mesh import Mesh
 from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BYTES_PER_FACE, BuildParams
 from .sample_cache import SampleCache
-from .sheets import resolve_thickness, sheet_field, sheets_of
-from . import threshold as threshold_rule
+from .sheets import detection_seconds, resolve_thickness, sheet_field
 from .threshold import report as threshold_report
 from .threshold import split_threshold
 from .tolerance import tol
@@ -215,8 +215,12 @@ def build(
     # Sheets get a thin closed shell in the field itself (core/sheets.py), so
     # every consumer of the samples sees it; `field` is `distance` when none.
     thickness = resolve_thickness(params.thickness, step)
-    field = sheet_field(distance, thickness, step)
-    sheets = sheets_of(distance, thickness, step)
+    field, sheets = sheet_field(distance, thickness, step)
+    if sheets is not None and sheets.count and thickness < 0.5 * tol.sheet_thickness_cells * step:
+        warnings.append(
+            f"sheet thickness {thickness:.3g} is below half a finest cell ({step:.3g}): sheets between lattice"
+            " planes may break up in the picture"
+        )
     cache = SampleCache(field, origin, step, L)
 
     if tree_bytes + BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > budget:
@@ -336,6 +340,7 @@ def build(
         "seconds": {
             "distance_tree": t_tree,
             "distance_queries": cache.seconds,
+            "sheets": detection_seconds(distance, thickness, step),
             "subdivision": t_build - cache.seconds,
         },
         "mesh": {

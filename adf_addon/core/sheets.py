@@ -37,6 +37,7 @@ up again (the build warns).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -157,49 +158,44 @@ class SheetField(SignedDistance):
         return np.minimum(d, np.sqrt(d2) - 0.5 * self.thickness)
 
 
-def sheet_field(distance: SignedDistance, thickness: float, finest_cell: float) -> SignedDistance:
-    """The oracle an ADF with this shell ``thickness`` samples: ``distance`` itself when off or sheet-free.
+def sheet_field(distance: SignedDistance, thickness: float, finest_cell: float):
+    """``(field, sheets)``: the oracle an ADF with this shell ``thickness`` samples, and the classification.
 
-    Memoised on ``distance`` (detection costs two winding numbers per triangle),
-    so a build and the error measurement after it share one classification.
+    ``field`` is the plain oracle itself when ``thickness`` is 0 (off; ``sheets``
+    is then None) or no triangle is a sheet. Memoised on the plain oracle
+    (detection costs two winding numbers per triangle), so a build and the
+    error measurement after it share one classification.
     """
     base = getattr(distance, "base", distance)
     if thickness <= 0:
-        return base
+        return base, None
     offset = probe_offset(thickness, finest_cell)
     memo = base.__dict__.setdefault("_sheet_fields", {})
     key = (float(thickness), float(offset))
     if key not in memo:
+        t0 = time.perf_counter()
         sheets = detect(base.mesh, base, offset)
-        memo[key] = SheetField(base, sheets, thickness) if sheets.count else _NoSheets(base, sheets)
-    found = memo[key]
-    return found.base if isinstance(found, _NoSheets) else found
+        field = SheetField(base, sheets, thickness) if sheets.count else base
+        memo[key] = (field, sheets, time.perf_counter() - t0)
+    field, sheets, _ = memo[key]
+    return field, sheets
 
 
-def sheets_of(distance: SignedDistance, thickness: float, finest_cell: float) -> Sheets | None:
-    """The classification :func:`sheet_field` used (None when off)."""
-    if thickness <= 0:
-        return None
-    sheet_field(distance, thickness, finest_cell)
+def detection_seconds(distance: SignedDistance, thickness: float, finest_cell: float) -> float:
+    """Seconds :func:`sheet_field` spent classifying for these settings (0 when off)."""
     base = getattr(distance, "base", distance)
-    found = base.__dict__["_sheet_fields"][(float(thickness), float(probe_offset(thickness, finest_cell)))]
-    return found.sheets
+    if thickness <= 0:
+        return 0.0
+    key = (float(thickness), float(probe_offset(thickness, finest_cell)))
+    return base.__dict__.get("_sheet_fields", {}).get(key, (None, None, 0.0))[2]
 
 
 def field_of(adf, distance: SignedDistance) -> SignedDistance:
-    """The exact field ``adf`` was sampled from (its recorded shell), for error measurements."""
+    """The exact field ``adf`` was sampled from (its recorded shell, if any), for error measurements."""
     recorded = (adf.info or {}).get("sheets") or {}
     if not recorded.get("faces"):
         return getattr(distance, "base", distance)
-    return sheet_field(distance, recorded["thickness"], adf.finest_cell)
-
-
-@dataclass(frozen=True)
-class _NoSheets:
-    """Memo entry of a classification that found nothing."""
-
-    base: SignedDistance
-    sheets: Sheets
+    return sheet_field(distance, recorded["thickness"], adf.finest_cell)[0]
 
 
 def _components(faces: np.ndarray) -> np.ndarray:

@@ -124,6 +124,8 @@ def summary(adf: ADF) -> dict:
         "warnings": info.get("warnings") or [],
         "surface_stopped_by_max_level": info.get("surface_stopped_by_max_level"),
         "crack_free": info.get("crack_free"),
+        "sheets": info.get("sheets"),
+        "threshold_unmet": info.get("threshold_unmet"),
         "params": adf.params,
     }
 

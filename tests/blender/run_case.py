@@ -24,7 +24,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 CASE_MODULES = ("cases_registration", "cases_build", "cases_storage", "cases_install", "cases_overlay",
-                "cases_extremes")
+                "cases_extremes", "cases_sheets")
 
 
 def all_cases() -> dict:

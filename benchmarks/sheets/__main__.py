@@ -1,0 +1,5 @@
+"""``python -m benchmarks.sheets``: see :mod:`.study`."""
+
+from .study import main
+
+main()

@@ -1,0 +1,234 @@
+"""Sheets show up, closed parts stay put: silhouettes and errors with the sheet shell on and off.
+
+    python -m benchmarks.sheets [--quick] [--out DIR]
+
+Level-8 surface ADFs (default threshold), traced at 384² with the moderngl
+renderer (Mesa llvmpipe here) and compared with the rasterised mesh from the
+same camera (silhouette IoU):
+
+* the tilted disc (the issue's: top cap of a 64-sided cylinder tilted 0.5 rad)
+  from 35° and from 3° above its plane, at the default iteration cap (64) and
+  at 512; and a sweep of the shell thickness;
+* a closed 1 x 1 x 0.002 box plate (thinner than a cell), tilted and shifted
+  off the lattice, and axis-aligned on the centre plane;
+* a closed sphere with an attached open square sheet (mixed): the IoU, the
+  triangles classified, and how far the field moved on the sphere away from
+  the sheet (must be 0);
+* the four shared meshes: band max error (against the field the ADF sampled
+  and against the plain signed distance) and silhouette IoU, shell on vs off.
+
+Writes ``sheets[-quick].json`` and ``sheets[-quick].md`` into ``--out`` (default ``docs/benchmarks``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from adf_addon.core.build import build
+from adf_addon.core.distance import SignedDistance
+from adf_addon.core.mesh import Mesh
+from adf_addon.core.params import BuildParams
+from adf_addon.core.sampling import sample
+from adf_addon.core.sheets import sheet_field
+from adf_addon.core.stats import band_points, measure_error
+
+from ..common.provenance import git_revision, machine, versions
+from ..tradeoff.shapes import REAL_MESHES, ROOT, SHARED
+from . import scenes
+
+LEVEL = 8
+
+
+def _build(mesh, distance, level, thickness=None):
+    t0 = time.perf_counter()
+    adf = build(mesh, BuildParams(kind="surface", max_level=level, thickness=thickness), distance=distance)
+    return adf, time.perf_counter() - t0
+
+
+def disc_rows(level: int, quick: bool) -> list[dict]:
+    mesh = scenes.tilted_disc()
+    distance = SignedDistance(mesh)
+    rows = []
+    off, _ = _build(mesh, distance, level, thickness=0.0)
+    adf, seconds = _build(mesh, distance, level)
+    h = adf.finest_cell
+    for label, a in (("off", off), ("on (default)", adf)):
+        for deg in (scenes.OBLIQUE_DEG, scenes.GRAZING_DEG):
+            for max_iter in ((64,) if quick else (64, 512)):
+                r = scenes.silhouette(a, mesh, scenes.plane_camera(mesh, deg), max_iter)
+                rows.append({"mesh": "tilted disc", "shell": label, "thickness_cells": 0.0 if a is off else 1.0,
+                             "view": f"{deg:g}° above", **r})
+    if not quick:
+        for cells in (0.25, 0.5, 0.75, 1.5):
+            a, _ = _build(mesh, distance, level, thickness=cells * h)
+            for deg in (scenes.OBLIQUE_DEG, scenes.GRAZING_DEG):
+                r = scenes.silhouette(a, mesh, scenes.plane_camera(mesh, deg), 512)
+                rows.append({"mesh": "tilted disc", "shell": f"{cells:g} cell", "thickness_cells": cells,
+                             "view": f"{deg:g}° above", **r})
+    return rows
+
+
+def plate_and_mixed_rows(level: int) -> tuple[list[dict], dict]:
+    rows = []
+    for name, mesh, views in (
+        ("box plate 1x1x0.002, tilted", scenes.box_plate(True), ("iso", scenes.OBLIQUE_DEG)),
+        ("box plate 1x1x0.002, on the centre plane", scenes.box_plate(False), ("iso",)),
+        ("sphere + open square sheet", scenes.sphere_with_sheet(), ("iso",)),
+    ):
+        distance = SignedDistance(mesh)
+        adf, seconds = _build(mesh, distance, level)
+        for view in views:
+            camera = scenes.iso_camera(mesh) if view == "iso" else scenes.plane_camera(mesh, view)
+            r = scenes.silhouette(adf, mesh, camera, 512)
+            rows.append({"mesh": name, "shell": "on (default)", "view": view if view == "iso" else f"{view:g}° above",
+                         "sheet_faces": adf.info["sheets"]["faces"], "build_seconds": seconds, **r})
+        if name.startswith("sphere"):
+            mixed = mixed_offset(mesh, distance, adf)
+    return rows, mixed
+
+
+def mixed_offset(mesh: Mesh, distance, adf) -> dict:
+    """How far the shell moved the closed sphere: the field and the ADF at band points away from the sheet."""
+    sheet = scenes.sheet_faces_of_mixed(mesh)
+    field, sheets = sheet_field(distance, adf.info["sheets"]["thickness"], adf.finest_cell)
+    outside_sheet = sheet & (sheets.winding.max(axis=1) < 0.5)  # the part of the sheet outside the sphere
+    rng = np.random.default_rng(3)
+    width = 2.0 * adf.finest_cell
+    p = band_points(distance, width, 50_000, rng)
+    plain = distance.signed(p)
+    # Sphere points farther from every sheet triangle than the shell's half thickness plus the band.
+    from adf_addon.core.sheets import SheetField
+
+    sheet_only = SheetField(distance, type(sheets)(sheet, sheets.winding, sheets.offset), 0.0)
+    d_sheet = sheet_only.signed(p)  # min(d, d_sheet) — equals d_sheet where the sheet is nearer
+    far = (np.abs(plain) <= width) & (np.abs(d_sheet - plain) < 1e-12) & (
+        np.sqrt(sheet_only._sheet_tree.squared_distance(sheet_only._v, sheet_only._sheet_f, sheet_only._local(p))[0])
+        > 0.5 * field.thickness + width)
+    return {
+        "sheet_triangles": int(sheet.sum()),
+        "classified_sheet": int(sheets.faces.sum()),
+        "sheet_triangles_outside_sphere_classified": int((outside_sheet & sheets.faces).sum()),
+        "sheet_triangles_inside_sphere": int((sheet & ~sheets.faces).sum()),
+        "sphere_triangles_classified": int((~sheet & sheets.faces).sum()),
+        "far_band_points": int(far.sum()),
+        "field_offset_far_max": float(np.abs(field.signed(p[far]) - plain[far]).max()),
+        "adf_error_far_vs_plain_max": float(np.abs(sample(adf, p[far]) - plain[far]).max()),
+        "finest_cell": adf.finest_cell,
+    }
+
+
+def shared_rows(level: int, names) -> list[dict]:
+    rows = []
+    for name in names:
+        mesh = Mesh.from_file(SHARED / REAL_MESHES[name])
+        distance = SignedDistance(mesh)
+        row = {"mesh": name}
+        for label, thickness in (("off", 0.0), ("on", None)):
+            adf, seconds = _build(mesh, distance, level, thickness)
+            err = measure_error(adf, distance, n_points=50_000)  # against the field it sampled
+            rng = np.random.default_rng(11)
+            width = 2.0 * adf.finest_cell
+            p = band_points(distance, width, 50_000, rng)
+            plain = distance.signed(p)
+            keep = np.abs(plain) <= width
+            vs_plain = float(np.abs(sample(adf, p[keep]) - plain[keep]).max())
+            r = scenes.silhouette(adf, mesh, scenes.iso_camera(mesh), 512)
+            row[label] = {"band_max": err["band"]["max"], "band_max_vs_plain": vs_plain, "iou": r["iou"],
+                          "sheet_faces": (adf.info["sheets"] or {}).get("faces", 0),
+                          "sheet_area_fraction": (adf.info["sheets"] or {}).get("area_fraction", 0.0),
+                          "cells": int(len(adf.leaf_level)), "build_seconds": seconds}
+        row["band_ratio"] = row["on"]["band_max"] / row["off"]["band_max"]
+        row["band_ratio_vs_plain"] = row["on"]["band_max_vs_plain"] / row["off"]["band_max_vs_plain"]
+        row["iou_ratio"] = row["on"]["iou"] / row["off"]["iou"]
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    return rows
+
+
+def report(doc: dict) -> str:
+    def g(x):
+        return "–" if x is None else f"{x:.3g}" if isinstance(x, float) else str(x)
+
+    lines = [
+        "# Sheets: zero-thickness and sub-cell-thin parts",
+        "",
+        f"Generated by `python -m benchmarks.sheets` (git {doc['git']}, load average {doc['load_average'][0]:.1f}"
+        f" on {doc['machine'].get('cpus', '?')} cores; Mesa llvmpipe). Level-{doc['level']} surface ADFs,"
+        " default threshold, 384² frames, silhouette IoU of the traced ADF against the rasterised mesh with the"
+        " same camera. Shell: `BuildParams.thickness` (default one finest cell; 0 = off). See"
+        " `docs/architecture.md`, \"Sheets\".",
+        "",
+        "## Pictures",
+        "",
+        "| mesh | shell | view | iteration cap | IoU | mesh px | ADF px | capped px |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in doc["pictures"]:
+        lines.append(f"| {r['mesh']} | {r['shell']} | {r['view']} | {r['max_iter']} | {r['iou']:.3f} |"
+                     f" {r['mesh_pixels']} | {r['adf_pixels']} | {r['capped_pixels']} |")
+    m = doc.get("mixed")
+    if m:
+        lines += [
+            "",
+            "## Mixed mesh: the sphere stays put",
+            "",
+            f"The sheet has {m['sheet_triangles']} triangles: {m['classified_sheet']} classified as sheet,"
+            f" {m['sheet_triangles_inside_sphere']} inside the sphere left alone (both probes inside: invisible);"
+            f" {m['sphere_triangles_classified']} of the sphere's triangles classified. At {m['far_band_points']}"
+            f" band points (within two finest cells of the surface) farther than the shell plus the band from the"
+            f" sheet, the field moved by at most {g(m['field_offset_far_max'])} and the ADF differs from the plain"
+            f" signed distance by at most {g(m['adf_error_far_vs_plain_max'])} (finest cell {g(m['finest_cell'])}).",
+        ]
+    if doc.get("shared"):
+        lines += [
+            "",
+            "## Shared meshes: shell on vs off",
+            "",
+            "Band max error within two finest cells of the surface, 50,000 fresh points, against the field the"
+            " ADF sampled (what the stats report) and against the plain signed distance; IoU from the `iso` view"
+            " of the mesh bounds at 384².",
+            "",
+            "| mesh | sheet triangles (area) | band max off | band max on | ratio | vs plain: off | on | ratio |"
+            " IoU off | IoU on | ratio |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in doc["shared"]:
+            on, off = r["on"], r["off"]
+            lines.append(
+                f"| {r['mesh']} | {on['sheet_faces']} ({100 * on['sheet_area_fraction']:.3g}%) | {g(off['band_max'])}"
+                f" | {g(on['band_max'])} | {r['band_ratio']:.3f} | {g(off['band_max_vs_plain'])} |"
+                f" {g(on['band_max_vs_plain'])} | {r['band_ratio_vs_plain']:.3f} | {off['iou']:.4f} | {on['iou']:.4f}"
+                f" | {r['iou_ratio']:.4f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.sheets", description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="level 6, disc and Suzanne only (run by the tests)")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for sheets[-quick].json/.md")
+    args = ap.parse_args(argv)
+    level = 6 if args.quick else LEVEL
+    pictures = disc_rows(level, args.quick)
+    mixed = None
+    if not args.quick:
+        more, mixed = plate_and_mixed_rows(level)
+        pictures += more
+    shared = shared_rows(level, ("suzanne",) if args.quick else tuple(REAL_MESHES))
+    doc = {"level": level, "pictures": pictures, "mixed": mixed, "shared": shared, "machine": machine(),
+           "versions": versions(), "git": git_revision(), "load_average": os.getloadavg()}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = "sheets-quick" if args.quick else "sheets"
+    (out / f"{stem}.json").write_text(json.dumps(doc, indent=1))
+    (out / f"{stem}.md").write_text(report(doc))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,77 @@
+"""Sheets through the operator and the overlay: a Blender *Plane* with its rotation applied.
+
+An untransformed Plane lies on its cube's centre plane (a lattice plane of
+every level), so it shows by luck; after *Apply > Rotation* (0.4, 0.2, 0) it
+is off the lattice, and without the sheet shell the overlay draws nothing
+(issue 14 measured IoU 0.000). Prints ``SHEETS ...`` lines
+(``python tests/blender/run_case.py sheets_rotated_plane``).
+"""
+
+SIZE = (384, 384)
+EYE = (2.2, -3.4, 2.6)
+
+
+def _print(*parts):
+    print("SHEETS", *parts, flush=True)
+
+
+def _rotated_plane():
+    import bpy
+    from bpy_helpers import select_only
+
+    bpy.ops.mesh.primitive_plane_add(size=2.0)
+    obj = bpy.context.active_object
+    obj.rotation_euler = (0.4, 0.2, 0.0)
+    select_only(obj)
+    bpy.ops.object.transform_apply(location=False, rotation=True, scale=False)
+    assert tuple(obj.rotation_euler) == (0.0, 0.0, 0.0)
+    return obj
+
+
+def case_sheets_rotated_plane(tmp):
+    """Level 8, rotation applied: IoU >= 0.98 against Workbench with the default shell; stats and panel say so."""
+    import bpy
+    import numpy as np
+    from bpy_helpers import draw_panels, fresh_scene
+    from overlay_scene import add_camera, overlay, save_png, workbench_mask
+
+    from adf_addon.blender import store
+    from adf_addon.blender.overlay import reference
+    from adf_addon.shading.blender_info import init_gpu_background
+
+    init_gpu_background()
+    fresh_scene()
+    obj = _rotated_plane()
+    cam = add_camera(EYE)
+    obj.adf_display.show = False
+    bpy.context.view_layer.update()
+    reference_mask = workbench_mask(cam, SIZE, tmp / "workbench-plane.png")
+    assert np.count_nonzero(reference_mask) > 10_000
+
+    scores = {}
+    for label, kwargs in (("off", {"sheets": False}), ("default", {"sheets": True, "thickness": 0.0}),
+                          ("thickness 0.02", {"sheets": True, "thickness": 0.02})):
+        assert bpy.ops.object.adf_build(max_level=8, **kwargs) == {"FINISHED"}, label
+        stats = store.read_header(obj.data)["stats"]
+        obj.adf_display.show = True
+        obj.adf_display.mode = "ALONE"
+        frame = overlay([obj], cam, SIZE)
+        save_png(tmp / f"overlay-plane-{label.replace(' ', '-')}.png", frame.color)
+        scores[label] = reference.iou(reference_mask, frame.drawn)
+        sheets = stats.get("sheets")
+        _print(f"rotated Plane, level 8, shell {label}: IoU {scores[label]:.4f}"
+               f" ({np.count_nonzero(reference_mask)} px); sheets {sheets and sheets['faces']}")
+        if label == "off":
+            assert sheets is None
+        else:
+            assert sheets["faces"] == 2 and sheets["parts"] == 1
+            lo, hi = np.array(sheets["largest_parts"][0]["bounds"])
+            verts = np.array([v.co[:] for v in obj.data.vertices])
+            assert np.allclose(lo, verts.min(axis=0), atol=1e-6) and np.allclose(hi, verts.max(axis=0), atol=1e-6)
+        if label == "default":
+            labels = " ".join(str(c) for c in draw_panels())
+            assert "Sheets" in labels and "Shell thickness" in labels, "the panel says where sheets were found"
+    assert scores["off"] < 0.05, scores  # what issue 14 saw: (nearly) nothing drawn
+    assert scores["default"] >= 0.98, scores
+    # A thicker shell is still the plane, seen obliquely (0.02 is 2.4 level-8 cells here).
+    assert scores["thickness 0.02"] >= 0.95, scores
