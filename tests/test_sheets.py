@@ -1,0 +1,162 @@
+"""Sheets (zero-thickness and sub-cell-thin parts) get a thin closed shell; closed parts stay put."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from adf_addon.core import BuildParams, Mesh, ParameterError, SignedDistance, build, sample, storage
+from adf_addon.core.build import cubic_domain
+from adf_addon.core.sheets import detect, sheet_field
+from benchmarks.sheets import scenes
+
+
+def _finest(mesh, level=8):
+    return cubic_domain(mesh, BuildParams().padding)[1] / 2**level
+
+
+@pytest.fixture(scope="module")
+def mixed():
+    mesh = scenes.sphere_with_sheet()
+    return mesh, SignedDistance(mesh)
+
+
+def test_detect_mixed_mesh(mixed):
+    mesh, distance = mixed
+    found = detect(mesh, distance, _finest(mesh))
+    truth = scenes.sheet_faces_of_mixed(mesh)
+    assert not found.faces[~truth].any(), "no triangle of the closed sphere is a sheet"
+    r = np.linalg.norm(mesh.vertices[mesh.faces].mean(axis=1), axis=1)
+    # Every sheet triangle outside the sphere is found; those buried inside it (invisible) are left alone.
+    assert found.faces[truth & (r > 0.51)].all() and not found.faces[truth & (r < 0.48)].any()
+    assert found.faces.sum() > 100
+
+
+@pytest.mark.parametrize("shape", ["sphere", "torus", "spot"])
+def test_closed_meshes_have_no_sheets(shape, real_meshes):
+    if shape == "spot":
+        mesh = real_meshes["spot.obj"]
+    else:
+        tm = (trimesh.creation.icosphere(subdivisions=4) if shape == "sphere"
+              else trimesh.creation.torus(1.0, 0.35, major_sections=64, minor_sections=32))
+        mesh = Mesh.from_arrays(tm.vertices, tm.faces)
+    assert detect(mesh, SignedDistance(mesh), _finest(mesh)).count == 0
+
+
+def test_field_is_a_shell_of_the_given_thickness():
+    mesh = scenes.tilted_disc()
+    distance = SignedDistance(mesh)
+    field, sheets = sheet_field(distance, 0.01, _finest(mesh))
+    assert sheets.count == len(mesh.faces)
+    a, b, c = (mesh.vertices[mesh.faces[:, k]] for k in range(3))
+    n = np.cross(b[0] - a[0], c[0] - a[0])
+    n /= np.linalg.norm(n)
+    on = (a + b + c)[:20] / 3.0  # centroids, well inside the disc
+    for z in (0.0, 0.002, 0.005, 0.03):
+        for side in (1.0, -1.0):
+            np.testing.assert_allclose(field.signed(on + side * z * n), z - 0.005, atol=1e-9)
+    assert sheet_field(distance, 0.0, _finest(mesh)) == (distance, None)  # off: the plain oracle
+
+
+def test_closed_part_is_not_offset(mixed):
+    mesh, distance = mixed
+    field, _ = sheet_field(distance, 0.01, _finest(mesh))
+    rng = np.random.default_rng(0)
+    p = rng.normal(size=(4000, 3))
+    p = 0.5 * p / np.linalg.norm(p, axis=1)[:, None] * rng.uniform(0.97, 1.03, (4000, 1))
+    p = p[p[:, 0] < 0.0]  # the side of the sphere away from the sheet (it starts at x = 0.35)
+    np.testing.assert_array_equal(field.signed(p), distance.signed(p))
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf"), True])
+def test_thickness_is_validated(bad):
+    with pytest.raises(ParameterError, match="thickness"):
+        BuildParams(thickness=bad)
+
+
+def test_stats_say_where_and_storage_keeps_it(tmp_path):
+    from adf_addon.cli.commands import format_stats
+    from adf_addon.core.stats import summary
+
+    mesh = scenes.box_plate(tilted=True)
+    adf = build(mesh, BuildParams(max_level=6))
+    sheets = adf.info["sheets"]
+    assert sheets["faces"] == 4 and sheets["parts"] == 2  # the plate's top and bottom, not its sides
+    assert sheets["thickness"] == pytest.approx(adf.finest_cell)
+    lo, hi = mesh.bounds
+    for part in sheets["largest_parts"]:
+        assert np.all(np.array(part["bounds"][0]) >= lo - 1e-12) and np.all(np.array(part["bounds"][1]) <= hi + 1e-12)
+    path = tmp_path / "plate.npz"
+    storage.save(adf, path)
+    again = storage.load(path)
+    assert again.info["sheets"] == json.loads(json.dumps(sheets)) and again.params["thickness"] is None
+    assert "given a shell" in format_stats(summary(again))
+    off = build(mesh, BuildParams(max_level=6, thickness=0.0))
+    assert off.info["sheets"] is None
+    assert not any(line.startswith("sheets") for line in format_stats(summary(off)).splitlines())
+
+
+def test_cli_thickness(tmp_path):
+    from adf_addon.cli.main import main
+
+    obj = tmp_path / "disc.obj"
+    disc = scenes.tilted_disc()
+    trimesh.Trimesh(disc.vertices, disc.faces).export(obj)
+    for flag, expect in ((["--thickness", "0"], None), ([], 64), (["--thickness", "0.05"], 64)):
+        out = tmp_path / "d.npz"
+        assert main(["build", str(obj), "-o", str(out), "--max-level", "5", "--error-points", "2000", *flag]) == 0
+        sheets = storage.load(out).info["sheets"]
+        assert (sheets and sheets["faces"]) == expect
+        if flag[1:] == ["0.05"]:
+            assert sheets["thickness"] == 0.05
+    assert main(["build", str(obj), "-o", str(out), "--thickness", "-1"]) == 2
+
+
+def test_error_is_measured_against_the_shell():
+    from adf_addon.core.stats import measure_error
+
+    mesh = scenes.tilted_disc()
+    distance = SignedDistance(mesh)
+    adf = build(mesh, BuildParams(max_level=6), distance=distance)
+    err = measure_error(adf, distance, n_points=5000)
+    # The shell's kink on the sheet (|d| - t is V-shaped there) costs up to half a cell inside the shell ...
+    assert err["band"]["max"] < 0.5 * adf.finest_cell
+    # ... and the sheet lies inside the shell everywhere: the ADF is negative there, not below -t.
+    on = sample(adf, mesh.vertices[mesh.faces].mean(axis=1))
+    assert np.all(on < 0) and np.all(on >= -0.5 * adf.finest_cell - 1e-6)
+
+
+# --- pictures: moderngl (llvmpipe here), level 8, 384² -------------------------------------------------------
+
+
+def _iou(mesh, camera, max_iter=64, **params):
+    adf = build(mesh, BuildParams(kind="surface", max_level=8, **params))
+    return scenes.silhouette(adf, mesh, camera, max_iter)["iou"]
+
+
+def test_picture_tilted_disc_oblique():
+    mesh = scenes.tilted_disc()
+    camera = scenes.plane_camera(mesh, scenes.OBLIQUE_DEG)
+    assert _iou(mesh, camera, thickness=0.0) < 0.05  # what issue 14 saw
+    assert _iou(mesh, camera) >= 0.98
+
+
+def test_picture_tilted_disc_grazing():
+    """3° above the plane: the shell's one-cell thickness shows (0.906 measured; see docs/limits.md)."""
+    mesh = scenes.tilted_disc()
+    camera = scenes.plane_camera(mesh, scenes.GRAZING_DEG)
+    assert _iou(mesh, camera, max_iter=512) >= 0.88
+
+
+@pytest.mark.parametrize("tilted", [True, False])
+def test_picture_box_plate(tilted):
+    mesh = scenes.box_plate(tilted)
+    assert _iou(mesh, scenes.iso_camera(mesh), max_iter=512) >= 0.98
+
+
+def test_picture_sphere_with_sheet(mixed):
+    mesh, _ = mixed
+    assert _iou(mesh, scenes.iso_camera(mesh), max_iter=512) >= 0.98

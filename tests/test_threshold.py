@@ -1,0 +1,95 @@
+"""The error threshold is a promise: fresh points measure no more than it where the build promises it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from adf_addon.core import BuildParams, Mesh, SignedDistance, build, sample
+from adf_addon.core import threshold as rule
+from adf_addon.core.build import cubic_domain
+from adf_addon.core.sampling import locate
+from adf_addon.core.stats import band_points
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    tm = trimesh.creation.icosphere(subdivisions=5, radius=1.0)
+    mesh = Mesh.from_arrays(tm.vertices, tm.faces)
+    return mesh, SignedDistance(mesh)
+
+
+def _cell(mesh, level):
+    return cubic_domain(mesh, BuildParams().padding)[1] / 2**level
+
+
+def _max_over_promised(adf, distance, points, exact):
+    err = np.abs(sample(adf, points) - exact)
+    leaf, _, _ = locate(adf, points)
+    promised = rule.promised_leaves(adf)[leaf]
+    assert promised.mean() > 0.5, "the promise must cover most of the points to mean anything"
+    return err[promised].max() / adf.info["threshold"]
+
+
+def test_global_promise_at_20000_fresh_points(sphere):
+    mesh, distance = sphere
+    E = _cell(mesh, 5) / 16
+    adf = build(mesh, BuildParams(kind="global", max_level=5, error=E, thickness=0), distance=distance)
+    p = adf.origin + np.random.default_rng(2024).random((20_000, 3)) * adf.size
+    assert _max_over_promised(adf, distance, p, distance.signed(p)) <= 1.0
+
+
+def test_surface_promise_in_the_band(sphere):
+    mesh, distance = sphere
+    E = _cell(mesh, 6) / 16
+    adf = build(mesh, BuildParams(kind="surface", max_level=6, error=E, thickness=0), distance=distance)
+    width = 2 * adf.finest_cell
+    p = band_points(distance, width, 20_000, np.random.default_rng(7))
+    exact = distance.signed(p)
+    keep = np.abs(exact) <= width
+    assert _max_over_promised(adf, distance, p[keep], exact[keep]) <= 1.0
+
+
+def test_unreachable_threshold_is_reported(sphere):
+    mesh, distance = sphere
+    adf = build(mesh, BuildParams(kind="global", max_level=4, error=1e-4, thickness=0), distance=distance)
+    unmet = adf.info["threshold_unmet"]
+    assert unmet["leaves"] > 0 and 0 < unmet["volume_fraction"] <= 1
+    assert unmet["max_predicted_error"] > rule.split_threshold(1e-4)
+    assert any("raise max_level or the threshold" in w for w in adf.info["warnings"])
+    # A reachable one is not.
+    ok = build(mesh, BuildParams(kind="surface", max_level=5, error=1e-2, thickness=0), distance=distance)
+    assert ok.info["threshold_unmet"]["leaves"] == 0
+
+
+def test_ancestor_estimate_is_the_builders(sphere):
+    """A max-level leaf's parent estimate, read from the samples, equals the exact 19-point estimate."""
+    mesh, distance = sphere
+    adf = build(mesh, BuildParams(kind="global", max_level=4, error=1e-4, thickness=0), distance=distance)
+    deepest = adf.leaf_level == adf.max_level
+    est = rule.ancestor_estimates(adf, deepest, 1)
+    i = np.flatnonzero(deepest)[::97][:20]
+    parent = adf.leaf_coord[i] // 2
+    cell = 2 * adf.finest_cell
+    grid = rule._GRID27 / 2.0
+    for k, leaf in enumerate(i):
+        pts = adf.origin + (parent[k] + grid) * cell
+        exact = distance.signed(pts)
+        corners = exact[rule._IS_CORNER]
+        t = grid[~rule._IS_CORNER]
+        w = np.prod(np.where(rule._GRID27[rule._IS_CORNER][None] == 2, t[:, None], 1 - t[:, None]), axis=2)
+        expect = np.abs(exact[~rule._IS_CORNER] - w @ corners).max()
+        assert est[leaf] == pytest.approx(expect, rel=1e-4, abs=1e-6)
+
+
+def test_old_test_breaks_the_promise(sphere):
+    """The issue's case with the old 19-point test (margin 1): measured above the threshold."""
+    from unittest import mock
+
+    mesh, distance = sphere
+    E = _cell(mesh, 5) / 16
+    with mock.patch.object(rule, "MARGIN", 1.0):
+        adf = build(mesh, BuildParams(kind="global", max_level=5, error=E, thickness=0), distance=distance)
+        p = adf.origin + np.random.default_rng(2024).random((20_000, 3)) * adf.size
+        assert _max_over_promised(adf, distance, p, distance.signed(p)) > 1.0
