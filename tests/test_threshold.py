@@ -56,7 +56,7 @@ def test_unreachable_threshold_is_reported(sphere):
     adf = build(mesh, BuildParams(kind="global", max_level=4, error=1e-4, thickness=0), distance=distance)
     unmet = adf.info["threshold_unmet"]
     assert unmet["leaves"] > 0 and 0 < unmet["volume_fraction"] <= 1
-    assert unmet["max_predicted_error"] > rule.split_threshold(1e-4)
+    assert unmet["max_predicted_error"] > rule.MAX_LEVEL_MARGIN * 1e-4
     assert any("raise max_level or the threshold" in w for w in adf.info["warnings"])
     # A reachable one is not.
     ok = build(mesh, BuildParams(kind="surface", max_level=5, error=1e-2, thickness=0), distance=distance)

@@ -17,7 +17,8 @@ max-level leaf's parent split, and the parent's 19 test points are exactly the
 corners of its 8 children, all stored samples; so the parent's estimate is
 recomputed without any exact query (and the grandparent's, for the rate at
 which the error decays there), and a leaf is unmet when its predicted error
-still exceeds the split test. The build
+exceeds :data:`MAX_LEVEL_MARGIN` of the threshold (a prediction is less sure
+than an estimate: calibrated on its worst measured under-estimate, 5.5x). The build
 records them (``info["threshold_unmet"]``) and warns; the promise is the
 threshold everywhere else (global ADFs) or within two finest cells of the
 surface (boundary and surface ADFs: their crossing leaves).
@@ -32,6 +33,8 @@ from .tolerance import tol
 
 #: Fraction of the threshold above which a cell's 19-point estimate splits it.
 MARGIN = tol.error_test_margin
+#: Fraction of the threshold above which a max-level leaf's *predicted* error reports it unmet.
+MAX_LEVEL_MARGIN = tol.max_level_test_margin
 #: Error decay per level assumed where no grandparent tells (a kink: linear in the cell size).
 KINK_DECAY = 0.5
 #: Boundary and surface ADFs: a crossing cell above the split test splits even when no child crosses.
@@ -95,7 +98,7 @@ def unmet_leaves(adf, threshold: float, candidates: np.ndarray) -> tuple[np.ndar
     predicted = predicted_errors(adf, candidates)
     if threshold <= 0:
         return np.zeros(len(predicted), dtype=bool), predicted
-    return predicted > split_threshold(threshold), predicted
+    return predicted > MAX_LEVEL_MARGIN * threshold, predicted
 
 
 def promised_leaves(adf) -> np.ndarray:

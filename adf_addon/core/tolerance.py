@@ -55,6 +55,12 @@ class Tolerance:
     #: was 2.45 (kinks of the medial axis between test points); see
     #: core/threshold.py and benchmarks/threshold.
     error_test_margin: float = 0.4
+    #: A max-level leaf is reported as missing the threshold when its error
+    #: predicted from its parent and grandparent (core/threshold.py) exceeds
+    #: this fraction of it: the prediction's worst under-estimate measured on
+    #: the sphere, the torus and the bunny at levels 5-7 was 5.5x (scan detail
+    #: below a cell does not decay like a smooth field).
+    max_level_test_margin: float = 1.0 / 6.0
     #: Default shell thickness of sheets (zero-thickness and sub-cell-thin
     #: parts), in finest cells: the least that keeps a sheet between two
     #: lattice planes visible (see core/sheets.py).
