@@ -56,13 +56,18 @@ def _plane():
 
 
 def test_flat_mesh_is_an_unsigned_sheet_in_a_cube():
-    """Expectation: zero thickness still gets a cubic domain; the field is >= 0 and 0 on the sheet."""
+    """Expectation: zero thickness still gets a cubic domain; without the sheet shell the field is >= 0 and 0
+    on the sheet; with it (the default, one finest cell thick) the sheet is inside its shell."""
     mesh = _plane()
-    adf = build(mesh, BuildParams(kind="surface", max_level=6))
+    adf = build(mesh, BuildParams(kind="surface", max_level=6, thickness=0.0))
     assert adf.size > 2.0
     assert np.all(adf.sample_value >= 0)
     p = np.random.default_rng(1).uniform(-0.9, 0.9, (2000, 3)) * [1, 1, 0]
     assert np.abs(sample(adf, p)).max() <= adf.finest_cell
+    shell = build(mesh, BuildParams(kind="surface", max_level=6))
+    assert shell.info["sheets"]["faces"] == 2
+    assert np.all(shell.sample_value >= -0.5 * shell.finest_cell - 1e-6)
+    np.testing.assert_allclose(sample(shell, p), -0.5 * shell.finest_cell, atol=1e-6)  # on a lattice plane
 
 
 def test_single_triangle_and_outline():

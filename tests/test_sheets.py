@@ -160,3 +160,17 @@ def test_picture_box_plate(tilted):
 def test_picture_sphere_with_sheet(mixed):
     mesh, _ = mixed
     assert _iou(mesh, scenes.iso_camera(mesh), max_iter=512) >= 0.98
+
+
+def test_cpu_oracle_and_gpu_query_agree_on_the_shell():
+    from adf_addon.gl.gpu_sample import gpu_sample
+
+    mesh = scenes.tilted_disc()
+    adf = build(mesh, BuildParams(max_level=6))
+    rng = np.random.default_rng(5)
+    on = mesh.vertices[mesh.faces].mean(axis=1)
+    p = np.concatenate([on, on + rng.normal(scale=adf.finest_cell, size=on.shape)])
+    cpu = sample(adf, p)
+    gpu, _ = gpu_sample(adf, p)
+    assert np.all(cpu[: len(on)] < 0)  # the sheet is inside its shell for both
+    np.testing.assert_allclose(gpu, cpu, atol=1e-6 * adf.size)
