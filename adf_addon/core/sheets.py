@@ -7,7 +7,8 @@ cell — the trilinear field never reaches the tracer's hit tolerance and the
 sheet vanishes. A closed part thinner than a finest cell vanishes the same way.
 
 Detection (:func:`detect`), per triangle: probe the winding number at the
-centroid pushed ``offset`` along the unit normal to each side. A triangle of a
+centroid pushed ``offset`` along the unit normal to each side (the oracle's
+two-pass sign test: 2 winding numbers per triangle). A triangle of a
 closed part thicker than ``offset`` has one probe inside (w > 0.5) and one
 outside; a triangle is a *sheet* when both probes are outside (w < 0.5 on both
 sides). That covers open sheets (w -> +-0.5 at the surface, just below 0.5 on
@@ -56,12 +57,12 @@ class Sheets:
 
     Attributes:
         faces: (F,) bool, True for a sheet triangle.
-        winding: (F, 2) float64 winding number at the front and back probes.
+        inside: (F, 2) bool: is the front / back probe inside (winding number > 0.5)?
         offset: probe distance from the centroid along the normal, mesh units.
     """
 
     faces: np.ndarray
-    winding: np.ndarray
+    inside: np.ndarray
     offset: float
 
     @property
@@ -113,9 +114,9 @@ def detect(mesh: Mesh, distance: SignedDistance, offset: float) -> Sheets:
     normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
     centroid = (a + b + c) / 3.0
     probes = np.concatenate([centroid + offset * normal, centroid - offset * normal])
-    w = distance.winding_number(probes).reshape(2, -1).T
-    sheet = w.max(axis=1) < tol.winding_inside
-    return Sheets(faces=sheet, winding=w, offset=float(offset))
+    # The oracle's own two-pass sign test (coarse winding number, reference accuracy near 0.5).
+    inside = distance.inside(distance._local(probes)).reshape(2, -1).T
+    return Sheets(faces=~inside.any(axis=1), inside=inside, offset=float(offset))
 
 
 def resolve_thickness(thickness: float | None, finest_cell: float) -> float:
