@@ -170,7 +170,7 @@ class VIEW3D_PT_adf_stats(_MeshSubPanel, bpy.types.Panel):
                           icon="MOD_SOLIDIFY")
         unmet = stats.get("threshold_unmet")
         if isinstance(unmet, dict) and unmet.get("leaves"):
-            line("Threshold missed", f"{unmet['leaves']:,} max-level leaves")
+            line("Threshold not promised", f"{unmet['leaves']:,} max-level leaves")
         plan = stats.get("plan")
         if isinstance(plan, dict) and plan.get("model") == "tradeoff_model":
             # The target field's choice, from the trade-off report's model, next to what was measured.

@@ -131,8 +131,10 @@ def format_stats(s: dict) -> str:
     unmet = s.get("threshold_unmet")
     if unmet and unmet.get("leaves"):
         lines.append(
-            f"threshold        missed in {unmet['leaves']} max-level leaves ({100 * unmet['volume_fraction']:.3g}%"
-            f" of the cube), predicted error up to {unmet['max_predicted_error']:.3g}"
+            f"threshold        not promised in {unmet['leaves']} max-level leaves"
+            f" ({100 * unmet['volume_fraction']:.3g}%"
+            f" of the cube; {unmet.get('likely_missed_leaves', 0)} predicted above it), predicted error up to"
+            f" {unmet['max_predicted_error']:.3g}"
         )
     plan = s.get("plan")
     if plan:

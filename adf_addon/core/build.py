@@ -125,11 +125,13 @@ def _check_max_level(adf: ADF, threshold: float, kind: str, warnings: list) -> N
     """Record in ``adf.info["threshold_unmet"]`` the max-level leaves predicted to miss the threshold (no queries)."""
     found = threshold_report(adf, threshold, kind)
     adf.info["threshold_unmet"] = found
-    if found["leaves"]:
+    # Warn only where the prediction itself exceeds the threshold; "not promised" (above the
+    # prediction's safety margin) is in the stats, which is most max-level surface leaves of a tight threshold.
+    if found["likely_missed_leaves"]:
         warnings.append(
-            f"max_level {adf.max_level} stops {found['leaves']:,} leaves ({100 * found['volume_fraction']:.3g}% of"
-            f" the cube) from meeting the error threshold {threshold:.3g} (predicted error up to"
-            f" {found['max_predicted_error']:.3g}): raise max_level or the threshold"
+            f"max_level {adf.max_level} stops {found['likely_missed_leaves']:,} leaves from meeting the error"
+            f" threshold {threshold:.3g} (predicted error up to {found['max_predicted_error']:.3g}): raise"
+            " max_level or the threshold"
         )
 
 

@@ -112,7 +112,13 @@ def promised_leaves(adf) -> np.ndarray:
 
 
 def report(adf, threshold: float, kind: str) -> dict:
-    """JSON-able ``info["threshold_unmet"]``: count, volume fraction, worst predicted error, bounds."""
+    """JSON-able ``info["threshold_unmet"]``: the max-level leaves where E is not promised.
+
+    ``leaves``, ``volume_fraction`` and ``bounds`` of those predicted above
+    :data:`MAX_LEVEL_MARGIN` x E (not promised), ``likely_missed_leaves`` of
+    those predicted above E itself (the build warns about these),
+    ``max_predicted_error`` over all checked ones.
+    """
     from .build import leaf_crossing
 
     candidates = adf.leaf_level == adf.max_level
@@ -121,7 +127,8 @@ def report(adf, threshold: float, kind: str) -> dict:
     unmet, predicted = unmet_leaves(adf, threshold, candidates)
     idx = np.flatnonzero(unmet)
     out = {"checked_leaves": int(candidates.sum()), "leaves": int(len(idx)), "volume_fraction": 0.0,
-           "max_predicted_error": float(predicted.max()) if len(predicted) else 0.0, "bounds": None}
+           "max_predicted_error": float(predicted.max()) if len(predicted) else 0.0, "bounds": None,
+           "likely_missed_leaves": int(np.count_nonzero(predicted > threshold)) if threshold > 0 else 0}
     if len(idx):
         cell = adf.finest_cell
         out["volume_fraction"] = float(len(idx) * (cell / adf.size) ** 3)
