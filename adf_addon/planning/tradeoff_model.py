@@ -56,6 +56,7 @@ from ..core.mesh import Mesh
 from ..core.params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, DEFAULT_MAX_MEMORY_MB, BuildParams
 from ..core.sampling import sample
 from ..core.stats import band_points
+from ..core.threshold import split_threshold
 from ..core.tolerance import tol
 
 #: Probe levels: coarse enough to be quick, fine enough to be in the asymptotic regime on typical meshes.
@@ -283,7 +284,10 @@ def predict(p: Probe, kind: str, max_level: int, threshold: float) -> dict:
     """Predicted leaves, cells, bytes and band max error of an ADF (kind, max level, threshold)."""
     if kind not in KINDS:
         raise ParameterError(f"the model predicts kinds {', '.join(KINDS)}, got {kind!r}")
-    split, near = _levels(p, max_level, threshold)
+    # The builder splits above a calibrated fraction of the threshold (core/threshold.py: the threshold is a
+    # promise), so cells and the binding error follow that effective split threshold.
+    effective = split_threshold(threshold)
+    split, near = _levels(p, max_level, effective)
     extra = p.surface_extra * sum(near) if kind == "surface" else 0.0
     cells = 1.0 + 8.0 * sum(split) + extra
     leaves = 1.0 + 7.0 * sum(split) + extra * 7.0 / 8.0
@@ -298,7 +302,7 @@ def predict(p: Probe, kind: str, max_level: int, threshold: float) -> dict:
         "stored_bytes": int(leaves + 4 * samples + 32),
         "gpu_bytes": int(32 * leaves + 16 * hashed / 0.5 + 8 * 8**g),
         "build_bytes": int(BYTES_PER_CELL * cells + BYTES_PER_CACHED_SAMPLE * p.queries_per_leaf * leaves),
-        "error": max(error_floor(p, max_level), KAPPA * threshold),
+        "error": max(error_floor(p, max_level), KAPPA * effective),
     }
 
 
