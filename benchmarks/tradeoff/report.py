@@ -478,21 +478,40 @@ def threshold_promise(doc: dict | None) -> list[str]:
         " issue's case (sphere, level 7, E = 1e-3). Sphere: icosphere subdivision 5, r = 1; torus: R 1, r 0.35;"
         " bunny: the shared scan.",
         "",
-        "| mesh | kind | level | E | old: max/E all | promised | unmet | cells | s | new: max/E all | promised |"
-        " unmet | cells | s | cells × | s × |",
+        "| mesh | kind | level | E | old: max/E all | promised (share of points) | cells | s | new: max/E all |"
+        " promised (share of points) | not promised (cube) | cells | s | cells × | s × |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in doc["rows"]:
         o, n = r["old"], r["new"]
         lines.append(
             f"| {r['mesh']} | {r['kind']} | {r['level']} | {_g(r['E'])} | {_g(o['max_over_E_all'])} |"
-            f" {_g(o['max_over_E_promised'])} | {_pct(o['unmet_volume_fraction'])} | {o['cells']:,} |"
-            f" {o['build_seconds']:.1f} | {_g(n['max_over_E_all'])} | **{_g(n['max_over_E_promised'])}** |"
-            f" {_pct(n['unmet_volume_fraction'])} | {n['cells']:,} | {n['build_seconds']:.1f} |"
-            f" {n['cells'] / o['cells']:.2f} | {n['build_seconds'] / max(o['build_seconds'], 1e-9):.2f} |"
+            f" {_g(o['max_over_E_promised'])} ({_pct(o['promised_points'] / o['points'])}) | {o['cells']:,} |"
+            f" {o['build_seconds']:.1f} | {_g(n['max_over_E_all'])} | **{_g(n['max_over_E_promised'])}**"
+            f" ({_pct(n['promised_points'] / n['points'])}) | {_pct(n['unmet_volume_fraction'])} | {n['cells']:,} |"
+            f" {n['build_seconds']:.1f} | {n['cells'] / o['cells']:.2f} |"
+            f" {n['build_seconds'] / max(o['build_seconds'], 1e-9):.2f} |"
         )
-    worst = max((r["new"]["max_over_E_promised"] or 0.0) for r in doc["rows"])
-    lines += ["", f"Worst promised max/E with the new test: {_g(worst)} (bar: ≤ 1.00).", ""]
+    new = [r["new"]["max_over_E_promised"] for r in doc["rows"] if r["new"]["max_over_E_promised"] is not None]
+    over = [f"{r['mesh']} {r['kind']} L{r['level']} ({_g(r['new']['max_over_E_promised'])})" for r in doc["rows"]
+            if (r["new"]["max_over_E_promised"] or 0.0) > 1.0]
+    old_over = sum((r["old"]["max_over_E_promised"] or 0.0) > 1.0 for r in doc["rows"])
+    cells = sorted(r["new"]["cells"] / r["old"]["cells"] for r in doc["rows"])
+    secs = sorted(r["new"]["build_seconds"] / max(r["old"]["build_seconds"], 1e-9) for r in doc["rows"])
+    lines += [
+        "",
+        f"- Promised max/E with the new test: worst {_g(max(new))} (bar ≤ 1.00); above 1:"
+        f" {', '.join(over) if over else 'none'}. With the old test {old_over} of {len(doc['rows'])} rows were"
+        " above 1 even where promised.",
+        f"- Cost of the margin: cells × {_g(cells[len(cells) // 2])} (median; {_g(cells[0])}–{_g(cells[-1])}),"
+        f" build seconds × {_g(secs[len(secs) // 2])} (median; {_g(secs[0])}–{_g(secs[-1])}; timings on a loaded"
+        " 2-core machine, same run).",
+        "- *max/E all* stays far above 1 where E = 1/16 of a cell is out of the max level's reach (the sphere's"
+        " centre and the torus's core circle are kinks whose error halves per level; the scan has detail below a"
+        " cell); the build says so (`threshold_unmet`) instead of promising it, and *not promised* is that share"
+        " of the cube.",
+        "",
+    ]
     return lines
 
 
