@@ -140,7 +140,7 @@ class SheetField(SignedDistance):
     samples.
     """
 
-    def __init__(self, base: SignedDistance, sheets: Sheets, thickness: float):  # noqa: D107 - see class
+    def __init__(self, base: SignedDistance, sheets: Sheets, thickness: float):
         import igl
 
         self.__dict__.update(base.__dict__)
@@ -152,11 +152,18 @@ class SheetField(SignedDistance):
         self._sheet_tree.init(self._v, self._sheet_f)
 
     def signed(self, points, progress=None) -> np.ndarray:
+        """(N,) float64 ``min(d_signed, d_sheet - thickness / 2)`` of (N, 3) ``points``; negative inside."""
+        from .distance import CHUNK
+
         d = self.base.signed(points, progress=progress)
         self.queries = self.base.queries
-        q = self._local(points)
-        d2, _, _ = self._sheet_tree.squared_distance(self._v, self._sheet_f, q)
-        return np.minimum(d, np.sqrt(d2) - 0.5 * self.thickness)
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        for start in range(0, len(pts), CHUNK):  # bounded temporaries, like the plain oracle
+            q = self._local(pts[start : start + CHUNK])
+            d2, _, _ = self._sheet_tree.squared_distance(self._v, self._sheet_f, q)
+            part = d[start : start + len(q)]
+            np.minimum(part, np.sqrt(d2) - 0.5 * self.thickness, out=part)
+        return d
 
 
 def sheet_field(distance: SignedDistance, thickness: float, finest_cell: float):
