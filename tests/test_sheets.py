@@ -174,3 +174,11 @@ def test_cpu_oracle_and_gpu_query_agree_on_the_shell():
     gpu, _ = gpu_sample(adf, p)
     assert np.all(cpu[: len(on)] < 0)  # the sheet is inside its shell for both
     np.testing.assert_allclose(gpu, cpu, atol=1e-6 * adf.size)
+
+
+def test_the_shells_fold_does_not_warn():
+    """The shell is V-shaped on the sheet (above a tight threshold there): counted apart, no warning."""
+    adf = build(scenes.tilted_disc(), BuildParams(max_level=6))
+    unmet = adf.info["threshold_unmet"]
+    assert unmet["likely_missed_at_sheets"] > 0 and unmet["likely_missed_leaves"] == 0
+    assert not any("max_level" in w for w in adf.info["warnings"])

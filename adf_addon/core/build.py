@@ -121,9 +121,14 @@ def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_
     return split
 
 
-def _check_max_level(adf: ADF, threshold: float, kind: str, warnings: list) -> None:
-    """Record in ``adf.info["threshold_unmet"]`` the max-level leaves predicted to miss the threshold (no queries)."""
-    found = threshold_report(adf, threshold, kind)
+def _check_max_level(adf: ADF, threshold: float, kind: str, warnings: list, field) -> None:
+    """Record in ``adf.info["threshold_unmet"]`` the max-level leaves predicted to miss the threshold.
+
+    No exact query, except the sheet-shell distance at leaves predicted above the threshold (to tell the
+    shell's expected fold on a sheet from a real miss).
+    """
+    near = getattr(field, "near_sheet", None)
+    found = threshold_report(adf, threshold, kind, near_sheet=near and (lambda p: near(p, adf.finest_cell)))
     adf.info["threshold_unmet"] = found
     # Warn only where the prediction itself exceeds the threshold; "not promised" (above the
     # prediction's safety margin) is in the stats, which is most max-level surface leaves of a tight threshold.
@@ -369,7 +374,7 @@ def build(
         adf = constrain_t_junctions(adf)  # same octree, C0 field; records info["crack_free"]
         info = adf.info
     info["seconds"]["assemble"] = time.perf_counter() - t0
-    _check_max_level(adf, threshold, params.kind, adf.info.setdefault("warnings", []))
+    _check_max_level(adf, threshold, params.kind, adf.info.setdefault("warnings", []), field)
     info["seconds"]["total"] = time.perf_counter() - t_start + t_tree
     report("assemble", 1.0)
     return adf

@@ -151,6 +151,11 @@ class SheetField(SignedDistance):
         self._sheet_tree = igl.AABB()
         self._sheet_tree.init(self._v, self._sheet_f)
 
+    def near_sheet(self, points, margin: float) -> np.ndarray:
+        """(N,) bool: are (N, 3) ``points`` within the shell's half thickness + ``margin``·√3 of a sheet triangle?"""
+        d2, _, _ = self._sheet_tree.squared_distance(self._v, self._sheet_f, self._local(points))
+        return np.sqrt(d2) <= 0.5 * self.thickness + np.sqrt(3.0) * margin
+
     def signed(self, points, progress=None) -> np.ndarray:
         """(N,) float64 ``min(d_signed, d_sheet - thickness / 2)`` of (N, 3) ``points``; negative inside."""
         from .distance import CHUNK

@@ -111,13 +111,16 @@ def promised_leaves(adf) -> np.ndarray:
     return candidates & ~unmet
 
 
-def report(adf, threshold: float, kind: str) -> dict:
+def report(adf, threshold: float, kind: str, near_sheet=None) -> dict:
     """JSON-able ``info["threshold_unmet"]``: the max-level leaves where E is not promised.
 
     ``leaves``, ``volume_fraction`` and ``bounds`` of those predicted above
     :data:`MAX_LEVEL_MARGIN` x E (not promised), ``likely_missed_leaves`` of
     those predicted above E itself (the build warns about these),
-    ``max_predicted_error`` over all checked ones.
+    ``max_predicted_error`` over all checked ones. ``near_sheet(points (k, 3))
+    -> (k,) bool`` marks leaves at a sheet's shell, whose fold on the sheet
+    (``|d| - t/2`` is V-shaped there) is expected to be above a tight
+    threshold: those are counted as ``likely_missed_at_sheets`` instead.
     """
     from .build import leaf_crossing
 
@@ -128,7 +131,14 @@ def report(adf, threshold: float, kind: str) -> dict:
     idx = np.flatnonzero(unmet)
     out = {"checked_leaves": int(candidates.sum()), "leaves": int(len(idx)), "volume_fraction": 0.0,
            "max_predicted_error": float(predicted.max()) if len(predicted) else 0.0, "bounds": None,
-           "likely_missed_leaves": int(np.count_nonzero(predicted > threshold)) if threshold > 0 else 0}
+           "likely_missed_leaves": 0, "likely_missed_at_sheets": 0}
+    likely = np.flatnonzero(predicted > threshold) if threshold > 0 else np.empty(0, dtype=np.int64)
+    if len(likely) and near_sheet is not None:
+        centre = adf.origin + (adf.leaf_coord[likely] + 0.5) * adf.finest_cell
+        at_sheet = near_sheet(centre)
+        out["likely_missed_at_sheets"] = int(np.count_nonzero(at_sheet))
+        likely = likely[~at_sheet]
+    out["likely_missed_leaves"] = int(len(likely))
     if len(idx):
         cell = adf.finest_cell
         out["volume_fraction"] = float(len(idx) * (cell / adf.size) ** 3)
