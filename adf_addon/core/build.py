@@ -348,7 +348,7 @@ def build(
             "distance_tree": t_tree,
             "distance_queries": cache.seconds,
             "sheets": detection_seconds(distance, thickness, step),
-            "subdivision": t_build - cache.seconds,
+            "subdivision": t_build - cache.seconds - detection_seconds(distance, thickness, step),
         },
         "mesh": {
             "vertices": int(len(mesh.vertices)),
