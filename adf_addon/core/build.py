@@ -44,7 +44,7 @@ from .errors import BudgetError, ParameterError
 from .mesh import Mesh
 from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BYTES_PER_FACE, BuildParams
 from .sample_cache import SampleCache
-from .sheets import detection_seconds, resolve_thickness, sheet_field
+from .sheets import resolve_thickness, sheet_field
 from .threshold import report as threshold_report
 from .threshold import split_threshold
 from .tolerance import tol
@@ -222,7 +222,9 @@ def build(
     # Sheets get a thin closed shell in the field itself (core/sheets.py), so
     # every consumer of the samples sees it; `field` is `distance` when none.
     thickness = resolve_thickness(params.thickness, step)
-    field, sheets = sheet_field(distance, thickness, step)
+    t_sheets = time.perf_counter()
+    field, sheets = sheet_field(distance, thickness, step)  # memoised on `distance`: free when reused
+    t_sheets = time.perf_counter() - t_sheets
     if sheets is not None and sheets.count and thickness < 0.5 * tol.sheet_thickness_cells * step:
         warnings.append(
             f"sheet thickness {thickness:.3g} is below half a finest cell ({step:.3g}): sheets between lattice"
@@ -347,8 +349,8 @@ def build(
         "seconds": {
             "distance_tree": t_tree,
             "distance_queries": cache.seconds,
-            "sheets": detection_seconds(distance, thickness, step),
-            "subdivision": t_build - cache.seconds - detection_seconds(distance, thickness, step),
+            "sheets": t_sheets,
+            "subdivision": t_build - cache.seconds - t_sheets,
         },
         "mesh": {
             "vertices": int(len(mesh.vertices)),

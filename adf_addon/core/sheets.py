@@ -38,7 +38,6 @@ up again (the build warns).
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -186,21 +185,9 @@ def sheet_field(distance: SignedDistance, thickness: float, finest_cell: float):
     memo = base.__dict__.setdefault("_sheet_fields", {})
     key = (float(thickness), float(offset))
     if key not in memo:
-        t0 = time.perf_counter()
         sheets = detect(base.mesh, base, offset)
-        field = SheetField(base, sheets, thickness) if sheets.count else base
-        memo[key] = (field, sheets, time.perf_counter() - t0)
-    field, sheets, _ = memo[key]
-    return field, sheets
-
-
-def detection_seconds(distance: SignedDistance, thickness: float, finest_cell: float) -> float:
-    """Seconds :func:`sheet_field` spent classifying for these settings (0 when off)."""
-    base = getattr(distance, "base", distance)
-    if thickness <= 0:
-        return 0.0
-    key = (float(thickness), float(probe_offset(thickness, finest_cell)))
-    return base.__dict__.get("_sheet_fields", {}).get(key, (None, None, 0.0))[2]
+        memo[key] = (SheetField(base, sheets, thickness) if sheets.count else base, sheets)
+    return memo[key]
 
 
 def field_of(adf, distance: SignedDistance) -> SignedDistance:
