@@ -182,3 +182,15 @@ def test_the_shells_fold_does_not_warn():
     unmet = adf.info["threshold_unmet"]
     assert unmet["likely_missed_at_sheets"] > 0 and unmet["likely_missed_leaves"] == 0
     assert not any("max_level" in w for w in adf.info["warnings"])
+
+
+def test_sign_inheritance_gives_the_same_shell(mixed):
+    """The sample cache's sign inheritance (values within |d| of a certified sample) must not see through the
+    shell: a shell sample carries no certificate, so both oracles build bit-identical ADFs."""
+    mesh, distance = mixed
+    params = BuildParams(max_level=6)
+    fast = build(mesh, params, distance=distance)
+    reference = build(mesh, params, distance=SignedDistance(mesh, sign_inheritance=False))
+    assert fast.info["sign_inherited"] > 0
+    np.testing.assert_array_equal(fast.leaf_level, reference.leaf_level)
+    np.testing.assert_array_equal(fast.sample_value, reference.sample_value)

@@ -157,17 +157,33 @@ class SheetField(SignedDistance):
 
     def signed(self, points, progress=None) -> np.ndarray:
         """(N,) float64 ``min(d_signed, d_sheet - thickness / 2)`` of (N, 3) ``points``; negative inside."""
+        return self.signed_and_margin(points, progress=progress)[0]
+
+    def signed_and_margin(self, points, inherited=None, progress=None):
+        """The plain oracle's ``(d, margin)`` with the shell applied to ``d``.
+
+        Where the shell changes the value, the margin (the winding number's
+        certified distance from 1/2, which lets the sample cache hand a sign on
+        to points within |value| of a sample) is set to 0, no certificate: the
+        shell's value is not a distance to the nearest triangle. Elsewhere the
+        value is the plain signed distance, so the certificate stays valid. An
+        inherited sign is the winding number's, which the plain oracle applies
+        before the shell is.
+        """
         from .distance import CHUNK
 
-        d = self.base.signed(points, progress=progress)
-        self.queries = self.base.queries
+        d, margin = self.base.signed_and_margin(points, inherited=inherited, progress=progress)
+        self.queries, self.winding_queries = self.base.queries, self.base.winding_queries
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         for start in range(0, len(pts), CHUNK):  # bounded temporaries, like the plain oracle
             q = self._local(pts[start : start + CHUNK])
             d2, _, _ = self._sheet_tree.squared_distance(self._v, self._sheet_f, q)
+            shell = np.sqrt(d2) - 0.5 * self.thickness
             part = d[start : start + len(q)]
-            np.minimum(part, np.sqrt(d2) - 0.5 * self.thickness, out=part)
-        return d
+            moved = shell < part
+            part[moved] = shell[moved]
+            margin[start : start + len(q)][moved] = 0.0
+        return d, margin
 
 
 def sheet_field(distance: SignedDistance, thickness: float, finest_cell: float):
