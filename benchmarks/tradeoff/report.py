@@ -512,7 +512,7 @@ def threshold_promise(doc: dict | None) -> list[str]:
     secs = sorted(r["new"]["build_seconds"] / max(r["old"]["build_seconds"], 1e-9) for r in doc["rows"])
     lines += [
         "",
-        f"- Promised max/E with the new test: worst {_g(max(new))} (bar ≤ 1.00); above 1:"
+        f"- Promised max/E with the new test: worst {_g(max(new) if new else None)} (bar ≤ 1.00); above 1:"
         f" {', '.join(over) if over else 'none'}. With the old test {old_over} of {len(doc['rows'])} rows were"
         " above 1 even where promised.",
         f"- Cost of the margin: cells × {_g(cells[len(cells) // 2])} (median; {_g(cells[0])}–{_g(cells[-1])}),"
