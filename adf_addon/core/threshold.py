@@ -18,7 +18,7 @@ corners of its 8 children, all stored samples; so the parent's estimate is
 recomputed without any exact query (and the grandparent's, for the rate at
 which the error decays there), and a leaf is unmet when its predicted error
 exceeds :data:`MAX_LEVEL_MARGIN` of the threshold (a prediction is less sure
-than an estimate: calibrated on its worst measured under-estimate, 5.5x). The build
+than an estimate: 1/8, calibrated by ``benchmarks.threshold``, see ``tol``). The build
 records them (``info["threshold_unmet"]``) and warns; the promise is the
 threshold everywhere else (global ADFs) or within two finest cells of the
 surface (boundary and surface ADFs: their crossing leaves).

@@ -64,10 +64,11 @@ class Tolerance:
     error_test_margin: float = 0.4
     #: A max-level leaf is reported as missing the threshold when its error
     #: predicted from its parent and grandparent (core/threshold.py) exceeds
-    #: this fraction of it: the prediction's worst under-estimate measured on
-    #: the sphere, the torus and the bunny at levels 5-7 was 5.5x (scan detail
-    #: below a cell does not decay like a smooth field).
-    max_level_test_margin: float = 1.0 / 6.0
+    #: this fraction of it. Calibrated with benchmarks/threshold on the sphere,
+    #: the torus and the bunny at levels 5-7: at 1/6 two bunny rows still
+    #: measured 1.07 and 1.03 x the threshold in promised leaves (scan detail
+    #: below a cell does not decay like a smooth field); at 1/8 none is above 0.9.
+    max_level_test_margin: float = 1.0 / 8.0
     #: Default shell thickness of sheets (zero-thickness and sub-cell-thin
     #: parts), in finest cells: the least that keeps a sheet between two
     #: lattice planes visible (see core/sheets.py).
