@@ -521,7 +521,9 @@ def threshold_promise(doc: dict | None) -> list[str]:
         "- *max/E all* stays far above 1 where E = 1/16 of a cell is out of the max level's reach (the sphere's"
         " centre and the torus's core circle are kinks whose error halves per level; the scan has detail below a"
         " cell); the build says so (`threshold_unmet`) instead of promising it, and *not promised* is that share"
-        " of the cube.",
+        " of the cube. The promised share of the points is what the promise covers: small at E = h/16 where the"
+        " level cannot reach it; for boundary and surface ADFs only crossing leaves are promised, so band points"
+        " in non-crossing leaves next to the surface are outside it too.",
         "",
     ]
     return lines
