@@ -151,3 +151,16 @@ def test_cli_stats_and_render_report_gpu_bytes(torus7, tmp_path, capsys, ctx):
         out = json.loads(capsys.readouterr().out)
         assert out["gpu_bytes"] == pack(torus7, layout=layout).bytes["total"] and out["layout"] == layout
         assert out["hit_pixels"] > 0
+
+
+def test_auto_layout_is_brick_unless_grid_is_smaller(torus7):
+    from adf_addon.gpu.pack import choose_layout, grid_layout_bytes
+
+    assert choose_layout(torus7) == "brick" and pack(torus7).layout == "brick"
+    # The grid layout's bytes from the counts match its pack within the padding of two 4096-texel rows.
+    real = pack(torus7, layout="grid").bytes["total"]
+    assert 0 <= real - grid_layout_bytes(torus7) <= 2 * 4096 * 16 + 64
+    # A level-9 ADF with few leaves: the brick layout's 128^3 index grid (8 MiB) outweighs the grid layout.
+    sparse = _build(trimesh.creation.box(), "boundary", 9, 1e-2)
+    assert choose_layout(sparse) == "grid" and pack(sparse).layout == "grid"
+    assert pack(sparse, layout="brick").bytes["total"] > pack(sparse, layout="grid").bytes["total"]

@@ -37,7 +37,8 @@ def test_gpu_memory_benchmark_quick(tmp_path):
             assert v["vs_grid"]["iou"] > 0.99, key
     assert row["frames"]["brick-f32"]["iso"]["vs_grid"]["iou"] == 1.0  # same float32 corners: same picture
     # The trade-off peers are priced from the committed sweep; the .blend part ran in bpy and reopened.
-    assert all(p["brick_bytes"] < p["grid_bytes"] for p in data["peers"])
+    # (at L <= 8; at L = 9 the brick layout's 128^3 index grid can outweigh the grid layout's)
+    assert all(p["brick_bytes"] < p["grid_bytes"] for p in data["peers"] if p["level"] <= 8)
     blend = {b["layout"]: b for b in data["blend"]}
     assert blend["brick"]["file_bytes"] < blend["hash"]["file_bytes"]
     assert all(b["reopened_identical"] and b["packed_at_draw_after_reopen"] == 0 for b in blend.values())

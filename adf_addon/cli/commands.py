@@ -82,14 +82,20 @@ def stats_command(args) -> dict | None:
 
 
 def gpu_stats(adf) -> dict:
-    """``gpu_bytes`` of the default GPU layout (what the Blender add-on stores), without and with normals."""
+    """``gpu_bytes`` of the default GPU layout (what the Blender add-on stores: ``pack``'s ``auto``), without
+    and with normals."""
     from ..gpu.bricks import layout_bytes
-    from ..gpu.pack import DEFAULT_LAYOUT
+    from ..gpu.pack import choose_layout, pack
 
-    counts = (adf.max_level, adf.cells_per_level(), adf.leaves_per_level())
-    plain = layout_bytes(*counts)
-    return {"gpu_layout": DEFAULT_LAYOUT, "gpu_bytes": plain, "gpu_bytes_per_leaf": plain / adf.leaf_count,
-            "gpu_bytes_with_normals": layout_bytes(*counts, normals=True)}
+    layout = choose_layout(adf)
+    if layout == "brick":  # exact from the counts, no packing
+        counts = (adf.max_level, adf.cells_per_level(), adf.leaves_per_level())
+        plain, with_normals = layout_bytes(*counts), layout_bytes(*counts, normals=True)
+    else:
+        plain = pack(adf, layout=layout).bytes["total"]
+        with_normals = pack(adf, layout=layout, normals=True).bytes["total"]
+    return {"gpu_layout": layout, "gpu_bytes": plain, "gpu_bytes_per_leaf": plain / adf.leaf_count,
+            "gpu_bytes_with_normals": with_normals}
 
 
 def format_stats(s: dict) -> str:

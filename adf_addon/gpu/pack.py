@@ -50,9 +50,26 @@ LAYOUT_FEATURES = {
     "grid": (True, True, True),
 }
 LAYOUTS = (*LAYOUT_FEATURES, "brick")
-#: What the Blender add-on stores and the tools use unless told otherwise: the smallest
-#: layout, with frames no slower than ``grid`` (docs/benchmarks/gpu-memory.md).
-DEFAULT_LAYOUT = "brick"
+#: What the Blender add-on stores and the tools use unless told otherwise: ``auto`` picks
+#: ``brick`` (the smallest at L <= 8, with faster frames than ``grid``: docs/benchmarks/gpu-memory.md)
+#: unless its dense level-(L-2) index (8 MiB at L = 9, 64 MiB at L = 10) makes it larger than ``grid``.
+DEFAULT_LAYOUT = "auto"
+
+
+def grid_layout_bytes(adf: ADF, grid_level: int | None = None, load_factor: float = DEFAULT_LOAD_FACTOR) -> int:
+    """GPU bytes of the ``grid`` layout without normals, from the octree's counts (within row padding)."""
+    g = min(adf.max_level, DEFAULT_GRID_LEVEL) if grid_level is None else int(grid_level)
+    hashed = int(sum(adf.cells_per_level()[g + 1:]))
+    slots = max(hashed + 1, int(np.ceil(hashed / load_factor)))
+    return 32 * adf.leaf_count + 16 * slots + 8 * 8 ** g
+
+
+def choose_layout(adf: ADF) -> str:
+    """``brick`` unless the ``grid`` layout would take fewer GPU bytes (deep, sparse ADFs)."""
+    from .bricks import layout_bytes
+
+    brick = layout_bytes(adf.max_level, adf.cells_per_level(), adf.leaves_per_level())
+    return "brick" if brick <= grid_layout_bytes(adf) else "grid"
 #: Sampler names, equal to ``shaders/lib/adf_query.interface.json``.
 TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid", "adf_bricks", "adf_brick_info",
                  "adf_brick_normals", "adf_coarse_info")
@@ -101,11 +118,13 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
 
     Args:
         normals: also build the smooth-normal texture (seed section 4.4.2).
-        layout: ``brick`` (default: shared, quantised samples, no hash), ``hash`` (seed baseline),
+        layout: ``auto`` (default: ``brick`` unless ``grid`` is smaller, :func:`choose_layout`), ``brick``
+            (shared, quantised samples, no hash), ``hash`` (seed baseline),
             ``hash_opt`` (same table with probe bounds and jump hints) or ``grid`` (coarse index grid +
             hash of the deeper cells).
         normal_format: ``rgb8`` (24-bit, seed), ``float`` (exact continuity, 4x the bytes) or ``oct16``
             (octahedral 2 x 8 bits); default ``oct16`` for ``brick`` (the only one it takes), else ``rgb8``.
+            Where ``auto`` may pick either, leave it None.
         values: ``brick`` only: ``u16`` (16 bits relative to each brick's range) or ``float32``.
         load_factor: fraction of hash slots used.
         grid_level: G of the ``grid`` layout (default min(L, 6)).
@@ -114,8 +133,10 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
     Raises:
         TextureLimitError: the ADF does not fit the float textures' exactness or size limits.
     """
+    if layout == "auto":
+        layout = choose_layout(adf)
     if layout not in LAYOUTS:
-        raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {layout!r}")
+        raise ValueError(f"layout must be one of auto, {', '.join(LAYOUTS)}, got {layout!r}")
     if normal_format is None:
         normal_format = "oct16" if layout == "brick" else "rgb8"
     if values not in VALUE_FORMATS:

@@ -212,6 +212,9 @@ def peer_rows(tradeoff_json: Path) -> list[dict]:
             "grid_bytes": ta.gpu_bytes(stored_pick), "brick_bytes": brick(stored_pick),
             "cheapest_brick": f"{gpu_pick['kind']} L{gpu_pick['max_level']} e={gpu_pick['relative_error']:g}",
             "cheapest_brick_bytes": brick(gpu_pick),
+            # What the add-on stores for the report's pick: pack()'s auto, brick unless grid is smaller.
+            "default_layout": "brick" if brick(stored_pick) <= ta.gpu_bytes(stored_pick) else "grid",
+            "default_bytes": min(brick(stored_pick), ta.gpu_bytes(stored_pick)),
         })
     return out
 
@@ -223,7 +226,8 @@ def blend_sizes(plan: Plan, out: Path) -> list[dict]:
     proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=1800)
     if proc.returncode != 0:
         raise RuntimeError(f"blend_size failed: {proc.stderr.strip().splitlines()[-3:]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    # bpy logs to stdout too (file reads, quit messages): the result is the line holding the JSON list.
+    return json.loads(next(line for line in reversed(proc.stdout.splitlines()) if line.startswith("[{")))
 
 
 def run(plan: Plan, out: Path, quick: bool) -> dict:

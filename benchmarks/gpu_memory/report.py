@@ -103,17 +103,18 @@ def write_report(data: dict) -> str:
             " band max error is at most that of exact samples at the grid's voxel size), priced in the old `grid`"
             " layout and in the brick layout (from its octree counts, `gpu.bricks.layout_bytes`, which equals the"
             " packer's bytes); *cheapest brick* is the ADF among the same sweep's rows meeting that error with the"
-            " fewest brick-layout bytes.",
+            " fewest brick-layout bytes. *Stored (auto)*: what the add-on keeps, `brick` unless `grid` is smaller.",
             "",
-            "| mesh | L | OpenVDB MiB | report pick | grid MiB (× OpenVDB) | brick MiB (× OpenVDB) | cheapest brick |"
-            " its MiB (× OpenVDB) |",
-            "|---|---|---|---|---|---|---|---|",
+            "| mesh | L | OpenVDB MiB | report pick | grid MiB (× OpenVDB) | brick MiB (× OpenVDB) | stored (auto) ×"
+            " OpenVDB | cheapest brick | its MiB (× OpenVDB) |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for p in data["peers"]:
             v = p["openvdb_bytes"]
             lines.append(
                 f"| {p['mesh']} | {p['level']} | {v / MiB:.2f} | {p['report_pick']} | {p['grid_bytes'] / MiB:.2f}"
                 f" ({p['grid_bytes'] / v:.2f}) | {p['brick_bytes'] / MiB:.2f} ({p['brick_bytes'] / v:.2f}) |"
+                f" {p['default_layout']} {p['default_bytes'] / v:.2f} |"
                 f" {p['cheapest_brick']} | {p['cheapest_brick_bytes'] / MiB:.2f}"
                 f" ({p['cheapest_brick_bytes'] / v:.2f}) |")
         at8 = [p for p in data["peers"] if p["level"] == 8]

@@ -40,6 +40,11 @@ def brick_gpu_bytes(row: dict) -> int:
     return layout_bytes(row["max_level"], row["cells_per_level"], row["leaves_per_level"])
 
 
+def default_gpu_bytes(row: dict) -> int:
+    """GPU bytes of the layout the add-on stores (``auto``: ``brick`` unless ``grid`` is smaller)."""
+    return min(brick_gpu_bytes(row), gpu_bytes(row))
+
+
 def frame_seconds(row: dict, key: str = "trace") -> float | None:
     """Mean over the three views of the median frame time (``trace``: grid layout, gradient normals)."""
     return ((row.get("render") or {}).get(key) or {}).get("frame_seconds")

@@ -107,7 +107,8 @@ def _findings(data: dict) -> list[str]:
         ours = ta.equal_error_adf(rows, p["name"], err) if err is not None else None
         if ours and p.get("grid_mem_bytes") and p.get("value_bytes"):
             vdb_ratio.append((p["grid_mem_bytes"] / ours["bytes_resident"], p["value_bytes"] / ours["bytes_total"],
-                              ta.gpu_bytes(ours) / p["grid_mem_bytes"], ta.brick_gpu_bytes(ours) / p["grid_mem_bytes"]))
+                              ta.gpu_bytes(ours) / p["grid_mem_bytes"],
+                              ta.default_gpu_bytes(ours) / p["grid_mem_bytes"]))
     rel_rows = [r for r in ta.measured(rows) if r["kind"] == "surface" and r["error"].get("relative_max") is not None]
     rel = [r["error"]["relative_max"] for r in rel_rows]
     by_level = {}
@@ -157,8 +158,9 @@ def _findings(data: dict) -> list[str]:
                      " keeps only part of the surface (area ratio in its table).")
         lines.append(f"- The preview's GPU memory of that ADF against the OpenVDB grid: {grid['median']:.2g}× in the"
                      f" `grid` layout this sweep measured ({grid['min']:.2g}–{grid['max']:.2g}), {brick['median']:.2g}×"
-                     f" in the `brick` layout the add-on stores now ({brick['min']:.2g}–{brick['max']:.2g}; priced from"
-                     " the rows' octree counts, see `docs/benchmarks/gpu-memory.md`).")
+                     f" in the layout the add-on stores now ({brick['min']:.2g}–{brick['max']:.2g}; `brick`, or `grid`"
+                     " where that is smaller; priced from the rows' octree counts, see"
+                     " `docs/benchmarks/gpu-memory.md`).")
     return lines + [""]
 
 
@@ -325,11 +327,13 @@ def _blender(data: dict) -> list[str]:
         " size (the dense grid's where measured, else our boundary ADF at the finest threshold of that level)."
         " Its GPU memory in the `grid` layout this sweep packed, and in the `brick` layout the add-on stores"
         " now (shared 16-bit samples; computed from the row's octree counts, `adf_addon.gpu.bricks.layout_bytes`,"
-        " which equals the packer's bytes; measurements in `docs/benchmarks/gpu-memory.md`).",
+        " which equals the packer's bytes; measurements in `docs/benchmarks/gpu-memory.md`). The add-on stores"
+        " `brick` unless `grid` is smaller (`pack`'s `auto`: deep sparse ADFs, whose level-(L−2) index grid"
+        " outweighs the rest); the last column is that layout against OpenVDB.",
         "",
         "| mesh | L | voxel / size | s | SDF only s | area ratio | Hausdorff / size | active voxels | values MiB |"
         " OpenVDB MiB | error / size | ours (kind L e) | ours stored MiB | ours resident MiB | ours GPU MiB (grid) |"
-        " ours GPU MiB (brick) | brick / OpenVDB |",
+        " ours GPU MiB (brick) | stored layout / OpenVDB |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for p in data["blender"]:
@@ -345,7 +349,7 @@ def _blender(data: dict) -> list[str]:
             + (f" {ours['kind']} L{ours['max_level']} e={ours['relative_error']:g} |"
                f" {ours['bytes_total'] / ta.MiB:.3g} | {ours['bytes_resident'] / ta.MiB:.3g} |"
                f" {ta.gpu_bytes(ours) / ta.MiB:.3g} | {ta.brick_gpu_bytes(ours) / ta.MiB:.3g} |"
-               + (f" {ta.brick_gpu_bytes(ours) / mem:.2f} |" if mem else " – |")
+               + (f" {ta.default_gpu_bytes(ours) / mem:.2f} |" if mem else " – |")
                if ours else " – | – | – | – | – | – |")
         )
     return lines + [""]
