@@ -81,6 +81,22 @@ UNIFORM_NAMES = (
 )
 
 
+def placeholder_textures() -> dict:
+    """1-texel stand-ins for every sampler of the interface (for hosts that bring their own data)."""
+    out = {name: _dummy_2d() for name in TEXTURE_NAMES}
+    out.update(adf_grid=_dummy_3d(), adf_bricks=_dummy_3d(), adf_brick_normals=_dummy_3d(),
+               adf_coarse_info=np.zeros((1, 1, 2), dtype=np.float32))
+    return out
+
+
+#: Uniforms that switch every optional path off (no grid, no bricks, no normals).
+PLACEHOLDER_UNIFORMS = {
+    "adf_max_level": 0, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 0, "adf_leaves_width": 1,
+    "adf_grid_level": -1, "adf_normal_mode": 0, "adf_normals_width": 1, "adf_brick_level": -1, "adf_brick_shift": 0,
+    "adf_cube_shift": 0, "adf_cube_rows_shift": 0, "adf_coarse_info_width": 1,
+}
+
+
 def _dummy_2d() -> np.ndarray:
     return np.zeros((1, 1, 4), dtype=np.float32)
 

@@ -141,12 +141,10 @@ class DenseGrid:
 
     def gpu_pack(self):
         """A stand-in for ``GPUPack``: the grid as ``adf_grid``, 1-texel dummies for the other samplers."""
-        dummy = np.zeros((1, 1, 4), dtype=np.float32)
-        textures = {"adf_hash": dummy, "adf_leaves": dummy, "adf_normals": dummy,
-                    "adf_grid": self.values[..., None]}
-        uniforms = {"adf_max_level": self.max_level, "adf_hash_size": 1, "adf_hash_width": 1,
-                    "adf_hash_max_probes": 0, "adf_leaves_width": 1, "adf_grid_level": self.max_level,
-                    "adf_normal_mode": 0, "adf_normals_width": 1}
+        from adf_addon.gpu.pack import PLACEHOLDER_UNIFORMS, placeholder_textures
+
+        textures = {**placeholder_textures(), "adf_grid": self.values[..., None]}
+        uniforms = {**PLACEHOLDER_UNIFORMS, "adf_max_level": self.max_level, "adf_grid_level": self.max_level}
         return _Pack(textures, uniforms, {"adf_grid": self.nbytes, "total": self.nbytes}, "dense")
 
 
