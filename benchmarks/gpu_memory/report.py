@@ -25,7 +25,8 @@ def write_report(data: dict) -> str:
         f" at the start, {', '.join(f'{x:.1f}' for x in data['load_average_at_end'])} at the end), GL renderer"
         f" **{gl.get('renderer', '?')}** ({gl.get('version', '?')}); {data['wall_seconds'] / 60:.1f} min.",
         "",
-        "No real GPU: frame times are Mesa llvmpipe on a shared CPU. They are compared only as ratios, every"
+        "No real GPU: frame times are Mesa llvmpipe on a shared CPU (heavily loaded during this run, see the load"
+        " averages; single views vary by ±20%). They are compared only as ratios, every"
         f" layout drawn round-robin in one process ({plan['rounds']} rounds × {len(plan['views'])} views,"
         f" {plan['pixels']}², the ratio is the median over rounds of the per-round ratio to `grid`).",
         "",
@@ -34,7 +35,8 @@ def write_report(data: dict) -> str:
         " in **cubes** of 3³ lattice points (R16 unorm: 2 B per point): one cube with the corners of its level-(L−1)"
         " leaf children, one per interior child with the corners of its level-L leaves. Every corner of every leaf"
         " is a cube point, so leaves need no corner copies and no index; a header per brick (RGBA32F: range, child"
-        " mask, first cube). Coarse leaves (level ≤ L−2) keep float32 corners. No hash, two fetches to find a leaf.",
+        " mask, first cube). Coarse leaves (level ≤ L−2) keep 8 corners each, 16-bit relative to their own range."
+        " No hash, two fetches to find a leaf.",
         "",
         f"## Layouts, level-{plan['level']} surface ADFs",
         "",
@@ -55,7 +57,7 @@ def write_report(data: dict) -> str:
     lines += [
         "",
         "Normals: `hash`/`grid` carry `rgb8` (8 × 24 bit per leaf in 2 RGBA32F texels, 32 B/leaf); the brick layout"
-        " octahedral 2 × 8 bits (`oct16`) per brick lattice point in an R16 atlas parallel to the samples.",
+        " octahedral 2 × 8 bits (`oct16`) per cube point in an R16 atlas parallel to the samples.",
         "",
         "Frames per view (ms, mean iterations per hit pixel, capped pixels) — the brick layout must not change"
         " the march, only the fetches:",
@@ -127,8 +129,10 @@ def write_report(data: dict) -> str:
         lines += [
             "## The stored pack: a .blend of many ADFs",
             "",
-            "One *Build ADF* over all objects, saved uncompressed, reopened and drawn again by the overlay"
-            " (`benchmarks/gpu_memory/blend_size.py`, bpy).",
+            "20 Suzannes and 20 UV spheres (Blender's primitives, default build settings), one *Build ADF* over all"
+            " objects, the packs stored in the layout of the row; saved uncompressed (Blender's default) and as a"
+            " compressed copy (*Compress*; the issue's 61 MiB is that figure for the `hash` packs), the"
+            " uncompressed file reopened and drawn again by the overlay (`benchmarks/gpu_memory/blend_size.py`, bpy).",
             "",
             "| layout stored | objects | level | leaves | .blend MiB | compressed .blend MiB | stored ADF arrays MiB |"
             " stored packs MiB | build s | reopened draws identical, from the stored packs |",
