@@ -13,6 +13,33 @@ def _g(x, digits: int = 3) -> str:
     return "–" if x is None else f"{x:.{digits}g}"
 
 
+def _figures(data: dict) -> list[str]:
+    """The issue's figures (issue 15, GPU memory), from this run."""
+    out = ["## The figures", ""]
+    bunny = next((r for r in data["meshes"] if r["name"] == "bunny"), None)
+    if bunny:
+        f = bunny["frames"]["brick"]
+        ratio = statistics.median(v["ratio_to_grid"] for v in f.values())
+        out.append(f"- Level-{bunny['max_level']} surface bunny, default layout without normals:"
+                   f" **{bunny['bytes']['brick']['per_leaf']:.1f} B/leaf** (bar ≤ 28; `grid` and `hash`:"
+                   f" {bunny['bytes']['grid']['per_leaf']:.1f}); frames **{ratio:.2f}×** `grid`'s (median over views;"
+                   " bar: no slower"
+                   + (f"; the oblique view {f['oblique']['ratio_to_grid']:.2f}×" if "oblique" in f else "") + ").")
+    at8 = [p for p in data.get("peers", []) if p["level"] == 8]
+    if at8:
+        out.append("- At equal band error, level 8, the stored layout against OpenVDB's in-memory grid (bar ≤ 0.5 on"
+                   " every shared mesh): " + ", ".join(f"{p['mesh']} **{p['default_bytes'] / p['openvdb_bytes']:.3f}×**"
+                                                       for p in at8) + "; other levels in the table below.")
+    blend = {b["layout"]: b for b in data.get("blend", [])}
+    if "hash" in blend and "brick" in blend:
+        h, b = blend["hash"], blend["brick"]
+        out.append(f"- {b['objects']} level-{b['level']} ADFs in one .blend: compressed {h['compressed_mib']:.1f} MiB"
+                   f" with the packs stored before (`hash`) → **{b['compressed_mib']:.1f} MiB** (bar ≤ 25);"
+                   f" uncompressed {h['file_mib']:.1f} → {b['file_mib']:.1f} MiB; reopened and drawn pixel-identically"
+                   f" from the stored packs: {b['reopened_identical'] and b['packed_at_draw_after_reopen'] == 0}.")
+    return [line for line in out if line] + [""]
+
+
 def write_report(data: dict) -> str:
     m = data["machine"]
     gl = m.get("gl") or {}
@@ -38,6 +65,7 @@ def write_report(data: dict) -> str:
         " mask, first cube). Coarse leaves (level ≤ L−2) keep 8 corners each, 16-bit relative to their own range."
         " No hash, two fetches to find a leaf.",
         "",
+        *_figures(data),
         f"## Layouts, level-{plan['level']} surface ADFs",
         "",
         "| mesh | leaves | layout | GPU B/leaf | MiB | with normals B/leaf | frame ratio to grid (median of views) |"
