@@ -8,6 +8,8 @@ from .prefs import DEFAULTS, get_prefs
 from .settings import BuildSettings
 from .store import pack_info
 
+#: Rows of the last view plan the Build for View sub-panel lists (a big scene has thousands of placements).
+MAX_PLAN_ROWS = 40
 ICONS = {status.NONE: "INFO", status.OK: "CHECKMARK", status.STALE: "ERROR", status.CORRUPT: "CANCEL"}
 
 
@@ -72,9 +74,24 @@ class VIEW3D_PT_adf(_ADFPanel, bpy.types.Panel):
         row = layout.row()
         row.alert = st.state in (status.STALE, status.CORRUPT)
         row.label(text=st.message, icon=ICONS[st.state])
+        mark = _view_mark(context, obj, st)
+        if mark is not None:
+            row = layout.row()
+            row.alert = mark[0] == "ERROR"
+            row.label(text=mark[1], icon=mark[0])
         row = layout.row(align=True)
         row.operator("object.adf_build", text="Build" if st.state == status.NONE else "Rebuild", icon="FILE_REFRESH")
         row.operator("object.adf_delete", text="", icon="TRASH")
+
+
+def _view_mark(context, obj, st):
+    """``(icon, text)``: is this view-built ADF coarser or finer than the current view needs? Never raises."""
+    if st.state not in (status.OK, status.STALE) or not ((st.header or {}).get("stats") or {}).get("view"):
+        return None
+    try:
+        return status.view_mark(obj, context, st.header)
+    except Exception as exc:  # noqa: BLE001 - a panel must never raise
+        return ("INFO", f"View check unavailable: {exc}")
 
 
 class VIEW3D_PT_adf_build(_MeshSubPanel, bpy.types.Panel):
@@ -150,6 +167,16 @@ class VIEW3D_PT_adf_stats(_MeshSubPanel, bpy.types.Panel):
         band = ((stats.get("error") or {}).get("band") or {}).get("max")
         if isinstance(band, (int, float)):
             line("Max error near surface", _length(context, band))
+        view = stats.get("view")
+        if isinstance(view, dict):
+            # Build for View: what it was planned for and what that error is on screen.
+            measured = view.get("measured_pixel_error")
+            line("Built for view", f"{view.get('pixel_error', 0):g} px ({view.get('source', 'camera')})")
+            line("On screen then", f"{measured:.2f} px measured" if isinstance(measured, (int, float))
+                 else f"{view.get('predicted_pixel_error', 0):.2f} px predicted")
+            if view.get("relaxed"):
+                col.label(text=f"Relaxed by the scene GPU budget to ~{view.get('planned_pixel_error', 0):.2f} px",
+                          icon="INFO")
         if stats.get("budget_limited"):
             col.label(text="Stopped by the memory budget", icon="ERROR")
         crack = stats.get("crack_free")
@@ -201,3 +228,82 @@ class VIEW3D_PT_adf_display(_MeshSubPanel, bpy.types.Panel):
                 row = layout.row()
                 row.alert = report[0] == "ERROR"
                 row.label(text=report[1], icon=report[0])
+
+
+class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
+    """Build ADFs for View and the plan it made, per object."""
+
+    bl_label = "Build for View"
+    bl_parent_id = "VIEW3D_PT_adf"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        from .view_ops import last_plan
+
+        layout = self.layout
+        layout.operator("object.adf_build_for_view", icon="CAMERA_DATA")
+        prefs = get_prefs(context)
+        if prefs is not DEFAULTS:  # the budget the next run uses unless the operator is given one
+            layout.prop(prefs, "scene_gpu_budget_mb")
+        plan = last_plan(context.scene)
+        if plan is None:
+            layout.label(text="No plan yet", icon="INFO")
+            return
+        try:
+            VIEW3D_PT_adf_view.draw_plan(layout, context, plan)
+        except Exception as exc:  # noqa: BLE001 - damaged plan text must not break the panel
+            layout.label(text=f"Plan unreadable: {exc}", icon="ERROR")
+
+    @staticmethod
+    def draw_plan(layout, context, plan):
+        col = layout.column(align=True)
+        budget = plan.get("gpu_budget_bytes")
+        col.label(text=f"{plan.get('pixel_error', 0):g} px from the {plan.get('source', 'camera')}; GPU "
+                       f"{_bytes(plan.get('predicted_gpu_bytes'))} predicted, "
+                       f"{_bytes(plan.get('measured_gpu_bytes'))} stored"
+                       + (f", budget {_bytes(budget)}" if budget else ""))
+        if not plan.get("fits", True):
+            col.label(text="Over the budget even at the coarsest level", icon="ERROR")
+        rows = plan.get("rows") or []
+        for row in rows[:MAX_PLAN_ROWS]:
+            box = layout.box().column(align=True)
+            if not row.get("built"):
+                box.label(text=f"{row.get('name')}: skipped, {row.get('skipped')}", icon="HIDE_ON")
+                continue
+            short = row.get("relaxed") or row.get("meets_target") is False
+            icon = "ERROR" if short else "CHECKMARK"
+            if row.get("kept"):
+                box.label(text=f"{row.get('name')}: kept, level {row.get('measured_level')} still fits this view",
+                          icon="CHECKMARK")
+            else:
+                box.label(text=f"{row.get('name')}: level {row.get('level')}, threshold "
+                               f"{_length(context, row.get('threshold'))}", icon=icon)
+            box.label(text=f"GPU {_bytes(row.get('predicted_gpu_bytes'))} predicted, "
+                           f"{_bytes(row.get('measured_gpu_bytes'))} measured")
+            measured = row.get("measured_pixel_error")
+            box.label(text=f"Error {row.get('predicted_pixel_error', 0):.2f} px predicted, "
+                           + (f"{measured:.2f} px measured" if isinstance(measured, (int, float)) else "not measured")
+                           + (" (relaxed by the budget)" if row.get("relaxed") else
+                              " (out of reach at Max Level)" if row.get("meets_target") is False else ""))
+            if row.get("shared_with"):
+                shared = row["shared_with"]
+                box.label(text=f"Shares its ADF with {', '.join(shared[:3])}"
+                               + (f" and {len(shared) - 3} more" if len(shared) > 3 else ""))
+        if len(rows) > MAX_PLAN_ROWS:
+            layout.label(text=f"… and {len(rows) - MAX_PLAN_ROWS} more objects (scene['adf_view_plan'] has all)")
+class VIEW3D_PT_adf_export(_MeshSubPanel, bpy.types.Panel):
+    """The field out again: a mesh at an iso level, or an OpenVDB level set (+ Volume object)."""
+
+    bl_label = "Export"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        col = self.layout.column(align=True)
+        col.operator("object.adf_to_mesh", icon="MESH_DATA")
+        col.operator("object.adf_export_vdb", icon="VOLUME_DATA")
+        stats = (_status(context, _active_mesh_object(context)).header or {}).get("stats") or {}
+        cell = (stats.get("domain") or {}).get("finest_cell") if isinstance(stats, dict) else None
+        if isinstance(cell, (int, float)):
+            # What an iso of "two cells" is in object units, and the .vdb's voxel size.
+            col.label(text=f"Finest cell (voxel): {_length(context, cell)}")
+        col.label(text="Iso and Adaptivity: Adjust Last Operation (F9)", icon="INFO")

@@ -20,6 +20,13 @@ from ..core.params import DEFAULT_MAX_MEMORY_MB
 from ..core.tolerance import tol
 
 ERROR_MODES = ("auto", "error", "target")
+#: GPU pack layouts the preview can store (``adf_addon.gpu.pack``), the default first: ``auto`` stores
+#: ``brick`` (shared 16-bit samples: ~16 B per leaf instead of ~69, frames ~0.93x ``grid``'s,
+#: docs/benchmarks/gpu-memory.md) unless ``grid`` is smaller (deep sparse ADFs, whose brick index grid
+#: outweighs the rest); ``grid`` drew frames 1.42x faster than the seed's ``hash``
+#: (docs/benchmarks/render.md) with about one probe per query instead of about three.
+GPU_LAYOUTS = ("auto", "brick", "grid", "hash_opt", "hash")
+DEFAULT_GPU_LAYOUT = GPU_LAYOUTS[0]
 #: Version of what :func:`source_hash` covers; bump when it changes meaning.
 HASH_VERSION = b"adf-blender-source-1"
 
