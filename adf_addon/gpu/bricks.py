@@ -23,7 +23,8 @@ hash (16 B per slot, ~2.3 slots per leaf). Here the octree is cut at level
   Cubes lie in a 3D atlas ``adf_bricks``; cube ``s`` is block
   ``(s & (NX-1), (s >> sx) & (2^sy - 1), (s >> sx) >> sy)`` of 3^3 texels
   (:func:`cube_atlas_blocks`: NX a power of two, shifts only in the shader).
-* ``adf_brick_info`` (RGBA32F, one texel per brick, rows of ``2^adf_brick_shift``):
+* ``adf_brick_info`` (RGBA32F, one texel per brick, rows of ``2^shift``; the uniform ``adf_brick_shifts``
+  packs this shift, ``sx`` and ``sy`` below, 5 bits each):
   ``(lo, range, mask, first)``: the quantisation, ``mask`` bit ``k`` set when
   child ``k = dx + 2 dy + 4 dz`` of the level-G cell is a leaf (level G + 1;
   otherwise its leaves have level G + 2 = L, the tree below G being at most
@@ -32,7 +33,8 @@ hash (16 B per slot, ~2.3 slots per leaf). Here the octree is cut at level
 * Coarse leaves (level <= G) keep their 8 corners in ``adf_leaves`` (2 texels
   each, in leaf order, as in the other layouts), quantised to 16 bits relative to
   the leaf's own corner range (RGBA16 unorm) with ``(lo, range)`` in ``adf_coarse_info``
-  (RG32F, one texel per coarse leaf); float32 corners and ``(0, 1)`` for ``values='float32'``.
+  (RG32F, one texel per coarse leaf, rows of half ``adf_leaves``' width); float32 corners and ``(0, 1)``
+  for ``values='float32'``.
 
 Quantisation error of a corner: at most ``range / 131070`` (half a step) plus
 float32 rounding, ``range`` being the spread of the brick's samples — at most
@@ -278,7 +280,7 @@ def coarse_textures(corners: np.ndarray, values: str) -> tuple[np.ndarray, np.nd
     c = np.asarray(corners, dtype=np.float64).reshape(-1, 8)
     if not len(c):
         dtype = np.uint16 if values == "u16" else np.float32
-        return wrap_rows(np.zeros((1, 4)), name="adf_leaves").astype(dtype), wrap_rows(np.zeros((1, 2)))
+        return wrap_rows(np.zeros((1, 4)), name="adf_leaves").astype(dtype), np.zeros((1, 4, 2), np.float32)
     if values == "u16":
         q, lo, rng = quantise(c, c.min(axis=1), c.max(axis=1))
         leaves = wrap_rows(q.reshape(-1, 4).astype(np.float32), name="adf_leaves").astype(np.uint16)
@@ -286,7 +288,12 @@ def coarse_textures(corners: np.ndarray, values: str) -> tuple[np.ndarray, np.nd
     else:
         leaves = wrap_rows(c.astype(np.float32).reshape(-1, 4), name="adf_leaves")
         info = np.tile(np.array([[0.0, 1.0]], np.float32), (len(c), 1))
-    return leaves, wrap_rows(info, name="adf_coarse_info")
+    # One texel per coarse leaf in rows of half ``adf_leaves``' width (2 texels per leaf there): the shader
+    # addresses both with ``adf_leaves_width``, no uniform of its own.
+    h, w = leaves.shape[:2]
+    rows = np.zeros((h * (w // 2), 2), dtype=np.float32)
+    rows[: len(info)] = info
+    return leaves, rows.reshape(h, w // 2, 2)
 
 
 def lattice_points(bt: BrickTextures) -> np.ndarray:
@@ -366,7 +373,7 @@ def layout_bytes(max_level: int, cells_per_level, leaves_per_level, values: str 
     while width * 2 <= min(max(count, 8), MAX_INFO_WIDTH):
         width *= 2
     total = (8 ** G) * 4 + atlas_texels * item + _wrapped_bytes(count, 4, width) + 16  # grid, atlas, info, hash
-    total += _wrapped_bytes(2 * coarse, 4, 4096, item) + _wrapped_bytes(coarse, 2, 4096)  # coarse leaves + ranges
+    total += _wrapped_bytes(2 * coarse, 4, 4096, item) + _wrapped_bytes(2 * coarse, 1, 4096)  # leaves + ranges
     if normals:
         total += _wrapped_bytes(2 * coarse, 4, 4096) + atlas_texels * 2
     else:

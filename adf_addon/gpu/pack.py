@@ -76,8 +76,7 @@ TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid", "adf_brick
 #: Uniform names the pack sets (the host adds ``adf_size``).
 UNIFORM_NAMES = (
     "adf_max_level", "adf_hash_size", "adf_hash_width", "adf_hash_max_probes", "adf_leaves_width",
-    "adf_grid_level", "adf_normal_mode", "adf_normals_width", "adf_brick_level", "adf_brick_shift",
-    "adf_cube_shift", "adf_cube_rows_shift", "adf_coarse_info_width",
+    "adf_grid_level", "adf_normal_mode", "adf_normals_width", "adf_brick_level", "adf_brick_shifts",
 )
 
 
@@ -92,8 +91,7 @@ def placeholder_textures() -> dict:
 #: Uniforms that switch every optional path off (no grid, no bricks, no normals).
 PLACEHOLDER_UNIFORMS = {
     "adf_max_level": 0, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 0, "adf_leaves_width": 1,
-    "adf_grid_level": -1, "adf_normal_mode": 0, "adf_normals_width": 1, "adf_brick_level": -1, "adf_brick_shift": 0,
-    "adf_cube_shift": 0, "adf_cube_rows_shift": 0, "adf_coarse_info_width": 1,
+    "adf_grid_level": -1, "adf_normal_mode": 0, "adf_normals_width": 1, "adf_brick_level": -1, "adf_brick_shifts": 0,
 }
 
 
@@ -198,10 +196,7 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
         "adf_normal_mode": mode,
         "adf_normals_width": int(normal_tex.shape[1]),
         "adf_brick_level": -1,
-        "adf_brick_shift": 0,
-        "adf_cube_shift": 0,
-        "adf_cube_rows_shift": 0,
-        "adf_coarse_info_width": 1,
+        "adf_brick_shifts": 0,
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
     nbytes["total"] = sum(nbytes.values())
@@ -250,8 +245,8 @@ def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
         "adf_max_level": adf.max_level, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 1,
         "adf_leaves_width": int(bt.leaves.shape[1]), "adf_grid_level": -1, "adf_normal_mode": mode,
         "adf_normals_width": int(normal_tex.shape[1]), "adf_brick_level": bt.grid_level,
-        "adf_brick_shift": bt.info_shift, "adf_cube_shift": bt.cube_shifts[0], "adf_cube_rows_shift": bt.cube_shifts[1],
-        "adf_coarse_info_width": int(bt.coarse_info.shape[1]),
+        # Three shifts in one int (5 bits each): push constants are scarce (Blender warns above 128 bytes).
+        "adf_brick_shifts": bt.info_shift | bt.cube_shifts[0] << 5 | bt.cube_shifts[1] << 10,
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
     nbytes["total"] = sum(nbytes.values())

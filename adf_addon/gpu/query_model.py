@@ -137,7 +137,7 @@ def corner_values(pack, leaf: np.ndarray) -> np.ndarray:
     corners = np.concatenate([fetch(tex, 2 * leaf[own]), fetch(tex, 2 * leaf[own] + 1)], axis=1)
     if int(pack.uniforms.get("adf_brick_level", -1)) >= 0:
         # A brick layout's coarse leaves: corners relative to their own (lo, range).
-        r = fetch(pack.textures["adf_coarse_info"], leaf[own])
+        r = fetch(pack.textures["adf_coarse_info"], leaf[own])  # rows of half adf_leaves' width
         corners = (r[:, :1] + r[:, 1:2] * _unorm(corners)).astype(np.float32)
     out[own] = corners
     if not own.all():
@@ -190,7 +190,7 @@ def brick_query(pack, u: np.ndarray) -> QueryResult:
 
 def _brick_info(pack, b: np.ndarray) -> np.ndarray:
     """(K, 4) float32 header texels of bricks ``b``."""
-    shift = int(pack.uniforms["adf_brick_shift"])
+    shift = int(pack.uniforms["adf_brick_shifts"]) & 31
     return pack.textures["adf_brick_info"][b >> shift, b & ((1 << shift) - 1)]
 
 
@@ -207,7 +207,8 @@ def brick_texels(pack, handle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     cube = np.where(leaf_child, first, first + 1 + _popcount8(below))
     corner = np.where(leaf_child, k, c)
     local = np.stack([corner & 1, (corner >> 1) & 1, corner >> 2], axis=1)
-    sx, sy = int(pack.uniforms["adf_cube_shift"]), int(pack.uniforms["adf_cube_rows_shift"])
+    shifts = int(pack.uniforms["adf_brick_shifts"])
+    sx, sy = (shifts >> 5) & 31, shifts >> 10
     block = np.stack([cube & ((1 << sx) - 1), (cube >> sx) & ((1 << sy) - 1), (cube >> sx) >> sy], axis=1)
     base = block * 3 + local
     return base[:, None, :] + CORNER_OFFSETS[None], info

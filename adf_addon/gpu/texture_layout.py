@@ -78,3 +78,18 @@ def fetch(texture: np.ndarray, index: np.ndarray) -> np.ndarray:
     """(..., C) float32 texels of 1-D ``index`` (...,) in a wrapped (H, W, C) texture (``texelFetch``)."""
     x, y = texel_of(index, texture.shape[1])
     return texture[y, x]
+
+
+#: Blender texture formats of uint16 arrays (16-bit unorm) by channel count.
+UNORM16_FORMATS = {1: "R16", 2: "RG16", 4: "RGBA16"}
+
+
+def unorm16_upload_values(q: np.ndarray) -> np.ndarray:
+    """float32 values whose float -> unorm16 conversion gives back the uint16 codes ``q`` exactly.
+
+    Blender takes FLOAT buffers only, and the driver (or Blender's own
+    conversion) turns each float f into ``round(f * 65535)`` — or, in some
+    conversions, ``floor``. ``(q + 0.25) / 65535`` lands on ``q`` under both;
+    the shader reads ``q / 65535`` back.
+    """
+    return ((np.asarray(q, dtype=np.float64) + 0.25) / 65535.0).astype(np.float32)

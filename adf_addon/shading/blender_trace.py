@@ -32,10 +32,16 @@ def gpu_texture(array: np.ndarray):
     """A ``gpu.types.GPUTexture`` of a float32 (H, W, C) or (D, H, W, C) array."""
     import gpu
 
-    a = np.ascontiguousarray(array, dtype=np.float32)
+    from ..gpu.texture_layout import UNORM16_FORMATS, unorm16_upload_values
+
+    array = np.asarray(array)
+    if array.dtype == np.uint16:  # the brick layout's 16-bit samples: unorm16, uploaded as floats
+        a, fmt = np.ascontiguousarray(unorm16_upload_values(array)), UNORM16_FORMATS[array.shape[-1]]
+    else:
+        a, fmt = np.ascontiguousarray(array, dtype=np.float32), _FORMATS[array.shape[-1]]
     size = (a.shape[1], a.shape[0]) if a.ndim == 3 else (a.shape[2], a.shape[1], a.shape[0])
-    buf = gpu.types.Buffer("FLOAT", a.size, a.ravel().tolist())
-    return gpu.types.GPUTexture(size, format=_FORMATS[a.shape[-1]], data=buf)
+    buf = gpu.types.Buffer("FLOAT", a.size, a.ravel())
+    return gpu.types.GPUTexture(size, format=fmt, data=buf)
 
 
 def _column_major(m) -> list[float]:

@@ -27,6 +27,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
@@ -219,11 +220,14 @@ def peer_rows(tradeoff_json: Path) -> list[dict]:
     return out
 
 
-def blend_sizes(plan: Plan, out: Path) -> list[dict]:
-    args = [sys.executable, "-m", "benchmarks.gpu_memory.blend_size", "--out", str(out / "blend"),
+def blend_sizes(plan: Plan) -> list[dict]:
+    # The .blend files (hundreds of MiB) go to a temporary folder, never next to the committed report.
+    folder = tempfile.mkdtemp(prefix="gpu-memory-blend-")
+    args = [sys.executable, "-m", "benchmarks.gpu_memory.blend_size", "--out", folder,
             "--suzannes", str(plan.blend["suzannes"]), "--spheres", str(plan.blend["spheres"]),
             "--level", str(plan.blend["level"])]
     proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    shutil.rmtree(folder, ignore_errors=True)
     if proc.returncode != 0:
         raise RuntimeError(f"blend_size failed: {proc.stderr.strip().splitlines()[-3:]}")
     # bpy logs to stdout too (file reads, quit messages): the result is the line holding the JSON list.
@@ -248,7 +252,7 @@ def run(plan: Plan, out: Path, quick: bool) -> dict:
     tradeoff = DOCS / "tradeoff.json"
     data["peers"] = peer_rows(tradeoff) if tradeoff.is_file() else []
     print("gpu_memory: .blend sizes", file=sys.stderr)
-    data["blend"] = blend_sizes(plan, out)
+    data["blend"] = blend_sizes(plan)
     data["load_average_at_end"] = list(os.getloadavg())
     data["wall_seconds"] = time.time() - t0
     return data

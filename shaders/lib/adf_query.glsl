@@ -2,14 +2,14 @@
 //
 // GLSL 3.30 body: it declares nothing. The host declares, from
 // adf_query.interface.json, the samplers adf_hash, adf_leaves, adf_normals,
-// adf_brick_info (sampler2D) and adf_grid, adf_bricks, adf_brick_normals
+// adf_brick_info, adf_coarse_info (sampler2D) and adf_grid, adf_bricks, adf_brick_normals
 // (sampler3D) and the int uniforms adf_max_level, adf_hash_size,
 // adf_hash_width, adf_hash_max_probes, adf_leaves_width, adf_grid_level,
-// adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shift, plus
+// adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shifts (three 5-bit shifts), plus
 // float adf_size.
 //
 // Leaf handles: >= 0 is a leaf (hash/grid layouts) or a coarse leaf (brick
-// layout) whose 8 float32 corners are 2 texels of adf_leaves; < 0 is a leaf
+// layout) whose 8 corners are 2 texels of adf_leaves; < 0 is a leaf
 // inside a brick of the brick layout (adf_brick_query), found by position.
 //
 // Points are ADF-local normalised coordinates u = (p - origin) / size, the
@@ -98,7 +98,7 @@ int adf_brick_query(vec3 u, inout int level, inout int probes)
         return code >> 4;
     }
     int b = int(e);
-    vec4 info = texelFetch(adf_brick_info, ivec2(b & ((1 << adf_brick_shift) - 1), b >> adf_brick_shift), 0);
+    vec4 info = texelFetch(adf_brick_info, ivec2(b & ((1 << (adf_brick_shifts & 31)) - 1), b >> (adf_brick_shifts & 31)), 0);
     probes += 1;
     ivec3 sub = fine - (gc << depth);
     ivec3 o = sub >> max(depth - 1, 0);
@@ -124,15 +124,16 @@ ivec3 adf_brick_texel(int leaf, out vec4 info)
     int c = h & 7;
     int k = (h >> 3) & 7;
     int b = h >> 6;
-    info = texelFetch(adf_brick_info, ivec2(b & ((1 << adf_brick_shift) - 1), b >> adf_brick_shift), 0);
+    info = texelFetch(adf_brick_info, ivec2(b & ((1 << (adf_brick_shifts & 31)) - 1), b >> (adf_brick_shifts & 31)), 0);
     int mask = int(info.b);
     int first = int(info.a);
     bool leaf_child = ((mask >> k) & 1) != 0;
     int cube = leaf_child ? first : first + 1 + adf_popcount8(~mask & ((1 << k) - 1) & 255);
     int corner = leaf_child ? k : c;
-    int row = cube >> adf_cube_shift;
-    ivec3 block = ivec3(cube & ((1 << adf_cube_shift) - 1), row & ((1 << adf_cube_rows_shift) - 1),
-                        row >> adf_cube_rows_shift);
+    int sx = (adf_brick_shifts >> 5) & 31;
+    int sy = adf_brick_shifts >> 10;
+    int row = cube >> sx;
+    ivec3 block = ivec3(cube & ((1 << sx) - 1), row & ((1 << sy) - 1), row >> sy);
     return block * 3 + ivec3(corner & 1, (corner >> 1) & 1, corner >> 2);
 }
 
@@ -182,7 +183,7 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
         hi = texelFetch(adf_leaves, adf_texel(2 * leaf + 1, adf_leaves_width), 0);
         if (adf_brick_level >= 0) {
             // A brick layout's coarse leaf: 16-bit corners relative to its own range (float32: 0, 1).
-            vec2 r = texelFetch(adf_coarse_info, adf_texel(leaf, adf_coarse_info_width), 0).rg;
+            vec2 r = texelFetch(adf_coarse_info, adf_texel(leaf, adf_leaves_width / 2), 0).rg;
             lo = r.x + r.y * lo;
             hi = r.x + r.y * hi;
         }

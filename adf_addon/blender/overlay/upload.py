@@ -10,22 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+# uint16 arrays (the brick layout's quantised samples) become unsigned-normalised 16-bit textures.
+from ...gpu.texture_layout import UNORM16_FORMATS, unorm16_upload_values
+
 #: Texture formats by channel count (the pack only uses 1, 2 and 4 channels;
 #: Blender has no RGB32F and uploads FLOAT buffers only).
 FORMATS = {1: "R32F", 2: "RG32F", 4: "RGBA32F"}
-#: uint16 arrays (the brick layout's quantised samples) become unsigned-normalised 16-bit textures.
-UNORM16_FORMATS = {1: "R16", 2: "RG16", 4: "RGBA16"}
-
-
-def unorm16_upload_values(q: np.ndarray) -> np.ndarray:
-    """float32 values whose float -> unorm16 conversion gives back ``q`` exactly.
-
-    Blender takes FLOAT buffers only, and the driver (or Blender's own
-    conversion) turns each float f into ``round(f * 65535)`` — or, in some
-    conversions, ``floor``. ``(q + 0.25) / 65535`` lands on ``q`` under both;
-    the shader reads ``q / 65535`` back.
-    """
-    return ((np.asarray(q, dtype=np.float64) + 0.25) / 65535.0).astype(np.float32)
 
 
 def texture_size(array: np.ndarray) -> tuple[int, ...]:
