@@ -44,3 +44,22 @@ def test_gpu_memory_benchmark_quick(tmp_path):
     assert all(b["reopened_identical"] and b["packed_at_draw_after_reopen"] == 0 for b in blend.values())
     report = (tmp_path / "gpu-memory.md").read_text()
     assert "## Against OpenVDB at equal band error" in report and "brick, 16-bit (default)" in report
+
+
+def test_gpu_memory_normals_quick(tmp_path):
+    from adf_addon.gl.context import GLContextError, get_context
+
+    try:
+        get_context()
+    except GLContextError as exc:
+        pytest.skip(f"no OpenGL context through EGL: {exc}")
+    proc = subprocess.run([sys.executable, "-m", "benchmarks.gpu_memory.normals", "--quick", "--out", str(tmp_path)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    data = json.loads((tmp_path / "gpu-memory-normals.json").read_text())
+    fields = data["fields"]
+    assert set(fields) == {"grid-rgb8", "brick-oct16", "hash-float"}
+    # oct16 costs a fraction of rgb8's bytes and stays within a degree or so of the float normals.
+    assert fields["brick-oct16"]["normal_bytes_per_leaf"] < fields["grid-rgb8"]["normal_bytes_per_leaf"] / 2
+    for v in fields["brick-oct16"]["views"].values():
+        assert v["frame_seconds"] > 0 and v["angle_deg_vs_float"]["p99"] < 2.0

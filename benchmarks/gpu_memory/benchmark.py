@@ -273,5 +273,7 @@ def main(argv=None) -> None:
     else:
         data = run(QUICK if args.quick else Plan(), out, args.quick)
         (out / "gpu-memory.json").write_text(json.dumps(data, indent=1))
-    (out / "gpu-memory.md").write_text(write_report(data))
+    normals = out / "gpu-memory-normals.json"  # benchmarks.gpu_memory.normals, run apart
+    extra = json.loads(normals.read_text()) if normals.is_file() else None
+    (out / "gpu-memory.md").write_text(write_report(data, extra))
     print(f"wrote {out / 'gpu-memory.md'}")

@@ -40,7 +40,31 @@ def _figures(data: dict) -> list[str]:
     return [line for line in out if line] + [""]
 
 
-def write_report(data: dict) -> str:
+def _normals(n: dict | None) -> list[str]:
+    if not n:
+        return []
+    lines = [
+        "## Smooth normals: `rgb8` (grid) against `oct16` (brick)",
+        "",
+        f"`python -m benchmarks.gpu_memory.normals`: {n['mesh'].split('/')[-1]} level {n['level']} surface"
+        f" ({n['leaves']:,} leaves), the normals view with smooth normals at {n['pixels']}², {n['rounds']} rounds"
+        f" round-robin (load average {', '.join(f'{x:.1f}' for x in n['load_average'])}); angle against the"
+        " `float` normals (`hash` layout) at pixels both hit, read from the 8-bit picture (so ±0.3° of it is the"
+        " picture's own rounding).",
+        "",
+        "| layout + normals | normal B/leaf | total B/leaf | view | frame ratio to grid-rgb8 |"
+        " angle mean / p99 / max (°) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for k, f in n["fields"].items():
+        for v, x in f["views"].items():
+            a = x["angle_deg_vs_float"] or {}
+            lines.append(f"| {k} | {f['normal_bytes_per_leaf']:.1f} | {f['bytes_per_leaf']:.1f} | {v} |"
+                         f" {x['ratio_to_grid']:.3f} | {_g(a.get('mean'))} / {_g(a.get('p99'))} / {_g(a.get('max'))} |")
+    return lines + [""]
+
+
+def write_report(data: dict, normals: dict | None = None) -> str:
     m = data["machine"]
     gl = m.get("gl") or {}
     plan = data["plan"]
@@ -153,6 +177,7 @@ def write_report(data: dict) -> str:
                 f"{p['mesh']} {p['brick_bytes'] / p['openvdb_bytes']:.2f}×"
                 f" (was {p['grid_bytes'] / p['openvdb_bytes']:.2f}×)"
                 for p in at8) + ".", ""]
+    lines += _normals(normals)
     if data.get("blend"):
         lines += [
             "## The stored pack: a .blend of many ADFs",
