@@ -38,15 +38,8 @@ def test_gpu_memory_benchmark_quick(tmp_path):
 
 
 def test_gpu_memory_normals_quick(tmp_path):
-    from adf_addon.gl.context import GLContextError, get_context
-
-    try:
-        get_context()
-    except GLContextError as exc:
-        pytest.skip(f"no OpenGL context through EGL: {exc}")
-    proc = subprocess.run([sys.executable, "-m", "benchmarks.gpu_memory.normals", "--quick", "--out", str(tmp_path)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    require_gl()
+    run_benchmark("benchmarks.gpu_memory.normals", "--quick", "--out", str(tmp_path), timeout=600)
     data = json.loads((tmp_path / "gpu-memory-normals.json").read_text())
     fields = data["fields"]
     assert set(fields) == {"grid-rgb8", "brick-oct16", "hash-float"}
