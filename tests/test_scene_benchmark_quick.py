@@ -22,7 +22,8 @@ def test_scene_benchmark_quick(tmp_path):
     assert all(r["measured_pixel_error"] <= 1.5 for r in rows), rows
     # The ADFs' own packs (the stored default's fixed grid index is reported apart, see scene.md).
     assert data["view"]["gpu_fraction_of_nearest_hash"] <= 0.4
-    assert 0 < data["view"]["gpu_fraction_of_nearest"] <= 1.0 and data["stored_layout"] in ("grid", "hash_opt", "hash")
+    assert 0 < data["view"]["gpu_fraction_of_nearest"] <= 1.0
+    assert data["stored_layout"] in ("auto", "brick", "grid", "hash_opt", "hash")
     assert data["budget"]["fits"] and data["budget"]["relaxed"]
     assert data["budget"]["predicted_gpu_bytes"] <= data["budget"]["budget_bytes"]
     for c in data["images"].values():
