@@ -3,7 +3,24 @@
 Everything the add-on adds to Blender is in the five tables below, so
 :func:`unregister` cannot forget anything and calling it after a partial
 :func:`register` (an exception half-way) still removes what was added.
+
+bpy as a Python module (``import bpy``, ``bpy.app.module``) exits differently
+from the Blender application. The application runs its own exit (``WM_exit``:
+add-ons' space types, draw callbacks, the sound thread) before it finalises
+Python; bpy 4.5's module skips that whenever something registered from Python
+is still referenced by Blender when the interpreter ends, and its C++ static
+destructors then crash (a draw handler: SIGSEGV in ``cb_customdata_free`` →
+``PyGILState_Ensure``) or hang forever (an operator class, an app handler, a
+timer: ``~GlobalState`` waits on the sound thread's condition variable) —
+with bpy alone, no add-on (``tests/blender/bpy_teardown_repro.py``; 5.0 exits
+cleanly). So in module mode :func:`register` also puts :func:`_before_python_exit`
+on Python's ``atexit``: it unregisters the add-on while Blender is still whole,
+as disabling it would. :func:`unregister` takes it off again. The application
+never gets the hook: its quit path is already safe, and by the time Python runs
+``atexit`` there the space types are gone.
 """
+
+import atexit
 
 import bpy
 from bpy.app.handlers import persistent
@@ -107,9 +124,13 @@ def register():
     _remove_draw_handlers()  # a second register() must not draw twice
     for space, fn, region, kind in _draw_handlers():
         _DRAW_HANDLES.append((space, space.draw_handler_add(fn, (), region, kind), region))
+    if getattr(bpy.app, "module", False):
+        atexit.unregister(_before_python_exit)  # at most once, however often register() runs
+        atexit.register(_before_python_exit)
 
 
 def unregister():
+    atexit.unregister(_before_python_exit)
     _remove_draw_handlers()
     for handlers, fn in reversed(_handlers()):
         _remove_handler(handlers, fn)
@@ -122,8 +143,21 @@ def unregister():
         if getattr(cls, "is_registered", False):
             bpy.utils.unregister_class(cls)
     status.clear_cache()
+    _free_gpu_resources()
+
+
+def _free_gpu_resources() -> None:
+    """Drop every GPU object the add-on holds: the textures and line batches (cache), the shaders."""
     OVERLAY_CACHE.clear()  # the textures go with their last reference
     overlay_programs.clear()
+
+
+def _before_python_exit() -> None:
+    """Module mode only, from Python's ``atexit``: unregister before bpy 4.5's teardown would trip (see above)."""
+    try:
+        unregister()
+    except Exception as exc:  # noqa: BLE001 - the process is ending: report, never raise from atexit
+        print(f"ADF: could not unregister before exit: {exc!r}")
 
 
 def _remove_draw_handlers():

@@ -1,14 +1,42 @@
-"""Running a bpy case in a subprocess, and the extension zip fixture (the pytest side; imports no bpy).
+"""Running a bpy case in a subprocess, on each tested Blender, and the extension zip fixture (imports no bpy).
 
 The pytest process itself never imports bpy: every bpy case runs in its own
 ``python tests/blender/run_case.py CASE TMP`` subprocess with
-``BLENDER_USER_RESOURCES`` pointing into the test's tmp dir.
+``BLENDER_USER_RESOURCES`` pointing into the test's tmp dir, once per Blender
+version of :data:`BLENDERS` (each its own virtual environment, made by
+``scripts/bootstrap.sh``).
+
+Choosing versions: ``ADF_BLENDER=4.5`` (or ``5.0``, or ``4.5,5.0``, the
+default) runs the cases on those only; pytest's ``-k 4.5`` does the same per
+test. A version whose environment is missing is skipped with the command
+that makes it, unless ``ADF_REQUIRE_BLENDERS=1`` (``scripts/test.sh`` sets it),
+which makes that a failure.
+
+How a case ends, and what the test says (:func:`outcome`): a case passes
+only when it printed ``CASE OK`` *and* its process exited 0. A process that
+printed ``CASE OK`` and then died (a signal) or did not exit within
+:data:`EXIT_GRACE_S` is reported as a **teardown crash** or **teardown hang
+after a passed case** — still a failure, but told apart from a failed check or
+a crash during the case, so the cause is looked for in the right place.
+
+Parallel: the cases of one pytest session are started ahead, up to
+``ADF_BLENDER_JOBS`` at a time (default: the number of CPUs, at most 2), each
+test waiting for its own; every case still runs alone in its own process and
+tmp dir, so the results do not depend on the order.
 """
+
+from __future__ import annotations
 
 import os
 import platform
+import re
+import signal
 import subprocess
 import sys
+import threading
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -24,17 +52,194 @@ ZIP_PLATFORM = {
 }.get((platform.system(), platform.machine()))
 
 
-def run_case(case: str, tmp_path: Path, env: dict | None = None, timeout: float = 180.0) -> str:
-    """Run one case in a fresh interpreter; fail with its output unless it printed ``CASE OK``."""
+@dataclass(frozen=True)
+class Blender:
+    """One tested Blender: the bpy wheel of ``requirements`` installed in ``venv``."""
+
+    series: str  # "4.5"
+    venv: Path
+    requirements: Path
+
+    @property
+    def python(self) -> Path:
+        return self.venv / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
+
+    @property
+    def bpy_version(self) -> str:
+        """The exact bpy pin of :attr:`requirements`."""
+        m = re.search(r"^bpy==(\S+)", self.requirements.read_text(), re.M)
+        assert m, f"{self.requirements} pins no bpy version"
+        return m.group(1)
+
+    def missing(self) -> str | None:
+        """Why this Blender cannot run here (None when it can)."""
+        if not self.python.is_file():
+            return (f"Blender {self.series}: no virtual environment {self.venv.relative_to(ROOT)} "
+                    f"(make it with: bash scripts/bootstrap.sh)")
+        return None
+
+
+#: The tested Blenders, newest 4.5 LTS and newest 5.0 on PyPI. ``.venv`` is the project's own
+#: environment (bpy 5.0.1, what everything else uses); 4.5 has one of its own.
+BLENDERS = {
+    "4.5": Blender("4.5", ROOT / ".venv-blender-4.5", ROOT / "requirements-blender-4.5.txt"),
+    "5.0": Blender("5.0", ROOT / ".venv", ROOT / "requirements.txt"),
+}
+#: Seconds a process may take to exit after it printed ``CASE OK`` (a clean exit takes well under 2 s).
+EXIT_GRACE_S = 30.0
+
+
+def selected_series() -> list[str]:
+    """The versions to run (``ADF_BLENDER``, default all), in :data:`BLENDERS` order."""
+    wanted = [s.strip() for s in os.environ.get("ADF_BLENDER", ",".join(BLENDERS)).split(",") if s.strip()]
+    unknown = [s for s in wanted if s not in BLENDERS]
+    if unknown:
+        raise pytest.UsageError(f"ADF_BLENDER: unknown Blender {unknown}; tested: {', '.join(BLENDERS)}")
+    return [s for s in BLENDERS if s in wanted]
+
+
+def require_blender(series: str) -> Blender:
+    """The Blender of ``series``; skip (or fail under ``ADF_REQUIRE_BLENDERS=1``) when it is not installed."""
+    blender = BLENDERS[series]
+    why = blender.missing()
+    if why:
+        if os.environ.get("ADF_REQUIRE_BLENDERS") == "1":
+            pytest.fail(why, pytrace=False)
+        pytest.skip(why)
+    return blender
+
+
+# ----------------------------------------------------------------- one case
+@dataclass
+class CaseRun:
+    """What one case's process did."""
+
+    case: str
+    series: str
+    returncode: int | None  # None: killed by us (hang or time-out)
+    stdout: str
+    stderr: str
+    passed_checks: bool  # printed CASE OK
+    hung: bool = False  # killed because it did not exit after CASE OK
+    timed_out: bool = False  # killed before CASE OK
+    seconds: float = 0.0
+
+
+def outcome(run: CaseRun) -> str | None:
+    """None when the case passed, else one line saying how it failed (see the module docstring)."""
+    rc = run.returncode
+    died = f"signal {signal.Signals(-rc).name}" if rc is not None and rc < 0 else f"exit {rc}"
+    if run.passed_checks:
+        if rc == 0:
+            return None
+        if run.hung:
+            return (f"TEARDOWN HANG after a passed case: every check passed (CASE OK), then the process "
+                    f"did not exit within {EXIT_GRACE_S:.0f} s")
+        return (f"TEARDOWN CRASH after a passed case: every check passed (CASE OK), then the process "
+                f"ended with {died} while exiting")
+    if run.timed_out:
+        return "TIMED OUT during the case (no CASE OK)"
+    if rc is not None and rc < 0:
+        return f"CRASHED during the case ({died}, no CASE OK)"
+    return f"FAILED ({died}): a check or an error, traceback below"
+
+
+def _read_lines(stream, sink: list, on_line=None) -> None:
+    for line in stream:
+        sink.append(line)
+        if on_line is not None:
+            on_line(line)
+    stream.close()
+
+
+def execute(case: str, series: str, tmp_path: Path, env: dict | None = None, timeout: float = 300.0) -> CaseRun:
+    """Run ``case`` with Blender ``series``'s Python; never raises for what the process does."""
+    blender = BLENDERS[series]
+    tmp_path.mkdir(parents=True, exist_ok=True)
     full_env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "res"), **(env or {}))
-    proc = subprocess.run(
-        [sys.executable, str(RUNNER), case, str(tmp_path)], cwd=ROOT, env=full_env,
-        capture_output=True, text=True, timeout=timeout,
+    full_env.pop("PYTHONHOME", None)
+    t0 = time.monotonic()
+    proc = subprocess.Popen(
+        [str(blender.python), str(RUNNER), case, str(tmp_path)], cwd=ROOT, env=full_env,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, errors="replace",
     )
-    if proc.returncode != 0 or f"CASE OK {case}" not in proc.stdout:
-        pytest.fail(f"{case} failed (exit {proc.returncode})\n--- stdout\n{proc.stdout[-8000:]}\n"
-                    f"--- stderr\n{proc.stderr[-8000:]}", pytrace=False)
-    return proc.stdout
+    out, err, ok_at = [], [], []
+
+    def watch(line):
+        if line.startswith(f"CASE OK {case}"):
+            ok_at.append(time.monotonic())
+
+    readers = [threading.Thread(target=_read_lines, args=(proc.stdout, out, watch), daemon=True),
+               threading.Thread(target=_read_lines, args=(proc.stderr, err), daemon=True)]
+    for r in readers:
+        r.start()
+    hung = timed_out = False
+    while proc.poll() is None:
+        now = time.monotonic()
+        if ok_at and now - ok_at[0] > EXIT_GRACE_S:
+            hung = True
+        elif not ok_at and now - t0 > timeout:
+            timed_out = True
+        if hung or timed_out:
+            proc.kill()
+            proc.wait()
+            break
+        time.sleep(0.05)
+    for r in readers:
+        r.join(timeout=10)
+    return CaseRun(case, series, None if (hung or timed_out) else proc.returncode, "".join(out), "".join(err),
+                   bool(ok_at) or any(line.startswith(f"CASE OK {case}") for line in out),
+                   hung=hung, timed_out=timed_out, seconds=time.monotonic() - t0)
+
+
+def check(run: CaseRun) -> str:
+    """``run``'s stdout; a pytest failure naming how it failed otherwise, with both streams' tails."""
+    why = outcome(run)
+    if why is None:
+        expected = BLENDERS[run.series].bpy_version
+        assert f"bpy {expected}" in run.stdout, f"{run.case} did not run on bpy {expected}:\n{run.stdout[-2000:]}"
+        return run.stdout
+    pytest.fail(f"{run.case} on Blender {run.series}: {why}\n--- stdout\n{run.stdout[-8000:]}\n"
+                f"--- stderr\n{run.stderr[-8000:]}", pytrace=False)
+
+
+def run_case(case: str, tmp_path: Path, env: dict | None = None, timeout: float = 300.0,
+             series: str = "5.0") -> str:
+    """Run one case on Blender ``series`` now; fail unless it passed (see :func:`outcome`)."""
+    require_blender(series)
+    return check(execute(case, series, tmp_path, env, timeout))
+
+
+# ------------------------------------------------------ started ahead, in parallel
+def parallel_jobs() -> int:
+    return max(1, int(os.environ.get("ADF_BLENDER_JOBS", min(2, os.cpu_count() or 1))))
+
+
+class CasePool:
+    """Cases started ahead of their tests, :func:`parallel_jobs` at a time (one session-wide pool)."""
+
+    def __init__(self, tmp_factory):
+        self._tmp = tmp_factory
+        self._pool = ThreadPoolExecutor(max_workers=parallel_jobs(), thread_name_prefix="bpy-case")
+        self._futures: dict[tuple, Future] = {}
+        self._lock = threading.Lock()
+
+    def submit(self, case: str, series: str, env: dict | None = None) -> Future:
+        key = (case, series)
+        with self._lock:
+            if key not in self._futures:
+                if BLENDERS[series].missing():
+                    return None
+                tmp = self._tmp.mktemp(f"{series}-{case}"[:60], numbered=True)
+                self._futures[key] = self._pool.submit(execute, case, series, tmp, env)
+            return self._futures[key]
+
+    def result(self, case: str, series: str, env: dict | None = None) -> CaseRun:
+        require_blender(series)
+        return self.submit(case, series, env).result()
+
+    def shutdown(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 _BUILT: dict = {}

@@ -513,7 +513,10 @@ def case_blend_without_the_addon(tmp):
         bpy.ops.wm.open_mainfile(filepath=str(with_addon))
     assert "Traceback" not in out.text and "ADF:" not in out.text, out.text
     mesh = bpy.data.objects["Suzanne"].data
-    assert list(mesh.keys()) == ["adf"] and snapshot(mesh) == snap  # plain data, bit for bit
+    # Blender 4.5 keeps bpy.props values (the mesh's adf_build settings) among the ID properties;
+    # 5.0 stores them apart, so only the ADF itself is a custom property there.
+    expected_keys = ["adf"] if bpy.app.version >= (5, 0, 0) else ["adf", "adf_build"]
+    assert sorted(mesh.keys()) == expected_keys and snapshot(mesh) == snap, list(mesh.keys())  # bit for bit
     assert store.load_adf(mesh).leaf_count > 0  # readable without the registered add-on
     resaved = tmp / "resaved_without_addon.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(resaved))

@@ -4,10 +4,15 @@
     blender -b --python tests/blender/run_case.py -- CASE [TMPDIR]
 
 ``CASE`` is the name of a ``case_*`` function in one of the ``cases_*.py``
-modules (with or without the ``case_`` prefix); ``list`` prints them all.
-Prints ``CASE OK <name>`` and exits 0 on success; a failure prints the
-traceback and exits 1. pytest runs every case in its own subprocess
-(test_blender_cases.py), so a crash in bpy cannot take the suite down.
+modules beside this file (with or without the ``case_`` prefix; a new
+``cases_*.py`` needs no registration anywhere); ``list`` prints them all.
+Prints ``bpy <version>`` and ``CASE OK <name>`` and exits 0 on success; a
+failure prints the traceback and exits 1. pytest runs every case in its own
+subprocess, once per tested Blender (test_blender_cases.py), so a crash in
+bpy cannot take the suite down, and a process that dies *after* ``CASE OK``
+is reported as a teardown crash (blender_testing.py).
+
+Against one Blender by hand: ``.venv-blender-4.5/bin/python tests/blender/run_case.py CASE``.
 
 Run as a plain script, ``BLENDER_USER_RESOURCES`` defaults to ``TMPDIR/res``
 so nothing touches your Blender configuration (bpy reads it on import, which
@@ -23,13 +28,15 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-CASE_MODULES = ("cases_registration", "cases_build", "cases_storage", "cases_install", "cases_overlay",
-                "cases_extremes")
+
+
+def case_modules() -> list[str]:
+    return sorted(p.stem for p in HERE.glob("cases_*.py"))
 
 
 def all_cases() -> dict:
     cases = {}
-    for module_name in CASE_MODULES:
+    for module_name in case_modules():
         module = importlib.import_module(module_name)
         for name, fn in vars(module).items():
             if name.startswith("case_") and callable(fn):
@@ -62,6 +69,8 @@ def main(argv) -> int:
         traceback.print_exc()
         sys.stdout.flush()
         return 1
+    bpy = sys.modules.get("bpy") or importlib.import_module("bpy")
+    print(f"bpy {'.'.join(map(str, bpy.app.version))}")
     print(f"CASE OK {name}")
     sys.stdout.flush()
     return 0
