@@ -139,6 +139,8 @@ def outcome(run: CaseRun) -> str | None:
                 f"ended with {died} while exiting")
     if run.timed_out:
         return "TIMED OUT during the case (no CASE OK)"
+    if run.hung:
+        return f"FAILED, and then the process did not exit within {EXIT_GRACE_S:.0f} s: traceback below"
     if rc is not None and rc < 0:
         return f"CRASHED during the case ({died}, no CASE OK)"
     return f"FAILED ({died}): a check or an error, traceback below"
@@ -152,34 +154,32 @@ def _read_lines(stream, sink: list, on_line=None) -> None:
     stream.close()
 
 
-def execute(case: str, series: str, tmp_path: Path, env: dict | None = None, timeout: float = 300.0) -> CaseRun:
-    """Run ``case`` with Blender ``series``'s Python; never raises for what the process does."""
-    blender = BLENDERS[series]
-    tmp_path.mkdir(parents=True, exist_ok=True)
-    full_env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "res"), **(env or {}))
-    full_env.pop("PYTHONHOME", None)
+def watch(cmd: list[str], marker: str, env: dict, timeout: float, name: str = "", series: str = "",
+          grace: float = EXIT_GRACE_S, failed_marker: str | None = None) -> CaseRun:
+    """Run ``cmd``; ``passed_checks`` when a stdout line starts with ``marker``; never raises for what it does.
+
+    Killed (``returncode`` None) when it does not exit ``grace`` seconds after
+    the marker or ``failed_marker`` (``hung``), or prints neither within
+    ``timeout`` (``timed_out``).
+    """
     t0 = time.monotonic()
-    proc = subprocess.Popen(
-        [str(blender.python), str(RUNNER), case, str(tmp_path)], cwd=ROOT, env=full_env,
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, errors="replace",
-    )
-    out, err, ok_at = [], [], []
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, errors="replace")
+    out, err, marked_at = [], [], []
 
-    def watch(line):
-        if line.startswith(f"CASE OK {case}"):
-            ok_at.append(time.monotonic())
+    def on_line(line):
+        if line.startswith(marker) or (failed_marker and line.startswith(failed_marker)):
+            marked_at.append(time.monotonic())
 
-    readers = [threading.Thread(target=_read_lines, args=(proc.stdout, out, watch), daemon=True),
+    readers = [threading.Thread(target=_read_lines, args=(proc.stdout, out, on_line), daemon=True),
                threading.Thread(target=_read_lines, args=(proc.stderr, err), daemon=True)]
     for r in readers:
         r.start()
     hung = timed_out = False
     while proc.poll() is None:
         now = time.monotonic()
-        if ok_at and now - ok_at[0] > EXIT_GRACE_S:
-            hung = True
-        elif not ok_at and now - t0 > timeout:
-            timed_out = True
+        hung = bool(marked_at) and now - marked_at[0] > grace
+        timed_out = not marked_at and now - t0 > timeout
         if hung or timed_out:
             proc.kill()
             proc.wait()
@@ -187,9 +187,17 @@ def execute(case: str, series: str, tmp_path: Path, env: dict | None = None, tim
         time.sleep(0.05)
     for r in readers:
         r.join(timeout=10)
-    return CaseRun(case, series, None if (hung or timed_out) else proc.returncode, "".join(out), "".join(err),
-                   bool(ok_at) or any(line.startswith(f"CASE OK {case}") for line in out),
-                   hung=hung, timed_out=timed_out, seconds=time.monotonic() - t0)
+    return CaseRun(name, series, None if (hung or timed_out) else proc.returncode, "".join(out), "".join(err),
+                   any(line.startswith(marker) for line in out), hung=hung, timed_out=timed_out,
+                   seconds=time.monotonic() - t0)
+
+
+def execute(case: str, series: str, tmp_path: Path, env: dict | None = None, timeout: float = 300.0) -> CaseRun:
+    """Run ``case`` with Blender ``series``'s Python in its own process (see :func:`watch`)."""
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    full_env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "res"), **(env or {}))
+    cmd = [str(BLENDERS[series].python), str(RUNNER), case, str(tmp_path)]
+    return watch(cmd, f"CASE OK {case}", full_env, timeout, case, series, failed_marker=f"CASE FAILED {case}")
 
 
 def check(run: CaseRun) -> str:

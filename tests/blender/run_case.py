@@ -7,7 +7,7 @@
 modules beside this file (with or without the ``case_`` prefix; a new
 ``cases_*.py`` needs no registration anywhere); ``list`` prints them all.
 Prints ``bpy <version>`` and ``CASE OK <name>`` and exits 0 on success; a
-failure prints the traceback and exits 1. pytest runs every case in its own
+failure prints the traceback and ``CASE FAILED <name>`` and exits 1. pytest runs every case in its own
 subprocess, once per tested Blender (test_blender_cases.py), so a crash in
 bpy cannot take the suite down, and a process that dies *after* ``CASE OK``
 is reported as a teardown crash (blender_testing.py).
@@ -67,6 +67,8 @@ def main(argv) -> int:
         cases[name](tmp)
     except BaseException:  # noqa: BLE001 - report any failure as a failed case
         traceback.print_exc()
+        sys.stderr.flush()
+        print(f"CASE FAILED {name}")  # the harness's cue that the process should now exit
         sys.stdout.flush()
         return 1
     bpy = sys.modules.get("bpy") or importlib.import_module("bpy")
