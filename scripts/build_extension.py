@@ -39,9 +39,11 @@ MANIFEST = ROOT / "blender_manifest.toml"
 PACKAGE = ROOT / "adf_addon"
 SHADERS = ROOT / "shaders"
 #: Dependencies Blender does not bundle; versions come from requirements.txt.
-#: scipy is there because libigl imports it at module init. numpy is bundled
-#: by Blender and must not be shipped.
-BUNDLED = ("libigl", "scipy", "trimesh")
+#: numpy is bundled by Blender and must not be shipped. scipy is not shipped
+#: either: libigl's import only needs ``scipy.sparse.csc_matrix`` to build
+#: default arguments, which ``adf_addon.core.libigl`` stands in for (about
+#: 28-37 MB less per platform; sizes in the README).
+BUNDLED = ("libigl", "trimesh")
 PYTHON_VERSION = "3.11"
 #: pip ``--platform`` tags per Blender platform, most compatible first (pip
 #: takes the first that has a wheel, so the lowest OS requirement wins).

@@ -45,8 +45,9 @@ class SignedDistance:
     """
 
     def __init__(self, mesh: Mesh):
-        import igl
+        from .libigl import igl_module
 
+        igl = igl_module()  # works without scipy, which the extension does not ship (see .libigl)
         t0 = time.perf_counter()
         self.mesh = mesh
         self.center = mesh.bounds.mean(axis=0)

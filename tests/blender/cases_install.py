@@ -1,4 +1,9 @@
-"""The installed-zip path: install the built extension into bpy's user repository and use it."""
+"""The installed-zip path: install the built extension into bpy's user repository, use it, disable, remove.
+
+The extension ships libigl and trimesh, no scipy (see adf_addon/core/libigl.py);
+the case blocks the test venv's own copies, so it passes only if the zip's
+wheels are enough.
+"""
 
 import importlib
 import importlib.abc
@@ -8,13 +13,16 @@ import sys
 from pathlib import Path
 
 BUNDLED_TOP_LEVEL = ("igl", "scipy", "trimesh")
+#: Enable/disable cycles through Blender's preferences (the source-tree cycles: cases_registration).
+PREFERENCE_CYCLES = 5
 
 
 class _OnlyFromExtensionWheels(importlib.abc.MetaPathFinder):
     """Import the bundled dependencies from the extension's site-packages, never from the venv.
 
     The test venv has libigl, scipy and trimesh too; without this the case
-    would pass even if the zip's wheels were missing or broken.
+    would pass even if the zip's wheels were missing or broken. scipy is not
+    in the zip, so here it cannot be imported at all, as in a user's Blender.
     """
 
     def __init__(self, site: Path):
@@ -31,45 +39,103 @@ class _OnlyFromExtensionWheels(importlib.abc.MetaPathFinder):
 
 def case_installed_zip(tmp):
     import bpy
+    from cases_registration import _Counted, _diff, footprint
 
     zip_path = os.environ.get("ADF_TEST_ZIP")
     assert zip_path and Path(zip_path).is_file(), "set ADF_TEST_ZIP to a zip from scripts/build_extension.py"
     extensions = Path(bpy.utils.user_resource("EXTENSIONS"))
     assert extensions.resolve().is_relative_to(tmp.resolve()), f"refusing to install outside {tmp}: {extensions}"
     assert not any(m.split(".")[0] in BUNDLED_TOP_LEVEL for m in sys.modules), "imported too early"
-
-    result = bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
-    assert result == {"FINISHED"}, result
     module = "bl_ext.user_default.adf_preview"
-    assert module in bpy.context.preferences.addons, list(bpy.context.preferences.addons.keys())
-    site = extensions / ".local" / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
-    assert (site / "igl").is_dir() and (site / "scipy").is_dir() and (site / "trimesh").is_dir(), site
-    sys.meta_path.insert(0, _OnlyFromExtensionWheels(site))
+    installed = extensions / "user_default" / "adf_preview"
 
-    prefs = bpy.context.preferences.addons[module].preferences
-    assert prefs is not None and type(prefs).__name__ == "ADFPreferences"
-    from stub_layout import OwnLayout
+    with _Counted() as counted:
+        before = footprint(counted, full=True, package=module)
+        result = bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default",
+                                                          enable_on_install=True)
+        assert result == {"FINISHED"}, result
+        assert module in bpy.context.preferences.addons, list(bpy.context.preferences.addons.keys())
+        site = extensions / ".local" / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
+        assert (site / "igl").is_dir() and (site / "trimesh").is_dir(), site
+        assert not (site / "scipy").exists(), "the extension must not ship scipy"
+        sys.meta_path.insert(0, _OnlyFromExtensionWheels(site))
 
-    drawn = OwnLayout(prefs)
-    type(prefs).draw(drawn, bpy.context)
-    assert ("prop", "gpu_memory_mb") in drawn.layout.calls and ("prop", "max_level") in drawn.layout.calls
-    resources = importlib.import_module(f"{module}.resources")
-    shaders = resources.shaders_dir()
-    assert shaders.resolve().is_relative_to((extensions / "user_default" / "adf_preview").resolve()), shaders
-    assert not (extensions / "user_default" / "adf_preview" / "tests").exists()
+        prefs = bpy.context.preferences.addons[module].preferences
+        assert prefs is not None and type(prefs).__name__ == "ADFPreferences"
+        from stub_layout import OwnLayout
 
-    bpy.ops.wm.read_homefile(use_empty=True)
-    bpy.ops.mesh.primitive_monkey_add()
-    obj = bpy.context.active_object
-    assert bpy.ops.object.adf_build(max_level=5) == {"FINISHED"}
-    assert "adf" in obj.data.keys()
-    store = sys.modules[f"{module}.blender.store"]
-    assert store.load_adf(obj.data).leaf_count > 0
-    import igl
+        drawn = OwnLayout(prefs)
+        type(prefs).draw(drawn, bpy.context)
+        assert ("prop", "gpu_memory_mb") in drawn.layout.calls and ("prop", "max_level") in drawn.layout.calls
+        resources = importlib.import_module(f"{module}.resources")
+        shaders = resources.shaders_dir()
+        assert shaders.resolve().is_relative_to(installed.resolve()), shaders
+        assert not (installed / "tests").exists()
 
-    assert Path(igl.__file__).resolve().is_relative_to(site.resolve()), igl.__file__
+        importlib.import_module(f"{module}.shading.blender_info").init_gpu_background()  # the factory camera
+        bpy.ops.wm.read_homefile(use_empty=True)
+        bpy.ops.mesh.primitive_monkey_add()
+        obj = bpy.context.active_object
+        assert bpy.ops.object.adf_build(max_level=5) == {"FINISHED"}
+        assert "adf" in obj.data.keys()
+        store = sys.modules[f"{module}.blender.store"]
+        assert store.load_adf(obj.data).leaf_count > 0
+        import igl
 
-    bpy.ops.preferences.addon_disable(module=module)
-    assert not hasattr(bpy.types.Mesh, "adf_build") and "adf_build" not in dir(bpy.ops.object)
-    bpy.ops.preferences.addon_enable(module=module)
-    assert "adf_build" in dir(bpy.ops.object)
+        assert Path(igl.__file__).resolve().is_relative_to(site.resolve()), igl.__file__
+        assert "scipy" not in sys.modules and "scipy.sparse" not in sys.modules  # the stand-in is gone again
+        cam = _camera()
+        for i in range(PREFERENCE_CYCLES):
+            assert _draw(module, obj, cam) > 50, i
+            assert len(sys.modules[f"{module}.blender.overlay.cache"].CACHE) == 1, i
+            bpy.ops.preferences.addon_disable(module=module)
+            assert not hasattr(bpy.types.Mesh, "adf_build") and "adf_build" not in dir(bpy.ops.object)
+            off = footprint(counted, package=module, full=(i == 0))
+            assert not _diff(before, off), (i, _diff(before, off))
+            bpy.ops.preferences.addon_enable(module=module)
+            assert "adf_build" in dir(bpy.ops.object), i
+
+        # Loading another file with the extension enabled and an ADF on the GPU, then removing it.
+        assert _draw(module, obj, cam) > 50
+        bpy.ops.wm.read_homefile(use_empty=True)
+        assert len(sys.modules[f"{module}.blender.overlay.cache"].CACHE) == 0
+        result = bpy.ops.extensions.package_uninstall(repo_index=_repo_index("user_default"), pkg_id="adf_preview")
+        assert result == {"FINISHED"}, result
+        assert module not in bpy.context.preferences.addons and not installed.exists()
+        after = footprint(counted, full=True, package=module)
+        assert not _diff(before, after), _diff(before, after)
+        assert counted.really_removed() == [], counted.really_removed()
+    print(f"INSTALL {PREFERENCE_CYCLES} preference cycles and removal: nothing left")
+
+
+def _repo_index(module: str) -> int:
+    import bpy
+
+    repos = bpy.context.preferences.extensions.repos
+    return next(i for i, repo in enumerate(repos) if repo.module == module)
+
+
+def _camera():
+    import bpy
+    from mathutils import Vector
+
+    data = bpy.data.cameras.new("install-camera")
+    cam = bpy.data.objects.new("install-camera", data)
+    bpy.context.scene.collection.objects.link(cam)
+    cam.location = (2.6, -5.6, 2.0)
+    cam.rotation_euler = (-Vector(cam.location)).to_track_quat("-Z", "Y").to_euler()
+    bpy.context.view_layer.update()
+    return cam
+
+
+def _draw(module: str, obj, cam) -> int:
+    """Pixels the installed extension's overlay draws of ``obj`` from ``cam`` (its own modules, not the source's)."""
+    import bpy
+
+    snapshot = importlib.import_module(f"{module}.blender.overlay.snapshot")
+    prefs = importlib.import_module(f"{module}.blender.prefs").get_prefs()
+    size = (48, 48)
+    view, projection = snapshot.camera_matrices(cam, bpy.context.evaluated_depsgraph_get(), size)
+    obj.adf_display.show = True
+    frame = snapshot.render(size, [snapshot.overlay_step([obj], view, projection, size, prefs)])
+    return int(frame.drawn.sum())

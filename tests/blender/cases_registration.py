@@ -147,18 +147,21 @@ def _id_properties() -> set:
     return out
 
 
-def footprint(counted: _Counted, full: bool = False, alive: bool = True) -> dict:
+def footprint(counted: _Counted, full: bool = False, alive: bool = True, package: str = "adf_addon") -> dict:
     """Everything registered in Blender that an add-on can leave behind, as comparable values.
 
     ``full`` adds the two slow counts (every ``bpy.ops`` operator, 0.2 s; the
     GPU-object walk, 1.7 s); Python-registered operators are in ``bpy.types`` anyway.
     ``alive`` counts the cache entries still referenced anywhere (a garbage collection, 0.1 s).
+    ``package``: the add-on's top-level module (``bl_ext.user_default.adf_preview`` once
+    installed); its cache and shaders count as empty while it is not imported.
     """
+    import sys
+
     import bpy
 
-    from adf_addon.blender.overlay import programs
-    from adf_addon.blender.overlay.cache import CACHE
-
+    programs = sys.modules.get(f"{package}.blender.overlay.programs")
+    cache = sys.modules.get(f"{package}.blender.overlay.cache")
     h = bpy.app.handlers
     out = {
         "types": set(dir(bpy.types)),
@@ -167,11 +170,11 @@ def footprint(counted: _Counted, full: bool = False, alive: bool = True) -> dict
         "menu_funcs": _menu_funcs(),
         "draw_handlers": counted.live_draw_handlers(),
         "timers": counted.live_timers(),
-        "texture_cache": len(CACHE),
-        "shaders": len(programs._COMPILED),
+        "texture_cache": len(cache.CACHE) if cache else 0,
+        "shaders": len(programs._COMPILED) if programs else 0,
     }
     if alive:
-        out["texture_entries_alive"] = CACHE.live_entries()
+        out["texture_entries_alive"] = cache.CACHE.live_entries() if cache else 0
     if full:
         out["operators"] = {f"{cat}.{op}" for cat in dir(bpy.ops) for op in dir(getattr(bpy.ops, cat))}
         out["gpu_objects"] = gpu_objects()

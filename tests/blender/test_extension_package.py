@@ -1,9 +1,11 @@
 """The built extension zip and the build script's helpers (no bpy)."""
 
 import importlib.util
+import re
 import tomllib
 import zipfile
 
+import pytest
 from blender_testing import ROOT, ZIP_PLATFORM, extension_zip_fixture  # noqa: F401 (the extension_zip fixture)
 
 spec = importlib.util.spec_from_file_location("build_extension", ROOT / "scripts" / "build_extension.py")
@@ -47,6 +49,30 @@ def test_zip_layout(extension_zip):
     assert not any(n.startswith(("tests/", "docs/", "benchmarks/", "scripts/")) for n in names)
     assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)
     wheels = [n for n in names if n.startswith("wheels/")]
-    assert len(wheels) == 3 and not any("numpy" in w for w in wheels), wheels
+    assert len(wheels) == 2 and not any(w.startswith(("wheels/numpy", "wheels/scipy")) for w in wheels), wheels
     platform = ZIP_PLATFORM.replace("_", "-")
     assert all({"*", platform} & build_extension.wheel_platforms(w) for w in wheels), wheels
+
+
+def test_libigl_binaries_need_only_csc_matrix_from_scipy():
+    """Every platform's libigl wheel names no scipy module but ``scipy.sparse`` (and its ``csc_matrix``).
+
+    That is what ``adf_addon.core.libigl`` stands in for when the extension
+    (which ships no scipy) imports igl; a libigl that used more of scipy would
+    fail here before it failed in a user's Blender. Reads the wheels cached in
+    wheels/ by scripts/build_extension.py.
+    """
+    pins = build_extension.pinned_versions(("libigl",))
+    wheels = sorted((ROOT / "wheels").glob(f"libigl-{pins['libigl']}-*.whl"))
+    platforms = set().union(*(build_extension.wheel_platforms(w.name) for w in wheels)) if wheels else set()
+    if platforms != {"linux-x64", "macos-arm64", "windows-x64"}:
+        pytest.skip(f"wheels/ lacks libigl wheels for some platform (has {sorted(platforms)}); "
+                    "python scripts/build_extension.py downloads them")
+    for wheel in wheels:
+        with zipfile.ZipFile(wheel) as z:
+            core = [n for n in z.namelist() if re.match(r"igl/pyigl_core\.(cpython|cp311).*\.(so|pyd)$", n)]
+            assert len(core) == 1, (wheel.name, core)
+            names = set(re.findall(rb"scipy[A-Za-z0-9_.]*", z.read(core[0])))
+            assert names == {b"scipy.sparse", b"scipy.sparse.csc_matrix"}, (wheel.name, names)
+            init = z.read("igl/__init__.py").decode()
+            assert "scipy" not in init, (wheel.name, init)
