@@ -515,7 +515,9 @@ def case_blend_without_the_addon(tmp):
     mesh = bpy.data.objects["Suzanne"].data
     # Blender 4.5 keeps bpy.props values (the mesh's adf_build settings) among the ID properties;
     # 5.0 stores them apart, so only the ADF itself is a custom property there.
-    expected_keys = ["adf"] if bpy.app.version >= (5, 0, 0) else ["adf", "adf_build"]
+    from adf_addon.blender.versions import props_are_id_properties
+
+    expected_keys = ["adf", "adf_build"] if props_are_id_properties() else ["adf"]
     assert sorted(mesh.keys()) == expected_keys and snapshot(mesh) == snap, list(mesh.keys())  # bit for bit
     assert store.load_adf(mesh).leaf_count > 0  # readable without the registered add-on
     resaved = tmp / "resaved_without_addon.blend"

@@ -1,0 +1,87 @@
+"""What differs between the Blender versions the add-on supports (4.5 LTS and 5.0), in one place.
+
+Each function answers one question the same way on every version, or says
+clearly why this Blender cannot do it (an :class:`~adf_addon.core.errors.ADFError`
+whose message names the Blender version and what is missing), so an operator
+can report it instead of failing with an ``AttributeError`` deep inside.
+
+Measured on bpy 4.5.17 and 5.0.1 (``tests/blender/cases_versions.py``):
+
+* OpenVDB's Python module is ``openvdb`` (OpenVDB 12) in both, inside
+  Blender's own ``python/lib/python3.11/site-packages``, which is on
+  ``sys.path`` in the application but not after ``import bpy`` as a module.
+  Blender 4.2 and older called it ``pyopenvdb``; both names are tried.
+* The SDF grid nodes (``GeometryNodeMeshToSDFGrid``, ``GeometryNodeGridToMesh``)
+  exist in both; 4.5 lists them only with the experimental preference
+  *New Volume Nodes* (``preferences.experimental.use_new_volume_nodes``),
+  5.0 always.
+* 4.5 stores ``bpy.props`` values (``Mesh.adf_build``) among a data-block's
+  ID properties (``mesh.keys()`` lists ``adf_build``); 5.0 keeps them apart.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+
+from ..core.errors import ADFError
+
+#: Module names of OpenVDB's Python bindings, newest first.
+OPENVDB_MODULES = ("openvdb", "pyopenvdb")
+#: The grid nodes an SDF-grid code path needs.
+GRID_NODES = ("GeometryNodeMeshToSDFGrid", "GeometryNodeGridToMesh")
+
+
+def version_string() -> str:
+    import bpy
+
+    return bpy.app.version_string
+
+
+def bundled_site_packages() -> Path:
+    """Blender's own Python ``site-packages`` (where it bundles ``openvdb``)."""
+    import bpy
+
+    base = Path(bpy.utils.system_resource("PYTHON"))
+    lib = base / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
+    if lib.is_dir():
+        return lib
+    return base / "Lib" / "site-packages"  # Windows layout
+
+
+def openvdb_module():
+    """OpenVDB's Python module as this Blender bundles it; ADFError saying so when it has none."""
+    site = str(bundled_site_packages())
+    if site not in sys.path and Path(site).is_dir():
+        sys.path.append(site)  # after everything else: never shadows the user's own packages
+    errors = []
+    for name in OPENVDB_MODULES:
+        try:
+            return importlib.import_module(name)
+        except ImportError as exc:
+            errors.append(f"{name}: {exc}")
+    raise ADFError(f"Blender {version_string()} bundles no OpenVDB Python module "
+                   f"(tried {', '.join(OPENVDB_MODULES)} in {site}): {'; '.join(errors)}")
+
+
+def grid_nodes_note() -> str | None:
+    """None when the SDF grid nodes are usable as-is; else what the user has to know (or ADFError if absent)."""
+    import bpy
+
+    missing = [n for n in GRID_NODES if not hasattr(bpy.types, n)]
+    if missing:
+        raise ADFError(f"Blender {version_string()} has no {', '.join(missing)} geometry node "
+                       "(the SDF grid nodes need Blender 4.5 or later)")
+    experimental = bpy.context.preferences.experimental
+    if hasattr(experimental, "use_new_volume_nodes") and not experimental.use_new_volume_nodes:
+        return (f"Blender {version_string()}: the SDF grid nodes are experimental here; they work, but the Add "
+                "menu lists them only with Preferences › Experimental › New Volume Nodes")
+    return None
+
+
+def props_are_id_properties() -> bool:
+    """Whether ``bpy.props`` values show among a data-block's ID properties (``keys()``): 4.5 yes, 5.0 no."""
+    import bpy
+
+    return bpy.app.version < (5, 0, 0)
