@@ -165,6 +165,21 @@ def watch(cmd: list[str], marker: str, env: dict, timeout: float, name: str = ""
     t0 = time.monotonic()
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, errors="replace")
+    with _LIVE_LOCK:
+        _LIVE.add(proc)
+    try:
+        return _follow(proc, marker, failed_marker, timeout, grace, t0, name, series)
+    finally:
+        with _LIVE_LOCK:
+            _LIVE.discard(proc)
+
+
+#: Case processes running now (so an interrupted session can end them, see CasePool.shutdown).
+_LIVE: set = set()
+_LIVE_LOCK = threading.Lock()
+
+
+def _follow(proc, marker, failed_marker, timeout, grace, t0, name, series) -> CaseRun:
     out, err, marked_at = [], [], []
 
     def on_line(line):
@@ -247,7 +262,12 @@ class CasePool:
         return self.submit(case, series, env).result()
 
     def shutdown(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        """Cancel what has not started and end what is running (an interrupted session does not wait)."""
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        with _LIVE_LOCK:
+            for proc in list(_LIVE):
+                proc.kill()
+        self._pool.shutdown(wait=True)
 
 
 _BUILT: dict = {}
