@@ -31,6 +31,7 @@ ROOT = HERE.parents[1]
 
 
 def case_modules() -> list[str]:
+    """Every ``cases_*.py`` beside this file (cases_view, cases_export, ... need no listing here)."""
     return sorted(p.stem for p in HERE.glob("cases_*.py"))
 
 
