@@ -9,8 +9,9 @@ Measured on bpy 4.5.17 and 5.0.1 (``tests/blender/cases_versions.py``):
 
 * OpenVDB's Python module is ``openvdb`` (OpenVDB 12) in both, inside
   Blender's own ``python/lib/python3.11/site-packages``, which is on
-  ``sys.path`` in the application but not after ``import bpy`` as a module.
-  Blender 4.2 and older called it ``pyopenvdb``; both names are tried.
+  ``sys.path`` in the application but not after ``import bpy`` as a module;
+  :mod:`adf_addon.export.openvdb_module` finds it (and ``pyopenvdb`` of older
+  builds) and says what it tried when there is none.
 * The SDF grid nodes (``GeometryNodeMeshToSDFGrid``, ``GeometryNodeGridToMesh``)
   exist in both; 4.5 lists them only with the experimental preference
   *New Volume Nodes* (``preferences.experimental.use_new_volume_nodes``),
@@ -21,14 +22,8 @@ Measured on bpy 4.5.17 and 5.0.1 (``tests/blender/cases_versions.py``):
 
 from __future__ import annotations
 
-import importlib
-import sys
-from pathlib import Path
-
 from ..core.errors import ADFError
 
-#: Module names of OpenVDB's Python bindings, newest first.
-OPENVDB_MODULES = ("openvdb", "pyopenvdb")
 #: The grid nodes an SDF-grid code path needs.
 GRID_NODES = ("GeometryNodeMeshToSDFGrid", "GeometryNodeGridToMesh")
 
@@ -37,32 +32,6 @@ def version_string() -> str:
     import bpy
 
     return bpy.app.version_string
-
-
-def bundled_site_packages() -> Path:
-    """Blender's own Python ``site-packages`` (where it bundles ``openvdb``)."""
-    import bpy
-
-    base = Path(bpy.utils.system_resource("PYTHON"))
-    lib = base / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
-    if lib.is_dir():
-        return lib
-    return base / "Lib" / "site-packages"  # Windows layout
-
-
-def openvdb_module():
-    """OpenVDB's Python module as this Blender bundles it; ADFError saying so when it has none."""
-    site = str(bundled_site_packages())
-    if site not in sys.path and Path(site).is_dir():
-        sys.path.append(site)  # after everything else: never shadows the user's own packages
-    errors = []
-    for name in OPENVDB_MODULES:
-        try:
-            return importlib.import_module(name)
-        except ImportError as exc:
-            errors.append(f"{name}: {exc}")
-    raise ADFError(f"Blender {version_string()} bundles no OpenVDB Python module "
-                   f"(tried {', '.join(OPENVDB_MODULES)} in {site}): {'; '.join(errors)}")
 
 
 def grid_nodes_note() -> str | None:

@@ -98,6 +98,9 @@ def case_installed_zip(tmp):
         panel = SimpleNamespace(layout=StubLayout())
         sys.modules[f"{module}.blender.panel"].VIEW3D_PT_adf_view.draw(panel, bpy.context)
         assert ("prop", "scene_gpu_budget_mb") in panel.layout.calls, panel.layout.calls
+        # ADF to Mesh checks the result's connectivity, which needs no scipy either (export/mesh_check.py).
+        assert bpy.ops.object.adf_to_mesh() == {"FINISHED"}
+        assert f"{obj.name} ADF mesh" in bpy.data.objects, sorted(bpy.data.objects.keys())
         import igl
 
         assert Path(igl.__file__).resolve().is_relative_to(site.resolve()), igl.__file__

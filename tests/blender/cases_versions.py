@@ -2,14 +2,15 @@
 
 
 def case_version_specific_paths(tmp):
-    """OpenVDB module, grid nodes and ID-property layout answer as measured; a missing module is a clear error."""
+    """OpenVDB module, grid nodes and ID-property layout answer as measured on this Blender."""
     import bpy
 
     from adf_addon.blender import versions
-    from adf_addon.core.errors import ADFError
+    from adf_addon.export import openvdb_module
 
-    vdb = versions.openvdb_module()
-    assert vdb.__name__ in versions.OPENVDB_MODULES, vdb.__name__
+    vdb = openvdb_module.load()
+    assert vdb.__name__ in ("openvdb", "pyopenvdb"), vdb.__name__
+    assert openvdb_module.version().startswith("12."), openvdb_module.version()
     grid = vdb.createLevelSetSphere(radius=1.0, voxelSize=0.1)
     assert grid.activeVoxelCount() > 0
     path = tmp / "sphere.vdb"
@@ -30,17 +31,6 @@ def case_version_specific_paths(tmp):
     for name in versions.GRID_NODES:
         assert tree.nodes.new(name).bl_idname == name
     bpy.data.node_groups.remove(tree)
-
-    # Nothing of either name importable: the error says which Blender and what was tried.
-    saved = versions.OPENVDB_MODULES
-    versions.OPENVDB_MODULES = ("no_such_openvdb",)
-    try:
-        versions.openvdb_module()
-        raise AssertionError("expected ADFError")
-    except ADFError as exc:
-        assert bpy.app.version_string in str(exc) and "no_such_openvdb" in str(exc), exc
-    finally:
-        versions.OPENVDB_MODULES = saved
 
     mesh = bpy.data.meshes.new("keys")
     import adf_addon
