@@ -49,7 +49,9 @@ class WindingBound:
     """
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
-        import igl
+        from .libigl import igl_module
+
+        igl = igl_module()  # no scipy in the extension (see core/libigl.py)
 
         self._v = vertices
         # The integrand depends on positions only: coincident vertices (UV seams,

@@ -12,6 +12,44 @@ from __future__ import annotations
 import numpy as np
 
 
+def connected_labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n,) int64: for each node of the undirected graph with edges ``a[i] - b[i]``, its component's smallest node.
+
+    scipy's ``connected_components`` where scipy is installed; otherwise (the
+    Blender extension ships no scipy, see ``adf_addon/core/libigl.py``) the
+    same labels in numpy: roots hooked to the smaller root across every edge
+    that still joins two, then every node pointed at its root, until no edge does.
+    """
+    a, b = np.asarray(a, dtype=np.int64).ravel(), np.asarray(b, dtype=np.int64).ravel()
+    try:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+    except ImportError:
+        return connected_labels_numpy(n, a, b)
+    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    smallest = np.full(int(label.max(initial=-1)) + 1, n, dtype=np.int64)
+    np.minimum.at(smallest, label, np.arange(n, dtype=np.int64))
+    return smallest[label]
+
+
+def connected_labels_numpy(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`connected_labels` in numpy alone (int64 edge arrays)."""
+    parent = np.arange(n, dtype=np.int64)
+    while True:
+        ra, rb = parent[a], parent[b]
+        joins = ra != rb
+        if not joins.any():
+            return parent
+        a, b, ra, rb = a[joins], b[joins], ra[joins], rb[joins]
+        np.minimum.at(parent, np.maximum(ra, rb), np.minimum(ra, rb))  # parent[i] <= i: never a cycle
+        while True:  # every node to its root
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
+
+
 def non_manifold_vertices(faces: np.ndarray, n_vertices: int) -> int:
     """Number of vertices whose incident faces split into more than one edge-connected fan.
 
@@ -19,8 +57,6 @@ def non_manifold_vertices(faces: np.ndarray, n_vertices: int) -> int:
     that share an edge through it are joined. A manifold vertex has one component.
     """
     import trimesh
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
 
     faces = np.asarray(faces, dtype=np.int64)
     mesh = trimesh.Trimesh(np.zeros((n_vertices, 3)), faces, process=False, validate=False)
@@ -33,10 +69,7 @@ def non_manifold_vertices(faces: np.ndarray, n_vertices: int) -> int:
         cb = pairs[:, 1] * 3 + np.argmax(faces[pairs[:, 1]] == v[:, None], axis=1)
         rows.append(ca)
         cols.append(cb)
-    n = 3 * len(faces)
-    graph = coo_matrix((np.ones(sum(len(r) for r in rows)), (np.concatenate(rows), np.concatenate(cols))),
-                       shape=(n, n))
-    _, label = connected_components(graph, directed=False)
+    label = connected_labels(3 * len(faces), np.concatenate(rows), np.concatenate(cols))
     vertex_of_corner = faces.ravel()
     fans = np.unique(np.stack([vertex_of_corner, label], axis=1), axis=0)
     return int(np.count_nonzero(np.bincount(fans[:, 0], minlength=n_vertices) > 1))
@@ -67,5 +100,7 @@ def check_mesh(vertices: np.ndarray, faces: np.ndarray) -> dict:
         "non_manifold_vertices": bad_vertices,
         "outward": volume is not None and volume > 0,
         "volume": volume,
-        "components": int(len(mesh.split(only_watertight=False))) if len(faces) < 2_000_000 else None,
+        # Edge-connected pieces (single faces count): trimesh's split(only_watertight=False), without its scipy.
+        "components": (int(len(np.unique(connected_labels(len(mesh.faces), *mesh.face_adjacency.T))))
+                       if len(faces) < 2_000_000 else None),
     }
