@@ -194,3 +194,28 @@ def test_sign_inheritance_gives_the_same_shell(mixed):
     assert fast.info["sign_inherited"] > 0
     np.testing.assert_array_equal(fast.leaf_level, reference.leaf_level)
     np.testing.assert_array_equal(fast.sample_value, reference.sample_value)
+
+
+def test_parts_are_found_without_scipy(monkeypatch):
+    """The extension ships no scipy: the stats' parts come from numpy alone (and agree with scipy's)."""
+    import sys
+
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from adf_addon.core.sheets import _components
+
+    mesh = scenes.sphere_with_sheet()
+    faces = mesh.faces[::3]
+    k = len(faces)
+    verts, inverse = np.unique(faces.ravel(), return_inverse=True)
+    graph = coo_matrix((np.ones(3 * k), (np.repeat(np.arange(k), 3), k + inverse)), shape=(k + len(verts),) * 2)
+    expect = connected_components(graph, directed=False)[1][:k]
+    monkeypatch.setitem(sys.modules, "scipy", None)
+    ours = _components(faces)
+    # Same partition (labels may differ).
+    assert len(np.unique(ours)) == len(np.unique(expect))
+    pairs = np.unique(np.stack([ours, expect], axis=1), axis=0)
+    assert len(pairs) == len(np.unique(ours))
+    plate = build(scenes.box_plate(), BuildParams(max_level=5))
+    assert plate.info["sheets"]["parts"] == 2

@@ -16,7 +16,10 @@ ROOT_PACKAGE = __package__.rpartition(".")[0]
 DEFAULT_GPU_MEMORY_MB = 1024.0
 DEFAULT_ERROR_POINTS = 20_000
 GPU_LAYOUT_ITEMS = [
-    ("GRID", "Grid", "A coarse 3D index of the leaves: about one lookup per query, the fastest measured"),
+    ("AUTO", "Automatic", "Bricks of shared 16-bit samples (the smallest, and as fast as Grid) unless Grid is "
+                          "smaller (very deep, sparse ADFs)"),
+    ("BRICK", "Bricks", "Shared 16-bit samples in small bricks, no hash: about a quarter of Grid's memory"),
+    ("GRID", "Grid", "A coarse 3D index of the leaves: about one lookup per query"),
     ("HASH_OPT", "Hash (optimised)", "The seed's spatial hash with probe bounds and jump hints"),
     ("HASH", "Hash", "The seed's spatial hash (about three lookups per query)"),
 ]

@@ -140,8 +140,9 @@ class SheetField(SignedDistance):
     """
 
     def __init__(self, base: SignedDistance, sheets: Sheets, thickness: float):
-        import igl
+        from .libigl import igl_module
 
+        igl = igl_module()  # works without scipy, which the extension does not ship
         self.__dict__.update(base.__dict__)
         self.base = base
         self.sheets = sheets
@@ -215,13 +216,27 @@ def field_of(adf, distance: SignedDistance) -> SignedDistance:
 
 
 def _components(faces: np.ndarray) -> np.ndarray:
-    """(k,) int labels of the vertex-connected parts of ``faces`` (k, 3)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    """(k,) int64 labels of the vertex-connected parts of ``faces`` (k, 3).
 
+    numpy only (union by minimum label, then pointer jumping): the Blender
+    extension ships no scipy (see :mod:`.libigl`).
+    """
+    _, inverse = np.unique(faces.ravel(), return_inverse=True)
+    corner = inverse.reshape(-1, 3).astype(np.int64)
     k = len(faces)
-    verts, inverse = np.unique(faces.ravel(), return_inverse=True)
-    rows = np.repeat(np.arange(k), 3)
-    graph = coo_matrix((np.ones(3 * k), (rows, k + inverse)), shape=(k + len(verts), k + len(verts)))
-    _, labels = connected_components(graph, directed=False)
-    return labels[:k]
+    # Nodes: faces 0..k-1, then their vertices; each face joined to its three vertices.
+    a = np.repeat(np.arange(k, dtype=np.int64), 3)
+    b = k + corner.ravel()
+    parent = np.arange(k + int(corner.max()) + 1, dtype=np.int64)
+    while True:
+        ra, rb = parent[a], parent[b]
+        joins = ra != rb
+        if not joins.any():
+            return parent[:k]
+        a, b, ra, rb = a[joins], b[joins], ra[joins], rb[joins]
+        np.minimum.at(parent, np.maximum(ra, rb), np.minimum(ra, rb))  # parent[i] <= i: never a cycle
+        while True:  # every node to its root
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand

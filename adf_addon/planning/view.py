@@ -193,13 +193,17 @@ class MeshQueries:
 
     def winding_number(self, local_point: np.ndarray) -> float:
         """Exact generalized winding number of one local point (libigl; O(F), one point)."""
-        import igl
+        from ..core.libigl import igl_module
+
+        igl = igl_module()  # no scipy in the extension (see core/libigl.py)
 
         return float(igl.winding_number(self._vertices, self._faces, np.ascontiguousarray(local_point[None]))[0])
 
     def nearest_local(self, local_point: np.ndarray) -> np.ndarray:
         """(3,) the surface point nearest ``local_point`` in the local metric (a cached libigl AABB tree)."""
-        import igl
+        from ..core.libigl import igl_module
+
+        igl = igl_module()  # no scipy in the extension (see core/libigl.py)
 
         if self._tree is None:
             self._tree = igl.AABB()
@@ -215,7 +219,9 @@ class MeshQueries:
         """
         if similarity:
             return _to_world(world, self.nearest_local(_to_local(world, eye))[None])[0]
-        import igl
+        from ..core.libigl import igl_module
+
+        igl = igl_module()  # no scipy in the extension (see core/libigl.py)
 
         v = np.ascontiguousarray(_to_world(world, self._vertices))
         _, _, c = igl.point_mesh_squared_distance(np.ascontiguousarray(eye[None]), v, self._faces)

@@ -27,6 +27,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
@@ -212,18 +213,25 @@ def peer_rows(tradeoff_json: Path) -> list[dict]:
             "grid_bytes": ta.gpu_bytes(stored_pick), "brick_bytes": brick(stored_pick),
             "cheapest_brick": f"{gpu_pick['kind']} L{gpu_pick['max_level']} e={gpu_pick['relative_error']:g}",
             "cheapest_brick_bytes": brick(gpu_pick),
+            # What the add-on stores for the report's pick: pack()'s auto, brick unless grid is smaller.
+            "default_layout": "brick" if brick(stored_pick) <= ta.gpu_bytes(stored_pick) else "grid",
+            "default_bytes": min(brick(stored_pick), ta.gpu_bytes(stored_pick)),
         })
     return out
 
 
-def blend_sizes(plan: Plan, out: Path) -> list[dict]:
-    args = [sys.executable, "-m", "benchmarks.gpu_memory.blend_size", "--out", str(out / "blend"),
+def blend_sizes(plan: Plan) -> list[dict]:
+    # The .blend files (hundreds of MiB) go to a temporary folder, never next to the committed report.
+    folder = tempfile.mkdtemp(prefix="gpu-memory-blend-")
+    args = [sys.executable, "-m", "benchmarks.gpu_memory.blend_size", "--out", folder,
             "--suzannes", str(plan.blend["suzannes"]), "--spheres", str(plan.blend["spheres"]),
             "--level", str(plan.blend["level"])]
     proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    shutil.rmtree(folder, ignore_errors=True)
     if proc.returncode != 0:
         raise RuntimeError(f"blend_size failed: {proc.stderr.strip().splitlines()[-3:]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    # bpy logs to stdout too (file reads, quit messages): the result is the line holding the JSON list.
+    return json.loads(next(line for line in reversed(proc.stdout.splitlines()) if line.startswith("[{")))
 
 
 def run(plan: Plan, out: Path, quick: bool) -> dict:
@@ -244,7 +252,7 @@ def run(plan: Plan, out: Path, quick: bool) -> dict:
     tradeoff = DOCS / "tradeoff.json"
     data["peers"] = peer_rows(tradeoff) if tradeoff.is_file() else []
     print("gpu_memory: .blend sizes", file=sys.stderr)
-    data["blend"] = blend_sizes(plan, out)
+    data["blend"] = blend_sizes(plan)
     data["load_average_at_end"] = list(os.getloadavg())
     data["wall_seconds"] = time.time() - t0
     return data
@@ -265,5 +273,7 @@ def main(argv=None) -> None:
     else:
         data = run(QUICK if args.quick else Plan(), out, args.quick)
         (out / "gpu-memory.json").write_text(json.dumps(data, indent=1))
-    (out / "gpu-memory.md").write_text(write_report(data))
+    normals = out / "gpu-memory-normals.json"  # benchmarks.gpu_memory.normals, run apart
+    extra = json.loads(normals.read_text()) if normals.is_file() else None
+    (out / "gpu-memory.md").write_text(write_report(data, extra))
     print(f"wrote {out / 'gpu-memory.md'}")

@@ -13,7 +13,58 @@ def _g(x, digits: int = 3) -> str:
     return "–" if x is None else f"{x:.{digits}g}"
 
 
-def write_report(data: dict) -> str:
+def _figures(data: dict) -> list[str]:
+    """The issue's figures (issue 15, GPU memory), from this run."""
+    out = ["## The figures", ""]
+    bunny = next((r for r in data["meshes"] if r["name"] == "bunny"), None)
+    if bunny:
+        f = bunny["frames"]["brick"]
+        ratio = statistics.median(v["ratio_to_grid"] for v in f.values())
+        out.append(f"- Level-{bunny['max_level']} surface bunny, default layout without normals:"
+                   f" **{bunny['bytes']['brick']['per_leaf']:.1f} B/leaf** (bar ≤ 28; `grid` and `hash`:"
+                   f" {bunny['bytes']['grid']['per_leaf']:.1f}); frames **{ratio:.2f}×** `grid`'s (median over views;"
+                   " bar: no slower"
+                   + (f"; the oblique view {f['oblique']['ratio_to_grid']:.2f}×" if "oblique" in f else "") + ").")
+    at8 = [p for p in data.get("peers", []) if p["level"] == 8]
+    if at8:
+        out.append("- At equal band error, level 8, the stored layout against OpenVDB's in-memory grid (bar ≤ 0.5 on"
+                   " every shared mesh): " + ", ".join(f"{p['mesh']} **{p['default_bytes'] / p['openvdb_bytes']:.3f}×**"
+                                                       for p in at8) + "; other levels in the table below.")
+    blend = {b["layout"]: b for b in data.get("blend", [])}
+    if "hash" in blend and "brick" in blend:
+        h, b = blend["hash"], blend["brick"]
+        out.append(f"- {b['objects']} level-{b['level']} ADFs in one .blend: compressed {h['compressed_mib']:.1f} MiB"
+                   f" with the packs stored before (`hash`) → **{b['compressed_mib']:.1f} MiB** (bar ≤ 25);"
+                   f" uncompressed {h['file_mib']:.1f} → {b['file_mib']:.1f} MiB; reopened and drawn pixel-identically"
+                   f" from the stored packs: {b['reopened_identical'] and b['packed_at_draw_after_reopen'] == 0}.")
+    return [line for line in out if line] + [""]
+
+
+def _normals(n: dict | None) -> list[str]:
+    if not n:
+        return []
+    lines = [
+        "## Smooth normals: `rgb8` (grid) against `oct16` (brick)",
+        "",
+        f"`python -m benchmarks.gpu_memory.normals`: {n['mesh'].split('/')[-1]} level {n['level']} surface"
+        f" ({n['leaves']:,} leaves), the normals view with smooth normals at {n['pixels']}², {n['rounds']} rounds"
+        f" round-robin (load average {', '.join(f'{x:.1f}' for x in n['load_average'])}); angle against the"
+        " `float` normals (`hash` layout) at pixels both hit, read from the 8-bit picture (so ±0.3° of it is the"
+        " picture's own rounding).",
+        "",
+        "| layout + normals | normal B/leaf | total B/leaf | view | frame ratio to grid-rgb8 |"
+        " angle mean / p99 / max (°) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for k, f in n["fields"].items():
+        for v, x in f["views"].items():
+            a = x["angle_deg_vs_float"] or {}
+            lines.append(f"| {k} | {f['normal_bytes_per_leaf']:.1f} | {f['bytes_per_leaf']:.1f} | {v} |"
+                         f" {x['ratio_to_grid']:.3f} | {_g(a.get('mean'))} / {_g(a.get('p99'))} / {_g(a.get('max'))} |")
+    return lines + [""]
+
+
+def write_report(data: dict, normals: dict | None = None) -> str:
     m = data["machine"]
     gl = m.get("gl") or {}
     plan = data["plan"]
@@ -25,7 +76,8 @@ def write_report(data: dict) -> str:
         f" at the start, {', '.join(f'{x:.1f}' for x in data['load_average_at_end'])} at the end), GL renderer"
         f" **{gl.get('renderer', '?')}** ({gl.get('version', '?')}); {data['wall_seconds'] / 60:.1f} min.",
         "",
-        "No real GPU: frame times are Mesa llvmpipe on a shared CPU. They are compared only as ratios, every"
+        "No real GPU: frame times are Mesa llvmpipe on a shared CPU (heavily loaded during this run, see the load"
+        " averages; single views vary by ±20%). They are compared only as ratios, every"
         f" layout drawn round-robin in one process ({plan['rounds']} rounds × {len(plan['views'])} views,"
         f" {plan['pixels']}², the ratio is the median over rounds of the per-round ratio to `grid`).",
         "",
@@ -34,8 +86,10 @@ def write_report(data: dict) -> str:
         " in **cubes** of 3³ lattice points (R16 unorm: 2 B per point): one cube with the corners of its level-(L−1)"
         " leaf children, one per interior child with the corners of its level-L leaves. Every corner of every leaf"
         " is a cube point, so leaves need no corner copies and no index; a header per brick (RGBA32F: range, child"
-        " mask, first cube). Coarse leaves (level ≤ L−2) keep float32 corners. No hash, two fetches to find a leaf.",
+        " mask, first cube). Coarse leaves (level ≤ L−2) keep 8 corners each, 16-bit relative to their own range."
+        " No hash, two fetches to find a leaf.",
         "",
+        *_figures(data),
         f"## Layouts, level-{plan['level']} surface ADFs",
         "",
         "| mesh | leaves | layout | GPU B/leaf | MiB | with normals B/leaf | frame ratio to grid (median of views) |"
@@ -55,7 +109,7 @@ def write_report(data: dict) -> str:
     lines += [
         "",
         "Normals: `hash`/`grid` carry `rgb8` (8 × 24 bit per leaf in 2 RGBA32F texels, 32 B/leaf); the brick layout"
-        " octahedral 2 × 8 bits (`oct16`) per brick lattice point in an R16 atlas parallel to the samples.",
+        " octahedral 2 × 8 bits (`oct16`) per cube point in an R16 atlas parallel to the samples.",
         "",
         "Frames per view (ms, mean iterations per hit pixel, capped pixels) — the brick layout must not change"
         " the march, only the fetches:",
@@ -103,17 +157,18 @@ def write_report(data: dict) -> str:
             " band max error is at most that of exact samples at the grid's voxel size), priced in the old `grid`"
             " layout and in the brick layout (from its octree counts, `gpu.bricks.layout_bytes`, which equals the"
             " packer's bytes); *cheapest brick* is the ADF among the same sweep's rows meeting that error with the"
-            " fewest brick-layout bytes.",
+            " fewest brick-layout bytes. *Stored (auto)*: what the add-on keeps, `brick` unless `grid` is smaller.",
             "",
-            "| mesh | L | OpenVDB MiB | report pick | grid MiB (× OpenVDB) | brick MiB (× OpenVDB) | cheapest brick |"
-            " its MiB (× OpenVDB) |",
-            "|---|---|---|---|---|---|---|---|",
+            "| mesh | L | OpenVDB MiB | report pick | grid MiB (× OpenVDB) | brick MiB (× OpenVDB) | stored (auto) ×"
+            " OpenVDB | cheapest brick | its MiB (× OpenVDB) |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for p in data["peers"]:
             v = p["openvdb_bytes"]
             lines.append(
                 f"| {p['mesh']} | {p['level']} | {v / MiB:.2f} | {p['report_pick']} | {p['grid_bytes'] / MiB:.2f}"
                 f" ({p['grid_bytes'] / v:.2f}) | {p['brick_bytes'] / MiB:.2f} ({p['brick_bytes'] / v:.2f}) |"
+                f" {p['default_layout']} {p['default_bytes'] / v:.2f} |"
                 f" {p['cheapest_brick']} | {p['cheapest_brick_bytes'] / MiB:.2f}"
                 f" ({p['cheapest_brick_bytes'] / v:.2f}) |")
         at8 = [p for p in data["peers"] if p["level"] == 8]
@@ -122,12 +177,15 @@ def write_report(data: dict) -> str:
                 f"{p['mesh']} {p['brick_bytes'] / p['openvdb_bytes']:.2f}×"
                 f" (was {p['grid_bytes'] / p['openvdb_bytes']:.2f}×)"
                 for p in at8) + ".", ""]
+    lines += _normals(normals)
     if data.get("blend"):
         lines += [
             "## The stored pack: a .blend of many ADFs",
             "",
-            "One *Build ADF* over all objects, saved uncompressed, reopened and drawn again by the overlay"
-            " (`benchmarks/gpu_memory/blend_size.py`, bpy).",
+            "20 Suzannes and 20 UV spheres (Blender's primitives, default build settings), one *Build ADF* over all"
+            " objects, the packs stored in the layout of the row; saved uncompressed (Blender's default) and as a"
+            " compressed copy (*Compress*; the issue's 61 MiB is that figure for the `hash` packs), the"
+            " uncompressed file reopened and drawn again by the overlay (`benchmarks/gpu_memory/blend_size.py`, bpy).",
             "",
             "| layout stored | objects | level | leaves | .blend MiB | compressed .blend MiB | stored ADF arrays MiB |"
             " stored packs MiB | build s | reopened draws identical, from the stored packs |",

@@ -513,7 +513,12 @@ def case_blend_without_the_addon(tmp):
         bpy.ops.wm.open_mainfile(filepath=str(with_addon))
     assert "Traceback" not in out.text and "ADF:" not in out.text, out.text
     mesh = bpy.data.objects["Suzanne"].data
-    assert list(mesh.keys()) == ["adf"] and snapshot(mesh) == snap  # plain data, bit for bit
+    # Blender 4.5 keeps bpy.props values (the mesh's adf_build settings) among the ID properties;
+    # 5.0 stores them apart, so only the ADF itself is a custom property there.
+    from adf_addon.blender.versions import props_are_id_properties
+
+    expected_keys = ["adf", "adf_build"] if props_are_id_properties() else ["adf"]
+    assert sorted(mesh.keys()) == expected_keys and snapshot(mesh) == snap, list(mesh.keys())  # bit for bit
     assert store.load_adf(mesh).leaf_count > 0  # readable without the registered add-on
     resaved = tmp / "resaved_without_addon.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(resaved))
