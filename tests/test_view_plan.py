@@ -150,11 +150,16 @@ def test_a_budget_relaxes_the_smallest_on_screen_first_and_fits(torus, probes):
     assert by_area[0].relaxed
     drops = [free.adfs[a.key].level - a.level for a in by_area]
     assert all(a >= b for a, b in zip(drops, drops[1:], strict=False)), drops
-    # Nothing relaxed more than the fit needs: one level finer would break the budget.
-    for a in tight.relaxed:
+    # Nothing relaxed more than the fit needs: one level finer would break the budget,
+    # or would leave it relaxed less than a larger one on screen.
+    for i, a in enumerate(by_area):
+        if not a.relaxed:
+            continue
         finer = vp.plan_view(objects, cam, 1.0, probes=probes, max_level=a.level + 1)
         extra = finer.adfs[a.key].predicted_gpu_bytes - a.predicted_gpu_bytes
-        assert tight.predicted_gpu_bytes + extra > tight.gpu_budget_bytes, a.key
+        breaks_budget = tight.predicted_gpu_bytes + extra > tight.gpu_budget_bytes
+        breaks_order = any(drops[i] - 1 < d for d in drops[i + 1:])
+        assert breaks_budget or breaks_order, a.key
     # An impossible budget: everything at the coarsest level, and the plan says it does not fit.
     tiny = vp.plan_view(objects, cam, 1.0, probes=probes, gpu_budget_mb=1e-6)
     assert not tiny.fits and all(a.level == vp.MIN_LEVEL for a in tiny.adfs.values())

@@ -32,7 +32,8 @@ explicit build settings. No bpy, no GL: the Blender operator
   ADFs are coarsened one level at a time (a lower max-level ceiling for the
   same target), in rounds over all of them, the least screen area first, until
   the plan fits or every ADF is at ``min_level``; levels the fit turns out not
-  to need are then given back, largest on screen first. Each relaxed ADF
+  to need are then given back, largest on screen first, never leaving a smaller
+  ADF relaxed less than a larger one. Each relaxed ADF
   keeps the pixel error it ends with (``predicted_pixel_error``).
 * **Skipped** (no settings, their stored ADFs untouched): objects wholly
   behind the camera, beyond its clip range or outside its field of view (the
@@ -471,7 +472,9 @@ def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: in
     ADF that still has one, smallest on screen first, and stops as soon as
     the plan fits. Then levels the fit did not need are given back, largest
     on screen first (a small object relaxed early may have saved almost
-    nothing), so every ADF left relaxed would break the budget one level finer.
+    nothing), but never past the drop of a larger ADF that stays relaxed: every
+    ADF left relaxed would break the budget one level finer, or would then be
+    relaxed less than a larger one on screen.
     """
     order = sorted(result.adfs.values(), key=lambda a: (a.screen_area, a.key))
     wanted = {a.key: (a.params, a.info) for a in order}
@@ -493,14 +496,21 @@ def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: in
             replan(a, a.level - 1)
             if result.fits:
                 break
+    def drop(a):
+        return wanted[a.key][0].max_level - a.level
+
+    # Largest on screen first, and never to a smaller drop than a larger one
+    # kept: the least screen area stays relaxed at least as much as any other.
+    floor = 0
     for a in reversed(order):
-        while a.relaxed:
+        while a.relaxed and drop(a) > floor:
             before = (a.params, a.info)
             replan(a, a.level + 1)
             if not result.fits:
                 a.params, a.info = before
                 a.relaxed = True
                 break
+        floor = max(floor, drop(a))
 
 
 __all__ = ["ViewCamera", "look_at", "SceneObject", "Placement", "PlannedADF", "ViewPlan", "MeshQueries", "see",
