@@ -20,10 +20,12 @@ from ..core.params import DEFAULT_MAX_MEMORY_MB
 from ..core.tolerance import tol
 
 ERROR_MODES = ("auto", "error", "target")
-#: GPU pack layouts the preview can store (``adf_addon.gpu.pack``), the default first: ``brick`` (shared
-#: 16-bit samples, about 16 bytes per leaf instead of about 69) drew frames as fast as ``grid`` or faster, and
-#: ``grid`` 1.42x faster than the seed's ``hash`` (docs/benchmarks/render.md measures all three).
-GPU_LAYOUTS = ("brick", "grid", "hash_opt", "hash")
+#: GPU pack layouts the preview can store (``adf_addon.gpu.pack``), the default first: ``auto`` stores
+#: ``brick`` (shared 16-bit samples: ~16 B per leaf instead of ~69, frames ~0.93x ``grid``'s,
+#: docs/benchmarks/gpu-memory.md) unless ``grid`` is smaller (deep sparse ADFs, whose brick index grid
+#: outweighs the rest); ``grid`` drew frames 1.42x faster than the seed's ``hash``
+#: (docs/benchmarks/render.md) with about one probe per query instead of about three.
+GPU_LAYOUTS = ("auto", "brick", "grid", "hash_opt", "hash")
 DEFAULT_GPU_LAYOUT = GPU_LAYOUTS[0]
 #: Version of what :func:`source_hash` covers; bump when it changes meaning.
 HASH_VERSION = b"adf-blender-source-1"
@@ -44,6 +46,10 @@ class BuildSettings:
         normals: also pack a normals texture for the GPU preview.
         crack_free: constrain T-junction samples so the field is continuous
             (``BuildParams.crack_free``).
+        sheets: give sheets (zero-thickness and sub-cell-thin parts) a thin
+            closed shell so they show up (``BuildParams.thickness``; off: 0).
+        thickness: that shell's full thickness in local units; 0: automatic
+            (one finest cell).
     """
 
     kind: str = "surface"
@@ -54,6 +60,8 @@ class BuildSettings:
     max_memory_mb: float = DEFAULT_MAX_MEMORY_MB
     normals: bool = False
     crack_free: bool = False
+    sheets: bool = True
+    thickness: float = 0.0
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -93,6 +101,7 @@ class BuildSettings:
             surface_tolerance=_f32(self.surface_tolerance),
             max_memory_mb=c["max_memory_mb"],
             crack_free=bool(self.crack_free),
+            thickness=c.get("thickness", None if self.sheets else 0.0),
         )
 
     def canonical(self) -> dict:
@@ -115,6 +124,13 @@ class BuildSettings:
         # Added later: left out when off, so ADFs built before it keep their hash (not "stale").
         if d.pop("crack_free"):
             d["crack_free"] = True
+        # Sheets (added later): the default (on, automatic thickness) is left out, so ADFs of closed meshes
+        # built before it keep their hash; an ADF of a mesh *with* sheets built before it needs a rebuild.
+        sheets, thickness = d.pop("sheets"), d.pop("thickness")
+        if not sheets:
+            d["thickness"] = 0.0
+        elif thickness > 0:
+            d["thickness"] = _f32(thickness)
         return d
 
 

@@ -34,6 +34,7 @@ def build_command(args) -> dict | None:
         target_error=args.target_error,
         surface_tolerance=args.surface_tolerance,
         crack_free=args.crack_free,
+        thickness=getattr(args, "thickness", None),
     )
     if args.max_memory is not None:
         kwargs["max_memory_mb"] = args.max_memory
@@ -82,14 +83,20 @@ def stats_command(args) -> dict | None:
 
 
 def gpu_stats(adf) -> dict:
-    """``gpu_bytes`` of the default GPU layout (what the Blender add-on stores), without and with normals."""
+    """``gpu_bytes`` of the default GPU layout (what the Blender add-on stores: ``pack``'s ``auto``), without
+    and with normals."""
     from ..gpu.bricks import layout_bytes
-    from ..gpu.pack import DEFAULT_LAYOUT
+    from ..gpu.pack import choose_layout, pack
 
-    counts = (adf.max_level, adf.cells_per_level(), adf.leaves_per_level())
-    plain = layout_bytes(*counts)
-    return {"gpu_layout": DEFAULT_LAYOUT, "gpu_bytes": plain, "gpu_bytes_per_leaf": plain / adf.leaf_count,
-            "gpu_bytes_with_normals": layout_bytes(*counts, normals=True)}
+    layout = choose_layout(adf)
+    if layout == "brick":  # exact from the counts, no packing
+        counts = (adf.max_level, adf.cells_per_level(), adf.leaves_per_level())
+        plain, with_normals = layout_bytes(*counts), layout_bytes(*counts, normals=True)
+    else:
+        plain = pack(adf, layout=layout).bytes["total"]
+        with_normals = pack(adf, layout=layout, normals=True).bytes["total"]
+    return {"gpu_layout": layout, "gpu_bytes": plain, "gpu_bytes_per_leaf": plain / adf.leaf_count,
+            "gpu_bytes_with_normals": with_normals}
 
 
 def format_stats(s: dict) -> str:
@@ -130,6 +137,26 @@ def format_stats(s: dict) -> str:
         c = s["crack_free"]
         lines.append(
             f"crack-free       {c['t_junctions']} T-junction samples constrained (largest move {c['max_change']:.3g})"
+        )
+    sheets = s.get("sheets")
+    if sheets and sheets.get("faces"):
+        where = "; ".join(
+            f"{p['faces']} faces in [{', '.join(f'{x:.3g}' for x in p['bounds'][0])}] .. "
+            f"[{', '.join(f'{x:.3g}' for x in p['bounds'][1])}]" for p in sheets["largest_parts"][:3]
+        )
+        lines.append(
+            f"sheets           {sheets['faces']} triangles ({100 * sheets['area_fraction']:.3g}% of the area,"
+            f" {sheets['parts']} parts) given a shell {sheets['thickness']:.3g} thick: {where}"
+        )
+    elif sheets is not None:
+        lines.append(f"sheets           none found (shell thickness {sheets['thickness']:.3g})")
+    unmet = s.get("threshold_unmet")
+    if unmet and unmet.get("leaves"):
+        lines.append(
+            f"threshold        not promised in {unmet['leaves']} max-level leaves"
+            f" ({100 * unmet['volume_fraction']:.3g}%"
+            f" of the cube; {unmet.get('likely_missed_leaves', 0)} predicted above it), predicted error up to"
+            f" {unmet['max_predicted_error']:.3g}"
         )
     plan = s.get("plan")
     if plan:

@@ -56,6 +56,23 @@ class Tolerance:
     #: keys (< 2^63) and 8^12 Morton codes (< 2^63); deeper would overflow the
     #: int64 keys and no memory budget on a 24 GiB machine could hold it.
     max_level_ceiling: int = 12
+    #: A cell splits when its 19-point error estimate exceeds this fraction of
+    #: the threshold: the worst ratio of a leaf's true max error (20,000 fresh
+    #: points) to its estimate measured on a sphere and a torus at levels 5-7
+    #: was 2.45 (kinks of the medial axis between test points); see
+    #: core/threshold.py and benchmarks/threshold.
+    error_test_margin: float = 0.4
+    #: A max-level leaf is reported as missing the threshold when its error
+    #: predicted from its parent and grandparent (core/threshold.py) exceeds
+    #: this fraction of it. Calibrated with benchmarks/threshold on the sphere,
+    #: the torus and the bunny at levels 5-7: at 1/6 two bunny rows still
+    #: measured 1.07 and 1.03 x the threshold in promised leaves (scan detail
+    #: below a cell does not decay like a smooth field); at 1/8 none is above 0.9.
+    max_level_test_margin: float = 1.0 / 8.0
+    #: Default shell thickness of sheets (zero-thickness and sub-cell-thin
+    #: parts), in finest cells: the least that keeps a sheet between two
+    #: lattice planes visible (see core/sheets.py).
+    sheet_thickness_cells: float = 1.0
     #: Default number of fresh random points used to measure the error.
     error_points: int = 100_000
 

@@ -32,7 +32,8 @@ explicit build settings. No bpy, no GL: the Blender operator
   ADFs are coarsened one level at a time (a lower max-level ceiling for the
   same target), in rounds over all of them, the least screen area first, until
   the plan fits or every ADF is at ``min_level``; levels the fit turns out not
-  to need are then given back, largest on screen first. Each relaxed ADF
+  to need are then given back, largest on screen first, never leaving a smaller
+  ADF relaxed less than a larger one. Each relaxed ADF
   keeps the pixel error it ends with (``predicted_pixel_error``).
 * **Skipped** (no settings, their stored ADFs untouched): objects wholly
   behind the camera, beyond its clip range or outside its field of view (the
@@ -193,13 +194,17 @@ class MeshQueries:
 
     def winding_number(self, local_point: np.ndarray) -> float:
         """Exact generalized winding number of one local point (libigl; O(F), one point)."""
-        import igl
+        from ..core.libigl import igl_module
+
+        igl = igl_module()  # no scipy in the extension (see core/libigl.py)
 
         return float(igl.winding_number(self._vertices, self._faces, np.ascontiguousarray(local_point[None]))[0])
 
     def nearest_local(self, local_point: np.ndarray) -> np.ndarray:
         """(3,) the surface point nearest ``local_point`` in the local metric (a cached libigl AABB tree)."""
-        import igl
+        from ..core.libigl import igl_module
+
+        igl = igl_module()  # no scipy in the extension (see core/libigl.py)
 
         if self._tree is None:
             self._tree = igl.AABB()
@@ -215,7 +220,9 @@ class MeshQueries:
         """
         if similarity:
             return _to_world(world, self.nearest_local(_to_local(world, eye))[None])[0]
-        import igl
+        from ..core.libigl import igl_module
+
+        igl = igl_module()  # no scipy in the extension (see core/libigl.py)
 
         v = np.ascontiguousarray(_to_world(world, self._vertices))
         _, _, c = igl.point_mesh_squared_distance(np.ascontiguousarray(eye[None]), v, self._faces)
@@ -465,7 +472,9 @@ def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: in
     ADF that still has one, smallest on screen first, and stops as soon as
     the plan fits. Then levels the fit did not need are given back, largest
     on screen first (a small object relaxed early may have saved almost
-    nothing), so every ADF left relaxed would break the budget one level finer.
+    nothing), but never past the drop of a larger ADF that stays relaxed: every
+    ADF left relaxed would break the budget one level finer, or would then be
+    relaxed less than a larger one on screen.
     """
     order = sorted(result.adfs.values(), key=lambda a: (a.screen_area, a.key))
     wanted = {a.key: (a.params, a.info) for a in order}
@@ -487,14 +496,21 @@ def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: in
             replan(a, a.level - 1)
             if result.fits:
                 break
+    def drop(a):
+        return wanted[a.key][0].max_level - a.level
+
+    # Largest on screen first, and never to a smaller drop than a larger one
+    # kept: the least screen area stays relaxed at least as much as any other.
+    floor = 0
     for a in reversed(order):
-        while a.relaxed:
+        while a.relaxed and drop(a) > floor:
             before = (a.params, a.info)
             replan(a, a.level + 1)
             if not result.fits:
                 a.params, a.info = before
                 a.relaxed = True
                 break
+        floor = max(floor, drop(a))
 
 
 __all__ = ["ViewCamera", "look_at", "SceneObject", "Placement", "PlannedADF", "ViewPlan", "MeshQueries", "see",

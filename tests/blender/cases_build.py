@@ -51,7 +51,8 @@ def case_build_suzanne(tmp):
     if pack is not None:
         stored = store.load_pack(obj.data, copy=True)
         assert stored is not None
-        # The default layout: brick (docs/benchmarks/render.md measures its frames against grid and hash).
+        # The default layout (auto) stores bricks: the smallest, frames no slower than grid's
+        # (docs/benchmarks/gpu-memory.md; grid itself beat the seed's hash in docs/benchmarks/render.md).
         assert stored.extra["layout"] == "brick"
         fresh = pack(adf, layout="brick")
         assert set(stored.textures) == set(fresh.textures)
@@ -80,7 +81,7 @@ def case_build_suzanne(tmp):
     assert info["faces"] + sum(info["repairs"].values()) > 4 * 500, info  # Suzanne has 968 triangles
     assert state_of(obj).state == status.OK
 
-    # A saved .blend's pack header names the layout: the default, brick.
+    # A saved .blend's pack header names the layout: the default's choice, brick.
     if pack is not None:
         import json
 

@@ -1,0 +1,242 @@
+"""Sheets: zero-thickness and sub-cell-thin parts, given a thin closed shell in the field.
+
+A sheet (a leaf card, a Blender *Plane*, a cape, a roof plane) has no inside:
+the generalized winding number stays below 0.5 on both sides, so the signed
+distance is >= 0 everywhere and its samples straddle the sheet at up to half a
+cell — the trilinear field never reaches the tracer's hit tolerance and the
+sheet vanishes. A closed part thinner than a finest cell vanishes the same way.
+
+Detection (:func:`detect`), per triangle: probe the winding number at the
+centroid pushed ``offset`` along the unit normal to each side (the oracle's
+two-pass sign test: 2 winding numbers per triangle). A triangle of a
+closed part thicker than ``offset`` has one probe inside (w > 0.5) and one
+outside; a triangle is a *sheet* when both probes are outside (w < 0.5 on both
+sides). That covers open sheets (w -> +-0.5 at the surface, just below 0.5 on
+the inner side), closed parts thinner than ``offset`` (the inner probe comes
+out on the far side) and the thin margin of an open scan's rim where the
+winding number's cap meets the surface tangentially. Triangles buried inside a
+solid (both probes inside) are not sheets: they cannot be seen. ``offset`` is
+the shell thickness but never less than one finest cell.
+
+Field (:class:`SheetField`): ``f = min(d_signed, d_sheet - thickness / 2)``
+with ``d_sheet`` the exact unsigned distance to the sheet triangles only (a
+second libigl AABB over that subset). It is 1-Lipschitz like ``d_signed`` (a
+min of 1-Lipschitz functions), so the builder's crossing test, the surface
+rule and a sphere tracer's step stay valid; it equals ``d_signed`` wherever no
+sheet triangle is within ``thickness / 2`` + |d|, so closed parts are not
+offset away from sheets. The field is built into the ADF's samples, so the
+CPU oracle, the GPU tracer, the Blender overlay and the stats all see the same
+shell without any change to them.
+
+Default thickness (``BuildParams.thickness = None``): one finest cell. Why:
+between two lattice planes a sheet is at least ``a`` and ``h - a`` away from
+the planes' samples (``h`` the finest cell), so the trilinear interpolant of
+``|d| - t`` dips to ``min(a, h - a) - t``, which is <= 0 for every ``a`` only
+when ``t >= h / 2``; a thinner shell lets sheets between lattice planes break
+up again (the build warns).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .distance import SignedDistance
+from .mesh import Mesh
+from .tolerance import tol
+
+#: Parts reported individually in the stats (largest first).
+MAX_REPORTED_PARTS = 8
+
+
+@dataclass(frozen=True)
+class Sheets:
+    """Which triangles of a mesh are sheets.
+
+    Attributes:
+        faces: (F,) bool, True for a sheet triangle.
+        inside: (F, 2) bool: is the front / back probe inside (winding number > 0.5)?
+        offset: probe distance from the centroid along the normal, mesh units.
+    """
+
+    faces: np.ndarray
+    inside: np.ndarray
+    offset: float
+
+    @property
+    def count(self) -> int:
+        return int(np.count_nonzero(self.faces))
+
+    def summary(self, mesh: Mesh, thickness: float) -> dict:
+        """JSON-able facts: how many triangles, how much area, and where (up to 8 parts, largest first)."""
+        idx = np.flatnonzero(self.faces)
+        area = mesh.face_areas
+        out = {
+            "faces": int(len(idx)),
+            "area": float(area[idx].sum()),
+            "area_fraction": float(area[idx].sum() / max(area.sum(), 1e-300)),
+            "thickness": float(thickness),
+            "probe_offset": float(self.offset),
+            "parts": 0,
+            "largest_parts": [],
+        }
+        if not len(idx):
+            return out
+        labels = _components(mesh.faces[idx])
+        parts = []
+        for label in np.unique(labels):
+            members = idx[labels == label]
+            pts = mesh.vertices[mesh.faces[members].ravel()]
+            parts.append({
+                "faces": int(len(members)),
+                "area": float(area[members].sum()),
+                "bounds": [pts.min(axis=0).tolist(), pts.max(axis=0).tolist()],
+            })
+        parts.sort(key=lambda p: -p["area"])
+        out["parts"] = len(parts)
+        out["largest_parts"] = parts[:MAX_REPORTED_PARTS]
+        return out
+
+
+def detect(mesh: Mesh, distance: SignedDistance, offset: float) -> Sheets:
+    """Classify every triangle of ``mesh`` as sheet or not (see the module docstring).
+
+    Args:
+        mesh: the mesh ``distance`` was built for.
+        distance: its oracle (the winding-number tree is reused).
+        offset: probe distance, mesh units (> 0).
+    """
+    v, f = mesh.vertices, mesh.faces
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    normal = np.cross(b - a, c - a)
+    normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
+    centroid = (a + b + c) / 3.0
+    probes = np.concatenate([centroid + offset * normal, centroid - offset * normal])
+    # The oracle's own two-pass sign test (coarse winding number, reference accuracy near 0.5).
+    inside = distance.inside(distance._local(probes)).reshape(2, -1).T
+    return Sheets(faces=~inside.any(axis=1), inside=inside, offset=float(offset))
+
+
+def resolve_thickness(thickness: float | None, finest_cell: float) -> float:
+    """Shell thickness in mesh units: ``None`` → ``tol.sheet_thickness_cells`` finest cells; 0 → off."""
+    if thickness is None:
+        return tol.sheet_thickness_cells * finest_cell
+    return float(thickness)
+
+
+def probe_offset(thickness: float, finest_cell: float) -> float:
+    """Probe distance of :func:`detect`: parts thinner than this are sheets (at least one finest cell)."""
+    return max(float(thickness), finest_cell)
+
+
+class SheetField(SignedDistance):
+    """``min(d_signed, d_sheet - thickness / 2)``: the signed distance with a closed shell around sheets.
+
+    Shares the trees of the plain oracle it wraps (nothing of the mesh is
+    rebuilt) and adds one AABB over the sheet triangles. ``unsigned`` and
+    ``winding_number`` stay the mesh's own; ``signed`` is the field the ADF
+    samples.
+    """
+
+    def __init__(self, base: SignedDistance, sheets: Sheets, thickness: float):
+        from .libigl import igl_module
+
+        igl = igl_module()  # works without scipy, which the extension does not ship
+        self.__dict__.update(base.__dict__)
+        self.base = base
+        self.sheets = sheets
+        self.thickness = float(thickness)
+        self._sheet_f = np.ascontiguousarray(self._f[sheets.faces])
+        self._sheet_tree = igl.AABB()
+        self._sheet_tree.init(self._v, self._sheet_f)
+
+    def near_sheet(self, points, margin: float) -> np.ndarray:
+        """(N,) bool: are (N, 3) ``points`` within the shell's half thickness + ``margin``·√3 of a sheet triangle?"""
+        d2, _, _ = self._sheet_tree.squared_distance(self._v, self._sheet_f, self._local(points))
+        return np.sqrt(d2) <= 0.5 * self.thickness + np.sqrt(3.0) * margin
+
+    def signed(self, points, progress=None) -> np.ndarray:
+        """(N,) float64 ``min(d_signed, d_sheet - thickness / 2)`` of (N, 3) ``points``; negative inside."""
+        return self.signed_and_margin(points, progress=progress)[0]
+
+    def signed_and_margin(self, points, inherited=None, progress=None):
+        """The plain oracle's ``(d, margin)`` with the shell applied to ``d``.
+
+        Where the shell changes the value, the margin (the winding number's
+        certified distance from 1/2, which lets the sample cache hand a sign on
+        to points within |value| of a sample) is set to 0, no certificate: the
+        shell's value is not a distance to the nearest triangle. Elsewhere the
+        value is the plain signed distance, so the certificate stays valid. An
+        inherited sign is the winding number's, which the plain oracle applies
+        before the shell is.
+        """
+        from .distance import CHUNK
+
+        d, margin = self.base.signed_and_margin(points, inherited=inherited, progress=progress)
+        self.queries, self.winding_queries = self.base.queries, self.base.winding_queries
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        for start in range(0, len(pts), CHUNK):  # bounded temporaries, like the plain oracle
+            q = self._local(pts[start : start + CHUNK])
+            d2, _, _ = self._sheet_tree.squared_distance(self._v, self._sheet_f, q)
+            shell = np.sqrt(d2) - 0.5 * self.thickness
+            part = d[start : start + len(q)]
+            moved = shell < part
+            part[moved] = shell[moved]
+            margin[start : start + len(q)][moved] = 0.0
+        return d, margin
+
+
+def sheet_field(distance: SignedDistance, thickness: float, finest_cell: float):
+    """``(field, sheets)``: the oracle an ADF with this shell ``thickness`` samples, and the classification.
+
+    ``field`` is the plain oracle itself when ``thickness`` is 0 (off; ``sheets``
+    is then None) or no triangle is a sheet. Memoised on the plain oracle
+    (detection costs two winding numbers per triangle), so a build and the
+    error measurement after it share one classification.
+    """
+    base = getattr(distance, "base", distance)
+    if thickness <= 0:
+        return base, None
+    offset = probe_offset(thickness, finest_cell)
+    memo = base.__dict__.setdefault("_sheet_fields", {})
+    key = (float(thickness), float(offset))
+    if key not in memo:
+        sheets = detect(base.mesh, base, offset)
+        memo[key] = (SheetField(base, sheets, thickness) if sheets.count else base, sheets)
+    return memo[key]
+
+
+def field_of(adf, distance: SignedDistance) -> SignedDistance:
+    """The exact field ``adf`` was sampled from (its recorded shell, if any), for error measurements."""
+    recorded = (adf.info or {}).get("sheets") or {}
+    if not recorded.get("faces"):
+        return getattr(distance, "base", distance)
+    return sheet_field(distance, recorded["thickness"], adf.finest_cell)[0]
+
+
+def _components(faces: np.ndarray) -> np.ndarray:
+    """(k,) int64 labels of the vertex-connected parts of ``faces`` (k, 3).
+
+    numpy only (union by minimum label, then pointer jumping): the Blender
+    extension ships no scipy (see :mod:`.libigl`).
+    """
+    _, inverse = np.unique(faces.ravel(), return_inverse=True)
+    corner = inverse.reshape(-1, 3).astype(np.int64)
+    k = len(faces)
+    # Nodes: faces 0..k-1, then their vertices; each face joined to its three vertices.
+    a = np.repeat(np.arange(k, dtype=np.int64), 3)
+    b = k + corner.ravel()
+    parent = np.arange(k + int(corner.max()) + 1, dtype=np.int64)
+    while True:
+        ra, rb = parent[a], parent[b]
+        joins = ra != rb
+        if not joins.any():
+            return parent[:k]
+        a, b, ra, rb = a[joins], b[joins], ra[joins], rb[joins]
+        np.minimum.at(parent, np.maximum(ra, rb), np.minimum(ra, rb))  # parent[i] <= i: never a cycle
+        while True:  # every node to its root
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
