@@ -133,11 +133,16 @@ def case_view_five_suzannes(tmp):
     # ... unless asked to rebuild them for the exact view.
     assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0, keep_fitting=False) == {"FINISHED"}
     assert not any(r.get("kept") for r in _plan()["rows"])
-    # Much closer: the nearest needs more and is rebuilt finer, the far ones are kept.
-    cam.location = (0.0, 1.5, 0.0)
-    bpy.context.view_layer.update()
-    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
-    closer = {r["name"]: r for r in _plan()["rows"]}
+    # Much closer: the nearest needs more and is rebuilt finer, the far ones are kept. How close that is
+    # depends on how far below 1 px the stored ADF measured (the threshold is a promise, so often well
+    # below): step towards the nearest until its ADF no longer fits, short of its bounding box.
+    for y in (1.5, 2.0, 2.3, 2.5, 2.6):
+        cam.location = (0.0, y, 0.0)
+        bpy.context.view_layer.update()
+        assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
+        closer = {r["name"]: r for r in _plan()["rows"]}
+        if not closer[suzannes[0].name].get("kept"):
+            break
     _print("closer", [(n, r.get("level"), r.get("kept")) for n, r in closer.items()])
     assert not closer[suzannes[0].name]["kept"] and _stats(suzannes[0])["max_level"] > levels[0]
     assert closer[suzannes[-1].name]["kept"]
@@ -288,19 +293,24 @@ def case_view_status_marks(tmp):
     select_only(obj)
     header = state_of(obj).header
     marks = {}
-    for name, y in (("same", 0.0), ("closer", 4.0), ("farther", -12.0)):
-        cam.location = (0.0, y, 0.0)
-        bpy.context.view_layer.update()
-        marks[name] = status.view_mark(obj, bpy.context, header)
-        _print(name, marks[name])
+    for name, ys in (("same", (0.0,)), ("closer", (4.0, 4.8, 5.1, 5.3, 5.5)), ("farther", (-12.0,))):
+        for y in ys:  # closer: step towards it until the stored ADF's measured error no longer fits
+            cam.location = (0.0, y, 0.0)
+            bpy.context.view_layer.update()
+            marks[name] = status.view_mark(obj, bpy.context, header)
+            _print(name, y, marks[name])
+            if marks[name][0] != "CHECKMARK":
+                break
+        if name == "closer":
+            y_closer = y
     assert marks["same"][0] == "CHECKMARK"
     assert marks["closer"][0] == "ERROR" and "Coarser than this view needs" in marks["closer"][1]
     assert marks["farther"][0] == "INFO" and "Finer than this view needs" in marks["farther"][1]
     cam.location = (0.0, 30.0, 0.0)
     bpy.context.view_layer.update()
     assert "Not seen" in status.view_mark(obj, bpy.context, header)[1]
-    # The panels draw the mark, the view stats and the plan without raising.
-    cam.location = (0.0, 4.0, 0.0)
+    # The panels draw the mark, the view stats and the plan without raising (at the "closer" camera).
+    cam.location = (0.0, y_closer, 0.0)
     bpy.context.view_layer.update()
     calls = draw_panels()
     labels = [c[1] for c in calls if isinstance(c, tuple) and c[0] == "label"]
