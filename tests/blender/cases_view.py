@@ -96,8 +96,10 @@ def case_view_five_suzannes(tmp):
     # All five at the nearest one's level: five copies of the nearest (same mesh, same settings).
     ratio = sum(gpu) / (5 * gpu[0])
     _print("GPU bytes (stored layout)", gpu, f"ratio to 5x nearest {ratio:.3f}")
-    # The figure, on the packs whose size follows the ADFs: the stored default (grid) adds a fixed
-    # (2^6)^3 index of 2 MiB to every ADF from level 6 up, whatever its size on screen (see scene.md).
+    # The figure, on the packs Build ADF stores by default (automatic: bricks, or grid where smaller) ...
+    assert ratio <= 0.40, gpu
+    # ... and on the hash packs too (the grid layout alone adds a fixed (2^6)^3 index of 2 MiB to every
+    # ADF from level 6 up, whatever its size on screen: see scene.md).
     from adf_addon.gpu import pack
 
     adfs = [store.load_adf(o.data) for o in suzannes]
