@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adf_addon.export.mesh_check import connected_labels, connected_labels_numpy
+from adf_addon.core.components import connected_labels, connected_labels_numpy
 
 ROOT = Path(__file__).resolve().parents[1]
 NO_SCIPY = """

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .components import connected_labels_numpy
 from .distance import SignedDistance
 from .mesh import Mesh
 from .tolerance import tol
@@ -227,16 +228,4 @@ def _components(faces: np.ndarray) -> np.ndarray:
     # Nodes: faces 0..k-1, then their vertices; each face joined to its three vertices.
     a = np.repeat(np.arange(k, dtype=np.int64), 3)
     b = k + corner.ravel()
-    parent = np.arange(k + int(corner.max()) + 1, dtype=np.int64)
-    while True:
-        ra, rb = parent[a], parent[b]
-        joins = ra != rb
-        if not joins.any():
-            return parent[:k]
-        a, b, ra, rb = a[joins], b[joins], ra[joins], rb[joins]
-        np.minimum.at(parent, np.maximum(ra, rb), np.minimum(ra, rb))  # parent[i] <= i: never a cycle
-        while True:  # every node to its root
-            grand = parent[parent]
-            if np.array_equal(grand, parent):
-                break
-            parent = grand
+    return connected_labels_numpy(k + int(corner.max()) + 1, a, b)[:k]
