@@ -199,18 +199,16 @@ def write_report(d: dict) -> str:
         "",
         "## Notes",
         "",
-        "* **The 40% figure and the grid layout.** Build ADF now stores the `grid` layout by default: a "
-        "(2^min(L,6))^3 index texture (8 bytes a texel: 2 MiB from level 6 up) plus the hashed deeper cells. "
-        "That index is the same 2 MiB for a Suzanne 6 pixels wide as for one filling the frame, so in the "
-        "stored packs the far objects cost about as much as the near ones and the view plan saves less than "
-        "the ADFs themselves do (see the *hash* column, which grows with the cells). With the index level "
-        "chosen per ADF (`fitted`), the grid layout keeps the savings. Sizing the index to the ADF belongs "
-        "to the GPU layout (`adf_addon.gpu.pack`); these figures are each pack's own `bytes['total']`, so "
-        "they follow it when it changes.",
-        "* The `brick` layout (16-bit sample bricks; `adf_addon.gpu.pack`'s default, not offered by the "
-        "add-on's preferences) is the smallest for the shallow far copies but grows steeply with the level of "
-        "these threshold-limited ADFs (compare the *brick* column per object: 12x the `hash` pack at level "
-        "10); measured here, not analysed.",
+        "* **The 40% figure and the layouts.** Build ADF stores the *Automatic* layout by default (bricks, or"
+        " `grid` where that is smaller: deep sparse ADFs). The `grid` layout alone would miss the figure: its"
+        " (2^min(L,6))^3 index texture (8 bytes a texel: 2 MiB from level 6 up) is the same for a Suzanne 6"
+        " pixels wide as for one filling the frame, so the far objects would cost about as much as the near"
+        " ones (49% in this benchmark's run before the brick layout; see the *hash* and *fitted* columns,"
+        " which grow with the cells). These figures are each pack's own `bytes['total']`, so they follow the"
+        " layouts when they change.",
+        "* The `brick` layout (16-bit sample bricks) is the smallest for the shallow far copies but grows"
+        " with the level of these threshold-limited ADFs (compare the *brick* column per object); measured"
+        " here, not analysed.",
         "* The budget is only as good as the model's prediction: on Suzanne it over-predicts the deep levels "
         "(compare *predicted GPU* with *stored* per object above), so relaxing the nearest copy by a level "
         "saved far less in the stored packs than predicted, and the relaxed objects' measured pixel errors "
