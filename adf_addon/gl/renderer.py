@@ -18,6 +18,7 @@ import numpy as np
 from ..core.adf import ADF
 from ..core.errors import ParameterError
 from ..shading import camera as cam
+from ..shading.query_paths import query_defines
 from ..shading.trace_settings import TraceSettings, trace_block, trace_uniforms
 from .adf_textures import ADFTextures, make_pack
 from .context import get_context
@@ -84,8 +85,9 @@ class TraceRenderer:
                  search_path=None):
         self.ctx = ctx or get_context()
         self.adf = adf
-        self.prog = build_program(self.ctx, "trace", search_path)
         self.pack = pack if pack is not None else make_pack(adf, normals=normals == "smooth", layout=layout)
+        # Compiled for the pack's query paths only (see adf_addon.shading.query_paths).
+        self.prog = build_program(self.ctx, "trace", search_path, defines=query_defines(self.pack.uniforms))
         self.adf_tex = ADFTextures(self.ctx, adf, self.pack, self.prog.iface)
         self.vao = cube_vao(self.ctx, self.prog.program)
         # The full-screen proxy: 4 u-space points rewritten per frame (see camera.proxy_mode).

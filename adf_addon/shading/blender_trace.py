@@ -17,7 +17,8 @@ import numpy as np
 
 from . import camera as cam
 from .blender_info import create_shader
-from .interface import load_program
+from .interface import load_program, specialise
+from .query_paths import query_defines
 from .trace_settings import TraceSettings, trace_block
 from .ubo import pack_block
 
@@ -54,9 +55,9 @@ def trace_offscreen(adf, camera: cam.Camera, size, settings: TraceSettings | Non
 
     settings = settings or TraceSettings()
     w, h = size
-    iface = load_program("trace")
-    shader = create_shader(iface)
     pack = pack or make_pack(adf, normals=settings.normals == "smooth")
+    iface = specialise(load_program("trace"), query_defines(pack.uniforms))  # the pack's query paths only
+    shader = create_shader(iface)
     textures = {name: gpu_texture(a) for name, a in pack.textures.items()}
     block = iface.block("params")
     ubo = gpu.types.GPUUniformBuf(pack_block(block, trace_block(settings, camera, adf, (0, 0, w, h))))
@@ -80,7 +81,10 @@ def trace_offscreen(adf, camera: cam.Camera, size, settings: TraceSettings | Non
         shader.bind()
         for name, value in {**pack.uniforms, "adf_size": adf.size}.items():
             kind = iface.uniform(name).type
-            (shader.uniform_int if kind.is_integer else shader.uniform_float)(name, value)
+            try:
+                (shader.uniform_int if kind.is_integer else shader.uniform_float)(name, value)
+            except ValueError:
+                pass  # a path this pack's program does not compile (e.g. the hash's uniforms for a brick pack)
         for name, tex in textures.items():
             shader.uniform_sampler(name, tex)
         shader.uniform_block("params", ubo)

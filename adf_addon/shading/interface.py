@@ -35,7 +35,7 @@ from __future__ import annotations
 import json
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..resources import shaders_dir
@@ -270,6 +270,28 @@ def load_program(name: str, search_path=None) -> ProgramInterface:
     )
     validate(iface)
     return iface
+
+
+def specialise(iface: ProgramInterface, defines: dict | None) -> ProgramInterface:
+    """``iface`` with some of its declared defines set to other values (a compile-time variant).
+
+    Only defines the interface files declare may be set, so those files stay the one description of
+    what a host can choose (e.g. ``ADF_QUERY_PATHS``, see :mod:`.query_paths`).
+
+    Raises:
+        ShaderInterfaceError: a name the interface does not declare, or a value that is no string/number.
+    """
+    if not defines:
+        return iface
+    merged = dict(iface.defines)
+    for name, value in defines.items():
+        if name not in iface.defines:
+            raise ShaderInterfaceError(f"{iface.path.name}: cannot set define {name!r}: the interface does not "
+                                       f"declare it (declared: {', '.join(sorted(iface.defines)) or 'none'})")
+        if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+            raise ShaderInterfaceError(f"{iface.path.name}: define {name} must be a string or number, got {value!r}")
+        merged[name] = str(value)
+    return replace(iface, defines=merged)
 
 
 def validate(iface: ProgramInterface) -> None:

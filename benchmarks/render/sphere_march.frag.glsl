@@ -164,7 +164,7 @@ void main()
   }
   else {
     vec3 pc = clamp(p_hit, 0.0, 1.0);
-    n = params.normal_mode == 1 ? adf_smooth_normal(pc, level, probes) : adf_gradient(pc, level, probes);
+    n = adf_normal(pc, params.normal_mode == 1, level, probes); /* one query for either mode */
     float len = length(n);
     n = len > 1e-20 ? n / len : -rd; /* flat field (e.g. far from a surface ADF's surface): face the eye */
     if (params.view_mode == VIEW_NORMALS) {

@@ -88,6 +88,12 @@ vec3 adf_smooth_normal(vec3 u, inout int level, inout int probes)
     vec3 g = adf_gradient(u, level, probes);
     return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
 }
+
+vec3 adf_normal(vec3 u, bool smooth_normal, inout int level, inout int probes)
+{
+    vec3 g = adf_gradient(u, level, probes);
+    return smooth_normal ? (dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0)) : g;
+}
 """
 
 

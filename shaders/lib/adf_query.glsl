@@ -18,6 +18,23 @@
 // `probes` is incremented once per texel fetch of adf_hash or adf_grid.
 // adf_addon/gpu/query_model.py is the numpy emulation
 // of exactly this code: change both together.
+//
+// Compile-time paths (issue 15's frame time). A SIMD rasteriser runs both
+// sides of a branch whenever its lanes disagree, and llvmpipe runs both sides
+// of *every* branch, uniform ones included (measured: a grid pack's frames
+// took 1.5x as long with the brick code present but never taken). So the
+// host compiles only the paths its pack uses, from the pack's uniforms
+// (adf_addon/shading/query_paths.py), through two defines declared in
+// adf_query.interface.json; their defaults keep every path, selected at run
+// time by the uniforms as before. The uniform tests stay inside the #if
+// blocks, so a program with more paths than its pack uses draws the same.
+//   ADF_QUERY_PATHS:    1 index grid of the grid layout, 2 hash, 4 bricks
+//   ADF_NORMAL_FORMATS: 1 rgb8, 2 float, 4 oct16 (adf_normal_mode 1, 2, 3)
+#define ADF_HAS_GRID ((ADF_QUERY_PATHS & 1) != 0)
+#define ADF_HAS_HASH ((ADF_QUERY_PATHS & 2) != 0)
+#define ADF_HAS_BRICK ((ADF_QUERY_PATHS & 4) != 0)
+#define ADF_HAS_TABLE ((ADF_QUERY_PATHS & 3) != 0)
+#define ADF_HAS_NORMALS (ADF_NORMAL_FORMATS != 0)
 
 const int ADF_ABSENT = -64;       // hash lookup result of a missing cell
 const int ADF_KEY_BASE = 4096;    // coordinates and levels are packed base 2^12
@@ -139,12 +156,23 @@ ivec3 adf_brick_texel(int leaf, out vec4 info)
 
 int adf_query(vec3 u, inout int level, inout int probes)
 {
+#if ADF_HAS_BRICK
     if (adf_brick_level >= 0) {
         return adf_brick_query(u, level, probes);
     }
+#endif
+#if ADF_HAS_TABLE
     ivec3 fine = adf_fine_cell(u);
+#if !ADF_HAS_HASH
+    // Every leaf is in the index grid (a grid layout of max level <= its grid level): one fetch.
+    vec2 g0 = texelFetch(adf_grid, fine >> (adf_max_level - adf_grid_level), 0).rg;
+    probes += 1;
+    level = int(g0.g);
+    return int(g0.r);
+#else
     int lv = clamp(level, 0, adf_max_level);
     for (int i = 0; i < adf_max_level + 3; ++i) {
+#if ADF_HAS_GRID
         if (lv <= adf_grid_level) {
             vec2 g = texelFetch(adf_grid, fine >> (adf_max_level - adf_grid_level), 0).rg;
             probes += 1;
@@ -155,6 +183,7 @@ int adf_query(vec3 u, inout int level, inout int probes)
             lv = adf_grid_level + 1;  // deeper than the grid: continue in the hash
             continue;
         }
+#endif
         int r = adf_hash_lookup(lv, fine >> (adf_max_level - lv), probes);
         if (r >= 0) {
             level = lv;
@@ -162,6 +191,8 @@ int adf_query(vec3 u, inout int level, inout int probes)
         }
         lv = (r == ADF_ABSENT) ? lv - 1 : -r;
     }
+#endif
+#endif
     level = 0;
     return 0;  // unreachable for a valid pack
 }
@@ -181,14 +212,20 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
     if (leaf >= 0) {
         lo = texelFetch(adf_leaves, adf_texel(2 * leaf, adf_leaves_width), 0);
         hi = texelFetch(adf_leaves, adf_texel(2 * leaf + 1, adf_leaves_width), 0);
+#if ADF_HAS_BRICK
         if (adf_brick_level >= 0) {
             // A brick layout's coarse leaf: 16-bit corners relative to its own range (float32: 0, 1).
             vec2 r = texelFetch(adf_coarse_info, adf_texel(leaf, adf_leaves_width / 2), 0).rg;
             lo = r.x + r.y * lo;
             hi = r.x + r.y * hi;
         }
+#endif
         return;
     }
+#if !ADF_HAS_BRICK
+    lo = vec4(0.0);  // no brick leaves (handles < 0) in a pack compiled without them
+    hi = vec4(0.0);
+#else
     vec4 info;
     ivec3 p = adf_brick_texel(leaf, info);
     lo = vec4(texelFetch(adf_bricks, p, 0).r, texelFetch(adf_bricks, p + ivec3(1, 0, 0), 0).r,
@@ -197,6 +234,7 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
               texelFetch(adf_bricks, p + ivec3(0, 1, 1), 0).r, texelFetch(adf_bricks, p + ivec3(1, 1, 1), 0).r);
     lo = info.r + info.g * lo;
     hi = info.r + info.g * hi;
+#endif
 }
 
 float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes)
@@ -240,9 +278,14 @@ vec3 adf_decode_oct16(int q)
 
 // The 8 corner normals of a leaf (adf_normal_mode 1: 2 texels of 4 packed
 // normals; 2: 8 texels of float xyz; 3: oct16, 2 texels of 4 codes per leaf,
-// or for a brick leaf its lattice points in adf_brick_normals).
+// or for a brick leaf its lattice points in adf_brick_normals). Each format is
+// compiled only where ADF_NORMAL_FORMATS has its bit.
 void adf_corner_normals(int leaf, out vec3 c[8])
 {
+    for (int k = 0; k < 8; ++k) {
+        c[k] = vec3(0.0);  // a format compiled out (never asked for by a pack compiled for it)
+    }
+#if (ADF_NORMAL_FORMATS & 4) != 0
     if (adf_normal_mode == 3) {
         if (leaf >= 0) {
             vec4 a = texelFetch(adf_normals, adf_texel(2 * leaf, adf_normals_width), 0);
@@ -253,25 +296,46 @@ void adf_corner_normals(int leaf, out vec3 c[8])
             }
             return;
         }
+#if ADF_HAS_BRICK
         vec4 info;
         ivec3 p = adf_brick_texel(leaf, info);
         for (int k = 0; k < 8; ++k) {
             ivec3 off = ivec3(k & 1, (k >> 1) & 1, k >> 2);
             c[k] = adf_decode_oct16(int(texelFetch(adf_brick_normals, p + off, 0).r * 65535.0 + 0.5));
         }
+#endif
+        return;
     }
-    else if (adf_normal_mode == 1) {
+#endif
+#if (ADF_NORMAL_FORMATS & 1) != 0
+    if (adf_normal_mode == 1) {
         vec4 a = texelFetch(adf_normals, adf_texel(2 * leaf, adf_normals_width), 0);
         vec4 b = texelFetch(adf_normals, adf_texel(2 * leaf + 1, adf_normals_width), 0);
         for (int k = 0; k < 4; ++k) {
             c[k] = adf_unpack_normal(a[k]);
             c[k + 4] = adf_unpack_normal(b[k]);
         }
-    } else {
+        return;
+    }
+#endif
+#if (ADF_NORMAL_FORMATS & 2) != 0
+    if (adf_normal_mode == 2) {
         for (int k = 0; k < 8; ++k) {
             c[k] = texelFetch(adf_normals, adf_texel(8 * leaf + k, adf_normals_width), 0).xyz;
         }
     }
+#endif
+}
+
+// Trilinear blend of a leaf's 8 corner normals at local t, unit length ((0, 0, 1) where they cancel).
+vec3 adf_blend_normals(vec3 c[8], vec3 t)
+{
+    vec3 x0 = mix(c[0], c[1], t.x);
+    vec3 x1 = mix(c[2], c[3], t.x);
+    vec3 x2 = mix(c[4], c[5], t.x);
+    vec3 x3 = mix(c[6], c[7], t.x);
+    vec3 n = mix(mix(x0, x1, t.y), mix(x2, x3, t.y), t.z);
+    return dot(n, n) > 0.0 ? normalize(n) : vec3(0.0, 0.0, 1.0);
 }
 
 // Unit normal: trilinear blend of the leaf's 8 corner normals, which the
@@ -287,10 +351,28 @@ vec3 adf_smooth_normal(vec3 u, inout int level, inout int probes)
     vec3 t = adf_local(u, level);
     vec3 c[8];
     adf_corner_normals(leaf, c);
-    vec3 x0 = mix(c[0], c[1], t.x);
-    vec3 x1 = mix(c[2], c[3], t.x);
-    vec3 x2 = mix(c[4], c[5], t.x);
-    vec3 x3 = mix(c[6], c[7], t.x);
-    vec3 n = mix(mix(x0, x1, t.y), mix(x2, x3, t.y), t.z);
-    return dot(n, n) > 0.0 ? normalize(n) : vec3(0.0, 0.0, 1.0);
+    return adf_blend_normals(c, t);
+}
+
+// The tracer's normal at u in one query: adf_smooth_normal(u) where `smooth_normal`,
+// adf_gradient(u) (not normalised) otherwise, the same values. Choosing
+// between the two calls ran both queries on a SIMD rasteriser.
+vec3 adf_normal(vec3 u, bool smooth_normal, inout int level, inout int probes)
+{
+    int leaf = adf_query(u, level, probes);
+    vec3 t = adf_local(u, level);
+    vec4 lo, hi;
+    adf_corners(leaf, lo, hi);
+    vec3 g = trilinear_gradient(lo, hi, t) * (float(1 << level) / adf_size);
+    if (smooth_normal && adf_normal_mode == 0) {
+        return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
+    }
+#if ADF_HAS_NORMALS
+    if (smooth_normal) {
+        vec3 c[8];
+        adf_corner_normals(leaf, c);
+        return adf_blend_normals(c, t);
+    }
+#endif
+    return g;
 }

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ... import resources
 from ...shading.blender_info import create_shader
-from ...shading.interface import load_program
+from ...shading.interface import load_program, specialise
 
 _COMPILED: dict = {}
 #: Programs that failed to compile, with their error: re-raised, not recompiled on every redraw.
@@ -29,17 +29,22 @@ def search_path() -> list[Path]:
     return [*extra, resources.shaders_dir()]
 
 
-def program(name: str):
-    """``(interface, GPUShader)`` of program ``name`` (``trace`` or ``octree_wire``), compiled once."""
-    compiled = _COMPILED.get(name)
+def program(name: str, defines: dict | None = None):
+    """``(interface, GPUShader)`` of program ``name`` (``trace`` or ``octree_wire``), compiled once per variant.
+
+    ``defines``: declared defines set otherwise (``trace``: :func:`adf_addon.shading.query_paths.query_defines`
+    of the object's pack, so each layout's program holds only its own query paths).
+    """
+    key = (name, tuple(sorted((defines or {}).items())))
+    compiled = _COMPILED.get(key)
     if compiled is None:
-        if name in _FAILED:
-            raise _FAILED[name]
+        if key in _FAILED:
+            raise _FAILED[key]
         try:
-            iface = load_program(name, search_path())
-            compiled = _COMPILED[name] = (iface, create_shader(iface))
+            iface = specialise(load_program(name, search_path()), defines)
+            compiled = _COMPILED[key] = (iface, create_shader(iface))
         except Exception as exc:
-            _FAILED[name] = exc
+            _FAILED[key] = exc
             raise
     return compiled
 
