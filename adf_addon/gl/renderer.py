@@ -76,18 +76,21 @@ class TraceRenderer:
         adf: the ADF.
         normals: ``gradient`` or ``smooth``; ``smooth`` packs the normal texture.
         pack: a ready GPU pack (default: ``adf_addon.gpu.pack(adf, normals=...)``).
-        layout: the pack layout when packing here (``hash``, ``hash_opt``, ``grid``).
+        layout: the pack layout when packing here (``hash``, ``hash_opt``, ``grid``, ``brick``, ``auto``).
         ctx: a moderngl context (default: the process-wide EGL one).
         search_path: shader search path (default: the repository's ``shaders/``).
+        specialise: compile the tracer for the pack's query paths only (``shading.query_paths``; same
+            images, faster frames); False keeps every path, chosen at run time (the library's defaults).
     """
 
     def __init__(self, adf: ADF, normals: str = "gradient", pack=None, layout: str = "hash", ctx=None,
-                 search_path=None):
+                 search_path=None, specialise: bool = True):
         self.ctx = ctx or get_context()
         self.adf = adf
         self.pack = pack if pack is not None else make_pack(adf, normals=normals == "smooth", layout=layout)
         # Compiled for the pack's query paths only (see adf_addon.shading.query_paths).
-        self.prog = build_program(self.ctx, "trace", search_path, defines=query_defines(self.pack.uniforms))
+        defines = query_defines(self.pack.uniforms) if specialise else None
+        self.prog = build_program(self.ctx, "trace", search_path, defines=defines)
         self.adf_tex = ADFTextures(self.ctx, adf, self.pack, self.prog.iface)
         self.vao = cube_vao(self.ctx, self.prog.program)
         # The full-screen proxy: 4 u-space points rewritten per frame (see camera.proxy_mode).

@@ -1,0 +1,95 @@
+"""The tracer compiled for its pack's query paths only (issue 15's frame time) draws exactly what the
+tracer with every path compiled in draws, for every layout, normal format and view mode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from adf_addon.core import BuildParams, Mesh, build
+from adf_addon.shading import camera as cam
+from adf_addon.shading.errors import ShaderInterfaceError
+from adf_addon.shading.interface import load_program, specialise
+from adf_addon.shading.query_paths import PATH_BRICK, PATH_GRID, PATH_HASH, query_defines, query_paths
+from adf_addon.shading.trace_settings import TraceSettings
+
+
+@pytest.fixture(scope="module")
+def adf():
+    tm = trimesh.creation.torus(major_radius=1.0, minor_radius=0.35)
+    return build(Mesh.from_arrays(tm.vertices, tm.faces), BuildParams(kind="surface", max_level=6))
+
+
+#: label -> pack() arguments, and the ADF_QUERY_PATHS / ADF_NORMAL_FORMATS the pack must get.
+PACKS = {
+    "grid, every leaf in the index grid": (dict(layout="grid"), PATH_GRID, 0),
+    "grid + hash below level 4, float normals": (dict(layout="grid", grid_level=4, normals=True, normal_format="float"),
+                                                 PATH_GRID | PATH_HASH, 2),
+    "hash, rgb8 normals": (dict(layout="hash", normals=True), PATH_HASH, 1),
+    "hash_opt, oct16 normals": (dict(layout="hash_opt", normals=True, normal_format="oct16"), PATH_HASH, 4),
+    "brick": (dict(layout="brick"), PATH_BRICK, 0),
+    "brick, oct16 normals": (dict(layout="brick", normals=True), PATH_BRICK, 4),
+}
+
+
+@pytest.fixture(scope="module")
+def packs(adf):
+    from adf_addon.gpu import pack
+
+    return {label: pack(adf, **kwargs) for label, (kwargs, _, _) in PACKS.items()}
+
+
+@pytest.mark.parametrize("label", list(PACKS))
+def test_query_defines_name_exactly_the_packs_paths(packs, label):
+    _, paths, normals = PACKS[label]
+    uniforms = packs[label].uniforms
+    assert query_paths(uniforms) == paths
+    assert query_defines(uniforms) == {"ADF_QUERY_PATHS": str(paths), "ADF_NORMAL_FORMATS": str(normals)}
+
+
+def test_library_defaults_keep_every_path():
+    iface = load_program("trace")
+    assert iface.defines["ADF_QUERY_PATHS"] == str(PATH_GRID | PATH_HASH | PATH_BRICK)
+    assert iface.defines["ADF_NORMAL_FORMATS"] == "7"
+
+
+def test_specialise_sets_only_declared_defines():
+    iface = load_program("trace")
+    assert specialise(iface, {"ADF_QUERY_PATHS": 4}).defines["ADF_QUERY_PATHS"] == "4"
+    assert specialise(iface, None) is iface
+    with pytest.raises(ShaderInterfaceError, match="does not declare"):
+        specialise(iface, {"ADF_NOT_DECLARED": 1})
+    with pytest.raises(ShaderInterfaceError, match="string or number"):
+        specialise(iface, {"ADF_QUERY_PATHS": [4]})
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("label", list(PACKS))
+def test_specialised_tracer_draws_what_the_full_one_draws(ctx, adf, packs, label):
+    """Bit for bit: colour, statistics (iterations, probes, depth, status) and hit points, every view mode,
+    both normal modes, three cameras (one inside the box, so the near plane cuts the solid)."""
+    from adf_addon.gl.renderer import TraceRenderer
+
+    pk = packs[label]
+    fast = TraceRenderer(adf, pack=pk)
+    full = TraceRenderer(adf, pack=pk, specialise=False)
+    try:
+        assert fast.prog.iface.defines != full.prog.iface.defines
+        lo, hi = adf.origin, adf.origin + adf.size
+        inside = cam.Camera(cam.look_at(adf.origin + adf.size * np.array([0.5, 0.5, 0.55]),
+                                        adf.origin + adf.size * np.array([0.9, 0.5, 0.5]), (0.0, 0.0, 1.0)),
+                            cam.perspective(60.0, 1.0, 1e-3 * adf.size, 4.0 * adf.size))
+        cameras = [cam.frame_bounds(lo, hi, "iso"), cam.frame_bounds(lo, hi, "top"), inside]
+        for camera in cameras:
+            for mode in ("shaded", "iterations", "levels", "normals"):
+                for normals in ("gradient", "smooth"):
+                    s = TraceSettings(mode=mode, normals=normals)
+                    a, b = fast.render(camera, (64, 64), s), full.render(camera, (64, 64), s)
+                    assert a.hit_mask.sum() > 100, (label, mode)
+                    np.testing.assert_array_equal(a.color, b.color, err_msg=f"{label} {mode} {normals}")
+                    np.testing.assert_array_equal(a.stats, b.stats, err_msg=f"{label} {mode} {normals}")
+                    np.testing.assert_array_equal(a.hit, b.hit, err_msg=f"{label} {mode} {normals}")
+    finally:
+        fast.release()
+        full.release()
