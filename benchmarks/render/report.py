@@ -221,12 +221,13 @@ def _dense_table(rows: list[dict]) -> list[str]:
         " the exact field, so they compare with the global ADF's. *dense ms, sphere march*: the same grid traced by"
         " the sphere march the project used before issue 15 (on a grid whose every leaf is a finest cell the"
         " leaf-aware march has no large leaf to skip); *vs the faster dense tracer*: per round, the surface ADF's"
-        " frame time over the faster of the two dense frames.",
+        " frame time over the faster of the two dense frames. Every ADF program is compiled for its pack's query"
+        " paths only (`adf_addon/shading/query_paths.py`).",
         "",
         "| mesh | L | values | dense MiB | dense iterations hit / traced | dense ms | dense ms, sphere march |"
-        " frame ratio surface hash | surface grid | vs the faster dense tracer | boundary grid |"
+        " frame ratio surface hash | surface grid | surface brick | vs the faster dense tracer | boundary grid |"
         " memory ratio surface hash / grid | boundary grid | global grid |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     skipped = []
     for row in rows:
@@ -240,6 +241,7 @@ def _dense_table(rows: list[dict]) -> list[str]:
             f" {d['mean_iterations']:.2f} / {d['mean_iterations_traced']:.2f} | {_ms(d['frame_seconds'])} |"
             f" {_ms((row['fields'].get('dense/sphere') or {}).get('frame_seconds'))} |"
             f" {_ratio(_pair(row, 'surface/hash', 'dense'))} | {_ratio(_pair(row, 'surface/grid', 'dense'))} |"
+            f" {_ratio(_pair(row, 'surface/brick', 'dense'))} |"
             f" {_ratio(_pair_best(row, 'surface/grid', DENSE_PEERS))} |"
             f" {_ratio(_pair(row, 'boundary/grid', 'dense'))} |"
             f" {_mem(row, 'surface/hash')} / {_mem(row, 'surface/grid')} |"
@@ -342,8 +344,15 @@ def _summary(rows: list[dict], surface_medians: list[float]) -> list[str]:
                      f" bytes {min(brick_mem):.2f}–{max(brick_mem):.2f}× `grid`'s.")
     if dense_ratio:
         lines.append(f"- Surface ADF (`grid`) frame time / dense 3D texture (both traced by the project's tracer):"
-                     f" median {statistics.median(dense_ratio):.2f} ({min(dense_ratio):.2f}–{max(dense_ratio):.2f});"
-                     f" dense texture bytes / surface ADF (`grid`) bytes: {min(dense_mem):.1f}–{max(dense_mem):.1f}.")
+                     f" median {statistics.median(dense_ratio):.2f} ({min(dense_ratio):.2f}–{max(dense_ratio):.2f};"
+                     f" {_by_level(rows, 'surface/grid', 'dense')}); dense texture bytes / surface ADF (`grid`) bytes:"
+                     f" {min(dense_mem):.1f}–{max(dense_mem):.1f}.")
+    brick_dense = [_pair(r, "surface/brick", "dense")["median"] for r in rows if "dense" in r["fields"]]
+    brick_dense = [x for x in brick_dense if x]
+    if brick_dense:
+        lines.append(f"- Surface ADF (`brick`, the add-on's stored default) frame time / dense 3D texture: median"
+                     f" {statistics.median(brick_dense):.2f} ({min(brick_dense):.2f}–{max(brick_dense):.2f};"
+                     f" {_by_level(rows, 'surface/brick', 'dense')}).")
     if dense_best:
         lines.append(f"- Surface ADF (`grid`) frame time / the faster dense tracer per round (the dense grid traced"
                      f" by the project's tracer or by the sphere march): median {statistics.median(dense_best):.2f}"
@@ -353,6 +362,16 @@ def _summary(rows: list[dict], surface_medians: list[float]) -> list[str]:
                      f" ({min(surface_medians):.2f}–{max(surface_medians):.2f}) over meshes, levels and layouts"
                      " (the seed: about 1.15).")
     return lines
+
+
+def _by_level(rows: list[dict], a: str, b: str) -> str:
+    """'L6 x, L7 y, L8 z': the median over meshes of the per-configuration median ratio a/b, per level."""
+    by_level = {}
+    for r in rows:
+        m = _pair(r, a, b)["median"]
+        if m:
+            by_level.setdefault(r["max_level"], []).append(m)
+    return ", ".join(f"L{lv} {statistics.median(v):.2f}" for lv, v in sorted(by_level.items()))
 
 
 def _notes(rows: list[dict]) -> list[str]:
@@ -370,19 +389,26 @@ def _notes(rows: list[dict]) -> list[str]:
             f" {statistics.mean(frames):.2f}× the time (`hash`, mean over meshes and levels): the extra leaves"
             " barely change what a query costs (probes per query are alike), the extra iterations are the price,"
             " and part of each frame (the proxy, the box test, the normal and shading) does not grow with them.")
-    by_level = {}
-    for r in rows:
-        if "dense" in r["fields"]:
-            by_level.setdefault(r["max_level"], []).append(_pair(r, "surface/grid", "dense")["median"])
-    if by_level:
-        parts = ", ".join(f"L{lv} {statistics.median([x for x in v if x]):.2f}" for lv, v in sorted(by_level.items()))
+    if any("dense" in r["fields"] for r in rows):
+        probes = {}
+        for r in rows:
+            if "surface/grid" in r["fields"]:
+                probes.setdefault(r["max_level"], []).append(r["fields"]["surface/grid"]["probes_per_query"])
+        hashed = ", ".join(f"L{lv} {statistics.mean(v):.2f}" for lv, v in sorted(probes.items()))
         lines.append(
-            f"- Dense 3D texture: the ADF (`grid`) / dense frame ratio falls with the level ({parts}): a dense"
-            " query is 8 independent `texelFetch`es of one texture, an ADF query one grid fetch followed by two"
-            " dependent leaf fetches (plus hash probes below the grid level). Likely cause: at level 6 the whole"
-            " dense texture (1 MiB) stays in the CPU caches llvmpipe runs on; at level 8 (65 MiB) it does not,"
-            f" and the ADF, {_smaller(rows)} smaller, comes close. A GPU's texture cache and memory bandwidth"
-            " would change these ratios; they were not measured here.")
+            f"- Dense 3D texture: ADF (`grid`) / dense frame ratio by level {_by_level(rows, 'surface/grid', 'dense')}"
+            f" (`brick`: {_by_level(rows, 'surface/brick', 'dense')}). A dense query is 8 independent `texelFetch`es"
+            " of one texture; a `grid` query one index-grid fetch, then for leaves deeper than the grid's level 6"
+            f" hash probes (grid and hash fetches per query, surface ADFs: {hashed}), then two dependent fetches of"
+            " the leaf's corners; a `brick` query one index fetch, then either a coarse leaf's 2 corner texels and"
+            " its range or a brick header and 8 atlas texels. llvmpipe executes both sides of every branch (a"
+            " uniform one too, and a divergent one on a GPU), so until issue 15's last step the `grid` programs also"
+            " ran the brick code and the hit's normal ran two queries: 1.92 (L6 2.11, L7 1.92, L8 1.40) in the run"
+            " before; each program is now compiled for its pack's paths (`shading/query_paths.py`), the images"
+            " bit-identical. What is left: the hash at levels 7 and 8 (every lane pays it when one needs it), the"
+            " brick's two leaf kinds both fetched, and at level 6 a dense texture of 1 MiB that stays in the CPU"
+            f" caches while at level 8 (65 MiB) it does not and the ADF, {_smaller(rows)} smaller, gains. A GPU's"
+            " texture cache and memory bandwidth would change these ratios; they were not measured here.")
     capped = [(r["fields"]["surface/grid"]["capped_pixels"], r["fields"]["surface/grid"]["traced_pixels"])
               for r in rows if "surface/grid" in r["fields"]]
     if capped:
