@@ -403,12 +403,12 @@ def _notes(rows: list[dict]) -> list[str]:
             " the leaf's corners; a `brick` query one index fetch, then either a coarse leaf's 2 corner texels and"
             " its range or a brick header and 8 atlas texels. llvmpipe executes both sides of every branch (a"
             " uniform one too, and a divergent one on a GPU), so until issue 15's last step the `grid` programs also"
-            " ran the brick code and the hit's normal ran two queries: 1.92 (L6 2.11, L7 1.92, L8 1.40) in the run"
-            " before; each program is now compiled for its pack's paths (`shading/query_paths.py`), the images"
-            " bit-identical. What is left: the hash at levels 7 and 8 (every lane pays it when one needs it), the"
-            " brick's two leaf kinds both fetched, and at level 6 a dense texture of 1 MiB that stays in the CPU"
-            f" caches while at level 8 (65 MiB) it does not and the ADF, {_smaller(rows)} smaller, gains. A GPU's"
-            " texture cache and memory bandwidth would change these ratios; they were not measured here.")
+            " ran the brick code and the hit's normal ran two queries (the run at git `bac1d3f`: median 1.92, L6 2.11,"
+            " L7 1.92, L8 1.40); each program is now compiled for its pack's paths (`shading/query_paths.py`), the"
+            " images bit-identical. What is left: the hash at levels 7 and 8 (every lane pays it when one needs"
+            " it), the brick's two leaf kinds both fetched, and at level 6 a dense texture of 1 MiB that stays in"
+            f" the CPU caches while at level 8 (65 MiB) it does not and the ADF, {_smaller(rows)} smaller, gains."
+            " A GPU's texture cache and memory bandwidth would change these ratios; they were not measured here.")
     capped = [(r["fields"]["surface/grid"]["capped_pixels"], r["fields"]["surface/grid"]["traced_pixels"])
               for r in rows if "surface/grid" in r["fields"]]
     if capped:
