@@ -89,6 +89,16 @@ vec3 adf_smooth_normal(vec3 u, inout int level, inout int probes)
     return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
 }
 
+// Sheet leaves (a leaf's side mask, for a tracer that asks every leaf for one): a dense grid has none.
+int adf_sheet_mask(int leaf)
+{
+    return 0;
+}
+
+void adf_sheet_corners(int mask, inout vec4 lo, inout vec4 hi)
+{
+}
+
 vec3 adf_normal(vec3 u, bool smooth_normal, inout int level, inout int probes)
 {
     vec3 g = adf_gradient(u, level, probes);
