@@ -11,7 +11,14 @@ from adf_addon.core import BuildParams, Mesh, build
 from adf_addon.shading import camera as cam
 from adf_addon.shading.errors import ShaderInterfaceError
 from adf_addon.shading.interface import load_program, specialise
-from adf_addon.shading.query_paths import PATH_BRICK, PATH_GRID, PATH_HASH, query_defines, query_paths
+from adf_addon.shading.query_paths import (
+    PATH_BRICK,
+    PATH_GRID,
+    PATH_HASH,
+    PATH_SHEETS,
+    query_defines,
+    query_paths,
+)
 from adf_addon.shading.trace_settings import TraceSettings
 
 
@@ -48,9 +55,18 @@ def test_query_defines_name_exactly_the_packs_paths(packs, label):
     assert query_defines(uniforms) == {"ADF_QUERY_PATHS": str(paths), "ADF_NORMAL_FORMATS": str(normals)}
 
 
+def test_sheet_leaves_get_their_bit():
+    """A pack with sheet leaves (``adf_sheet_split`` >= 0, the sheet-leaf work) compiles their path; others do not."""
+    base = {"adf_brick_level": -1, "adf_grid_level": 6, "adf_max_level": 6, "adf_normal_mode": 0}
+    assert query_paths(base) == PATH_GRID
+    assert query_paths({**base, "adf_sheet_split": -1}) == PATH_GRID
+    assert query_paths({**base, "adf_sheet_split": 0}) == PATH_GRID | PATH_SHEETS
+    assert query_paths({**base, "adf_brick_level": 4, "adf_sheet_split": 12}) == PATH_BRICK | PATH_SHEETS
+
+
 def test_library_defaults_keep_every_path():
     iface = load_program("trace")
-    assert iface.defines["ADF_QUERY_PATHS"] == str(PATH_GRID | PATH_HASH | PATH_BRICK)
+    assert iface.defines["ADF_QUERY_PATHS"] == str(PATH_GRID | PATH_HASH | PATH_BRICK | PATH_SHEETS)
     assert iface.defines["ADF_NORMAL_FORMATS"] == "7"
 
 

@@ -5,7 +5,7 @@ The query library serves every layout (``hash``, ``hash_opt``, ``grid``,
 pack's uniforms (``adf_brick_level``, ``adf_grid_level``, ``adf_normal_mode``).
 A SIMD rasteriser pays for both sides of a branch whenever its lanes
 disagree, and Mesa's llvmpipe for both sides of every branch, uniform ones
-included: a ``grid`` pack's frames took 1.5x as long with the never-taken
+included: a ``grid`` pack's frames took 1.6x as long with the never-taken
 brick code compiled in (issue 15). So each host compiles the tracer with only
 the paths its pack uses, from the defines below; the library's defaults (all
 paths) are what a host that does not specialise gets, and draw the same.
@@ -18,21 +18,24 @@ fresh one.
 
 from __future__ import annotations
 
-#: ``ADF_QUERY_PATHS`` bits: the grid layout's index grid, the hash table, the brick layout.
-PATH_GRID, PATH_HASH, PATH_BRICK = 1, 2, 4
+#: ``ADF_QUERY_PATHS`` bits: the grid layout's index grid, the hash table, the brick layout, and sheet leaves
+#: (a pack with ``adf_sheet_split`` >= 0, the sheet-leaf work: without the bit ``adf_sheet_mask`` should compile
+#: to 0, so the compiler drops every sheet branch of the tracer, as it does for the dense-grid stand-in).
+PATH_GRID, PATH_HASH, PATH_BRICK, PATH_SHEETS = 1, 2, 4, 8
 #: ``adf_normal_mode`` (1 rgb8, 2 float, 3 oct16) -> its ``ADF_NORMAL_FORMATS`` bit (0: no normal texture).
 NORMAL_FORMAT_BITS = {0: 0, 1: 1, 2: 2, 3: 4}
 
 
 def query_paths(uniforms: dict) -> int:
     """``ADF_QUERY_PATHS`` of a pack (its uniforms, ``adf_addon.gpu.pack``'s names)."""
+    sheets = PATH_SHEETS if int(uniforms.get("adf_sheet_split", -1)) >= 0 else 0
     if int(uniforms["adf_brick_level"]) >= 0:
-        return PATH_BRICK
+        return PATH_BRICK | sheets
     grid_level, max_level = int(uniforms["adf_grid_level"]), int(uniforms["adf_max_level"])
     paths = PATH_GRID if grid_level >= 0 else 0
     if grid_level < max_level:
         paths |= PATH_HASH  # cells deeper than the index grid (all of them without one) are hashed
-    return paths
+    return paths | sheets
 
 
 def query_defines(uniforms: dict) -> dict[str, str]:

@@ -22,18 +22,20 @@
 // Compile-time paths (issue 15's frame time). A SIMD rasteriser runs both
 // sides of a branch whenever its lanes disagree, and llvmpipe runs both sides
 // of *every* branch, uniform ones included (measured: a grid pack's frames
-// took 1.5x as long with the brick code present but never taken). So the
+// took 1.6x as long with the brick code present but never taken). So the
 // host compiles only the paths its pack uses, from the pack's uniforms
 // (adf_addon/shading/query_paths.py), through two defines declared in
 // adf_query.interface.json; their defaults keep every path, selected at run
 // time by the uniforms as before. The uniform tests stay inside the #if
 // blocks, so a program with more paths than its pack uses draws the same.
-//   ADF_QUERY_PATHS:    1 index grid of the grid layout, 2 hash, 4 bricks
+//   ADF_QUERY_PATHS:    1 index grid of the grid layout, 2 hash, 4 bricks, 8 sheet leaves
+//                       (a leaf's side mask: without the bit it is 0 at compile time)
 //   ADF_NORMAL_FORMATS: 1 rgb8, 2 float, 4 oct16 (adf_normal_mode 1, 2, 3)
 #define ADF_HAS_GRID ((ADF_QUERY_PATHS & 1) != 0)
 #define ADF_HAS_HASH ((ADF_QUERY_PATHS & 2) != 0)
 #define ADF_HAS_BRICK ((ADF_QUERY_PATHS & 4) != 0)
 #define ADF_HAS_TABLE ((ADF_QUERY_PATHS & 3) != 0)
+#define ADF_HAS_SHEETS ((ADF_QUERY_PATHS & 8) != 0)
 #define ADF_HAS_NORMALS (ADF_NORMAL_FORMATS != 0)
 
 const int ADF_ABSENT = -64;       // hash lookup result of a missing cell
