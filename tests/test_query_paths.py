@@ -81,6 +81,15 @@ def test_specialise_sets_only_declared_defines():
 
 
 @pytest.mark.gl
+def test_every_variant_compiles_with_moderngl(ctx):
+    from adf_addon.gl.programs import build_program
+    from adf_addon.shading.query_paths import every_variant
+
+    for defines in every_variant():
+        build_program(ctx, "trace", defines=defines).release()
+
+
+@pytest.mark.gl
 @pytest.mark.parametrize("label", list(PACKS))
 def test_specialised_tracer_draws_what_the_full_one_draws(ctx, adf, packs, label):
     """Bit for bit: colour, statistics (iterations, probes, depth, status) and hit points, every view mode,

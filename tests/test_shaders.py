@@ -294,5 +294,6 @@ def test_every_program_compiles_in_blender():
     assert lines, proc.stdout[-2000:] + proc.stderr[-2000:]
     outcome = json.loads(lines[-1])
     assert set(PROGRAMS) <= set(outcome)
+    assert sum(k.startswith("trace[") for k in outcome) >= 14  # every query-path variant (shading.query_paths)
     assert all(v == "ok" for v in outcome.values()), outcome
     assert proc.returncode == 0

@@ -128,16 +128,26 @@ def init_gpu_background() -> None:
 
 
 def compile_all(search_path=None) -> dict:
-    """Compile every program on the search path with Blender; name → ``"ok"`` or the error text."""
-    from .interface import list_programs, load_program
+    """Compile every program on the search path with Blender, and every query-path variant of those that
+    include the query library (:func:`.query_paths.every_variant`); name → ``"ok"`` or the error text."""
+    from .interface import list_programs, load_program, specialise
+    from .query_paths import every_variant
 
     results = {}
     for name in list_programs(search_path):
         try:
-            create_shader(load_program(name, search_path))
-            results[name] = "ok"
+            iface = load_program(name, search_path)
         except Exception as exc:  # report every program, not just the first failure
             results[name] = f"{type(exc).__name__}: {exc}"
+            continue
+        variants = [None] + (every_variant() if "ADF_QUERY_PATHS" in iface.defines else [])
+        for defines in variants:
+            label = name if defines is None else f"{name}[{','.join(f'{k}={v}' for k, v in defines.items())}]"
+            try:
+                create_shader(specialise(iface, defines))
+                results[label] = "ok"
+            except Exception as exc:
+                results[label] = f"{type(exc).__name__}: {exc}"
     return results
 
 

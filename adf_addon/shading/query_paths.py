@@ -38,6 +38,15 @@ def query_paths(uniforms: dict) -> int:
     return paths | sheets
 
 
+def every_variant() -> list[dict[str, str]]:
+    """The defines of every variant a pack can get (each layout family with each normal format it takes, and
+    with sheet leaves), for compiling them all once (``blender_info.compile_all``)."""
+    table = [PATH_GRID, PATH_GRID | PATH_HASH, PATH_HASH]
+    combos = [(p, n) for p in table for n in (0, 1, 2, 4)] + [(PATH_BRICK, 0), (PATH_BRICK, 4)]
+    combos += [(p | PATH_SHEETS, 0) for p in (*table, PATH_BRICK)]
+    return [{"ADF_QUERY_PATHS": str(p), "ADF_NORMAL_FORMATS": str(n)} for p, n in combos]
+
+
 def query_defines(uniforms: dict) -> dict[str, str]:
     """The defines that compile the query library for exactly the paths of a pack with ``uniforms``."""
     mode = int(uniforms["adf_normal_mode"])
