@@ -35,6 +35,9 @@
  * narrower than eps. A ray dies when it leaves the box (or the far plane) or
  * at params.max_iter.
  *
+ * A sheet leaf (corners on both sides of a sheet, lib/adf_query.glsl) is never skipped by the
+ * corner bound: its field |x| - T dips between its corners; its first root is solved on x's cubic.
+ *
  * Optional over-relaxation (params.relax, Keinert et al. 2014): the step from
  * the exit is multiplied by params.omega; when the next leaf's entry lies
  * beyond what the two spheres (at the exit and at that entry) cover, the ray
@@ -122,6 +125,12 @@ void main()
     leaf_level = level;
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
+    int sheet = adf_sheet_mask(leaf); /* a sheet leaf: its field is |x| - T (lib/adf_query.glsl) */
+    vec4 sheet_lo = lo;
+    vec4 sheet_hi = hi;
+    if (sheet != 0) {
+      adf_sheet_corners(sheet, sheet_lo, sheet_hi);
+    }
     float cells = float(1 << level);
     vec3 cell = vec3(adf_leaf_cell(p, level));
     vec2 span = adf_cell_span(ro, inv_rd, cell / cells, 1.0 / cells);
@@ -131,7 +140,7 @@ void main()
     vec3 ta = (ro + a * rd) * cells - cell;
     vec3 tb = (ro + b * rd) * cells - cell;
     bool jumped = span.x > t_clear; /* leaves between t_clear and this one were jumped over */
-    float g_a = trilinear(lo, hi, ta) - threshold;
+    float g_a = (sheet != 0 ? adf_sheet_value(sheet_lo, sheet_hi, ta) : trilinear(lo, hi, ta)) - threshold;
     if (jumped && omega > 1.0 && g_a > 0.0
         && span.x - t_clear > r_clear + params.step_scale * (g_a + eps_u * adf_size) * inv_size) {
       /* The relaxed step left a gap no sphere covers: take the plain step instead. */
@@ -156,7 +165,15 @@ void main()
     }
     float g_b;
     vec4 corner_min = min(lo, hi);
-    if (min(min(corner_min.x, corner_min.y), min(corner_min.z, corner_min.w)) > threshold) {
+    if (sheet != 0) {
+      float s = adf_sheet_first_root(sheet_lo, sheet_hi, ta, tb, threshold, 0.01 * eps_u * adf_size, g_b);
+      if (s >= 0.0) {
+        t = a + s * (b - a);
+        status = STATUS_HIT;
+        break;
+      }
+    }
+    else if (min(min(corner_min.x, corner_min.y), min(corner_min.z, corner_min.w)) > threshold) {
       g_b = trilinear(lo, hi, tb) - threshold; /* every corner above c + eps: nothing in this leaf */
     }
     else {

@@ -10,6 +10,7 @@ import trimesh
 
 from adf_addon.core import BuildParams, Mesh, ParameterError, SignedDistance, build, sample, storage
 from adf_addon.core.build import cubic_domain
+from adf_addon.core.tolerance import tol
 from adf_addon.core.sheets import detect, sheet_field
 from benchmarks.sheets import scenes
 
@@ -85,7 +86,8 @@ def test_stats_say_where_and_storage_keeps_it(tmp_path):
     adf = build(mesh, BuildParams(max_level=6))
     sheets = adf.info["sheets"]
     assert sheets["faces"] == 4 and sheets["parts"] == 2  # the plate's top and bottom, not its sides
-    assert sheets["thickness"] == pytest.approx(adf.finest_cell)
+    assert sheets["thickness"] == pytest.approx(tol.sheet_thickness_cells * adf.finest_cell)
+    assert adf.sheet_count > 0 and sheets["sheet_leaves"] == adf.sheet_count
     lo, hi = mesh.bounds
     for part in sheets["largest_parts"]:
         assert np.all(np.array(part["bounds"][0]) >= lo - 1e-12) and np.all(np.array(part["bounds"][1]) <= hi + 1e-12)
@@ -93,6 +95,12 @@ def test_stats_say_where_and_storage_keeps_it(tmp_path):
     storage.save(adf, path)
     again = storage.load(path)
     assert again.info["sheets"] == json.loads(json.dumps(sheets)) and again.params["thickness"] is None
+    # The sheet leaves survive the round trip: same table, same half thickness, same field.
+    np.testing.assert_array_equal(again.sheet_leaf, adf.sheet_leaf)
+    np.testing.assert_array_equal(again.sheet_mask, adf.sheet_mask)
+    assert again.sheet_half == adf.sheet_half == 0.5 * sheets["thickness"]
+    p = mesh.vertices[mesh.faces].mean(axis=1)
+    np.testing.assert_array_equal(sample(again, p), sample(adf, p))
     assert "given a shell" in format_stats(summary(again))
     off = build(mesh, BuildParams(max_level=6, thickness=0.0))
     assert off.info["sheets"] is None
@@ -148,7 +156,7 @@ def test_picture_tilted_disc_grazing():
     """3° above the plane: the shell's one-cell thickness shows (0.906 measured; see docs/limits.md)."""
     mesh = scenes.tilted_disc()
     camera = scenes.plane_camera(mesh, scenes.GRAZING_DEG)
-    assert _iou(mesh, camera, max_iter=512) >= 0.88
+    assert _iou(mesh, camera, max_iter=512) >= 0.98
 
 
 @pytest.mark.parametrize("tilted", [True, False])

@@ -6,10 +6,13 @@ Everything lives under one custom property, ``mesh["adf"]``, a group::
     adf/domain        float64 (4,)   origin xyz, size
     adf/leaf_level    uint8 (N,)     stored as bytes packed into int32 (see encodings)
     adf/sample_value  float32 (S,)
+    adf/sheet_leaf    int32 (K,)     only for an ADF with sheet leaves (core/sheets.py) ...
+    adf/sheet_mask    uint8 (K,)     ... bytes packed into int32; absent: no sheet leaves
     adf/pack/header   JSON string: the GPU pack's texture shapes and uniforms
     adf/pack/<name>   one array per packed texture
 
-Pack versions. 2 (this add-on): any layout, by default ``brick`` — the
+Pack versions. 3 (this add-on): 2 plus the sheet leaves' side-mask sampler
+``adf_sheet_masks`` and its uniforms. 2: any layout, by default ``brick`` — the
 quantised sample bricks are uint16 arrays, stored as ``bytes-in-int32`` (2 bytes
 per sample, exact). 1 (before the brick layout): a ``hash``/``grid`` pack
 without the brick samplers. :func:`load_pack` returns None for any other
@@ -67,7 +70,7 @@ HEADER_KEY = "header"
 FORMAT = "adf-blender"
 VERSION = 1
 PACK_FORMAT = "adf-blender-pack"
-PACK_VERSION = 2
+PACK_VERSION = 3
 RAW_DTYPES = (np.dtype(np.float32), np.dtype(np.float64), np.dtype(np.int32))
 #: Buffer formats an ID property array (or a numpy array) reports per storage dtype.
 _BUFFER_FORMATS = {"float32": {"f"}, "float64": {"d"}, "int32": {"i", "l"}}
@@ -230,9 +233,12 @@ def read_header(idp) -> dict | None:
         )
     core_storage.parse_header(np.array(_json(header.get("adf"))), source)
     arrays = header.get("arrays")
-    if not isinstance(arrays, dict) or set(arrays) != set(core_storage.SCHEMA):
+    schema = {**core_storage.SCHEMA, **core_storage.OPTIONAL}  # the sheet table only where there are sheet leaves
+    if (not isinstance(arrays, dict) or not set(core_storage.SCHEMA) <= set(arrays) <= set(schema)
+            or ("sheet_leaf" in arrays) != ("sheet_mask" in arrays)):
         listed = sorted(arrays) if isinstance(arrays, dict) else repr(arrays)[:60]
-        raise StorageError(f"{source}: ADF header lists arrays {listed}, expected {sorted(core_storage.SCHEMA)}")
+        raise StorageError(f"{source}: ADF header lists arrays {listed}, expected {sorted(core_storage.SCHEMA)}"
+                           " (and optionally sheet_leaf with sheet_mask)")
     # What the operator, the status and the panel read without further checks.
     for name, kind in _HEADER_FIELDS.items():
         if not isinstance(header.get(name), kind):
@@ -240,8 +246,8 @@ def read_header(idp) -> dict | None:
     for name, meta in arrays.items():
         if name not in group.keys():
             raise StorageError(f"{source}: ADF array {name} is missing")
-        if not isinstance(meta, dict) or meta.get("dtype") != core_storage.SCHEMA[name][0].name:
-            raise StorageError(f"{source}: ADF array {name} has dtype {meta}, expected {core_storage.SCHEMA[name][0]}")
+        if not isinstance(meta, dict) or meta.get("dtype") != schema[name][0].name:
+            raise StorageError(f"{source}: ADF array {name} has dtype {meta}, expected {schema[name][0]}")
         decode(group[name], meta, name, source, copy=False)  # size/type check only
     return header
 

@@ -52,6 +52,12 @@ class ADF:
     sample_value: np.ndarray
     params: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    #: Sheet leaves (:mod:`.sheets`): (K,) int32 ascending leaf indices and (K,) uint8 side masks
+    #: (bit ``c`` set: corner ``c`` lies on the back side of its sheet), and the shell's half
+    #: thickness in mesh units. Empty for an ADF without sheets (and for files written before them).
+    sheet_leaf: np.ndarray | None = None
+    sheet_mask: np.ndarray | None = None
+    sheet_half: float = 0.0
     #: Optional ``(leaf_coord, sample_key, leaf_corner)`` the builder already
     #: computed; seeds the caches of the derived arrays (still validated).
     derived: tuple | None = field(default=None, repr=False)
@@ -62,6 +68,11 @@ class ADF:
         self.max_level = int(self.max_level)
         self.leaf_level = np.ascontiguousarray(self.leaf_level, dtype=np.uint8)
         self.sample_value = np.ascontiguousarray(self.sample_value, dtype=np.float32)
+        self.sheet_leaf = np.ascontiguousarray(np.zeros(0) if self.sheet_leaf is None else self.sheet_leaf,
+                                               dtype=np.int32).reshape(-1)
+        self.sheet_mask = np.ascontiguousarray(np.zeros(0) if self.sheet_mask is None else self.sheet_mask,
+                                               dtype=np.uint8).reshape(-1)
+        self.sheet_half = float(self.sheet_half)
         if self.derived is not None:
             coord, keys, corner = self.derived
             self.__dict__["leaf_coord"] = coord
@@ -100,6 +111,21 @@ class ADF:
             )
         if not np.all(np.isfinite(self.sample_value)):
             raise StorageError("sample_value contains NaN or infinite distances")
+        self._validate_sheets()
+
+    def _validate_sheets(self) -> None:
+        k = len(self.sheet_leaf)
+        if len(self.sheet_mask) != k:
+            raise StorageError(f"sheet_mask holds {len(self.sheet_mask)} masks for {k} sheet leaves")
+        if not (np.isfinite(self.sheet_half) and self.sheet_half >= 0):
+            raise StorageError(f"sheet half thickness must be finite and >= 0, got {self.sheet_half!r}")
+        if not k:
+            return
+        leaf = self.sheet_leaf
+        if leaf[0] < 0 or leaf[-1] >= self.leaf_count or np.any(np.diff(leaf) <= 0):
+            raise StorageError("sheet_leaf must be ascending leaf indices within the octree")
+        if np.any((self.sheet_mask == 0) | (self.sheet_mask == 255)):
+            raise StorageError("a sheet leaf's side mask must mix both sides (not 0 or 255)")
 
     # ----------------------------------------------------------- derived data
     @property
@@ -175,13 +201,29 @@ class ADF:
             counts.append(int(len(np.unique(prefixes))))
         return counts
 
+    @property
+    def sheet_count(self) -> int:
+        """Number of sheet leaves (:mod:`.sheets`)."""
+        return int(len(self.sheet_leaf))
+
+    @cached_property
+    def leaf_sheet_mask(self) -> np.ndarray:
+        """(N,) uint8 side mask of every leaf: 0 for a plain leaf (dense copy of the sparse table)."""
+        out = np.zeros(self.leaf_count, dtype=np.uint8)
+        out[self.sheet_leaf] = self.sheet_mask
+        return out
+
     def stored_arrays(self) -> dict[str, np.ndarray]:
-        """The arrays a saved ADF holds (name → array)."""
-        return {
+        """The arrays a saved ADF holds (name → array); the sheet table only when there are sheet leaves."""
+        out = {
             "domain": np.concatenate([self.origin, [self.size]]).astype(np.float64),
             "leaf_level": self.leaf_level,
             "sample_value": self.sample_value,
         }
+        if self.sheet_count:
+            out["sheet_leaf"] = self.sheet_leaf
+            out["sheet_mask"] = self.sheet_mask
+        return out
 
     def bytes_stored(self) -> dict[str, int]:
         """Bytes per stored array, plus ``total``."""

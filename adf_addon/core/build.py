@@ -44,7 +44,7 @@ from .errors import BudgetError, ParameterError
 from .mesh import Mesh
 from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BYTES_PER_FACE, BuildParams
 from .sample_cache import SampleCache
-from .sheets import resolve_thickness, sheet_field
+from .sheets import attach_side_masks, resolve_thickness, sheet_field
 from .threshold import report as threshold_report
 from .threshold import split_threshold
 from .tolerance import tol
@@ -225,11 +225,6 @@ def build(
     t_sheets = time.perf_counter()
     field, sheets = sheet_field(distance, thickness, step)  # memoised on `distance`: free when reused
     t_sheets = time.perf_counter() - t_sheets
-    if sheets is not None and sheets.count and thickness < 0.5 * tol.sheet_thickness_cells * step:
-        warnings.append(
-            f"sheet thickness {thickness:.3g} is below half a finest cell ({step:.3g}): sheets between lattice"
-            " planes may break up in the picture"
-        )
     cache = SampleCache(field, origin, step, L)
     oracle_seconds = dict(distance.seconds)  # the oracle may be reused: count this build's share
 
@@ -382,6 +377,11 @@ def build(
         report("crack-free", 0.0)
         adf = constrain_t_junctions(adf)  # same octree, C0 field; records info["crack_free"]
         info = adf.info
+    t_sides = time.perf_counter()
+    attach_side_masks(adf, field)  # sheet leaves: the shell holds between lattice planes (core/sheets.py)
+    if adf.sheet_count:
+        adf.info["sheets"]["sheet_leaves"] = adf.sheet_count
+    info["seconds"]["sheets"] += time.perf_counter() - t_sides
     info["seconds"]["assemble"] = time.perf_counter() - t0
     _check_max_level(adf, threshold, params.kind, adf.info.setdefault("warnings", []), field)
     info["seconds"]["total"] = time.perf_counter() - t_start + t_tree

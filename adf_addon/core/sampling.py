@@ -4,6 +4,14 @@
 ``searchsorted`` over the leaves' Morton starts) and interpolates its 8 corner
 samples trilinearly; ``gradient`` differentiates that interpolant.
 
+A *sheet leaf* (:mod:`.sheets`: its corners lie on both sides of a sheet)
+interpolates the signed distance to its sheet instead, ``σ_c (v_c + T)`` with
+``σ_c = -1`` on the back side (bit ``c`` of its side mask) and ``T`` the
+shell's half thickness, and returns ``|trilinear| - T``: equal to the plain
+interpolant at its corners, and a shell of any thickness ``2T`` around the
+sheet, which the plain interpolant of the V-shaped ``|d| - T`` cannot hold
+between two lattice planes.
+
 Points outside the cube are clamped onto it and the distance to the cube is
 added: a value that stays a conservative step for a sphere tracer (it never
 exceeds the true distance to the surface by more than the field's own error)
@@ -51,11 +59,31 @@ def trilinear_weights(t: np.ndarray) -> np.ndarray:
     return w
 
 
+def side_signs(mask: np.ndarray) -> np.ndarray:
+    """(K, 8) float64 σ of (K,) uint8 side masks: -1 where bit ``c`` is set, else +1."""
+    bits = (np.asarray(mask, dtype=np.int64)[:, None] >> np.arange(8)) & 1
+    return 1.0 - 2.0 * bits
+
+
+def sheet_corners(adf: ADF, leaf: np.ndarray, values: np.ndarray):
+    """``(sel, x)``: which of the (N,) ``leaf`` are sheet leaves, and their (K, 8) corners ``σ (v + T)``."""
+    if not adf.sheet_count:
+        return np.zeros(len(leaf), dtype=bool), np.zeros((0, 8))
+    mask = adf.leaf_sheet_mask[leaf]
+    sel = mask != 0
+    return sel, side_signs(mask[sel]) * (values[sel] + adf.sheet_half)
+
+
 def sample(adf: ADF, points: np.ndarray) -> np.ndarray:
     """(N,) float64 reconstructed signed distance at (N, 3) mesh-space ``points``."""
     leaf, t, outside = locate(adf, points)
     values = adf.sample_value[adf.leaf_corner[leaf]].astype(np.float64)
-    return np.einsum("nc,nc->n", trilinear_weights(t), values) + outside
+    w = trilinear_weights(t)
+    d = np.einsum("nc,nc->n", w, values)
+    sel, x = sheet_corners(adf, leaf, values)
+    if sel.any():
+        d[sel] = np.abs(np.einsum("nc,nc->n", w[sel], x)) - adf.sheet_half
+    return d + outside
 
 
 def gradient(adf: ADF, points: np.ndarray) -> np.ndarray:
@@ -65,6 +93,11 @@ def gradient(adf: ADF, points: np.ndarray) -> np.ndarray:
     """
     leaf, t, _ = locate(adf, points)
     v = adf.sample_value[adf.leaf_corner[leaf]].astype(np.float64)  # (N, 8)
+    sel, x = sheet_corners(adf, leaf, v)
+    if sel.any():
+        # |trilinear(x)| - T: the gradient of x's interpolant, times its sign.
+        side = np.where(np.einsum("nc,nc->n", trilinear_weights(t[sel]), x) < 0, -1.0, 1.0)
+        v[sel] = x * side[:, None]
     g = np.zeros((len(t), 3))
     for axis in range(3):
         others = [a for a in range(3) if a != axis]

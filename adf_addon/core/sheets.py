@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import lattice
 from .components import connected_labels_numpy
 from .distance import SignedDistance
 from .mesh import Mesh
@@ -229,3 +230,93 @@ def _components(faces: np.ndarray) -> np.ndarray:
     a = np.repeat(np.arange(k, dtype=np.int64), 3)
     b = k + corner.ravel()
     return connected_labels_numpy(k + int(corner.max()) + 1, a, b)[:k]
+
+
+# ------------------------------------------------------------------ sheet leaves
+#: A corner votes for its leaf's sides only when its direction to the closest sheet point is within
+#: about 41° of the leaf's reference normal: a corner *over* the sheet, not one beside its rim (whose
+#: closest point is on the rim), so leaves beside a rim never become sheet leaves.
+OVER_COS = 0.75
+BESIDE_COS = 0.5
+
+
+def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
+    """``(sheet_leaf (K,) int32, sheet_mask (K,) uint8)``: the leaves of ``adf`` that straddle a sheet.
+
+    Per candidate leaf (one whose nearest corner is within its diagonal of
+    the surface): the reference normal ``n`` is the normal of the sheet
+    triangle closest to the leaf's centre; each corner's side is the sign of
+    ``(p - q) . n``, ``q`` its closest sheet point. A leaf is a sheet leaf
+    when corners *over* the sheet (sheet-dominated samples, ``v = d_sheet - T``,
+    whose direction ``p - q`` is within :data:`OVER_COS` of ``n``) lie on both
+    sides, and no corner is inside a closed part deeper than half a cell
+    (there the signed distance to the sheet means nothing), and no corner
+    lies beside the sheet's rim (:data:`BESIDE_COS`).
+    Bit ``c`` of the mask is set for a back-side corner; flipping every bit
+    gives the same field (``|.|``), so the orientation of the sheet does not
+    matter — which is why a closed part thinner than a cell (the two faces of
+    a plate, whose normals point apart) works like an open sheet.
+    """
+    from .distance import CHUNK
+
+    half = 0.5 * field.thickness
+    span = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level.astype(np.int64))
+    values = adf.leaf_corner_values().astype(np.float64)
+    slack = 1e-6 * adf.size  # float32 rounding of the samples
+    # A corner inside a closed part deeper than half a cell (a solid the sheet is attached to) would read as
+    # outside (|v + T| - T > 0): such leaves stay plain. Shallower ones are the inside of a part thinner
+    # than a cell (a plate), which the shell covers anyway.
+    low = values.min(axis=1) + half
+    cand = np.flatnonzero((low <= np.sqrt(3.0) * span) & (low >= -0.5 * span))
+    if not len(cand):
+        return np.zeros(0, np.int32), np.zeros(0, np.uint8)
+    corners = adf.leaf_corner[cand]
+    uniq, pos = np.unique(corners, return_inverse=True)
+    pos = pos.reshape(-1, 8)
+    v_s, f_s = field._v, field._sheet_f
+    normal = np.cross(v_s[f_s[:, 1]] - v_s[f_s[:, 0]], v_s[f_s[:, 2]] - v_s[f_s[:, 0]])
+    normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
+
+    def closest(points):
+        d2 = np.empty(len(points))
+        face = np.empty(len(points), dtype=np.int64)
+        q = np.empty((len(points), 3))
+        for start in range(0, len(points), CHUNK):
+            local = field._local(points[start : start + CHUNK])
+            a, b, c = field._sheet_tree.squared_distance(v_s, f_s, local)
+            d2[start : start + len(local)] = a
+            face[start : start + len(local)] = b
+            q[start : start + len(local)] = c + field.center
+        return np.sqrt(d2), face, q
+
+    p = adf.origin + lattice.lattice_of_keys(adf.sample_key[uniq], adf.max_level) * adf.finest_cell
+    dist, _, q = closest(p)
+    offset = p - q
+    direction = offset / np.maximum(dist, 1e-300)[:, None]
+    direction[dist <= slack] = 0.0  # on the sheet: either side (its shell value is 0)
+    dominated = np.abs(adf.sample_value[uniq].astype(np.float64) - (dist - half)) <= slack + 1e-6 * np.abs(dist)
+
+    centre = adf.origin + (adf.leaf_coord[cand] + 0.5) * span[cand, None]
+    _, face_c, _ = closest(centre)
+    ref = normal[face_c]  # (K, 3)
+    dots = np.einsum("kcx,kx->kc", direction[pos], ref)
+    over = dominated[pos] & (np.abs(dots) >= OVER_COS)
+    back = dots < 0
+    is_sheet = (over & back).any(axis=1) & (over & ~back).any(axis=1)
+    # Beside the rim (a corner whose closest point is the rim, far off the normal) the distance to the
+    # sheet is no signed distance to its plane: such leaves stay plain (the rim ends within a cell).
+    on = np.linalg.norm(direction[pos], axis=2) == 0
+    is_sheet &= ((np.abs(dots) >= BESIDE_COS) | on).all(axis=1)
+    mask = np.packbits(back[is_sheet], axis=1, bitorder="little")[:, 0]
+    keep = (mask != 0) & (mask != 255)
+    return cand[is_sheet][keep].astype(np.int32), mask[keep].astype(np.uint8)
+
+
+def attach_side_masks(adf, field) -> None:
+    """Give ``adf`` its sheet leaves (in place) when ``field`` is a :class:`SheetField`; a no-op otherwise."""
+    if not isinstance(field, SheetField):
+        return
+    leaf, mask = side_masks(adf, field)
+    adf.sheet_leaf, adf.sheet_mask, adf.sheet_half = leaf, mask, 0.5 * field.thickness
+    adf.__dict__.pop("leaf_sheet_mask", None)
+    adf._validate_sheets()

@@ -4,7 +4,10 @@ A file holds the arrays of :meth:`ADF.stored_arrays` and ``header``, a JSON
 document in a 0-d unicode array::
 
     {"format": "adf-npz", "version": 1, "kind": ..., "max_level": ...,
-     "params": {...}, "info": {...}}
+     "params": {...}, "info": {...}, "sheet_half": 0.0}
+
+plus, for an ADF with sheet leaves, ``sheet_leaf`` (K,) int32 and ``sheet_mask``
+(K,) uint8 (optional: files without them load as "no sheet leaves").
 
 Loading checks every name, dtype, shape, the version and the octree's
 consistency, and raises :class:`StorageError` with what is wrong. Saving
@@ -31,6 +34,12 @@ SCHEMA = {
     "leaf_level": (np.dtype(np.uint8), 1),
     "sample_value": (np.dtype(np.float32), 1),
 }
+#: Arrays a file holds only when the ADF has sheet leaves (``core/sheets.py``); a file without them
+#: (written before sheet leaves existed, or of a mesh without sheets) loads as "no sheet leaves".
+OPTIONAL = {
+    "sheet_leaf": (np.dtype(np.int32), 1),
+    "sheet_mask": (np.dtype(np.uint8), 1),
+}
 
 
 def header_of(adf: ADF) -> dict:
@@ -42,6 +51,7 @@ def header_of(adf: ADF) -> dict:
         "max_level": adf.max_level,
         "params": adf.params,
         "info": adf.info,
+        "sheet_half": adf.sheet_half,
     }
 
 
@@ -85,7 +95,7 @@ def _read_members(path: str) -> dict[str, np.ndarray]:
     with zipfile.ZipFile(path) as archive:
         for info in archive.infolist():
             name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
-            if name not in SCHEMA and name != "header":
+            if name not in SCHEMA and name not in OPTIONAL and name != "header":
                 continue  # unknown members are ignored, never parsed
             with archive.open(info) as fh:
                 version = np.lib.format.read_magic(fh)
@@ -111,7 +121,10 @@ def from_arrays(arrays: dict, source: str = "data") -> ADF:
     if missing:
         raise StorageError(f"{source} lacks {', '.join(sorted(missing))}: not an ADF file or truncated")
     header = parse_header(arrays["header"], source)
-    for name, (dtype, ndim) in SCHEMA.items():
+    present = {**SCHEMA, **{k: v for k, v in OPTIONAL.items() if k in arrays}}
+    if ("sheet_leaf" in arrays) != ("sheet_mask" in arrays):
+        raise StorageError(f"{source}: sheet_leaf and sheet_mask come together; one is missing")
+    for name, (dtype, ndim) in present.items():
         a = np.asarray(arrays[name])
         if a.dtype != dtype or a.ndim != ndim:
             raise StorageError(f"{source}: array {name} is {a.dtype}{list(a.shape)}, expected {dtype} with {ndim} dim")
@@ -128,6 +141,9 @@ def from_arrays(arrays: dict, source: str = "data") -> ADF:
             sample_value=arrays["sample_value"],
             params=header["params"],
             info=header["info"],
+            sheet_leaf=arrays.get("sheet_leaf"),
+            sheet_mask=arrays.get("sheet_mask"),
+            sheet_half=header.get("sheet_half", 0.0),
         )
     except StorageError as exc:
         raise StorageError(f"{source}: {exc}") from None
@@ -154,6 +170,9 @@ def parse_header(raw, source: str = "data") -> dict:
         raise StorageError(f"{source}: max_level must be an integer, got {level!r}")
     if not isinstance(header.get("kind"), str):
         raise StorageError(f"{source}: kind must be a string")
+    half = header.get("sheet_half", 0.0)
+    if isinstance(half, bool) or not isinstance(half, (int, float)) or not half >= 0 or half == float("inf"):
+        raise StorageError(f"{source}: sheet_half must be a finite number >= 0, got {half!r}")
     for name in ("params", "info"):
         if not isinstance(header.get(name), dict):
             raise StorageError(f"{source}: {name} must be a JSON object")

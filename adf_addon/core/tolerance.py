@@ -70,9 +70,12 @@ class Tolerance:
     #: below a cell does not decay like a smooth field); at 1/8 none is above 0.9.
     max_level_test_margin: float = 1.0 / 8.0
     #: Default shell thickness of sheets (zero-thickness and sub-cell-thin
-    #: parts), in finest cells: the least that keeps a sheet between two
-    #: lattice planes visible (see core/sheets.py).
-    sheet_thickness_cells: float = 1.0
+    #: parts), in finest cells. Sheet leaves (core/sheets.py) hold a shell of
+    #: any thickness between lattice planes, so this is chosen by the picture:
+    #: thin enough that a sheet seen 3° above its plane is not fattened
+    #: (0.1 cell: IoU 0.984 there, 0.2: 0.972, 1.0: 0.888), and still a closed
+    #: shell for the tracer's hit tolerance to find.
+    sheet_thickness_cells: float = 0.1
     #: Default number of fresh random points used to measure the error.
     error_points: int = 100_000
 

@@ -46,4 +46,5 @@ def dyadic_twin(adf: ADF) -> ADF:
     the original's times ``adf.size``.
     """
     return ADF(origin=np.zeros(3), size=1.0, max_level=adf.max_level, kind=adf.kind,
-               leaf_level=adf.leaf_level, sample_value=adf.sample_value)
+               leaf_level=adf.leaf_level, sample_value=adf.sample_value,
+               sheet_leaf=adf.sheet_leaf, sheet_mask=adf.sheet_mask, sheet_half=adf.sheet_half)

@@ -41,6 +41,7 @@ from .normals import (
     leaf_normal_texels,
     smooth_sample_normals,
 )
+from .sheet_masks import sheet_mask_texture
 from .texture_layout import DEFAULT_WIDTH, MAX_EXACT_INT, TextureLimitError, check_exact, wrap_rows
 
 #: layout -> (coarse grid, interior jump hints, per-home probe bounds).
@@ -72,11 +73,12 @@ def choose_layout(adf: ADF) -> str:
     return "brick" if brick <= grid_layout_bytes(adf) else "grid"
 #: Sampler names, equal to ``shaders/lib/adf_query.interface.json``.
 TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid", "adf_bricks", "adf_brick_info",
-                 "adf_brick_normals", "adf_coarse_info")
+                 "adf_brick_normals", "adf_coarse_info", "adf_sheet_masks")
 #: Uniform names the pack sets (the host adds ``adf_size``).
 UNIFORM_NAMES = (
     "adf_max_level", "adf_hash_size", "adf_hash_width", "adf_hash_max_probes", "adf_leaves_width",
     "adf_grid_level", "adf_normal_mode", "adf_normals_width", "adf_brick_level", "adf_brick_shifts",
+    "adf_sheet_split", "adf_sheet_half",
 )
 
 
@@ -84,7 +86,7 @@ def placeholder_textures() -> dict:
     """1-texel stand-ins for every sampler of the interface (for hosts that bring their own data)."""
     out = {name: _dummy_2d() for name in TEXTURE_NAMES}
     out.update(adf_grid=_dummy_3d(), adf_bricks=_dummy_3d(), adf_brick_normals=_dummy_3d(),
-               adf_coarse_info=np.zeros((1, 1, 2), dtype=np.float32))
+               adf_coarse_info=np.zeros((1, 1, 2), dtype=np.float32), adf_sheet_masks=np.zeros((1, 1, 1), np.float32))
     return out
 
 
@@ -92,6 +94,7 @@ def placeholder_textures() -> dict:
 PLACEHOLDER_UNIFORMS = {
     "adf_max_level": 0, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 0, "adf_leaves_width": 1,
     "adf_grid_level": -1, "adf_normal_mode": 0, "adf_normals_width": 1, "adf_brick_level": -1, "adf_brick_shifts": 0,
+    "adf_sheet_split": -1, "adf_sheet_half": 0.0,
 }
 
 
@@ -186,6 +189,7 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
     textures = {"adf_hash": hash_tex, "adf_leaves": leaves, "adf_normals": normal_tex, "adf_grid": grid,
                 "adf_bricks": _dummy_3d(), "adf_brick_info": _dummy_2d(), "adf_brick_normals": _dummy_3d(),
                 "adf_coarse_info": np.zeros((1, 1, 2), dtype=np.float32)}
+    textures["adf_sheet_masks"], sheet_uniforms = sheet_mask_texture(adf)
     uniforms = {
         "adf_max_level": adf.max_level,
         "adf_hash_size": table.size,
@@ -197,6 +201,7 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
         "adf_normals_width": int(normal_tex.shape[1]),
         "adf_brick_level": -1,
         "adf_brick_shifts": 0,
+        **sheet_uniforms,
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
     nbytes["total"] = sum(nbytes.values())
@@ -241,12 +246,14 @@ def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
         "adf_bricks": bt.atlas, "adf_brick_info": bt.info, "adf_brick_normals": normal_atlas,
         "adf_coarse_info": bt.coarse_info,
     }
+    textures["adf_sheet_masks"], sheet_uniforms = _brick_sheet_masks(adf, bt, textures)
     uniforms = {
         "adf_max_level": adf.max_level, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 1,
         "adf_leaves_width": int(bt.leaves.shape[1]), "adf_grid_level": -1, "adf_normal_mode": mode,
         "adf_normals_width": int(normal_tex.shape[1]), "adf_brick_level": bt.grid_level,
         # Three shifts in one int (5 bits each): push constants are scarce (Blender warns above 128 bytes).
         "adf_brick_shifts": bt.info_shift | bt.cube_shifts[0] << 5 | bt.cube_shifts[1] << 10,
+        **sheet_uniforms,
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
     nbytes["total"] = sum(nbytes.values())
@@ -263,3 +270,20 @@ def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
         "logical_bytes_per_leaf": logical["total"] / adf.leaf_count,
     }
     return GPUPack(textures, uniforms, nbytes, "brick", logical, stats)
+
+
+def _brick_sheet_masks(adf: ADF, bt, textures: dict):
+    """``adf_sheet_masks`` of the brick layout: each sheet leaf's handle found as the shader finds it."""
+    if not adf.sheet_count:
+        return sheet_mask_texture(adf)
+    from types import SimpleNamespace
+
+    from .query_model import brick_query
+
+    leaf = adf.sheet_leaf.astype(np.int64)
+    span = np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[leaf].astype(np.int64))
+    centre = (adf.leaf_coord[leaf] * span[:, None] + 0.5 * span[:, None]) / float(1 << adf.max_level)
+    probe = SimpleNamespace(textures=textures, uniforms={
+        "adf_max_level": adf.max_level, "adf_brick_level": bt.grid_level,
+        "adf_brick_shifts": bt.info_shift | bt.cube_shifts[0] << 5 | bt.cube_shifts[1] << 10})
+    return sheet_mask_texture(adf, brick_query(probe, centre).leaf, split=bt.coarse)

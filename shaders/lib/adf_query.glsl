@@ -5,8 +5,8 @@
 // adf_brick_info, adf_coarse_info (sampler2D) and adf_grid, adf_bricks, adf_brick_normals
 // (sampler3D) and the int uniforms adf_max_level, adf_hash_size,
 // adf_hash_width, adf_hash_max_probes, adf_leaves_width, adf_grid_level,
-// adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shifts (three 5-bit shifts), plus
-// float adf_size.
+// adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shifts (three 5-bit shifts),
+// adf_sheet_split, plus float adf_size and adf_sheet_half; sampler2D adf_sheet_masks.
 //
 // Leaf handles: >= 0 is a leaf (hash/grid layouts) or a coarse leaf (brick
 // layout) whose 8 corners are 2 texels of adf_leaves; < 0 is a leaf
@@ -199,6 +199,30 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
     hi = info.r + info.g * hi;
 }
 
+// Sheet leaves (core/sheets.py, adf_addon/gpu/sheet_masks.py): a leaf whose corners lie on both
+// sides of a sheet interpolates the signed distance to its sheet, sigma (v + T), and its field is
+// |trilinear| - T (T = adf_sheet_half). The 8-bit side mask of a leaf handle, 0 for a plain leaf
+// (adf_sheet_split < 0: the ADF has no sheet leaves, nothing is fetched).
+const int ADF_SHEET_SHIFT = 12;   // rows of 4096 texels (adf_addon.gpu.sheet_masks.WIDTH)
+
+int adf_sheet_mask(int leaf)
+{
+    if (adf_sheet_split < 0) {
+        return 0;
+    }
+    int i = leaf >= 0 ? leaf : adf_sheet_split - 1 - leaf;
+    return int(texelFetch(adf_sheet_masks, ivec2(i & ((1 << ADF_SHEET_SHIFT) - 1), i >> ADF_SHEET_SHIFT), 0).r);
+}
+
+// A sheet leaf's corners as signed distances to its sheet: sigma (v + T), sigma = -1 where the bit is set.
+void adf_sheet_corners(int mask, inout vec4 lo, inout vec4 hi)
+{
+    vec4 s_lo = vec4(1.0) - 2.0 * vec4(ivec4(mask, mask >> 1, mask >> 2, mask >> 3) & 1);
+    vec4 s_hi = vec4(1.0) - 2.0 * vec4(ivec4(mask >> 4, mask >> 5, mask >> 6, mask >> 7) & 1);
+    lo = s_lo * (lo + adf_sheet_half);
+    hi = s_hi * (hi + adf_sheet_half);
+}
+
 float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes)
 {
     int leaf = adf_query(u, level, probes);
@@ -206,7 +230,11 @@ float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes
     vec3 t = adf_local(u, level);
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
-    float d = trilinear(lo, hi, t);
+    int sheet = adf_sheet_mask(leaf);
+    if (sheet != 0) {
+        adf_sheet_corners(sheet, lo, hi);
+    }
+    float d = sheet != 0 ? abs(trilinear(lo, hi, t)) - adf_sheet_half : trilinear(lo, hi, t);
     // Outside the cube: distance to the cube added, like core.sampling.sample.
     return d + length(u - clamp(u, 0.0, 1.0)) * adf_size;
 }
@@ -217,6 +245,13 @@ vec3 adf_gradient(vec3 u, inout int level, inout int probes)
     vec3 t = adf_local(u, level);
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
+    int sheet = adf_sheet_mask(leaf);
+    if (sheet != 0) {
+        adf_sheet_corners(sheet, lo, hi);
+        float side = trilinear(lo, hi, t) < 0.0 ? -1.0 : 1.0;  // d|x|/du = sign(x) dx/du
+        lo *= side;
+        hi *= side;
+    }
     return trilinear_gradient(lo, hi, t) * (float(1 << level) / adf_size);
 }
 
@@ -284,6 +319,11 @@ vec3 adf_smooth_normal(vec3 u, inout int level, inout int probes)
         return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
     }
     int leaf = adf_query(u, level, probes);
+    if (adf_sheet_mask(leaf) != 0) {
+        // The corner normals of a sheet leaf point away from the sheet on both sides and cancel.
+        vec3 g = adf_gradient(u, level, probes);
+        return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
+    }
     vec3 t = adf_local(u, level);
     vec3 c[8];
     adf_corner_normals(leaf, c);
