@@ -36,7 +36,8 @@
  * at params.max_iter.
  *
  * A sheet leaf (corners on both sides of a sheet, lib/adf_query.glsl) is never skipped by the
- * corner bound: its field |x| - T dips between its corners; its first root is solved on x's cubic.
+ * corner bound: its field min(plain, |x| - T) dips between its corners; its first root is the
+ * earlier of the two terms' (lib/adf_leaf.glsl).
  *
  * Optional over-relaxation (params.relax, Keinert et al. 2014): the step from
  * the exit is multiplied by params.omega; when the next leaf's entry lies
@@ -140,7 +141,7 @@ void main()
     vec3 ta = (ro + a * rd) * cells - cell;
     vec3 tb = (ro + b * rd) * cells - cell;
     bool jumped = span.x > t_clear; /* leaves between t_clear and this one were jumped over */
-    float g_a = (sheet != 0 ? adf_sheet_value(sheet_lo, sheet_hi, ta) : trilinear(lo, hi, ta)) - threshold;
+    float g_a = (sheet != 0 ? adf_sheet_value(lo, hi, sheet_lo, sheet_hi, ta) : trilinear(lo, hi, ta)) - threshold;
     if (jumped && omega > 1.0 && g_a > 0.0
         && span.x - t_clear > r_clear + params.step_scale * (g_a + eps_u * adf_size) * inv_size) {
       /* The relaxed step left a gap no sphere covers: take the plain step instead. */
@@ -166,7 +167,7 @@ void main()
     float g_b;
     vec4 corner_min = min(lo, hi);
     if (sheet != 0) {
-      float s = adf_sheet_first_root(sheet_lo, sheet_hi, ta, tb, threshold, 0.01 * eps_u * adf_size, g_b);
+      float s = adf_sheet_first_root(lo, hi, sheet_lo, sheet_hi, ta, tb, threshold, 0.01 * eps_u * adf_size, g_b);
       if (s >= 0.0) {
         t = a + s * (b - a);
         status = STATUS_HIT;

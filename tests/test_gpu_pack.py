@@ -197,7 +197,8 @@ def test_interface_matches_pack(packs):
         assert set(pk.uniforms) == set(UNIFORM_NAMES)
         for name, tex in pk.textures.items():
             assert tex.ndim == {"FLOAT_2D": 3, "FLOAT_3D": 4}[samplers[name]]
-        assert all(isinstance(v, int) for v in pk.uniforms.values())
+        # Each uniform has its declared type (adf_sheet_half, the shell's half thickness, is the one float).
+        assert all(isinstance(v, {"int": int, "float": float}[uniforms[k]]) for k, v in pk.uniforms.items())
 
 
 def test_textures_within_limits_and_bytes(packs):

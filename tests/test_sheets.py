@@ -10,8 +10,8 @@ import trimesh
 
 from adf_addon.core import BuildParams, Mesh, ParameterError, SignedDistance, build, sample, storage
 from adf_addon.core.build import cubic_domain
-from adf_addon.core.tolerance import tol
 from adf_addon.core.sheets import detect, sheet_field
+from adf_addon.core.tolerance import tol
 from benchmarks.sheets import scenes
 
 
@@ -179,9 +179,11 @@ def test_cpu_oracle_and_gpu_query_agree_on_the_shell():
     on = mesh.vertices[mesh.faces].mean(axis=1)
     p = np.concatenate([on, on + rng.normal(scale=adf.finest_cell, size=on.shape)])
     cpu = sample(adf, p)
-    gpu, _ = gpu_sample(adf, p)
-    assert np.all(cpu[: len(on)] < 0)  # the sheet is inside its shell for both
-    np.testing.assert_allclose(gpu, cpu, atol=1e-6 * adf.size)
+    assert adf.sheet_count > 0 and np.all(cpu[: len(on)] < 0)  # the sheet is inside its shell
+    # Every layout reaches the sheet leaves' masks (brick: 16-bit corners, quantisation ~1e-6 of the size).
+    for layout, atol in (("hash", 1e-6), ("grid", 1e-6), ("brick", 5e-6)):
+        gpu, _ = gpu_sample(adf, p, layout=layout)
+        np.testing.assert_allclose(gpu, cpu, atol=atol * adf.size, err_msg=layout)
 
 
 def test_the_shells_fold_does_not_warn():

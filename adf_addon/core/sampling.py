@@ -7,10 +7,14 @@ samples trilinearly; ``gradient`` differentiates that interpolant.
 A *sheet leaf* (:mod:`.sheets`: its corners lie on both sides of a sheet)
 interpolates the signed distance to its sheet instead, ``σ_c (v_c + T)`` with
 ``σ_c = -1`` on the back side (bit ``c`` of its side mask) and ``T`` the
-shell's half thickness, and returns ``|trilinear| - T``: equal to the plain
-interpolant at its corners, and a shell of any thickness ``2T`` around the
-sheet, which the plain interpolant of the V-shaped ``|d| - T`` cannot hold
-between two lattice planes.
+shell's half thickness, and returns ``min(plain, |trilinear| - T)``: equal
+to the plain interpolant at its corners and on every face whose corners lie on
+one side (so the field stays C0 across leaves), and a shell of any thickness
+``2T`` around the sheet, which the plain interpolant of the V-shaped
+``|d| - T`` cannot hold between two lattice planes. (Where all ``v + T >= 0``
+the shell term is the smaller inside the leaf, by convexity of ``|.|``; the
+min keeps a corner inside a closed part — the solid a sheet is attached to —
+inside.)
 
 Points outside the cube are clamped onto it and the distance to the cube is
 added: a value that stays a conservative step for a sphere tracer (it never
@@ -82,7 +86,7 @@ def sample(adf: ADF, points: np.ndarray) -> np.ndarray:
     d = np.einsum("nc,nc->n", w, values)
     sel, x = sheet_corners(adf, leaf, values)
     if sel.any():
-        d[sel] = np.abs(np.einsum("nc,nc->n", w[sel], x)) - adf.sheet_half
+        d[sel] = np.minimum(d[sel], np.abs(np.einsum("nc,nc->n", w[sel], x)) - adf.sheet_half)
     return d + outside
 
 
@@ -95,9 +99,13 @@ def gradient(adf: ADF, points: np.ndarray) -> np.ndarray:
     v = adf.sample_value[adf.leaf_corner[leaf]].astype(np.float64)  # (N, 8)
     sel, x = sheet_corners(adf, leaf, v)
     if sel.any():
-        # |trilinear(x)| - T: the gradient of x's interpolant, times its sign.
-        side = np.where(np.einsum("nc,nc->n", trilinear_weights(t[sel]), x) < 0, -1.0, 1.0)
-        v[sel] = x * side[:, None]
+        # min(plain, |trilinear(x)| - T): where the shell is the smaller, the gradient of x's
+        # interpolant times its sign.
+        w = trilinear_weights(t[sel])
+        xs = np.einsum("nc,nc->n", w, x)
+        shell = np.abs(xs) - adf.sheet_half < np.einsum("nc,nc->n", w, v[sel])
+        side = np.where(xs < 0, -1.0, 1.0)
+        v[np.flatnonzero(sel)[shell]] = (x * side[:, None])[shell]
     g = np.zeros((len(t), 3))
     for axis in range(3):
         others = [a for a in range(3) if a != axis]

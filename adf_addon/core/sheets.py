@@ -249,9 +249,9 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
     ``(p - q) . n``, ``q`` its closest sheet point. A leaf is a sheet leaf
     when corners *over* the sheet (sheet-dominated samples, ``v = d_sheet - T``,
     whose direction ``p - q`` is within :data:`OVER_COS` of ``n``) lie on both
-    sides, and no corner is inside a closed part deeper than half a cell
-    (there the signed distance to the sheet means nothing), and no corner
-    lies beside the sheet's rim (:data:`BESIDE_COS`).
+    sides and no corner lies beside the sheet's rim (:data:`BESIDE_COS`).
+    (A corner inside a closed part, ``v + T < 0``, is harmless: the leaf's
+    field is ``min(plain, shell)``, :func:`.sampling.sample`.)
     Bit ``c`` of the mask is set for a back-side corner; flipping every bit
     gives the same field (``|.|``), so the orientation of the sheet does not
     matter — which is why a closed part thinner than a cell (the two faces of
@@ -263,11 +263,7 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
     span = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level.astype(np.int64))
     values = adf.leaf_corner_values().astype(np.float64)
     slack = 1e-6 * adf.size  # float32 rounding of the samples
-    # A corner inside a closed part deeper than half a cell (a solid the sheet is attached to) would read as
-    # outside (|v + T| - T > 0): such leaves stay plain. Shallower ones are the inside of a part thinner
-    # than a cell (a plate), which the shell covers anyway.
-    low = values.min(axis=1) + half
-    cand = np.flatnonzero((low <= np.sqrt(3.0) * span) & (low >= -0.5 * span))
+    cand = np.flatnonzero(values.min(axis=1) + half <= np.sqrt(3.0) * span)
     if not len(cand):
         return np.zeros(0, np.int32), np.zeros(0, np.uint8)
     corners = adf.leaf_corner[cand]

@@ -378,4 +378,6 @@ def layout_bytes(max_level: int, cells_per_level, leaves_per_level, values: str 
         total += _wrapped_bytes(2 * coarse, 4, 4096) + atlas_texels * 2
     else:
         total += 16 + 4  # the dummy normal textures
-    return total
+    # The sheet leaves' mask texture: 1 texel without sheet leaves (counts cannot tell how many
+    # rows an ADF with sheet leaves adds: gpu/sheet_masks.py, 16 KiB per 4096 leaf handles).
+    return total + 4

@@ -147,21 +147,32 @@ float adf_clear_reach(vec4 radius_lo, vec4 radius_hi, vec3 cell_lo, float edge, 
     return reach;
 }
 
-/* A sheet leaf's field at t (lo, hi: its corners sigma (v + T) from adf_sheet_corners): |trilinear| - T. */
-float adf_sheet_value(vec4 lo, vec4 hi, vec3 t)
+/* A sheet leaf's field at t: min(trilinear(v), |trilinear(x)| - T), with (lo, hi) its corners v and
+ * (x_lo, x_hi) their sigma (v + T) from adf_sheet_corners (lib/adf_query.glsl). */
+float adf_sheet_value(vec4 lo, vec4 hi, vec4 x_lo, vec4 x_hi, vec3 t)
 {
-    return abs(trilinear(lo, hi, t)) - adf_sheet_half;
+    return min(trilinear(lo, hi, t), abs(trilinear(x_lo, x_hi, t)) - adf_sheet_half);
 }
 
-/* The first s in [0, 1] where a sheet leaf's field |x(s)| - T reaches `threshold` along ta -> tb
- * (-1 if it stays above), given that it is above at s = 0. x is continuous, so the ray reaches the
- * shell |x| <= T + threshold on the side where it starts: one first-root solve of the cubic
- * +-x - T - threshold. `g_b` returns the field minus threshold at s = 1 where there is no root. */
-float adf_sheet_first_root(vec4 lo, vec4 hi, vec3 ta, vec3 tb, float threshold, float tol, out float g_b)
+/* The first s in [0, 1] where a sheet leaf's field reaches `threshold` along ta -> tb (-1 if it
+ * stays above), given that it is above at s = 0: the earlier first root of its two terms. x is
+ * continuous, so the ray reaches the shell |x| <= T + threshold on the side where it starts: one
+ * first-root solve of the cubic +-x - T - threshold; the plain term is solved only where a corner
+ * is at or below the threshold (elsewhere it cannot reach it). `g_b`: the field minus threshold at s = 1. */
+float adf_sheet_first_root(vec4 lo, vec4 hi, vec4 x_lo, vec4 x_hi, vec3 ta, vec3 tb, float threshold,
+                           float tol, out float g_b)
 {
-    vec4 c = adf_leaf_cubic(lo, hi, ta, tb);
-    g_b = abs(adf_cubic_value(c, 1.0)) - adf_sheet_half - threshold;
+    vec4 c = adf_leaf_cubic(x_lo, x_hi, ta, tb);
+    vec4 p = adf_leaf_cubic(lo, hi, ta, tb);
+    g_b = min(adf_cubic_value(p, 1.0), abs(adf_cubic_value(c, 1.0)) - adf_sheet_half) - threshold;
     c *= c.x < 0.0 ? -1.0 : 1.0;
     c.x -= adf_sheet_half + threshold;
-    return adf_cubic_first_root(c, tol);
+    float s = adf_cubic_first_root(c, tol);
+    vec4 m = min(lo, hi);
+    if (min(min(m.x, m.y), min(m.z, m.w)) <= threshold) {
+        p.x -= threshold;
+        float s_plain = adf_cubic_first_root(p, tol);
+        s = s_plain >= 0.0 && (s < 0.0 || s_plain < s) ? s_plain : s;
+    }
+    return s;
 }

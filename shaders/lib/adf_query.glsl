@@ -199,10 +199,10 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
     hi = info.r + info.g * hi;
 }
 
-// Sheet leaves (core/sheets.py, adf_addon/gpu/sheet_masks.py): a leaf whose corners lie on both
-// sides of a sheet interpolates the signed distance to its sheet, sigma (v + T), and its field is
-// |trilinear| - T (T = adf_sheet_half). The 8-bit side mask of a leaf handle, 0 for a plain leaf
-// (adf_sheet_split < 0: the ADF has no sheet leaves, nothing is fetched).
+// Sheet leaves (core/sheets.py, core/sampling.py, adf_addon/gpu/sheet_masks.py): a leaf whose corners
+// lie on both sides of a sheet also interpolates the signed distance to its sheet, x = sigma (v + T),
+// and its field is min(trilinear(v), |trilinear(x)| - T) (T = adf_sheet_half). The 8-bit side mask of
+// a leaf handle, 0 for a plain leaf (adf_sheet_split < 0: the ADF has no sheet leaves, nothing is fetched).
 const int ADF_SHEET_SHIFT = 12;   // rows of 4096 texels (adf_addon.gpu.sheet_masks.WIDTH)
 
 int adf_sheet_mask(int leaf)
@@ -230,11 +230,12 @@ float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes
     vec3 t = adf_local(u, level);
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
+    float d = trilinear(lo, hi, t);
     int sheet = adf_sheet_mask(leaf);
     if (sheet != 0) {
         adf_sheet_corners(sheet, lo, hi);
+        d = min(d, abs(trilinear(lo, hi, t)) - adf_sheet_half);
     }
-    float d = sheet != 0 ? abs(trilinear(lo, hi, t)) - adf_sheet_half : trilinear(lo, hi, t);
     // Outside the cube: distance to the cube added, like core.sampling.sample.
     return d + length(u - clamp(u, 0.0, 1.0)) * adf_size;
 }
@@ -247,10 +248,15 @@ vec3 adf_gradient(vec3 u, inout int level, inout int probes)
     adf_corners(leaf, lo, hi);
     int sheet = adf_sheet_mask(leaf);
     if (sheet != 0) {
-        adf_sheet_corners(sheet, lo, hi);
-        float side = trilinear(lo, hi, t) < 0.0 ? -1.0 : 1.0;  // d|x|/du = sign(x) dx/du
-        lo *= side;
-        hi *= side;
+        vec4 x_lo = lo;
+        vec4 x_hi = hi;
+        adf_sheet_corners(sheet, x_lo, x_hi);
+        float x = trilinear(x_lo, x_hi, t);
+        if (abs(x) - adf_sheet_half < trilinear(lo, hi, t)) {  // the shell is the min: d|x|/du = sign(x) dx/du
+            float side = x < 0.0 ? -1.0 : 1.0;
+            lo = side * x_lo;
+            hi = side * x_hi;
+        }
     }
     return trilinear_gradient(lo, hi, t) * (float(1 << level) / adf_size);
 }
