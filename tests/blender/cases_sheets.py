@@ -71,7 +71,36 @@ def case_sheets_rotated_plane(tmp):
         if label == "default":
             labels = " ".join(str(c) for c in draw_panels())
             assert "Sheets" in labels and "Shell thickness" in labels, "the panel says where sheets were found"
+            scores["without sheet leaves"] = _without_sheet_leaves(obj, cam, reference_mask)
     assert scores["off"] < 0.05, scores  # what issue 14 saw: (nearly) nothing drawn
     assert scores["default"] >= 0.98, scores
+    # The default shell (0.1 cell) exists only through the sheet leaves: the overlay must read their masks.
+    assert scores["without sheet leaves"] < 0.9 * scores["default"], scores
     # A thicker shell is still the plane, seen obliquely (0.02 is 2.4 level-8 cells here).
     assert scores["thickness 0.02"] >= 0.95, scores
+
+
+def _without_sheet_leaves(obj, cam, reference_mask):
+    """The stored ADF keeps its sheet leaves through the ID properties; the same pack with the sheet
+    leaves switched off (``adf_sheet_split = -1``) draws the plain field, whose 0.1-cell shell breaks up."""
+    import numpy as np
+    from overlay_scene import overlay
+
+    from adf_addon.blender import store
+    from adf_addon.blender.overlay import reference
+    from adf_addon.blender.overlay.cache import CACHE
+
+    adf = store.load_adf(obj.data)
+    assert adf.sheet_count > 0 and adf.sheet_half > 0, "the sheet leaves survive the ID property round trip"
+    sp = store.load_pack(obj.data, copy=True)
+    assert sp.uniforms["adf_sheet_split"] >= 0 and np.count_nonzero(sp.textures["adf_sheet_masks"]) == adf.sheet_count
+    try:
+        store.store_pack(obj.data, {"textures": sp.textures, "uniforms": {**sp.uniforms, "adf_sheet_split": -1},
+                                    **sp.extra})
+        CACHE.clear()
+        score = reference.iou(reference_mask, overlay([obj], cam, SIZE).drawn)
+    finally:
+        store.store_pack(obj.data, {"textures": sp.textures, "uniforms": sp.uniforms, **sp.extra})
+        CACHE.clear()
+    _print(f"rotated Plane, level 8, default shell without its sheet leaves: IoU {score:.4f}")
+    return score
