@@ -145,3 +145,25 @@ def test_every_kind_and_coarse_levels_give_closed_meshes(kind, level):
     _closed(v, f)
     assert np.allclose(np.abs(np.hypot(np.hypot(v[:, 0], v[:, 1]) - 1.0, v[:, 2]) - 0.35), 0.0,
                        atol=1.5 * adf.finest_cell)
+
+
+@pytest.mark.parametrize("shape", ["disc", "plate"])
+def test_sheets_export_as_closed_one_voxel_shells(shape):
+    """Sheet leaves hold a 0.1-cell shell for the tracer; exports mesh it at least one voxel thick
+    (export/sheet_shell.py), so a sheet still becomes a closed, two-sided mesh covering it."""
+    from adf_addon.core import BuildParams, build
+    from adf_addon.export.mesh_check import signed_volume
+    from benchmarks.sheets import scenes
+
+    mesh = scenes.tilted_disc() if shape == "disc" else scenes.box_plate(tilted=True)
+    adf = build(mesh, BuildParams(max_level=6))
+    assert adf.sheet_count > 0 and adf.sheet_half < 0.1 * adf.finest_cell
+    v, f = adf_to_mesh(adf)
+    _closed(v, f)
+    tri = v[f]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    sheet_area = mesh.area if shape == "disc" else 1.0  # the plate: one 1 x 1 face (it is thinner than a voxel)
+    assert 1.8 * sheet_area < area < 2.4 * sheet_area, (area, sheet_area)  # both sides, rim rounded
+    assert 0 < signed_volume(v, f) < 1.5 * adf.finest_cell * sheet_area  # about a voxel thick
+    r = metrics.compare((mesh.vertices, mesh.faces), (v, f), adf.finest_cell, n=20_000)
+    assert r["in_to_out"]["within_1.5"] >= 0.99, r

@@ -38,6 +38,7 @@ import numpy as np
 from ..core import lattice
 from ..core.adf import ADF
 from ..core.errors import ADFError
+from .sheet_shell import export_field
 
 #: Points are gathered within this x the band's width, then filtered again after
 #: :func:`_use_stored_samples`. 1: a T-junction point whose interpolant lies just outside the band
@@ -109,13 +110,14 @@ def narrow_band(adf: ADF, iso: float = 0.0, half_width: float = 3.0) -> Band:
     places the cap half-way between them (their values clamp to the background).
 
     Args:
-        adf: the field.
+        adf: the field (sheet leaves: read with a one-voxel shell, :func:`.sheet_shell.export_field`).
         iso: the level (mesh units).
         half_width: band half-width in finest cells (> 0).
 
     Returns:
         a :class:`Band`; empty (P = 0) when the field never comes that close to ``iso``.
     """
+    adf = export_field(adf)  # sheets: a shell a voxel can hold (export/sheet_shell.py)
     h = adf.finest_cell
     width = float(half_width) * h
     # Gathered with some slack: a stored sample may differ from its coarse leaf's interpolant.
