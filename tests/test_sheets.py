@@ -101,7 +101,8 @@ def test_stats_say_where_and_storage_keeps_it(tmp_path):
     assert again.sheet_half == adf.sheet_half == 0.5 * sheets["thickness"]
     p = mesh.vertices[mesh.faces].mean(axis=1)
     np.testing.assert_array_equal(sample(again, p), sample(adf, p))
-    assert "given a shell" in format_stats(summary(again))
+    text = format_stats(summary(again))
+    assert "given a shell" in text and f"({adf.sheet_count} sheet leaves)" in text
     off = build(mesh, BuildParams(max_level=6, thickness=0.0))
     assert off.info["sheets"] is None
     assert not any(line.startswith("sheets") for line in format_stats(summary(off)).splitlines())

@@ -191,6 +191,8 @@ class VIEW3D_PT_adf_stats(_MeshSubPanel, bpy.types.Panel):
             # Where the mesh was treated as having sheets: the largest part's box, in local units.
             line("Sheets", f"{sheets.get('faces', 0):,} triangles, {sheets.get('parts', 0)} parts")
             line("Shell thickness", _length(context, sheets.get("thickness")))
+            if sheets.get("sheet_leaves"):
+                line("Sheet leaves", f"{sheets['sheet_leaves']:,}")
             for part in (sheets.get("largest_parts") or [])[:2]:
                 lo, hi = part.get("bounds") or ([0, 0, 0], [0, 0, 0])
                 col.label(text="  in " + " .. ".join("(" + ", ".join(f"{x:.3g}" for x in v) + ")" for v in (lo, hi)),

@@ -124,7 +124,8 @@ def summary(adf: ADF) -> dict:
         "warnings": info.get("warnings") or [],
         "surface_stopped_by_max_level": info.get("surface_stopped_by_max_level"),
         "crack_free": info.get("crack_free"),
-        "sheets": info.get("sheets"),
+        # The stored sheet leaves (core/sheets.py) are the authority on how many leaves hold a shell.
+        "sheets": {**info["sheets"], "sheet_leaves": adf.sheet_count} if info.get("sheets") else info.get("sheets"),
         "threshold_unmet": info.get("threshold_unmet"),
         "params": adf.params,
     }

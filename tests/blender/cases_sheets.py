@@ -70,7 +70,7 @@ def case_sheets_rotated_plane(tmp):
             assert np.allclose(lo, verts.min(axis=0), atol=1e-6) and np.allclose(hi, verts.max(axis=0), atol=1e-6)
         if label == "default":
             labels = " ".join(str(c) for c in draw_panels())
-            assert "Sheets" in labels and "Shell thickness" in labels, "the panel says where sheets were found"
+            assert "Sheets" in labels and "Shell thickness" in labels and "Sheet leaves" in labels, labels
             scores["without sheet leaves"] = _without_sheet_leaves(obj, cam, reference_mask)
     assert scores["off"] < 0.05, scores  # what issue 14 saw: (nearly) nothing drawn
     assert scores["default"] >= 0.98, scores
