@@ -59,6 +59,15 @@ def sphere_with_sheet() -> Mesh:
     return Mesh.from_arrays(vertices, faces)
 
 
+def rotated_plane() -> Mesh:
+    """Blender's *Plane* primitive (2 x 2, two triangles) with rotation (0.4, 0.2, 0) applied to the mesh."""
+    import trimesh
+
+    v = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [-1.0, 1.0, 0.0], [1.0, 1.0, 0.0]])
+    rot = trimesh.transformations.euler_matrix(0.4, 0.2, 0.0, "sxyz")[:3, :3]  # Blender's XYZ Euler
+    return Mesh.from_arrays(v @ rot.T, np.array([[0, 1, 3], [0, 3, 2]]))
+
+
 def sheet_faces_of_mixed(mesh: Mesh) -> np.ndarray:
     """(F,) bool: the sheet's triangles in :func:`sphere_with_sheet` (those after the sphere's)."""
     import trimesh
