@@ -235,7 +235,8 @@ def main(argv=None) -> None:
         more, mixed = plate_and_mixed_rows(level)
         pictures += more
     shared = shared_rows(level, ("suzanne",) if args.quick else tuple(REAL_MESHES))
-    doc = {"level": level, "default_cells": tol.sheet_thickness_cells, "pictures": pictures, "mixed": mixed, "shared": shared, "machine": machine(),
+    doc = {"level": level, "default_cells": tol.sheet_thickness_cells, "pictures": pictures, "mixed": mixed,
+           "shared": shared, "machine": machine(),
            "versions": versions(), "git": git_revision(), "load_average": os.getloadavg()}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
