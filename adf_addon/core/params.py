@@ -60,8 +60,9 @@ class BuildParams:
             levels; no bytes added, band RMS error +14-21% in the cracks study.
         thickness: full thickness, in mesh units, of the closed shell given to
             sheets — zero-thickness parts and parts thinner than it (or than one
-            finest cell), see :mod:`.sheets`. None (default): one finest cell,
-            the least that keeps sheets visible; 0: off (sheets vanish as
+            finest cell), see :mod:`.sheets`. None (default):
+            ``tol.sheet_thickness_cells`` (0.1) finest cell, held between
+            lattice planes by the sheet leaves; 0: off (sheets vanish as
             before). Closed parts away from sheets are not offset.
     """
 

@@ -24,16 +24,19 @@ second libigl AABB over that subset). It is 1-Lipschitz like ``d_signed`` (a
 min of 1-Lipschitz functions), so the builder's crossing test, the surface
 rule and a sphere tracer's step stay valid; it equals ``d_signed`` wherever no
 sheet triangle is within ``thickness / 2`` + |d|, so closed parts are not
-offset away from sheets. The field is built into the ADF's samples, so the
-CPU oracle, the GPU tracer, the Blender overlay and the stats all see the same
-shell without any change to them.
+offset away from sheets. The field is built into the ADF's samples.
 
-Default thickness (``BuildParams.thickness = None``): one finest cell. Why:
-between two lattice planes a sheet is at least ``a`` and ``h - a`` away from
-the planes' samples (``h`` the finest cell), so the trilinear interpolant of
-``|d| - t`` dips to ``min(a, h - a) - t``, which is <= 0 for every ``a`` only
-when ``t >= h / 2``; a thinner shell lets sheets between lattice planes break
-up again (the build warns).
+Sheet leaves (:func:`side_masks`): samples alone cannot hold a shell thinner
+than about a cell — between two lattice planes ``a`` and ``h - a`` from a
+sheet the trilinear interpolant of ``|d| - T`` dips to ``min(a, h - a) - T``.
+So every leaf whose corners lie on both sides of a sheet also stores a side
+mask, and reconstructs ``min(plain, |trilinear(σ (v + T))| - T)``
+(:mod:`.sampling`): ``σ (v + T)`` is the signed distance to the sheet, whose
+interpolant crosses 0 on the sheet, so the shell holds at any thickness.
+
+Default thickness (``BuildParams.thickness = None``):
+``tol.sheet_thickness_cells`` (0.1) finest cell, chosen by the picture (a
+grazing view shows the shell's thickness plus the tracer's tolerance).
 """
 
 from __future__ import annotations
