@@ -98,3 +98,70 @@ def test_failed_save_keeps_previous_file(adf, tmp_path):
     with pytest.raises(StorageError):
         storage.save(adf, tmp_path / "missing-dir" / "x.npz")
     assert path.read_bytes() == before
+
+
+@pytest.fixture(scope="module")
+def sheet_adf():
+    from benchmarks.sheets import scenes
+
+    return build(scenes.tilted_disc(), BuildParams(max_level=5))
+
+
+def _rewrite(src, dst, change):
+    with np.load(src) as z:
+        arrays = {k: z[k] for k in z.files}
+    change(arrays)
+    np.savez(dst, **arrays)
+
+
+def test_sheet_leaves_round_trip_and_old_files_load_without_them(sheet_adf, tmp_path):
+    adf = sheet_adf
+    assert adf.sheet_count > 0
+    path = tmp_path / "disc.npz"
+    storage.save(adf, path)
+    again = storage.load(path)
+    np.testing.assert_array_equal(again.sheet_leaf, adf.sheet_leaf)
+    np.testing.assert_array_equal(again.sheet_mask, adf.sheet_mask)
+    assert again.sheet_half == adf.sheet_half > 0
+
+    def old(arrays):  # a file written before sheet leaves: no table, no sheet_half in the header
+        del arrays["sheet_leaf"], arrays["sheet_mask"]
+        header = json.loads(str(arrays["header"]))
+        del header["sheet_half"]
+        arrays["header"] = np.array(json.dumps(header))
+
+    _rewrite(path, tmp_path / "old.npz", old)
+    plain = storage.load(tmp_path / "old.npz")
+    assert plain.sheet_count == 0 and plain.sheet_half == 0.0
+    np.testing.assert_array_equal(plain.sample_value, adf.sample_value)
+
+
+@pytest.mark.parametrize("case", ["one_half", "mask_0", "mask_255", "out_of_range", "unsorted", "bad_half",
+                                  "wrong_dtype", "count"])
+def test_damaged_sheet_tables_raise_storage_error(sheet_adf, tmp_path, case):
+    path = tmp_path / "disc.npz"
+    storage.save(sheet_adf, path)
+
+    def damage(a):
+        if case == "one_half":
+            del a["sheet_mask"]
+        elif case == "mask_0":
+            a["sheet_mask"][0] = 0
+        elif case == "mask_255":
+            a["sheet_mask"][-1] = 255
+        elif case == "out_of_range":
+            a["sheet_leaf"][-1] = len(a["leaf_level"])
+        elif case == "unsorted":
+            a["sheet_leaf"][[0, 1]] = a["sheet_leaf"][[1, 0]]
+        elif case == "bad_half":
+            header = json.loads(str(a["header"]))
+            header["sheet_half"] = -1.0
+            a["header"] = np.array(json.dumps(header))
+        elif case == "wrong_dtype":
+            a["sheet_mask"] = a["sheet_mask"].astype(np.float32)
+        else:
+            a["sheet_mask"] = a["sheet_mask"][:-1]
+
+    _rewrite(path, tmp_path / "bad.npz", damage)
+    with pytest.raises(StorageError, match="sheet"):
+        storage.load(tmp_path / "bad.npz")
