@@ -57,7 +57,9 @@ def _plane():
 
 def test_flat_mesh_is_an_unsigned_sheet_in_a_cube():
     """Expectation: zero thickness still gets a cubic domain; without the sheet shell the field is >= 0 and 0
-    on the sheet; with it (the default, one finest cell thick) the sheet is inside its shell."""
+    on the sheet; with it (the default, tol.sheet_thickness_cells thick) the sheet is inside its shell."""
+    from adf_addon.core.tolerance import tol
+
     mesh = _plane()
     adf = build(mesh, BuildParams(kind="surface", max_level=6, thickness=0.0))
     assert adf.size > 2.0
@@ -66,8 +68,9 @@ def test_flat_mesh_is_an_unsigned_sheet_in_a_cube():
     assert np.abs(sample(adf, p)).max() <= adf.finest_cell
     shell = build(mesh, BuildParams(kind="surface", max_level=6))
     assert shell.info["sheets"]["faces"] == 2
-    assert np.all(shell.sample_value >= -0.5 * shell.finest_cell - 1e-6)
-    np.testing.assert_allclose(sample(shell, p), -0.5 * shell.finest_cell, atol=1e-6)  # on a lattice plane
+    half = 0.5 * tol.sheet_thickness_cells * shell.finest_cell
+    assert np.all(shell.sample_value >= -half - 1e-6)
+    np.testing.assert_allclose(sample(shell, p), -half, atol=1e-6)  # on a lattice plane
 
 
 def test_single_triangle_and_outline():
