@@ -12,7 +12,10 @@ Everything lives under one custom property, ``mesh["adf"]``, a group::
     adf/pack/<name>   one array per packed texture
 
 Pack versions. 3 (this add-on): 2 plus the sheet leaves' side-mask sampler
-``adf_sheet_masks`` and its uniforms. 2: any layout, by default ``brick`` — the
+``adf_sheet_masks`` and its uniforms ``adf_sheet_split``, ``adf_sheet_half``.
+A version-2 pack is still read as it is: its ADF predates sheet leaves, so
+:func:`load_pack` adds the 1-texel mask and "no sheet leaves" uniforms
+(:data:`SHEETLESS`) — no repacking, no rebuild note. 2: any layout, by default ``brick`` — the
 quantised sample bricks are uint16 arrays, stored as ``bytes-in-int32`` (2 bytes
 per sample, exact). 1 (before the brick layout): a ``hash``/``grid`` pack
 without the brick samplers. :func:`load_pack` returns None for any other
@@ -71,6 +74,11 @@ FORMAT = "adf-blender"
 VERSION = 1
 PACK_FORMAT = "adf-blender-pack"
 PACK_VERSION = 3
+#: Pack versions :func:`load_pack` reads (2: before sheet leaves, completed with :data:`SHEETLESS`).
+READABLE_PACK_VERSIONS = (2, 3)
+#: What a version-2 pack lacks: the sampler and uniforms of an ADF without sheet leaves.
+SHEETLESS = {"textures": {"adf_sheet_masks": ((1, 1, 1), np.float32)},
+             "uniforms": {"adf_sheet_split": -1, "adf_sheet_half": 0.0}}
 RAW_DTYPES = (np.dtype(np.float32), np.dtype(np.float64), np.dtype(np.int32))
 #: Buffer formats an ID property array (or a numpy array) reports per storage dtype.
 _BUFFER_FORMATS = {"float32": {"f"}, "float64": {"d"}, "int32": {"i", "l"}}
@@ -334,7 +342,8 @@ def load_pack(idp, copy: bool = False) -> StoredPack | None:
         pack_header = None
     if not isinstance(pack_header, dict) or pack_header.get("format") != PACK_FORMAT:
         raise StorageError(f"{source}: the stored GPU pack is damaged; rebuild the ADF")
-    if pack_header.get("version") != PACK_VERSION or pack_header.get("source_hash") != header["source_hash"]:
+    version = pack_header.get("version")
+    if version not in READABLE_PACK_VERSIONS or pack_header.get("source_hash") != header["source_hash"]:
         return None
     metas = pack_header.get("textures")
     if not isinstance(metas, dict):
@@ -346,13 +355,18 @@ def load_pack(idp, copy: bool = False) -> StoredPack | None:
         if name not in group.keys():
             raise StorageError(f"{source}: GPU pack texture {name} is missing; rebuild the ADF")
         textures[name] = decode(group[name], meta, f"pack/{name}", source, copy)
-    return StoredPack(textures, pack_header.get("uniforms") or {}, pack_header.get("extra") or {}, pack_header)
+    uniforms = pack_header.get("uniforms") or {}
+    if version == 2:  # before sheet leaves: its ADF has none
+        for name, (shape, dtype) in SHEETLESS["textures"].items():
+            textures.setdefault(name, np.zeros(shape, dtype=dtype))
+        uniforms = {**SHEETLESS["uniforms"], **uniforms}
+    return StoredPack(textures, uniforms, pack_header.get("extra") or {}, pack_header)
 
 
 def pack_is_outdated(idp) -> bool:
     """Whether ``idp`` holds a GPU pack of another format version (e.g. a .blend saved before version 2)."""
     info = pack_info(idp)
-    return info is not None and info.get("format") == PACK_FORMAT and info.get("version") != PACK_VERSION
+    return info is not None and info.get("format") == PACK_FORMAT and info.get("version") not in READABLE_PACK_VERSIONS
 
 
 def pack_info(idp) -> dict | None:

@@ -395,7 +395,8 @@ def case_overlay_collection_instances(tmp):
 
 def case_overlay_draws_packs_of_the_previous_format(tmp):
     """A .blend saved before pack version 2 (the hash layout, no brick samplers) still draws: the overlay
-    packs the ADF at draw time, says a rebuild stores the compact pack, and a rebuild does."""
+    packs the ADF at draw time, says a rebuild stores the compact pack, and a rebuild does. A version-2
+    pack (before sheet leaves) draws as stored."""
     import bpy
     import numpy as np
     from overlay_scene import add_camera, overlay, start_with_monkey
@@ -410,8 +411,23 @@ def case_overlay_draws_packs_of_the_previous_format(tmp):
     size = (120, 120)
     new = overlay([obj], cam, size)
     stored = store.load_pack(obj.data, copy=True)
-    assert stored.extra["layout"] == "brick" and stored.header["version"] == store.PACK_VERSION == 2
+    assert stored.extra["layout"] == "brick" and stored.header["version"] == store.PACK_VERSION == 3
     assert stored.textures["adf_bricks"].dtype == np.uint16
+
+    # What version 2 wrote (before sheet leaves): the same pack without the sheet sampler and uniforms.
+    # It is read as it is, completed as "no sheet leaves": no packing at draw time, the same pixels.
+    v2 = {"textures": {k: v for k, v in stored.textures.items() if k != "adf_sheet_masks"},
+          "uniforms": {k: v for k, v in stored.uniforms.items() if not k.startswith("adf_sheet_")}, **stored.extra}
+    real = store.PACK_VERSION
+    store.PACK_VERSION = 2
+    try:
+        store.store_pack(obj.data, v2)
+    finally:
+        store.PACK_VERSION = real
+    assert not store.pack_is_outdated(obj.data) and store.load_pack(obj.data).uniforms["adf_sheet_split"] == -1
+    cache.CACHE.clear()
+    packs = cache.COUNTERS["packs"]
+    assert np.array_equal(new.color, overlay([obj], cam, size).color) and cache.COUNTERS["packs"] == packs
 
     # What version 1 wrote: a hash-layout pack of the four old samplers, header version 1.
     old = pack(store.load_adf(obj.data), layout="hash")
@@ -443,4 +459,5 @@ def case_overlay_draws_packs_of_the_previous_format(tmp):
     obj.select_set(True)
     assert bpy.ops.object.adf_build(max_level=4) == {"FINISHED"}
     assert not store.pack_is_outdated(obj.data) and store.load_pack(obj.data).extra["layout"] == "brick"
-    _print("old pack format: drawn from a fresh pack with a rebuild note; a rebuild stores version 2")
+    _print("old pack formats: version 2 drawn as stored; version 1 from a fresh pack with a rebuild note;"
+           " a rebuild stores the current version")

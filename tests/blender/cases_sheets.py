@@ -78,6 +78,31 @@ def case_sheets_rotated_plane(tmp):
     assert scores["without sheet leaves"] < 0.9 * scores["default"], scores
     # A thicker shell is still the plane, seen obliquely (0.02 is 2.4 level-8 cells here).
     assert scores["thickness 0.02"] >= 0.95, scores
+    _save_reload_keeps_sheet_leaves(obj, cam, tmp)
+
+
+def _save_reload_keeps_sheet_leaves(obj, cam, tmp):
+    """The sheet table lives in the mesh's ID properties: a saved and reopened .blend draws the same pixels."""
+    import bpy
+    import numpy as np
+    from overlay_scene import overlay
+
+    from adf_addon.blender import store
+
+    before_adf = store.load_adf(obj.data)
+    before = overlay([obj], cam, SIZE)
+    names = obj.name, cam.name
+    path = tmp / "sheets.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    obj, cam = (bpy.data.objects[n] for n in names)
+    after_adf = store.load_adf(obj.data)
+    assert after_adf.sheet_count == before_adf.sheet_count > 0 and after_adf.sheet_half == before_adf.sheet_half
+    assert np.array_equal(after_adf.sheet_leaf, before_adf.sheet_leaf)
+    assert np.array_equal(after_adf.sheet_mask, before_adf.sheet_mask)
+    after = overlay([obj], cam, SIZE)
+    assert np.array_equal(before.drawn, after.drawn)
+    _print(f"save and reload: {after_adf.sheet_count} sheet leaves kept, same pixels")
 
 
 def _without_sheet_leaves(obj, cam, reference_mask):
