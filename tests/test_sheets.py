@@ -182,9 +182,14 @@ def test_cpu_oracle_and_gpu_query_agree_on_the_shell():
     cpu = sample(adf, p)
     assert adf.sheet_count > 0 and np.all(cpu[: len(on)] < 0)  # the sheet is inside its shell
     # Every layout reaches the sheet leaves' masks (brick: 16-bit corners, quantisation ~1e-6 of the size).
+    from adf_addon.core.sampling import gradient
+
+    g_cpu = gradient(adf, p)
+    off_fold = np.abs(cpu + adf.sheet_half) > 0.02 * adf.finest_cell  # |x| - T has a kink on the sheet itself
     for layout, atol in (("hash", 1e-6), ("grid", 1e-6), ("brick", 5e-6)):
-        gpu, _ = gpu_sample(adf, p, layout=layout)
+        gpu, g_gpu = gpu_sample(adf, p, layout=layout)
         np.testing.assert_allclose(gpu, cpu, atol=atol * adf.size, err_msg=layout)
+        np.testing.assert_allclose(g_gpu[off_fold], g_cpu[off_fold], atol=2e-3, err_msg=layout)
 
 
 def test_the_shells_fold_does_not_warn():
@@ -230,3 +235,24 @@ def test_parts_are_found_without_scipy(monkeypatch):
     assert len(pairs) == len(np.unique(ours))
     plate = build(scenes.box_plate(), BuildParams(max_level=5))
     assert plate.info["sheets"]["parts"] == 2
+
+
+def test_query_model_matches_the_cpu_oracle_on_sheet_leaves():
+    """gpu/query_model.py (the shader's numpy twin) reads the sheet masks of every layout as the shader does."""
+    from adf_addon.core.sampling import gradient
+    from adf_addon.gpu import pack, query_model
+
+    mesh = scenes.tilted_disc()
+    adf = build(mesh, BuildParams(max_level=6))
+    rng = np.random.default_rng(2)
+    on = mesh.vertices[mesh.faces].mean(axis=1)
+    p = on + rng.normal(scale=0.3 * adf.finest_cell, size=on.shape)
+    u = (p - adf.origin) / adf.size
+    for layout in ("hash", "grid", "brick"):
+        pk = pack(adf, layout=layout)
+        d, res = query_model.distance(pk, u, 1, adf.size)
+        assert np.count_nonzero(query_model.sheet_masks(pk, res.leaf)) > len(p) // 2, layout
+        np.testing.assert_allclose(d, sample(adf, p), atol=5e-6 * adf.size, err_msg=layout)
+        g, _ = query_model.gradient(pk, u, 1, adf.size)
+        close = np.abs(sample(adf, p) + adf.sheet_half) > 0.02 * adf.finest_cell  # off the fold on the sheet
+        np.testing.assert_allclose(g[close], gradient(adf, p)[close], atol=1e-3, err_msg=layout)

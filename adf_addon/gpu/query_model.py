@@ -263,12 +263,37 @@ def trilinear_weights(t: np.ndarray) -> np.ndarray:
     return (wz[:, :, None, None] * wy[:, None, :, None] * wx[:, None, None, :]).reshape(-1, 8)
 
 
+def sheet_masks(pack, leaf: np.ndarray) -> np.ndarray:
+    """(N,) int64 side mask of leaf handles (``adf_sheet_mask``): 0 for a plain leaf or a pack without sheets."""
+    leaf = np.asarray(leaf, dtype=np.int64)
+    split = int(pack.uniforms.get("adf_sheet_split", -1))
+    if split < 0:
+        return np.zeros(len(leaf), dtype=np.int64)
+    from .sheet_masks import SHIFT
+
+    i = np.where(leaf >= 0, leaf, split - 1 - leaf)
+    return pack.textures["adf_sheet_masks"][i >> SHIFT, i & ((1 << SHIFT) - 1), 0].astype(np.int64)
+
+
+def _sheet_corners(pack, mask: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(K, 8) ``sigma (v + T)`` of sheet leaves (``adf_sheet_corners``)."""
+    sigma = 1.0 - 2.0 * ((mask[:, None] >> np.arange(8)) & 1)
+    return sigma * (v + float(pack.uniforms["adf_sheet_half"]))
+
+
 def distance(pack, u: np.ndarray, level, size: float) -> tuple[np.ndarray, QueryResult]:
     """(N,) float64 distance in mesh units (what ``adf_distance`` returns) and the query result."""
     u = np.asarray(u, dtype=np.float64).reshape(-1, 3)
     res = query(pack, u, level)
     t = local_coords(u, res, int(pack.uniforms["adf_max_level"]))
-    d = np.einsum("nc,nc->n", trilinear_weights(t), corner_values(pack, res.leaf).astype(np.float64))
+    w = trilinear_weights(t)
+    v = corner_values(pack, res.leaf).astype(np.float64)
+    d = np.einsum("nc,nc->n", w, v)
+    mask = sheet_masks(pack, res.leaf)
+    sel = mask != 0
+    if sel.any():  # a sheet leaf: min(plain, |trilinear(sigma (v + T))| - T)
+        x = np.einsum("nc,nc->n", w[sel], _sheet_corners(pack, mask[sel], v[sel]))
+        d[sel] = np.minimum(d[sel], np.abs(x) - float(pack.uniforms["adf_sheet_half"]))
     outside = np.linalg.norm(u - np.clip(u, 0, 1), axis=1) * size
     return d + outside, res
 
@@ -278,7 +303,16 @@ def gradient(pack, u: np.ndarray, level, size: float) -> tuple[np.ndarray, Query
     u = np.asarray(u, dtype=np.float64).reshape(-1, 3)
     res = query(pack, u, level)
     t = local_coords(u, res, int(pack.uniforms["adf_max_level"]))
-    v = corner_values(pack, res.leaf).astype(np.float64).reshape(-1, 2, 2, 2)  # [dz, dy, dx]
+    v = corner_values(pack, res.leaf).astype(np.float64)
+    mask = sheet_masks(pack, res.leaf)
+    sel = np.flatnonzero(mask != 0)
+    if len(sel):  # a sheet leaf where the shell is the min: sign(x) times x's gradient
+        w = trilinear_weights(t[sel])
+        xc = _sheet_corners(pack, mask[sel], v[sel])
+        x = np.einsum("nc,nc->n", w, xc)
+        shell = np.abs(x) - float(pack.uniforms["adf_sheet_half"]) < np.einsum("nc,nc->n", w, v[sel])
+        v[sel[shell]] = (xc * np.where(x < 0, -1.0, 1.0)[:, None])[shell]
+    v = v.reshape(-1, 2, 2, 2)  # [dz, dy, dx]
     g = np.stack([
         _lerp2(v[:, :, :, 1] - v[:, :, :, 0], t[:, 1], t[:, 2]),
         _lerp2(v[:, :, 1, :] - v[:, :, 0, :], t[:, 0], t[:, 2]),
