@@ -241,6 +241,12 @@ def _components(faces: np.ndarray) -> np.ndarray:
 #: closest point is on the rim), so leaves beside a rim never become sheet leaves.
 OVER_COS = 0.75
 BESIDE_COS = 0.5
+#: A leaf whose interpolated signed distance to the sheet misses the exact one at its centre by more
+#: than this fraction of its edge stays plain (the sheet is not close to planar across it). Measured
+#: misses: the flat disc 0.09 at most; a plate 0.43 cell thick 0.22 (its faces' distances differ by
+#: the thickness); the mixed mesh 0.013 at the 99th percentile; a level-4 leaf of the bunny holding
+#: a 2-triangle sheet at a hole's rim 0.62 (it broke the surface ADF's relative bound off max level).
+CENTRE_TOLERANCE = 0.3
 
 
 def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
@@ -253,6 +259,9 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
     when corners *over* the sheet (sheet-dominated samples, ``v = d_sheet - T``,
     whose direction ``p - q`` is within :data:`OVER_COS` of ``n``) lie on both
     sides and no corner lies beside the sheet's rim (:data:`BESIDE_COS`).
+    The interpolated signed distance must also match the exact one at the
+    leaf's centre within :data:`CENTRE_TOLERANCE` of its edge (a sheet much
+    smaller than the leaf is not planar across it).
     (A corner inside a closed part, ``v + T < 0``, is harmless: the leaf's
     field is ``min(plain, shell)``, :func:`.sampling.sample`.)
     Bit ``c`` of the mask is set for a back-side corner; flipping every bit
@@ -296,7 +305,7 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
     dominated = np.abs(adf.sample_value[uniq].astype(np.float64) - (dist - half)) <= slack + 1e-6 * np.abs(dist)
 
     centre = adf.origin + (adf.leaf_coord[cand] + 0.5) * span[cand, None]
-    _, face_c, _ = closest(centre)
+    dist_c, face_c, _ = closest(centre)
     ref = normal[face_c]  # (K, 3)
     dots = np.einsum("kcx,kx->kc", direction[pos], ref)
     over = dominated[pos] & (np.abs(dots) >= OVER_COS)
@@ -306,6 +315,11 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
     # sheet is no signed distance to its plane: such leaves stay plain (the rim ends within a cell).
     on = np.linalg.norm(direction[pos], axis=2) == 0
     is_sheet &= ((np.abs(dots) >= BESIDE_COS) | on).all(axis=1)
+    # The signed distance to the sheet must be about trilinear over the leaf (a flat or gently curved
+    # sheet across it): checked at the centre, where the interpolant is the corners' mean. A sheet much
+    # smaller than the leaf (a few triangles at a scan's hole) is not, and the plain field stays.
+    x_centre = np.mean(np.where(back, -1.0, 1.0) * (values[cand] + half), axis=1)
+    is_sheet &= np.abs(np.abs(x_centre) - dist_c) <= CENTRE_TOLERANCE * span[cand]
     mask = np.packbits(back[is_sheet], axis=1, bitorder="little")[:, 0]
     keep = (mask != 0) & (mask != 255)
     return cand[is_sheet][keep].astype(np.int32), mask[keep].astype(np.uint8)
