@@ -126,12 +126,15 @@ void main()
     leaf_level = level;
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
-    int sheet = adf_sheet_mask(leaf); /* a sheet leaf: its field is |x| - T (lib/adf_query.glsl) */
+    int sheet = 0; /* a sheet leaf: its field is min(plain, |x| - T) (lib/adf_query.glsl) */
     vec4 sheet_lo = lo;
     vec4 sheet_hi = hi;
-    if (sheet != 0) {
+#if ADF_SHEETS /* compiled in only for an ADF with sheet leaves (shading.interface.sheets_variant) */
+    if (adf_sheet_split >= 0) {
+      sheet = adf_sheet_mask(leaf);
       adf_sheet_corners(sheet, sheet_lo, sheet_hi);
     }
+#endif
     float cells = float(1 << level);
     vec3 cell = vec3(adf_leaf_cell(p, level));
     vec2 span = adf_cell_span(ro, inv_rd, cell / cells, 1.0 / cells);
@@ -141,7 +144,10 @@ void main()
     vec3 ta = (ro + a * rd) * cells - cell;
     vec3 tb = (ro + b * rd) * cells - cell;
     bool jumped = span.x > t_clear; /* leaves between t_clear and this one were jumped over */
-    float g_a = (sheet != 0 ? adf_sheet_value(lo, hi, sheet_lo, sheet_hi, ta) : trilinear(lo, hi, ta)) - threshold;
+    float g_a = trilinear(lo, hi, ta) - threshold;
+    if (sheet != 0) {
+      g_a = adf_sheet_value(lo, hi, sheet_lo, sheet_hi, ta) - threshold;
+    }
     if (jumped && omega > 1.0 && g_a > 0.0
         && span.x - t_clear > r_clear + params.step_scale * (g_a + eps_u * adf_size) * inv_size) {
       /* The relaxed step left a gap no sphere covers: take the plain step instead. */

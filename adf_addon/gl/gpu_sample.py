@@ -11,6 +11,7 @@ import numpy as np
 
 from ..core.adf import ADF
 from ..core.errors import ParameterError
+from ..shading.interface import sheets_variant
 from .adf_textures import ADFTextures, make_pack
 from .context import get_context
 from .geometry import quad_vao
@@ -28,8 +29,8 @@ class GPUSampler:
     def __init__(self, adf: ADF, pack=None, layout: str = "hash", ctx=None, search_path=None):
         self.ctx = ctx or get_context()
         self.adf = adf
-        self.prog = build_program(self.ctx, "gpu_sample", search_path)
         self.pack = pack if pack is not None else make_pack(adf, layout=layout)
+        self.prog = build_program(self.ctx, "gpu_sample", search_path, defines=sheets_variant(self.pack.uniforms))
         self.adf_tex = ADFTextures(self.ctx, adf, self.pack, self.prog.iface, provided_elsewhere=("points",))
         self.vao = quad_vao(self.ctx, self.prog.program)
         self.last_probes: np.ndarray | None = None

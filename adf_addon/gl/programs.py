@@ -11,7 +11,7 @@ import numpy as np
 
 from ..core.errors import ADFError
 from ..shading import glsl_prelude
-from ..shading.interface import ProgramInterface, load_program
+from ..shading.interface import ProgramInterface, load_program, with_defines
 from ..shading.ubo import pack_block
 
 
@@ -87,6 +87,6 @@ class GLProgram:
         self.program.release()
 
 
-def build_program(ctx, name: str, search_path=None, version: int = 330) -> GLProgram:
-    """Load, validate and compile program ``name``."""
-    return GLProgram(ctx, load_program(name, search_path), version)
+def build_program(ctx, name: str, search_path=None, version: int = 330, defines: dict | None = None) -> GLProgram:
+    """Load, validate and compile program ``name`` (``defines``: a compile-time variant, e.g. ``sheets_variant``)."""
+    return GLProgram(ctx, with_defines(load_program(name, search_path), defines), version)

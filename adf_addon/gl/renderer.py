@@ -18,6 +18,7 @@ import numpy as np
 from ..core.adf import ADF
 from ..core.errors import ParameterError
 from ..shading import camera as cam
+from ..shading.interface import sheets_variant
 from ..shading.trace_settings import TraceSettings, trace_block, trace_uniforms
 from .adf_textures import ADFTextures, make_pack
 from .context import get_context
@@ -84,8 +85,9 @@ class TraceRenderer:
                  search_path=None):
         self.ctx = ctx or get_context()
         self.adf = adf
-        self.prog = build_program(self.ctx, "trace", search_path)
         self.pack = pack if pack is not None else make_pack(adf, normals=normals == "smooth", layout=layout)
+        # The sheet-leaf path is compiled in only for an ADF that has sheet leaves (shading.interface.sheets_variant).
+        self.prog = build_program(self.ctx, "trace", search_path, defines=sheets_variant(self.pack.uniforms))
         self.adf_tex = ADFTextures(self.ctx, adf, self.pack, self.prog.iface)
         self.vao = cube_vao(self.ctx, self.prog.program)
         # The full-screen proxy: 4 u-space points rewritten per frame (see camera.proxy_mode).

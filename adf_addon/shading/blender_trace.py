@@ -17,7 +17,7 @@ import numpy as np
 
 from . import camera as cam
 from .blender_info import create_shader
-from .interface import load_program
+from .interface import load_program, sheets_variant, with_defines
 from .trace_settings import TraceSettings, trace_block
 from .ubo import pack_block
 
@@ -54,9 +54,9 @@ def trace_offscreen(adf, camera: cam.Camera, size, settings: TraceSettings | Non
 
     settings = settings or TraceSettings()
     w, h = size
-    iface = load_program("trace")
-    shader = create_shader(iface)
     pack = pack or make_pack(adf, normals=settings.normals == "smooth")
+    iface = with_defines(load_program("trace"), sheets_variant(pack.uniforms))
+    shader = create_shader(iface)
     textures = {name: gpu_texture(a) for name, a in pack.textures.items()}
     block = iface.block("params")
     ubo = gpu.types.GPUUniformBuf(pack_block(block, trace_block(settings, camera, adf, (0, 0, w, h))))

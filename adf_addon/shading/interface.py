@@ -468,3 +468,23 @@ def _merge_defines(into: dict, defines, owner: str) -> None:
         if name in into and str(into[name]) != str(value):
             raise ShaderInterfaceError(f"{owner}: define {name} = {value!r} conflicts with {into[name]!r}")
         into[name] = str(value)
+
+
+def with_defines(iface: ProgramInterface, defines: dict | None) -> ProgramInterface:
+    """``iface`` with ``defines`` added or overriding its own: a compile-time variant of the same program."""
+    if not defines:
+        return iface
+    for name, value in defines.items():
+        _ident(name, iface.name, "define")
+        if not isinstance(value, (str, int)) or isinstance(value, bool):
+            raise ShaderInterfaceError(f"{iface.name}: define {name} must be a string or number, got {value!r}")
+    import dataclasses
+
+    return dataclasses.replace(iface, defines={**iface.defines, **defines})
+
+
+def sheets_variant(uniforms: dict) -> dict:
+    """The defines of the ADF query library for a pack with these uniforms: ``ADF_SHEETS`` 1 only where the
+    ADF has sheet leaves (``adf_sheet_split >= 0``), so every other ADF runs code without any sheet path
+    (on llvmpipe even a branch that is never taken costs about 20% of a frame: measured)."""
+    return {"ADF_SHEETS": 1 if int(uniforms.get("adf_sheet_split", -1)) >= 0 else 0}

@@ -231,13 +231,31 @@ float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
     float d = trilinear(lo, hi, t);
-    int sheet = adf_sheet_mask(leaf);
-    if (sheet != 0) {
-        adf_sheet_corners(sheet, lo, hi);
-        d = min(d, abs(trilinear(lo, hi, t)) - adf_sheet_half);
+#if ADF_SHEETS  // compiled in only for an ADF with sheet leaves (shading.interface.sheets_variant)
+    if (adf_sheet_split >= 0) {  // uniform: an ADF without sheet leaves skips all sheet work
+        int sheet = adf_sheet_mask(leaf);
+        if (sheet != 0) {
+            adf_sheet_corners(sheet, lo, hi);
+            d = min(d, abs(trilinear(lo, hi, t)) - adf_sheet_half);
+        }
     }
+#endif
     // Outside the cube: distance to the cube added, like core.sampling.sample.
     return d + length(u - clamp(u, 0.0, 1.0)) * adf_size;
+}
+
+// d/dt (per unit of the cell's edge) of a sheet leaf's field min(trilinear(v), |trilinear(x)| - T):
+// the plain gradient, or sign(x) times x's where the shell term is the smaller.
+vec3 adf_sheet_gradient(int sheet, vec4 lo, vec4 hi, vec3 t)
+{
+    vec4 x_lo = lo;
+    vec4 x_hi = hi;
+    adf_sheet_corners(sheet, x_lo, x_hi);
+    float x = trilinear(x_lo, x_hi, t);
+    if (abs(x) - adf_sheet_half < trilinear(lo, hi, t)) {
+        return (x < 0.0 ? -1.0 : 1.0) * trilinear_gradient(x_lo, x_hi, t);
+    }
+    return trilinear_gradient(lo, hi, t);
 }
 
 vec3 adf_gradient(vec3 u, inout int level, inout int probes)
@@ -246,19 +264,16 @@ vec3 adf_gradient(vec3 u, inout int level, inout int probes)
     vec3 t = adf_local(u, level);
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
-    int sheet = adf_sheet_mask(leaf);
-    if (sheet != 0) {
-        vec4 x_lo = lo;
-        vec4 x_hi = hi;
-        adf_sheet_corners(sheet, x_lo, x_hi);
-        float x = trilinear(x_lo, x_hi, t);
-        if (abs(x) - adf_sheet_half < trilinear(lo, hi, t)) {  // the shell is the min: d|x|/du = sign(x) dx/du
-            float side = x < 0.0 ? -1.0 : 1.0;
-            lo = side * x_lo;
-            hi = side * x_hi;
+    vec3 g = trilinear_gradient(lo, hi, t);
+#if ADF_SHEETS  // compiled in only for an ADF with sheet leaves (shading.interface.sheets_variant)
+    if (adf_sheet_split >= 0) {  // uniform: an ADF without sheet leaves skips all sheet work
+        int sheet = adf_sheet_mask(leaf);
+        if (sheet != 0) {
+            g = adf_sheet_gradient(sheet, lo, hi, t);
         }
     }
-    return trilinear_gradient(lo, hi, t) * (float(1 << level) / adf_size);
+#endif
+    return g * (float(1 << level) / adf_size);
 }
 
 // 24-bit packed normal: qx + 256 qy + 65536 qz, q = round(127 n) + 128.
@@ -325,12 +340,19 @@ vec3 adf_smooth_normal(vec3 u, inout int level, inout int probes)
         return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
     }
     int leaf = adf_query(u, level, probes);
-    if (adf_sheet_mask(leaf) != 0) {
-        // The corner normals of a sheet leaf point away from the sheet on both sides and cancel.
-        vec3 g = adf_gradient(u, level, probes);
-        return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
-    }
     vec3 t = adf_local(u, level);
+#if ADF_SHEETS  // compiled in only for an ADF with sheet leaves (shading.interface.sheets_variant)
+    if (adf_sheet_split >= 0) {  // uniform: an ADF without sheet leaves skips all sheet work
+        int sheet = adf_sheet_mask(leaf);
+        if (sheet != 0) {
+            // The corner normals of a sheet leaf point away from the sheet on both sides and cancel.
+            vec4 lo, hi;
+            adf_corners(leaf, lo, hi);
+            vec3 g = adf_sheet_gradient(sheet, lo, hi, t);
+            return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
+        }
+    }
+#endif
     vec3 c[8];
     adf_corner_normals(leaf, c);
     vec3 x0 = mix(c[0], c[1], t.x);

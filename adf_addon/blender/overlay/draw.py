@@ -35,6 +35,7 @@ import traceback
 import numpy as np
 
 from ...core.errors import ADFError
+from ...shading.interface import sheets_variant
 from ...shading.trace_settings import TraceSettings
 from . import programs, transform
 from .cache import CACHE
@@ -119,7 +120,9 @@ def draw_object(obj, world, view, projection, viewport, budget_bytes: float) -> 
     camera, depth_camera = placement(obj, world, display, entry, view, projection)
     if display.normals == "SMOOTH" and not entry.has_normals:
         CACHE.note(entry, "no packed normals: gradient shading; rebuild with Normals on")
-    draw_trace(programs.program("trace"), entry, camera, viewport, trace_settings(display, entry), depth_camera)
+    # The sheet-leaf path is compiled in only for ADFs with sheet leaves (shading.interface.sheets_variant).
+    draw_trace(programs.program("trace", sheets_variant(entry.uniforms)), entry, camera, viewport,
+               trace_settings(display, entry), depth_camera)
     if display.view == "OCTREE":  # the surface's cells over the shaded surface (see wire_draw)
         program = programs.program("octree_wire")
         batch = wire_batch(CACHE, entry, obj.data, program[1], budget_bytes, float(display.iso))

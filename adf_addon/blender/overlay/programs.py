@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ... import resources
 from ...shading.blender_info import create_shader
-from ...shading.interface import load_program
+from ...shading.interface import load_program, with_defines
 
 _COMPILED: dict = {}
 #: Programs that failed to compile, with their error: re-raised, not recompiled on every redraw.
@@ -29,17 +29,19 @@ def search_path() -> list[Path]:
     return [*extra, resources.shaders_dir()]
 
 
-def program(name: str):
-    """``(interface, GPUShader)`` of program ``name`` (``trace`` or ``octree_wire``), compiled once."""
-    compiled = _COMPILED.get(name)
+def program(name: str, defines: dict | None = None):
+    """``(interface, GPUShader)`` of program ``name`` (``trace`` or ``octree_wire``), compiled once per
+    variant (``defines``: e.g. ``shading.interface.sheets_variant`` of the ADF drawn)."""
+    key = (name, tuple(sorted((defines or {}).items())))
+    compiled = _COMPILED.get(key)
     if compiled is None:
-        if name in _FAILED:
-            raise _FAILED[name]
+        if key in _FAILED:
+            raise _FAILED[key]
         try:
-            iface = load_program(name, search_path())
-            compiled = _COMPILED[name] = (iface, create_shader(iface))
+            iface = with_defines(load_program(name, search_path()), defines)
+            compiled = _COMPILED[key] = (iface, create_shader(iface))
         except Exception as exc:
-            _FAILED[name] = exc
+            _FAILED[key] = exc
             raise
     return compiled
 
