@@ -59,7 +59,7 @@ def recipe(iface: ProgramInterface) -> BlenderRecipe:
     from .glsl_types import INTERPOLATIONS
 
     calls: list = [("define", "ADF_HOST_BLENDER", "1")]
-    calls += [("define", name, value) for name, value in iface.defines.items()]
+    calls += [("define", name, str(value)) for name, value in iface.defines.items()]  # Blender takes strings
     typedefs = "".join(b.typedef_source() for b in iface.blocks)
     if typedefs:
         calls.append(("typedef_source", typedefs))

@@ -480,11 +480,11 @@ def with_defines(iface: ProgramInterface, defines: dict | None) -> ProgramInterf
             raise ShaderInterfaceError(f"{iface.name}: define {name} must be a string or number, got {value!r}")
     import dataclasses
 
-    return dataclasses.replace(iface, defines={**iface.defines, **defines})
+    return dataclasses.replace(iface, defines={**iface.defines, **{k: str(v) for k, v in defines.items()}})
 
 
 def sheets_variant(uniforms: dict) -> dict:
     """The defines of the ADF query library for a pack with these uniforms: ``ADF_SHEETS`` 1 only where the
     ADF has sheet leaves (``adf_sheet_split >= 0``), so every other ADF runs code without any sheet path
     (on llvmpipe even a branch that is never taken costs about 20% of a frame: measured)."""
-    return {"ADF_SHEETS": 1 if int(uniforms.get("adf_sheet_split", -1)) >= 0 else 0}
+    return {"ADF_SHEETS": "1" if int(uniforms.get("adf_sheet_split", -1)) >= 0 else "0"}
