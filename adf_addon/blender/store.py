@@ -12,7 +12,7 @@ Everything lives under one custom property, ``mesh["adf"]``, a group::
     adf/pack/<name>   one array per packed texture
 
 Pack versions. 3 (this add-on): 2 plus the sheet leaves' side-mask sampler
-``adf_sheet_masks`` and its uniforms ``adf_sheet_split``, ``adf_sheet_half``.
+``adf_sheet_masks`` and its uniforms ``adf_sheet_split``, ``adf_sheet_table``, ``adf_sheet_half``.
 A version-2 pack is still read as it is: its ADF predates sheet leaves, so
 :func:`load_pack` adds the 1-texel mask and "no sheet leaves" uniforms
 (:data:`SHEETLESS`) — no repacking, no rebuild note. 2: any layout, by default ``brick`` — the
@@ -78,7 +78,7 @@ PACK_VERSION = 3
 READABLE_PACK_VERSIONS = (2, 3)
 #: What a version-2 pack lacks: the sampler and uniforms of an ADF without sheet leaves.
 SHEETLESS = {"textures": {"adf_sheet_masks": ((1, 1, 1), np.float32)},
-             "uniforms": {"adf_sheet_split": -1, "adf_sheet_half": 0.0}}
+             "uniforms": {"adf_sheet_split": -1, "adf_sheet_table": 0, "adf_sheet_half": 0.0}}
 RAW_DTYPES = (np.dtype(np.float32), np.dtype(np.float64), np.dtype(np.int32))
 #: Buffer formats an ID property array (or a numpy array) reports per storage dtype.
 _BUFFER_FORMATS = {"float32": {"f"}, "float64": {"d"}, "int32": {"i", "l"}}

@@ -78,7 +78,7 @@ TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid", "adf_brick
 UNIFORM_NAMES = (
     "adf_max_level", "adf_hash_size", "adf_hash_width", "adf_hash_max_probes", "adf_leaves_width",
     "adf_grid_level", "adf_normal_mode", "adf_normals_width", "adf_brick_level", "adf_brick_shifts",
-    "adf_sheet_split", "adf_sheet_half",
+    "adf_sheet_split", "adf_sheet_table", "adf_sheet_half",
 )
 
 
@@ -94,7 +94,7 @@ def placeholder_textures() -> dict:
 PLACEHOLDER_UNIFORMS = {
     "adf_max_level": 0, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 0, "adf_leaves_width": 1,
     "adf_grid_level": -1, "adf_normal_mode": 0, "adf_normals_width": 1, "adf_brick_level": -1, "adf_brick_shifts": 0,
-    "adf_sheet_split": -1, "adf_sheet_half": 0.0,
+    "adf_sheet_split": -1, "adf_sheet_table": 0, "adf_sheet_half": 0.0,
 }
 
 
@@ -286,4 +286,4 @@ def _brick_sheet_masks(adf: ADF, bt, textures: dict):
     probe = SimpleNamespace(textures=textures, uniforms={
         "adf_max_level": adf.max_level, "adf_brick_level": bt.grid_level,
         "adf_brick_shifts": bt.info_shift | bt.cube_shifts[0] << 5 | bt.cube_shifts[1] << 10})
-    return sheet_mask_texture(adf, brick_query(probe, centre).leaf, split=bt.coarse)
+    return sheet_mask_texture(adf, brick_query(probe, centre).leaf, split=bt.coarse, handles=bt.coarse + 64 * bt.count)

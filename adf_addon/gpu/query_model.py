@@ -265,14 +265,9 @@ def trilinear_weights(t: np.ndarray) -> np.ndarray:
 
 def sheet_masks(pack, leaf: np.ndarray) -> np.ndarray:
     """(N,) int64 side mask of leaf handles (``adf_sheet_mask``): 0 for a plain leaf or a pack without sheets."""
-    leaf = np.asarray(leaf, dtype=np.int64)
-    split = int(pack.uniforms.get("adf_sheet_split", -1))
-    if split < 0:
-        return np.zeros(len(leaf), dtype=np.int64)
-    from .sheet_masks import SHIFT
+    from .sheet_masks import lookup
 
-    i = np.where(leaf >= 0, leaf, split - 1 - leaf)
-    return pack.textures["adf_sheet_masks"][i >> SHIFT, i & ((1 << SHIFT) - 1), 0].astype(np.int64)
+    return lookup(pack.textures["adf_sheet_masks"], pack.uniforms, leaf)
 
 
 def _sheet_corners(pack, mask: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -1,14 +1,23 @@
 """``adf_sheet_masks``: the side masks of an ADF's sheet leaves, by leaf handle (``core/sheets.py``).
 
-One R32F texel per leaf handle, rows of :data:`WIDTH` (the GLSL's
-``ADF_SHEET_WIDTH``), holding the 8-bit mask as an exact float (0: a plain
-leaf). Texel of a handle ``h``: ``h`` itself for ``h >= 0`` (a leaf of the
-hash/grid layouts, a coarse leaf of the brick layout, in its own order);
-``adf_sheet_split - 1 - h`` for a brick leaf (``h < 0``, whose ``-1 - h`` is
-``(brick * 8 + child) * 8 + corner``, dense per brick). An ADF without sheet
-leaves gets a 1-texel texture and ``adf_sheet_split = -1``, which the shader
-reads as "no sheet leaves" without fetching anything: a closed mesh's frame
-costs nothing more.
+Every leaf handle ``h`` has a linear index ``i``: ``h`` itself for ``h >= 0``
+(a leaf of the hash/grid layouts, a coarse leaf of the brick layout, in its
+own order) and ``adf_sheet_split - 1 - h`` for a brick leaf (``h < 0``, whose
+``-1 - h`` is ``(brick * 8 + child) * 8 + corner``). Sheet leaves are few and
+clustered, so the masks are stored sparsely, in blocks of :data:`BLOCK`
+indices: one R32F texture, rows of :data:`WIDTH` texels (the GLSL's
+``1 << ADF_SHEET_SHIFT``), holds
+
+* texels ``[0, adf_sheet_table)``: per block of 64 indices, 0 when none of
+  them is a sheet leaf, else ``1 + k``: the block's masks are the ``k``-th
+  64-texel run after the table;
+* then the runs: the 8-bit mask of each index (0: a plain leaf).
+
+So a level-8 mesh costs 4 bytes per 64 leaf handles plus 256 bytes per block
+holding a sheet leaf (a dense copy would cost 4 bytes per handle: megabytes
+for the bunny's two sheet triangles). An ADF without sheet leaves gets a
+1-texel texture and ``adf_sheet_split = -1``: the shader's sheet path is not
+even compiled in (``shading.interface.sheets_variant``).
 """
 
 from __future__ import annotations
@@ -16,28 +25,52 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.adf import ADF
-from .texture_layout import MAX_2D_SIDE, TextureLimitError
+from .texture_layout import MAX_2D_SIDE, MAX_EXACT_INT, TextureLimitError
 
 #: Row width of ``adf_sheet_masks`` (a power of two: the shader splits a texel index with a shift and a mask).
 WIDTH = 4096
 SHIFT = 12
+#: Indices per block of the sparse table (the shader's ``>> 6`` and ``& 63``).
+BLOCK = 64
 
 
-def sheet_mask_texture(adf: ADF, handle: np.ndarray | None = None, split: int = 0):
+def sheet_mask_texture(adf: ADF, handle: np.ndarray | None = None, split: int = 0, handles: int | None = None):
     """``(texture (H, WIDTH, 1) float32, uniforms)`` for ``adf``'s sheet leaves.
 
     Args:
         handle: (K,) int64 leaf handle of each sheet leaf (``adf.sheet_leaf`` in order); None: the
             leaf index itself (hash/grid layouts).
-        split: first texel of the brick leaves' handles (brick layout: the coarse leaf count).
+        split: first index of the brick leaves' handles (brick layout: the coarse leaf count).
+        handles: how many linear indices exist (default: the leaf count; brick layout: coarse + 64 per brick).
     """
     if not adf.sheet_count:
-        return np.zeros((1, 1, 1), dtype=np.float32), {"adf_sheet_split": -1, "adf_sheet_half": 0.0}
+        return (np.zeros((1, 1, 1), dtype=np.float32),
+                {"adf_sheet_split": -1, "adf_sheet_table": 0, "adf_sheet_half": 0.0})
     h = adf.sheet_leaf.astype(np.int64) if handle is None else np.asarray(handle, dtype=np.int64)
-    texel = np.where(h >= 0, h, split - 1 - h)
-    rows = int(texel.max()) // WIDTH + 1
-    if rows > MAX_2D_SIDE:
-        raise TextureLimitError(f"sheet masks: {int(texel.max()) + 1} texels do not fit a {WIDTH}-wide texture")
-    tex = np.zeros(rows * WIDTH, dtype=np.float32)
-    tex[texel] = adf.sheet_mask
-    return tex.reshape(rows, WIDTH, 1), {"adf_sheet_split": int(split), "adf_sheet_half": float(adf.sheet_half)}
+    index = np.where(h >= 0, h, split - 1 - h)
+    count = int(adf.leaf_count if handles is None else handles)
+    table = -(-max(count, int(index.max()) + 1) // BLOCK)
+    blocks, run = np.unique(index // BLOCK, return_inverse=True)
+    total = table + BLOCK * len(blocks)
+    if total >= MAX_EXACT_INT or -(-total // WIDTH) > MAX_2D_SIDE:
+        raise TextureLimitError(f"sheet masks: {total} texels do not fit the float texture limits")
+    tex = np.zeros(-(-total // WIDTH) * WIDTH, dtype=np.float32)
+    tex[blocks] = 1 + np.arange(len(blocks))
+    tex[table + BLOCK * run + index % BLOCK] = adf.sheet_mask
+    uniforms = {"adf_sheet_split": int(split), "adf_sheet_table": int(table), "adf_sheet_half": float(adf.sheet_half)}
+    return tex.reshape(-1, WIDTH, 1), uniforms
+
+
+def lookup(texture: np.ndarray, uniforms: dict, handle: np.ndarray) -> np.ndarray:
+    """(N,) int64 masks of leaf handles, exactly as the shader's ``adf_sheet_mask`` reads them."""
+    handle = np.asarray(handle, dtype=np.int64)
+    split = int(uniforms.get("adf_sheet_split", -1))
+    if split < 0:
+        return np.zeros(len(handle), dtype=np.int64)
+    flat = texture.reshape(-1)
+    index = np.where(handle >= 0, handle, split - 1 - handle)
+    table = int(uniforms["adf_sheet_table"])
+    block = np.minimum(index // BLOCK, table - 1)
+    slot = flat[block].astype(np.int64)
+    at = np.where(slot > 0, table + BLOCK * (slot - 1) + index % BLOCK, 0)
+    return np.where((slot > 0) & (index // BLOCK < table), flat[at].astype(np.int64), 0)

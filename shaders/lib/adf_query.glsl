@@ -6,7 +6,7 @@
 // (sampler3D) and the int uniforms adf_max_level, adf_hash_size,
 // adf_hash_width, adf_hash_max_probes, adf_leaves_width, adf_grid_level,
 // adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shifts (three 5-bit shifts),
-// adf_sheet_split, plus float adf_size and adf_sheet_half; sampler2D adf_sheet_masks.
+// adf_sheet_split, adf_sheet_table, plus float adf_size and adf_sheet_half; sampler2D adf_sheet_masks.
 //
 // Leaf handles: >= 0 is a leaf (hash/grid layouts) or a coarse leaf (brick
 // layout) whose 8 corners are 2 texels of adf_leaves; < 0 is a leaf
@@ -210,8 +210,15 @@ int adf_sheet_mask(int leaf)
     if (adf_sheet_split < 0) {
         return 0;
     }
+    // Sparse: a table of 64-index blocks (0: no sheet leaf there, else 1 + its run after the table).
     int i = leaf >= 0 ? leaf : adf_sheet_split - 1 - leaf;
-    return int(texelFetch(adf_sheet_masks, ivec2(i & ((1 << ADF_SHEET_SHIFT) - 1), i >> ADF_SHEET_SHIFT), 0).r);
+    int b = min(i >> 6, adf_sheet_table - 1);
+    int run = int(texelFetch(adf_sheet_masks, ivec2(b & ((1 << ADF_SHEET_SHIFT) - 1), b >> ADF_SHEET_SHIFT), 0).r);
+    if (run == 0) {
+        return 0;
+    }
+    int k = adf_sheet_table + 64 * (run - 1) + (i & 63);
+    return int(texelFetch(adf_sheet_masks, ivec2(k & ((1 << ADF_SHEET_SHIFT) - 1), k >> ADF_SHEET_SHIFT), 0).r);
 }
 
 // A sheet leaf's corners as signed distances to its sheet: sigma (v + T), sigma = -1 where the bit is set.

@@ -436,7 +436,7 @@ def case_stored_data_damage_real_id_properties(tmp):
 
 
 def case_fuzz_real_id_properties(tmp):
-    """1,500 seeded mutations written to a real mesh["adf"]: only StorageErrors, never a crash.
+    """1,500+ seeded mutations written to a real mesh["adf"]: only StorageErrors, never a crash.
 
     The readers (header, ADF, pack, pack info), the panel status, the
     operator's up-to-date check and the panels' draw code run on each.
@@ -462,7 +462,11 @@ def case_fuzz_real_id_properties(tmp):
     outcomes = {"ok": 0, "none": 0, "error": 0, "underflow": 0, "refused by bpy": 0}
     states, drawn = set(), set()
     t0 = time.perf_counter()
-    for i in range(1500):
+    # 1,500 mutations, and on until both stats panel paths were drawn (the groups' arrays, which the seeded
+    # mutations pick from, depend on the build: a level-3 Suzanne has sheet leaves, hence a sheet table).
+    for i in range(8000):
+        if i >= 1500 and drawn == {"Leaves", "Statistics unreadable"}:
+            break
         mutated = mutate(groups[i % 2], rng, bpy_safe=True)
         try:
             obj.data["adf"] = mutated

@@ -118,7 +118,8 @@ def _without_sheet_leaves(obj, cam, reference_mask):
     adf = store.load_adf(obj.data)
     assert adf.sheet_count > 0 and adf.sheet_half > 0, "the sheet leaves survive the ID property round trip"
     sp = store.load_pack(obj.data, copy=True)
-    assert sp.uniforms["adf_sheet_split"] >= 0 and np.count_nonzero(sp.textures["adf_sheet_masks"]) == adf.sheet_count
+    assert sp.uniforms["adf_sheet_split"] >= 0 and np.count_nonzero(
+        sp.textures["adf_sheet_masks"].reshape(-1)[sp.uniforms["adf_sheet_table"]:]) == adf.sheet_count
     try:
         store.store_pack(obj.data, {"textures": sp.textures, "uniforms": {**sp.uniforms, "adf_sheet_split": -1},
                                     **sp.extra})
