@@ -256,3 +256,27 @@ def test_query_model_matches_the_cpu_oracle_on_sheet_leaves():
         g, _ = query_model.gradient(pk, u, 1, adf.size)
         close = np.abs(sample(adf, p) + adf.sheet_half) > 0.02 * adf.finest_cell  # off the fold on the sheet
         np.testing.assert_allclose(g[close], gradient(adf, p)[close], atol=1e-3, err_msg=layout)
+
+
+def test_sheet_leaves_straddle_the_sheet_and_their_orientation_does_not_matter():
+    """Every sheet leaf of the flat disc has corners on both sides of its plane, its mask says which (up
+    to a global flip), and flipping every mask leaves the field unchanged (|.|): the sheet's orientation,
+    or a plate's two opposite faces, cannot matter."""
+    from adf_addon.core.adf import ADF
+
+    mesh = scenes.tilted_disc()
+    adf = build(mesh, BuildParams(max_level=6))
+    a, b, c = (mesh.vertices[mesh.faces[0, k]] for k in range(3))
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n)
+    height = (adf.sample_positions()[adf.leaf_corner[adf.sheet_leaf]] - a) @ n  # (K, 8)
+    back = ((adf.sheet_mask[:, None].astype(int) >> np.arange(8)) & 1).astype(bool)
+    clear = np.abs(height) > 1e-9
+    agree = np.where(clear, back == (height < 0), True).all(axis=1)
+    disagree = np.where(clear, back == (height > 0), True).all(axis=1)
+    assert adf.sheet_count > 100 and np.all(agree | disagree)
+    assert np.all((height.min(axis=1) < 0) & (height.max(axis=1) > 0))
+    flipped = ADF(adf.origin, adf.size, adf.max_level, adf.kind, adf.leaf_level, adf.sample_value,
+                  sheet_leaf=adf.sheet_leaf, sheet_mask=~adf.sheet_mask, sheet_half=adf.sheet_half)
+    p = np.random.default_rng(4).uniform(*mesh.bounds, size=(5000, 3))
+    np.testing.assert_allclose(sample(flipped, p), sample(adf, p), atol=1e-12)

@@ -273,9 +273,9 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
 
     half = 0.5 * field.thickness
     span = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level.astype(np.int64))
-    values = adf.leaf_corner_values().astype(np.float64)
     slack = 1e-6 * adf.size  # float32 rounding of the samples
-    cand = np.flatnonzero(values.min(axis=1) + half <= np.sqrt(3.0) * span)
+    cand = np.flatnonzero(adf.leaf_corner_values().min(axis=1) + half <= np.sqrt(3.0) * span)
+    values = adf.leaf_corner_values()[cand].astype(np.float64)  # (K, 8)
     if not len(cand):
         return np.zeros(0, np.int32), np.zeros(0, np.uint8)
     corners = adf.leaf_corner[cand]
@@ -318,7 +318,7 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
     # The signed distance to the sheet must be about trilinear over the leaf (a flat or gently curved
     # sheet across it): checked at the centre, where the interpolant is the corners' mean. A sheet much
     # smaller than the leaf (a few triangles at a scan's hole) is not, and the plain field stays.
-    x_centre = np.mean(np.where(back, -1.0, 1.0) * (values[cand] + half), axis=1)
+    x_centre = np.mean(np.where(back, -1.0, 1.0) * (values + half), axis=1)
     is_sheet &= np.abs(np.abs(x_centre) - dist_c) <= CENTRE_TOLERANCE * span[cand]
     mask = np.packbits(back[is_sheet], axis=1, bitorder="little")[:, 0]
     keep = (mask != 0) & (mask != 255)
