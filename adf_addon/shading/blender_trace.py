@@ -80,7 +80,10 @@ def trace_offscreen(adf, camera: cam.Camera, size, settings: TraceSettings | Non
         shader.bind()
         for name, value in {**pack.uniforms, "adf_size": adf.size}.items():
             kind = iface.uniform(name).type
-            (shader.uniform_int if kind.is_integer else shader.uniform_float)(name, value)
+            try:
+                (shader.uniform_int if kind.is_integer else shader.uniform_float)(name, value)
+            except ValueError:
+                pass  # optimised out (e.g. the sheet uniforms of an ADF without sheet leaves: docs/gpu-layout.md)
         for name, tex in textures.items():
             shader.uniform_sampler(name, tex)
         shader.uniform_block("params", ubo)
