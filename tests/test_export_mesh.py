@@ -149,7 +149,7 @@ def test_every_kind_and_coarse_levels_give_closed_meshes(kind, level):
 
 @pytest.mark.parametrize("shape", ["disc", "plate"])
 def test_sheets_export_as_closed_one_voxel_shells(shape):
-    """Sheet leaves hold a 0.1-cell shell for the tracer; exports mesh it at least one voxel thick
+    """Sheet leaves hold a 0.05-cell shell for the tracer; exports mesh it at least one voxel thick
     (export/sheet_shell.py), so a sheet still becomes a closed, two-sided mesh covering it."""
     from adf_addon.core import BuildParams, build
     from adf_addon.export.mesh_check import signed_volume

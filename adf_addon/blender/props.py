@@ -57,7 +57,7 @@ class BuildSettingsProps:
     thickness: FloatProperty(name="Thickness", subtype="DISTANCE", min=0.0, default=_D.thickness, precision=5,
                              step=0.01,
                              description="Full thickness of the sheets' shell in the object's local space "
-                                         "(0: automatic, a tenth of a finest cell: thin even seen edge-on)")
+                                         "(0: automatic, 0.05 finest cell: thin even seen edge-on)")
 
 
 # Set while the operator writes settings back, so the update below does not

@@ -49,7 +49,7 @@ class BuildSettings:
         sheets: give sheets (zero-thickness and sub-cell-thin parts) a thin
             closed shell so they show up (``BuildParams.thickness``; off: 0).
         thickness: that shell's full thickness in local units; 0: automatic
-            (0.1 finest cell, ``tol.sheet_thickness_cells``).
+            (0.05 finest cell, ``tol.sheet_thickness_cells``).
     """
 
     kind: str = "surface"

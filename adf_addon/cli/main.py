@@ -56,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="full thickness (mesh units) of the thin shell given to sheets — zero-thickness and sub-cell-thin"
-        " parts (default: 0.1 finest cell; 0: off, sheets vanish)",
+        " parts (default: 0.05 finest cell; 0: off, sheets vanish)",
     )
     b.add_argument("--error-points", type=int, default=100_000, help="fresh random points for the error measurement")
     b.add_argument("--json", action="store_true", help="print the stats as JSON")

@@ -61,7 +61,7 @@ class BuildParams:
         thickness: full thickness, in mesh units, of the closed shell given to
             sheets — zero-thickness parts and parts thinner than it (or than one
             finest cell), see :mod:`.sheets`. None (default):
-            ``tol.sheet_thickness_cells`` (0.1) finest cell, held between
+            ``tol.sheet_thickness_cells`` (0.05) finest cell, held between
             lattice planes by the sheet leaves; 0: off (sheets vanish as
             before). Closed parts away from sheets are not offset.
     """

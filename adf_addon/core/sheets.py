@@ -35,7 +35,7 @@ mask, and reconstructs ``min(plain, |trilinear(σ (v + T))| - T)``
 interpolant crosses 0 on the sheet, so the shell holds at any thickness.
 
 Default thickness (``BuildParams.thickness = None``):
-``tol.sheet_thickness_cells`` (0.1) finest cell, chosen by the picture (a
+``tol.sheet_thickness_cells`` (0.05) finest cell, chosen by the picture (a
 grazing view shows the shell's thickness plus the tracer's tolerance).
 """
 

@@ -73,9 +73,11 @@ class Tolerance:
     #: parts), in finest cells. Sheet leaves (core/sheets.py) hold a shell of
     #: any thickness between lattice planes, so this is chosen by the picture:
     #: thin enough that a sheet seen 3° above its plane is not fattened
-    #: (0.1 cell: IoU 0.984 there, 0.2: 0.972, 1.0: 0.888), and still a closed
-    #: shell for the tracer's hit tolerance to find.
-    sheet_thickness_cells: float = 0.1
+    #: (IoU there: 0.05 cell 0.987, 0.1 0.984, 0.2 0.972, 1.0 0.899; every
+    #: other picture of docs/benchmarks/sheets.md within 0.0006 of 0.1's).
+    #: The tracer solves the shell's roots exactly, so a thin one is never
+    #: missed; exports mesh it at least one voxel thick.
+    sheet_thickness_cells: float = 0.05
     #: Default number of fresh random points used to measure the error.
     error_points: int = 100_000
 

@@ -74,7 +74,7 @@ def disc_rows(level: int, quick: bool) -> list[dict]:
                 rows.append({"mesh": "tilted disc", "shell": label, "thickness_cells": 0.0 if a is off else default,
                              "sheet_leaves": a.sheet_count, "view": f"{deg:g}° above", **r})
     if not quick:
-        for cells in (0.05, 0.2, 0.5, 1.0):
+        for cells in (0.1, 0.2, 0.5, 1.0):
             a, _ = _build(mesh, distance, level, thickness=cells * h)
             for deg in (scenes.OBLIQUE_DEG, scenes.GRAZING_DEG):
                 r = scenes.silhouette(a, mesh, scenes.plane_camera(mesh, deg), 512)

@@ -388,7 +388,7 @@ def case_overlay_collection_instances(tmp):
     assert pieces[0].sum() > 1000 and pieces[1].sum() > 1000
     assert not np.any(pieces[0] & pieces[1])  # two separate places
     # Pixel for pixel, up to float rounding: the matrices set back from the instances' differ in the last
-    # bits, and the level-5 Suzanne's parts thinner than a cell are sheet leaves with a 0.1-cell shell,
+    # bits, and the level-5 Suzanne's parts thinner than a cell are sheet leaves with a 0.05-cell shell,
     # whose sub-pixel edges can flip a pixel (measured: 1 of 6592).
     assert np.count_nonzero(frame.drawn ^ (pieces[0] | pieces[1])) <= max(2, 0.001 * frame.drawn.sum())
     # Disabled in viewports: the instances do not show it.

@@ -74,7 +74,7 @@ def case_sheets_rotated_plane(tmp):
             scores["without sheet leaves"] = _without_sheet_leaves(obj, cam, reference_mask)
     assert scores["off"] < 0.05, scores  # what issue 14 saw: (nearly) nothing drawn
     assert scores["default"] >= 0.98, scores
-    # The default shell (0.1 cell) exists only through the sheet leaves: the overlay must read their masks.
+    # The default shell (0.05 cell) exists only through the sheet leaves: the overlay must read their masks.
     assert scores["without sheet leaves"] < 0.9 * scores["default"], scores
     # A thicker shell is still the plane, seen obliquely (0.02 is 2.4 level-8 cells here).
     assert scores["thickness 0.02"] >= 0.95, scores
@@ -107,7 +107,7 @@ def _save_reload_keeps_sheet_leaves(obj, cam, tmp):
 
 def _without_sheet_leaves(obj, cam, reference_mask):
     """The stored ADF keeps its sheet leaves through the ID properties; the same pack with the sheet
-    leaves switched off (``adf_sheet_split = -1``) draws the plain field, whose 0.1-cell shell breaks up."""
+    leaves switched off (``adf_sheet_split = -1``) draws the plain field, whose 0.05-cell shell breaks up."""
     import numpy as np
     from overlay_scene import overlay
 
