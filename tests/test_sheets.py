@@ -154,10 +154,15 @@ def test_picture_tilted_disc_oblique():
 
 
 def test_picture_tilted_disc_grazing():
-    """3° above the plane: the shell's one-cell thickness shows (0.906 measured; see docs/limits.md)."""
+    """3° above the plane: the sheet leaves hold a 0.05-cell shell, so the silhouette (~14 px tall) gains only
+    the shell plus the tracer's tolerance (0.987 measured; a one-cell shell without sheet leaves: 0.906).
+    Also at the default iteration cap."""
     mesh = scenes.tilted_disc()
     camera = scenes.plane_camera(mesh, scenes.GRAZING_DEG)
-    assert _iou(mesh, camera, max_iter=512) >= 0.98
+    adf = build(mesh, BuildParams(kind="surface", max_level=8))
+    assert adf.sheet_count > 0
+    assert scenes.silhouette(adf, mesh, camera, 512)["iou"] >= 0.98
+    assert scenes.silhouette(adf, mesh, camera, 64)["iou"] >= 0.98
 
 
 @pytest.mark.parametrize("tilted", [True, False])
