@@ -171,6 +171,15 @@ def test_picture_box_plate(tilted):
     assert _iou(mesh, scenes.iso_camera(mesh), max_iter=512) >= 0.98
 
 
+@pytest.mark.parametrize("view", ["iso", "grazing"])
+def test_picture_rotated_blender_plane(view):
+    """The Blender Plane with rotation (0.4, 0.2, 0) applied, through moderngl (tests/blender/cases_sheets.py
+    draws it through the operator and the overlay): 0.994 iso, 0.988 3° above its plane."""
+    mesh = scenes.rotated_plane()
+    camera = scenes.iso_camera(mesh) if view == "iso" else scenes.plane_camera(mesh, scenes.GRAZING_DEG)
+    assert _iou(mesh, camera, max_iter=512) >= 0.98
+
+
 def test_picture_sphere_with_sheet(mixed):
     mesh, _ = mixed
     assert _iou(mesh, scenes.iso_camera(mesh), max_iter=512) >= 0.98
