@@ -10,15 +10,8 @@ import trimesh
 from adf_addon.core import BuildParams, Mesh, build
 from adf_addon.shading import camera as cam
 from adf_addon.shading.errors import ShaderInterfaceError
-from adf_addon.shading.interface import load_program, specialise
-from adf_addon.shading.query_paths import (
-    PATH_BRICK,
-    PATH_GRID,
-    PATH_HASH,
-    PATH_SHEETS,
-    query_defines,
-    query_paths,
-)
+from adf_addon.shading.interface import load_program, with_defines
+from adf_addon.shading.query_paths import PATH_BRICK, PATH_GRID, PATH_HASH, query_defines, query_paths
 from adf_addon.shading.trace_settings import TraceSettings
 
 
@@ -52,32 +45,31 @@ def test_query_defines_name_exactly_the_packs_paths(packs, label):
     _, paths, normals = PACKS[label]
     uniforms = packs[label].uniforms
     assert query_paths(uniforms) == paths
-    assert query_defines(uniforms) == {"ADF_QUERY_PATHS": str(paths), "ADF_NORMAL_FORMATS": str(normals)}
+    assert query_defines(uniforms) == {"ADF_QUERY_PATHS": str(paths), "ADF_NORMAL_FORMATS": str(normals),
+                                       "ADF_SHEETS": "0"}
 
 
-def test_sheet_leaves_get_their_bit():
-    """A pack with sheet leaves (``adf_sheet_split`` >= 0, the sheet-leaf work) compiles their path; others do not."""
+def test_sheet_leaves_get_their_path():
+    """A pack with sheet leaves (``adf_sheet_split`` >= 0) compiles the sheet path too; others do not."""
     base = {"adf_brick_level": -1, "adf_grid_level": 6, "adf_max_level": 6, "adf_normal_mode": 0}
-    assert query_paths(base) == PATH_GRID
-    assert query_paths({**base, "adf_sheet_split": -1}) == PATH_GRID
-    assert query_paths({**base, "adf_sheet_split": 0}) == PATH_GRID | PATH_SHEETS
-    assert query_paths({**base, "adf_brick_level": 4, "adf_sheet_split": 12}) == PATH_BRICK | PATH_SHEETS
+    assert query_defines(base)["ADF_SHEETS"] == "0"
+    assert query_defines({**base, "adf_sheet_split": -1})["ADF_SHEETS"] == "0"
+    assert query_defines({**base, "adf_sheet_split": 0}) == {"ADF_QUERY_PATHS": str(PATH_GRID),
+                                                             "ADF_NORMAL_FORMATS": "0", "ADF_SHEETS": "1"}
 
 
 def test_library_defaults_keep_every_path():
     iface = load_program("trace")
-    assert iface.defines["ADF_QUERY_PATHS"] == str(PATH_GRID | PATH_HASH | PATH_BRICK | PATH_SHEETS)
+    assert iface.defines["ADF_QUERY_PATHS"] == str(PATH_GRID | PATH_HASH | PATH_BRICK)
     assert iface.defines["ADF_NORMAL_FORMATS"] == "7"
 
 
-def test_specialise_sets_only_declared_defines():
+def test_with_defines_sets_a_variant():
     iface = load_program("trace")
-    assert specialise(iface, {"ADF_QUERY_PATHS": 4}).defines["ADF_QUERY_PATHS"] == "4"
-    assert specialise(iface, None) is iface
-    with pytest.raises(ShaderInterfaceError, match="does not declare"):
-        specialise(iface, {"ADF_NOT_DECLARED": 1})
+    assert with_defines(iface, {"ADF_QUERY_PATHS": 4}).defines["ADF_QUERY_PATHS"] == "4"
+    assert with_defines(iface, None) is iface
     with pytest.raises(ShaderInterfaceError, match="string or number"):
-        specialise(iface, {"ADF_QUERY_PATHS": [4]})
+        with_defines(iface, {"ADF_QUERY_PATHS": [4]})
 
 
 @pytest.mark.gl

@@ -6,10 +6,16 @@ Everything lives under one custom property, ``mesh["adf"]``, a group::
     adf/domain        float64 (4,)   origin xyz, size
     adf/leaf_level    uint8 (N,)     stored as bytes packed into int32 (see encodings)
     adf/sample_value  float32 (S,)
+    adf/sheet_leaf    int32 (K,)     only for an ADF with sheet leaves (core/sheets.py) ...
+    adf/sheet_mask    uint8 (K,)     ... bytes packed into int32; absent: no sheet leaves
     adf/pack/header   JSON string: the GPU pack's texture shapes and uniforms
     adf/pack/<name>   one array per packed texture
 
-Pack versions. 2 (this add-on): any layout, by default ``brick`` — the
+Pack versions. 3 (this add-on): 2 plus the sheet leaves' side-mask sampler
+``adf_sheet_masks`` and its uniforms ``adf_sheet_split``, ``adf_sheet_table``, ``adf_sheet_half``.
+A version-2 pack is still read as it is: its ADF predates sheet leaves, so
+:func:`load_pack` adds the 1-texel mask and "no sheet leaves" uniforms
+(:data:`SHEETLESS`) — no repacking, no rebuild note. 2: any layout, by default ``brick`` — the
 quantised sample bricks are uint16 arrays, stored as ``bytes-in-int32`` (2 bytes
 per sample, exact). 1 (before the brick layout): a ``hash``/``grid`` pack
 without the brick samplers. :func:`load_pack` returns None for any other
@@ -67,7 +73,12 @@ HEADER_KEY = "header"
 FORMAT = "adf-blender"
 VERSION = 1
 PACK_FORMAT = "adf-blender-pack"
-PACK_VERSION = 2
+PACK_VERSION = 3
+#: Pack versions :func:`load_pack` reads (2: before sheet leaves, completed with :data:`SHEETLESS`).
+READABLE_PACK_VERSIONS = (2, 3)
+#: What a version-2 pack lacks: the sampler and uniforms of an ADF without sheet leaves.
+SHEETLESS = {"textures": {"adf_sheet_masks": ((1, 1, 1), np.float32)},
+             "uniforms": {"adf_sheet_split": -1, "adf_sheet_table": 0, "adf_sheet_half": 0.0}}
 RAW_DTYPES = (np.dtype(np.float32), np.dtype(np.float64), np.dtype(np.int32))
 #: Buffer formats an ID property array (or a numpy array) reports per storage dtype.
 _BUFFER_FORMATS = {"float32": {"f"}, "float64": {"d"}, "int32": {"i", "l"}}
@@ -230,9 +241,12 @@ def read_header(idp) -> dict | None:
         )
     core_storage.parse_header(np.array(_json(header.get("adf"))), source)
     arrays = header.get("arrays")
-    if not isinstance(arrays, dict) or set(arrays) != set(core_storage.SCHEMA):
+    schema = {**core_storage.SCHEMA, **core_storage.OPTIONAL}  # the sheet table only where there are sheet leaves
+    if (not isinstance(arrays, dict) or not set(core_storage.SCHEMA) <= set(arrays) <= set(schema)
+            or ("sheet_leaf" in arrays) != ("sheet_mask" in arrays)):
         listed = sorted(arrays) if isinstance(arrays, dict) else repr(arrays)[:60]
-        raise StorageError(f"{source}: ADF header lists arrays {listed}, expected {sorted(core_storage.SCHEMA)}")
+        raise StorageError(f"{source}: ADF header lists arrays {listed}, expected {sorted(core_storage.SCHEMA)}"
+                           " (and optionally sheet_leaf with sheet_mask)")
     # What the operator, the status and the panel read without further checks.
     for name, kind in _HEADER_FIELDS.items():
         if not isinstance(header.get(name), kind):
@@ -240,8 +254,8 @@ def read_header(idp) -> dict | None:
     for name, meta in arrays.items():
         if name not in group.keys():
             raise StorageError(f"{source}: ADF array {name} is missing")
-        if not isinstance(meta, dict) or meta.get("dtype") != core_storage.SCHEMA[name][0].name:
-            raise StorageError(f"{source}: ADF array {name} has dtype {meta}, expected {core_storage.SCHEMA[name][0]}")
+        if not isinstance(meta, dict) or meta.get("dtype") != schema[name][0].name:
+            raise StorageError(f"{source}: ADF array {name} has dtype {meta}, expected {schema[name][0]}")
         decode(group[name], meta, name, source, copy=False)  # size/type check only
     return header
 
@@ -328,7 +342,8 @@ def load_pack(idp, copy: bool = False) -> StoredPack | None:
         pack_header = None
     if not isinstance(pack_header, dict) or pack_header.get("format") != PACK_FORMAT:
         raise StorageError(f"{source}: the stored GPU pack is damaged; rebuild the ADF")
-    if pack_header.get("version") != PACK_VERSION or pack_header.get("source_hash") != header["source_hash"]:
+    version = pack_header.get("version")
+    if version not in READABLE_PACK_VERSIONS or pack_header.get("source_hash") != header["source_hash"]:
         return None
     metas = pack_header.get("textures")
     if not isinstance(metas, dict):
@@ -340,13 +355,18 @@ def load_pack(idp, copy: bool = False) -> StoredPack | None:
         if name not in group.keys():
             raise StorageError(f"{source}: GPU pack texture {name} is missing; rebuild the ADF")
         textures[name] = decode(group[name], meta, f"pack/{name}", source, copy)
-    return StoredPack(textures, pack_header.get("uniforms") or {}, pack_header.get("extra") or {}, pack_header)
+    uniforms = pack_header.get("uniforms") or {}
+    if version == 2:  # before sheet leaves: its ADF has none
+        for name, (shape, dtype) in SHEETLESS["textures"].items():
+            textures.setdefault(name, np.zeros(shape, dtype=dtype))
+        uniforms = {**SHEETLESS["uniforms"], **uniforms}
+    return StoredPack(textures, uniforms, pack_header.get("extra") or {}, pack_header)
 
 
 def pack_is_outdated(idp) -> bool:
     """Whether ``idp`` holds a GPU pack of another format version (e.g. a .blend saved before version 2)."""
     info = pack_info(idp)
-    return info is not None and info.get("format") == PACK_FORMAT and info.get("version") != PACK_VERSION
+    return info is not None and info.get("format") == PACK_FORMAT and info.get("version") not in READABLE_PACK_VERSIONS
 
 
 def pack_info(idp) -> dict | None:

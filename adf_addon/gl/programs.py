@@ -11,7 +11,7 @@ import numpy as np
 
 from ..core.errors import ADFError
 from ..shading import glsl_prelude
-from ..shading.interface import ProgramInterface, load_program, specialise
+from ..shading.interface import ProgramInterface, load_program, with_defines
 from ..shading.ubo import pack_block
 
 
@@ -88,5 +88,5 @@ class GLProgram:
 
 
 def build_program(ctx, name: str, search_path=None, version: int = 330, defines: dict | None = None) -> GLProgram:
-    """Load, validate and compile program ``name`` (``defines``: declared defines set otherwise, a variant)."""
-    return GLProgram(ctx, specialise(load_program(name, search_path), defines), version)
+    """Load, validate and compile program ``name`` (``defines``: a compile-time variant, e.g. ``query_defines``)."""
+    return GLProgram(ctx, with_defines(load_program(name, search_path), defines), version)

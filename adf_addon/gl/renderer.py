@@ -18,6 +18,7 @@ import numpy as np
 from ..core.adf import ADF
 from ..core.errors import ParameterError
 from ..shading import camera as cam
+from ..shading.interface import sheets_variant
 from ..shading.query_paths import query_defines
 from ..shading.trace_settings import TraceSettings, trace_block, trace_uniforms
 from .adf_textures import ADFTextures, make_pack
@@ -80,7 +81,7 @@ class TraceRenderer:
         ctx: a moderngl context (default: the process-wide EGL one).
         search_path: shader search path (default: the repository's ``shaders/``).
         specialise: compile the tracer for the pack's query paths only (``shading.query_paths``; same
-            images, faster frames); False keeps every path, chosen at run time (the library's defaults).
+            images, faster frames); False keeps every layout's path and normal format, chosen at run time.
     """
 
     def __init__(self, adf: ADF, normals: str = "gradient", pack=None, layout: str = "hash", ctx=None,
@@ -88,8 +89,9 @@ class TraceRenderer:
         self.ctx = ctx or get_context()
         self.adf = adf
         self.pack = pack if pack is not None else make_pack(adf, normals=normals == "smooth", layout=layout)
-        # Compiled for the pack's query paths only (see adf_addon.shading.query_paths).
-        defines = query_defines(self.pack.uniforms) if specialise else None
+        # Compiled for the pack's query paths only (adf_addon.shading.query_paths); the sheet-leaf path is compiled
+        # in only for an ADF that has sheet leaves (shading.interface.sheets_variant), specialised or not.
+        defines = query_defines(self.pack.uniforms) if specialise else sheets_variant(self.pack.uniforms)
         self.prog = build_program(self.ctx, "trace", search_path, defines=defines)
         self.adf_tex = ADFTextures(self.ctx, adf, self.pack, self.prog.iface)
         self.vao = cube_vao(self.ctx, self.prog.program)

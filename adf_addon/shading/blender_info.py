@@ -59,7 +59,7 @@ def recipe(iface: ProgramInterface) -> BlenderRecipe:
     from .glsl_types import INTERPOLATIONS
 
     calls: list = [("define", "ADF_HOST_BLENDER", "1")]
-    calls += [("define", name, value) for name, value in iface.defines.items()]
+    calls += [("define", name, str(value)) for name, value in iface.defines.items()]  # Blender takes strings
     typedefs = "".join(b.typedef_source() for b in iface.blocks)
     if typedefs:
         calls.append(("typedef_source", typedefs))
@@ -130,7 +130,7 @@ def init_gpu_background() -> None:
 def compile_all(search_path=None) -> dict:
     """Compile every program on the search path with Blender, and every query-path variant of those that
     include the query library (:func:`.query_paths.every_variant`); name → ``"ok"`` or the error text."""
-    from .interface import list_programs, load_program, specialise
+    from .interface import list_programs, load_program, with_defines
     from .query_paths import every_variant
 
     results = {}
@@ -144,7 +144,7 @@ def compile_all(search_path=None) -> dict:
         for defines in variants:
             label = name if defines is None else f"{name}[{','.join(f'{k}={v}' for k, v in defines.items())}]"
             try:
-                create_shader(specialise(iface, defines))
+                create_shader(with_defines(iface, defines))
                 results[label] = "ok"
             except Exception as exc:
                 results[label] = f"{type(exc).__name__}: {exc}"

@@ -17,7 +17,7 @@ import numpy as np
 
 from . import camera as cam
 from .blender_info import create_shader
-from .interface import load_program, specialise
+from .interface import load_program, with_defines
 from .query_paths import query_defines
 from .trace_settings import TraceSettings, trace_block
 from .ubo import pack_block
@@ -56,7 +56,7 @@ def trace_offscreen(adf, camera: cam.Camera, size, settings: TraceSettings | Non
     settings = settings or TraceSettings()
     w, h = size
     pack = pack or make_pack(adf, normals=settings.normals == "smooth")
-    iface = specialise(load_program("trace"), query_defines(pack.uniforms))  # the pack's query paths only
+    iface = with_defines(load_program("trace"), query_defines(pack.uniforms))  # the pack's query paths only
     shader = create_shader(iface)
     textures = {name: gpu_texture(a) for name, a in pack.textures.items()}
     block = iface.block("params")
@@ -84,7 +84,8 @@ def trace_offscreen(adf, camera: cam.Camera, size, settings: TraceSettings | Non
             try:
                 (shader.uniform_int if kind.is_integer else shader.uniform_float)(name, value)
             except ValueError:
-                pass  # a path this pack's program does not compile (e.g. the hash's uniforms for a brick pack)
+                pass  # a path this pack's program does not compile (the hash's uniforms for a brick pack, the
+                # sheet uniforms of an ADF without sheet leaves: docs/gpu-layout.md)
         for name, tex in textures.items():
             shader.uniform_sampler(name, tex)
         shader.uniform_block("params", ubo)

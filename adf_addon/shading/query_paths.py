@@ -11,45 +11,47 @@ the paths its pack uses, from the defines below; the library's defaults (all
 paths) are what a host that does not specialise gets, and draw the same.
 
 The defines are declared, with their defaults, in ``adf_query.interface.json``
-(``ADF_QUERY_PATHS``, ``ADF_NORMAL_FORMATS``); :func:`query_defines` reads only
-the pack's uniforms, so a pack stored in a .blend gets the same program as a
-fresh one.
+(``ADF_QUERY_PATHS``, ``ADF_NORMAL_FORMATS``, and the sheet leaves' ``ADF_SHEETS``,
+off by default); :func:`query_defines` reads only the pack's uniforms, so a pack
+stored in a .blend gets the same program as a fresh one.
 """
 
 from __future__ import annotations
 
-#: ``ADF_QUERY_PATHS`` bits: the grid layout's index grid, the hash table, the brick layout, and sheet leaves
-#: (a pack with ``adf_sheet_split`` >= 0, the sheet-leaf work: without the bit ``adf_sheet_mask`` should compile
-#: to 0, so the compiler drops every sheet branch of the tracer, as it does for the dense-grid stand-in).
-PATH_GRID, PATH_HASH, PATH_BRICK, PATH_SHEETS = 1, 2, 4, 8
+#: ``ADF_QUERY_PATHS`` bits: the grid layout's index grid, the hash table, the brick layout.
+PATH_GRID, PATH_HASH, PATH_BRICK = 1, 2, 4
 #: ``adf_normal_mode`` (1 rgb8, 2 float, 3 oct16) -> its ``ADF_NORMAL_FORMATS`` bit (0: no normal texture).
 NORMAL_FORMAT_BITS = {0: 0, 1: 1, 2: 2, 3: 4}
 
 
 def query_paths(uniforms: dict) -> int:
     """``ADF_QUERY_PATHS`` of a pack (its uniforms, ``adf_addon.gpu.pack``'s names)."""
-    sheets = PATH_SHEETS if int(uniforms.get("adf_sheet_split", -1)) >= 0 else 0
     if int(uniforms["adf_brick_level"]) >= 0:
-        return PATH_BRICK | sheets
+        return PATH_BRICK
     grid_level, max_level = int(uniforms["adf_grid_level"]), int(uniforms["adf_max_level"])
     paths = PATH_GRID if grid_level >= 0 else 0
     if grid_level < max_level:
         paths |= PATH_HASH  # cells deeper than the index grid (all of them without one) are hashed
-    return paths | sheets
+    return paths
 
 
 def every_variant() -> list[dict[str, str]]:
     """The defines of every variant a pack can get (each layout family with each normal format it takes, and
     with sheet leaves), for compiling them all once (``blender_info.compile_all``)."""
     table = [PATH_GRID, PATH_GRID | PATH_HASH, PATH_HASH]
-    combos = [(p, n) for p in table for n in (0, 1, 2, 4)] + [(PATH_BRICK, 0), (PATH_BRICK, 4)]
-    combos += [(p | PATH_SHEETS, 0) for p in (*table, PATH_BRICK)]
-    return [{"ADF_QUERY_PATHS": str(p), "ADF_NORMAL_FORMATS": str(n)} for p, n in combos]
+    combos = [(p, n, "0") for p in table for n in (0, 1, 2, 4)] + [(PATH_BRICK, 0, "0"), (PATH_BRICK, 4, "0")]
+    combos += [(p, 0, "1") for p in (*table, PATH_BRICK)]
+    return [{"ADF_QUERY_PATHS": str(p), "ADF_NORMAL_FORMATS": str(n), "ADF_SHEETS": sheets} for p, n, sheets in combos]
 
 
 def query_defines(uniforms: dict) -> dict[str, str]:
-    """The defines that compile the query library for exactly the paths of a pack with ``uniforms``."""
+    """The defines that compile the query library for exactly the paths of a pack with ``uniforms``: its layout's
+    (``ADF_QUERY_PATHS``), its normal format's (``ADF_NORMAL_FORMATS``) and the sheet leaves' where it has any
+    (``ADF_SHEETS``, :func:`.interface.sheets_variant`)."""
+    from .interface import sheets_variant
+
     mode = int(uniforms["adf_normal_mode"])
     if mode not in NORMAL_FORMAT_BITS:
         raise ValueError(f"adf_normal_mode {mode} is not one of {sorted(NORMAL_FORMAT_BITS)}")
-    return {"ADF_QUERY_PATHS": str(query_paths(uniforms)), "ADF_NORMAL_FORMATS": str(NORMAL_FORMAT_BITS[mode])}
+    return {"ADF_QUERY_PATHS": str(query_paths(uniforms)), "ADF_NORMAL_FORMATS": str(NORMAL_FORMAT_BITS[mode]),
+            **sheets_variant(uniforms)}

@@ -70,8 +70,63 @@ def case_sheets_rotated_plane(tmp):
             assert np.allclose(lo, verts.min(axis=0), atol=1e-6) and np.allclose(hi, verts.max(axis=0), atol=1e-6)
         if label == "default":
             labels = " ".join(str(c) for c in draw_panels())
-            assert "Sheets" in labels and "Shell thickness" in labels, "the panel says where sheets were found"
+            assert "Sheets" in labels and "Shell thickness" in labels and "Sheet leaves" in labels, labels
+            scores["without sheet leaves"] = _without_sheet_leaves(obj, cam, reference_mask)
     assert scores["off"] < 0.05, scores  # what issue 14 saw: (nearly) nothing drawn
     assert scores["default"] >= 0.98, scores
+    # The default shell (0.05 cell) exists only through the sheet leaves: the overlay must read their masks.
+    assert scores["without sheet leaves"] < 0.9 * scores["default"], scores
     # A thicker shell is still the plane, seen obliquely (0.02 is 2.4 level-8 cells here).
     assert scores["thickness 0.02"] >= 0.95, scores
+    _save_reload_keeps_sheet_leaves(obj, cam, tmp)
+
+
+def _save_reload_keeps_sheet_leaves(obj, cam, tmp):
+    """The sheet table lives in the mesh's ID properties: a saved and reopened .blend draws the same pixels."""
+    import bpy
+    import numpy as np
+    from overlay_scene import overlay
+
+    from adf_addon.blender import store
+
+    before_adf = store.load_adf(obj.data)
+    before = overlay([obj], cam, SIZE)
+    names = obj.name, cam.name
+    path = tmp / "sheets.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    obj, cam = (bpy.data.objects[n] for n in names)
+    after_adf = store.load_adf(obj.data)
+    assert after_adf.sheet_count == before_adf.sheet_count > 0 and after_adf.sheet_half == before_adf.sheet_half
+    assert np.array_equal(after_adf.sheet_leaf, before_adf.sheet_leaf)
+    assert np.array_equal(after_adf.sheet_mask, before_adf.sheet_mask)
+    after = overlay([obj], cam, SIZE)
+    assert np.array_equal(before.drawn, after.drawn)
+    _print(f"save and reload: {after_adf.sheet_count} sheet leaves kept, same pixels")
+
+
+def _without_sheet_leaves(obj, cam, reference_mask):
+    """The stored ADF keeps its sheet leaves through the ID properties; the same pack with the sheet
+    leaves switched off (``adf_sheet_split = -1``) draws the plain field, whose 0.05-cell shell breaks up."""
+    import numpy as np
+    from overlay_scene import overlay
+
+    from adf_addon.blender import store
+    from adf_addon.blender.overlay import reference
+    from adf_addon.blender.overlay.cache import CACHE
+
+    adf = store.load_adf(obj.data)
+    assert adf.sheet_count > 0 and adf.sheet_half > 0, "the sheet leaves survive the ID property round trip"
+    sp = store.load_pack(obj.data, copy=True)
+    assert sp.uniforms["adf_sheet_split"] >= 0 and np.count_nonzero(
+        sp.textures["adf_sheet_masks"].reshape(-1)[sp.uniforms["adf_sheet_table"]:]) == adf.sheet_count
+    try:
+        store.store_pack(obj.data, {"textures": sp.textures, "uniforms": {**sp.uniforms, "adf_sheet_split": -1},
+                                    **sp.extra})
+        CACHE.clear()
+        score = reference.iou(reference_mask, overlay([obj], cam, SIZE).drawn)
+    finally:
+        store.store_pack(obj.data, {"textures": sp.textures, "uniforms": sp.uniforms, **sp.extra})
+        CACHE.clear()
+    _print(f"rotated Plane, level 8, default shell without its sheet leaves: IoU {score:.4f}")
+    return score

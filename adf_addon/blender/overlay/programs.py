@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ... import resources
 from ...shading.blender_info import create_shader
-from ...shading.interface import load_program, specialise
+from ...shading.interface import load_program, with_defines
 
 _COMPILED: dict = {}
 #: Programs that failed to compile, with their error: re-raised, not recompiled on every redraw.
@@ -32,8 +32,9 @@ def search_path() -> list[Path]:
 def program(name: str, defines: dict | None = None):
     """``(interface, GPUShader)`` of program ``name`` (``trace`` or ``octree_wire``), compiled once per variant.
 
-    ``defines``: declared defines set otherwise (``trace``: :func:`adf_addon.shading.query_paths.query_defines`
-    of the object's pack, so each layout's program holds only its own query paths).
+    ``defines``: a compile-time variant (``trace``: :func:`adf_addon.shading.query_paths.query_defines` of the
+    object's pack, so each program holds only its pack's query paths, normal format and, where it has any, the
+    sheet leaves' path).
     """
     key = (name, tuple(sorted((defines or {}).items())))
     compiled = _COMPILED.get(key)
@@ -41,7 +42,7 @@ def program(name: str, defines: dict | None = None):
         if key in _FAILED:
             raise _FAILED[key]
         try:
-            iface = specialise(load_program(name, search_path()), defines)
+            iface = with_defines(load_program(name, search_path()), defines)
             compiled = _COMPILED[key] = (iface, create_shader(iface))
         except Exception as exc:
             _FAILED[key] = exc
