@@ -110,3 +110,32 @@ def test_specialised_tracer_draws_what_the_full_one_draws(ctx, adf, packs, label
     finally:
         fast.release()
         full.release()
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("layout", ["grid", "brick"])
+def test_sheet_leaves_draw_the_same_specialised(ctx, layout):
+    """An ADF with sheet leaves (a tilted open disc): its program compiles the sheet path too, and draws what the
+    program with every layout path draws (the sheet path on in both), both normal modes."""
+    from adf_addon.gl.renderer import TraceRenderer
+    from adf_addon.gpu import pack
+    from benchmarks.sheets import scenes
+
+    disc = build(scenes.tilted_disc(), BuildParams(max_level=6))
+    pk = pack(disc, layout=layout, normals=True)
+    assert query_defines(pk.uniforms)["ADF_SHEETS"] == "1"
+    fast = TraceRenderer(disc, pack=pk)
+    full = TraceRenderer(disc, pack=pk, specialise=False)
+    try:
+        assert full.prog.iface.defines["ADF_SHEETS"] == "1"
+        camera = cam.frame_bounds(disc.origin, disc.origin + disc.size, "iso")
+        for mode in ("shaded", "iterations", "normals"):
+            for normals in ("gradient", "smooth"):
+                s = TraceSettings(mode=mode, normals=normals)
+                a, b = fast.render(camera, (64, 64), s), full.render(camera, (64, 64), s)
+                assert a.hit_mask.sum() > 50, (layout, mode)
+                np.testing.assert_array_equal(a.color, b.color, err_msg=f"{layout} {mode} {normals}")
+                np.testing.assert_array_equal(a.stats, b.stats, err_msg=f"{layout} {mode} {normals}")
+    finally:
+        fast.release()
+        full.release()
