@@ -43,18 +43,14 @@ from .distance import SignedDistance
 from .errors import BudgetError, ParameterError
 from .mesh import Mesh
 from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BYTES_PER_FACE, BuildParams
+from .sample_cache import CORNER27 as _CORNER27
+from .sample_cache import GRID27 as _GRID27
+from .sample_cache import TEST27 as _TEST27
 from .sample_cache import SampleCache
 from .sheets import resolve_thickness, sheet_field
 from .threshold import report as threshold_report
 from .threshold import split_threshold
 from .tolerance import tol
-
-#: (27, 3) int64 points of a cell's 3x3x3 half-lattice, index a + 3b + 9c.
-_GRID27 = np.array([[a, b, c] for c in range(3) for b in range(3) for a in range(3)], dtype=np.int64)
-_IS_CORNER = np.all(_GRID27 != 1, axis=1)
-#: Indices into the 27 grid of the 8 corners (in corner order) and of the 19 test points.
-_CORNER27 = np.array([int(np.flatnonzero(np.all(_GRID27 == 2 * off, axis=1))[0]) for off in lattice.CORNER_OFFSETS])
-_TEST27 = np.flatnonzero(~_IS_CORNER)
 
 
 def _trilinear_matrix() -> np.ndarray:
@@ -79,20 +75,51 @@ _CHILD_CORNER27 = np.array(
 ProgressFn = Callable[[str, float], None]
 
 
+def _absmin_or_negative(corner_values: np.ndarray) -> np.ndarray:
+    """(...,) the smallest |corner| of cells with (..., 8) corner values whose signs agree; < 0 where they change.
+
+    Two reductions instead of three: where all corners are >= 0 it is their
+    minimum, where all are <= 0 minus their maximum, both exactly the smallest
+    |value|; a sign change gives a negative number, so "crossing" is one
+    comparison (a sign change or a corner within the half diagonal) and the
+    surface rule, which reads it only for non-crossing cells, sees the exact
+    smallest |value|.
+    """
+    return np.maximum(corner_values.min(axis=-1), -corner_values.max(axis=-1))
+
+
 def _crossing(corner_values: np.ndarray, half_diag: float) -> np.ndarray:
     """(...,) bool: may the zero level cross cells with (..., 8) corner values?"""
-    absmin = np.abs(corner_values).min(axis=-1)
-    sign_change = (corner_values.min(axis=-1) < 0) & (corner_values.max(axis=-1) > 0)
-    return (absmin <= half_diag) | sign_change
+    return _absmin_or_negative(corner_values) <= half_diag
 
 
 def leaf_crossing(adf) -> np.ndarray:
     """(N,) bool: the builder's crossing test applied to every leaf of ``adf``."""
     half_diag = np.sqrt(3.0) / 2.0 * adf.finest_cell * np.left_shift(1, adf.max_level - adf.leaf_level.astype(np.int64))
-    values = adf.leaf_corner_values().astype(np.float64)
-    absmin = np.abs(values).min(axis=1)
-    sign_change = (values.min(axis=1) < 0) & (values.max(axis=1) > 0)
-    return (absmin <= half_diag) | sign_change
+    # min and max of float32 values are the float32 of the float64 ones: reduce first, widen (N,) only.
+    values = adf.leaf_corner_values()
+    absmin = np.maximum(values.min(axis=1).astype(np.float64), -values.max(axis=1).astype(np.float64))
+    return absmin <= half_diag
+
+
+def _window_pairs(grid: np.ndarray, reduce) -> np.ndarray:
+    """(m, 2, 2, 2) ``reduce`` over the 2x2x2 windows of (m, 3, 3, 3) grids: each child's 8 corners."""
+    g = reduce(grid[..., :2], grid[..., 1:])
+    g = reduce(g[:, :, :2], g[:, :, 1:])
+    return reduce(g[:, :2], g[:, 1:])
+
+
+def _children_absmin_or_negative(values27: np.ndarray) -> np.ndarray:
+    """(m, 8) :func:`_absmin_or_negative` of the 8 children of cells with 27-grid values (m, 27).
+
+    The 27 grid is (z, y, x) when reshaped to (3, 3, 3), so a child's corners are a 2x2x2 window
+    and the windows' (z, y, x) order is the child order (dx + 2dy + 4dz): min and max by three
+    pairwise passes each, never the (m, 64) gather of the children's corners.
+    """
+    grid = values27.reshape(-1, 3, 3, 3)
+    low = _window_pairs(grid, np.minimum).reshape(-1, 8)
+    high = _window_pairs(grid, np.maximum).reshape(-1, 8)
+    return np.maximum(low, -high)
 
 
 def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_half_diag, crossing_self=None):
@@ -105,13 +132,12 @@ def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_
     below ``surface_tolerance`` times that child's smallest |sample| (the
     seed's rule, which makes the error proportional to the distance).
     """
-    children = values27[:, _CHILD_CORNER27]  # (m, 8 children, 8 corners)
-    crossing = _crossing(children, child_half_diag)
+    absmin = _children_absmin_or_negative(values27)  # exact smallest |sample| of non-crossing children
+    crossing = absmin <= child_half_diag
     e = err[:, None]
     if kind == "boundary":
         keep_child = crossing & (e > threshold)
     else:
-        absmin = np.abs(children).min(axis=-1)
         keep_child = np.where(crossing, e > threshold, e >= surface_tolerance * absmin)
     split = keep_child.any(axis=1)
     if crossing_self is not None and threshold_rule.PROMISE_NEAR_SURFACE:
@@ -240,10 +266,12 @@ def build(
         if progress is not None:
             progress(phase, min(max(fraction, 0.0), 1.0))
 
-    coords = np.zeros((1, 3), dtype=np.int64)
-    corner_values = cache.get(lattice.corner_lattice(np.zeros(1, np.int64), coords, L))
+    coords = np.zeros((1, 3), dtype=np.int64)  # cells of the current level, in Morton order
+    morton = np.zeros(1, dtype=np.int64)  # their Morton codes at that level
+    # Corner values and sign margins travel with the cells: a cell's corners are its parent's 27-grid points.
+    corner_values, corner_margins = cache.corners(lattice.corner_lattice(np.zeros(1, np.int64), coords, L))
     parent_err = np.full(1, np.inf)  # evaluation priority under a tight budget
-    leaf_levels, leaf_coords = [], []
+    leaf_levels, leaf_coords, leaf_starts, leaf_values = [], [], [], []
     max_leaf_estimate = 0.0  # largest error estimate among evaluated cells that stayed leaves
     budget_limited = False
     finished_cells = 0  # leaves emitted so far
@@ -253,13 +281,14 @@ def build(
         n = len(coords)
         report("build", level / (L + 1))
         half_diag = np.sqrt(3.0) / 2.0 * size / (1 << level)
-        crossing = _crossing(corner_values, half_diag)
+        absmin = _absmin_or_negative(corner_values)  # exact smallest |corner| where the signs agree
+        crossing = absmin <= half_diag
         if level == L:
             evaluate = np.zeros(n, dtype=bool)
             if params.kind == "surface":
                 # Leaves the seed's rule would split if max_level allowed: its
                 # relative bound does not hold there (reported, not hidden).
-                wanted = ~crossing & (parent_err >= params.surface_tolerance * np.abs(corner_values).min(axis=1))
+                wanted = ~crossing & (parent_err >= params.surface_tolerance * absmin)
                 stopped_by_max_level = int(np.count_nonzero(wanted))
         elif params.kind == "global":
             evaluate = np.ones(n, dtype=bool)
@@ -269,7 +298,7 @@ def build(
             # The seed's rule read literally: a non-crossing cell whose parent's
             # estimate is already below tolerance x its smallest |sample| stays a
             # leaf without querying its own test points.
-            settled = ~crossing & (parent_err < params.surface_tolerance * np.abs(corner_values).min(axis=1))
+            settled = ~crossing & (parent_err < params.surface_tolerance * absmin)
             evaluate = ~settled
 
         # Budget: worst case for this level is every evaluated cell splitting.
@@ -286,21 +315,19 @@ def build(
             idx = np.flatnonzero(evaluate)
 
         split = np.zeros(n, dtype=bool)
-        err = np.zeros(len(idx))
-        values27 = None
+        split_local = np.zeros(0, dtype=bool)
         if len(idx):
-            span = 1 << (L - level)
-            half = span // 2
-            grid = coords[idx][:, None, :] * span + _GRID27[None] * half  # (m, 27, 3)
-            values27 = np.empty((len(idx), 27))
-            values27[:, _CORNER27] = corner_values[idx]
-            values27[:, _TEST27] = cache.get(
-                grid[:, _TEST27],
+            eval_values = corner_values[idx]
+            eval_margins = corner_margins[idx]
+            test_values, test_margins = cache.test_points(
+                level, coords[idx], eval_values, eval_margins,
                 progress=lambda done, total, lv=level: report("build", (lv + done / total) / (L + 1)),
-                near=grid[:, _CORNER27],  # new test points may inherit a corner's sign
             )
-            predicted = corner_values[idx] @ _PREDICT.T
-            err = np.abs(values27[:, _TEST27] - predicted).max(axis=1)
+            predicted = eval_values @ _PREDICT.T
+            err = np.abs(test_values - predicted).max(axis=1)
+            values27 = np.empty((len(idx), 27))
+            values27[:, _CORNER27] = eval_values
+            values27[:, _TEST27] = test_values
             # The threshold is a promise: split with a calibrated margin below it (core/threshold.py).
             if params.kind == "global":
                 split_local = err > split_threshold(threshold)
@@ -314,31 +341,38 @@ def build(
             if stayed.any():
                 max_leaf_estimate = max(max_leaf_estimate, float(err[stayed].max()))
 
-        leaf_levels.append(np.full(int((~split).sum()), level, dtype=np.uint8))
-        leaf_coords.append(coords[~split])
-        finished_cells += int((~split).sum())
+        leaf = ~split
+        leaf_levels.append(np.full(int(np.count_nonzero(leaf)), level, dtype=np.uint8))
+        leaf_coords.append(coords[leaf])
+        leaf_starts.append(morton[leaf] << (3 * (L - level)))  # first finest-level Morton code
+        leaf_values.append(corner_values[leaf].astype(np.float32))  # the samples, as stored
+        finished_cells += len(leaf_levels[-1])
         if not split.any():
             break
-        # Children of split cells, their corners read from the parent's 27 grid.
-        pos_in_eval = np.searchsorted(idx, np.flatnonzero(split))
-        parents27 = values27[pos_in_eval]  # (k, 27)
+        # Children of split cells (in corner order, so the next level stays Morton-ordered), their
+        # corners read from the parent's 27 grid.
         pcoords = coords[split]
-        perr = err[pos_in_eval]
+        margins27 = np.empty((len(idx), 27), dtype=np.float32)
+        margins27[:, _CORNER27] = eval_margins
+        margins27[:, _TEST27] = test_margins
         coords = (pcoords[:, None, :] * 2 + lattice.CORNER_OFFSETS[None]).reshape(-1, 3)
-        corner_values = parents27[:, _CHILD_CORNER27].reshape(-1, 8)
-        parent_err = np.repeat(perr, 8)
+        morton = (morton[split][:, None] * 8 + np.arange(8, dtype=np.int64)[None]).reshape(-1)
+        corner_values = values27[split_local][:, _CHILD_CORNER27].reshape(-1, 8)
+        corner_margins = margins27[split_local][:, _CHILD_CORNER27].reshape(-1, 8)
+        parent_err = np.repeat(err[split_local], 8)
 
     t_build = time.perf_counter() - t_start
     report("assemble", 0.0)
     t0 = time.perf_counter()
     levels = np.concatenate(leaf_levels)
-    cell_coords = np.concatenate(leaf_coords)
-    starts = lattice.morton_encode(cell_coords << (L - levels.astype(np.int64))[:, None])
-    order = np.argsort(starts, kind="stable")
+    starts = np.concatenate(leaf_starts)
+    # Leaves are disjoint: their start codes are distinct and each level's run is already sorted.
+    order = lattice.argsort_distinct(starts, 3 * L)
     levels = levels[order]
-    cell_coords = cell_coords[order]
-    keys, corner_index = lattice.distinct_corners(levels, cell_coords, L)
-    values = cache.lookup(keys)
+    cell_coords = np.concatenate(leaf_coords)[order]
+    corner_samples = np.concatenate(leaf_values)[order]
+    keys, corner_index, first = lattice.distinct_corners(levels, cell_coords, L, return_first=True)
+    values = corner_samples.reshape(-1)[first]  # every cell naming a key holds that key's one sample
     info = {
         "threshold": threshold,
         "level_reached": int(levels.max()),
@@ -373,7 +407,7 @@ def build(
         L,
         params.kind,
         levels,
-        values.astype(np.float32),
+        values,
         params.to_dict(),
         info,
         derived=(cell_coords, keys, corner_index),

@@ -77,18 +77,84 @@ def morton_decode(codes: np.ndarray) -> np.ndarray:
     ).astype(np.int64)
 
 
+def key_bits(max_level: int) -> int:
+    """Bits a sample key of an ADF of depth ``max_level`` needs (keys < (2^L + 1)^3)."""
+    n1 = (1 << max_level) + 1
+    return int(n1**3 - 1).bit_length()
+
+
+def unique_keys(keys: np.ndarray, bits: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distinct values of non-negative int64 ``keys`` (F,) below ``2^bits``, like ``np.unique`` with
+    ``return_index`` and ``return_inverse``.
+
+    Returns ``(unique (U,) sorted, first (U,) int64 index of each value's first
+    occurrence, inverse (F,) int32, int64 past 2^31 keys)``. One plain sort of packed ``key << b | i``
+    words (b the bits of an index) where they fit in 63 bits: several times
+    faster than the stable argsort ``np.unique`` needs for ``return_index``.
+    """
+    keys = np.asarray(keys, dtype=np.int64).reshape(-1)
+    f = len(keys)
+    ib = max(1, (f - 1).bit_length())
+    index = np.int32 if f < 2**31 else np.int64  # (the inverse of a build's keys: half the memory)
+    if bits + ib <= 63:
+        # In place where possible: these arrays are the build's largest temporaries.
+        ordered = keys << ib
+        ordered |= np.arange(f, dtype=np.int64)
+        ordered.sort()
+        pos = ordered & ((1 << ib) - 1)
+        ordered >>= ib
+    else:
+        pos = np.argsort(keys, kind="stable")
+        ordered = keys[pos]
+    new = np.empty(f, dtype=bool)
+    new[:1] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=new[1:])
+    rank = np.cumsum(new, dtype=index)
+    rank -= 1
+    inverse = np.empty(f, dtype=index)
+    inverse[pos] = rank
+    return ordered[new], pos[new], inverse
+
+
+def argsort_distinct(codes: np.ndarray, bits: int) -> np.ndarray:
+    """(F,) int64 permutation sorting distinct non-negative int64 ``codes`` (F,) below ``2^bits``.
+
+    The codes are distinct, so every sort gives this one order; packed
+    ``code << b | i`` words are sorted by value where they fit in 63 bits
+    (faster than an argsort).
+    """
+    codes = np.asarray(codes, dtype=np.int64).reshape(-1)
+    f = len(codes)
+    ib = max(1, (f - 1).bit_length())
+    if bits + ib <= 63:
+        return np.sort((codes << ib) | np.arange(f, dtype=np.int64)) & ((1 << ib) - 1)
+    return np.argsort(codes)
+
+
+def corner_keys(level: np.ndarray, coord: np.ndarray, max_level: int) -> np.ndarray:
+    """(N, 8) int64 sample keys of the corners of cells (``level`` (N,), ``coord`` (N, 3)), corner order.
+
+    A cell's key plus its span times one constant per corner: no (N, 8, 3) temporary.
+    """
+    span = np.left_shift(np.int64(1), max_level - np.asarray(level, dtype=np.int64))
+    low = sample_keys(np.asarray(coord, dtype=np.int64) * span[:, None], max_level)
+    return low[:, None] + span[:, None] * sample_keys(CORNER_OFFSETS, max_level)[None, :]
+
+
 def corner_lattice(level: np.ndarray, coord: np.ndarray, max_level: int) -> np.ndarray:
     """(N, 8, 3) int64 lattice points of the corners of cells (``level`` (N,), ``coord`` (N, 3))."""
     span = (np.int64(1) << (max_level - np.asarray(level, dtype=np.int64)))[:, None, None]
     return (np.asarray(coord, dtype=np.int64)[:, None, :] + CORNER_OFFSETS[None]) * span
 
 
-def distinct_corners(level: np.ndarray, coord: np.ndarray, max_level: int):
+def distinct_corners(level: np.ndarray, coord: np.ndarray, max_level: int, return_first: bool = False):
     """Distinct corners of cells (``level`` (N,), ``coord`` (N, 3)).
 
     Returns ``(keys, corner)``: (S,) int64 sorted sample keys and (N, 8) int32
-    index of each cell corner into ``keys``.
+    index of each cell corner into ``keys``; with ``return_first`` also (S,)
+    int64 the first flat index (cell * 8 + corner) naming each key.
     """
-    keys = sample_keys(corner_lattice(level, coord, max_level), max_level)
-    unique, inverse = np.unique(keys.ravel(), return_inverse=True)
-    return unique, inverse.reshape(-1, 8).astype(np.int32)
+    keys = corner_keys(level, coord, max_level)
+    unique, first, inverse = unique_keys(keys, key_bits(max_level))
+    corner = inverse.reshape(-1, 8).astype(np.int32, copy=False)
+    return (unique, corner, first) if return_first else (unique, corner)

@@ -1,19 +1,29 @@
-"""Exact signed distances on an ADF's finest lattice, each point evaluated once.
+"""Exact signed distances at a level's test points, each distinct lattice point queried once.
 
-Neighbouring cells share corners and a cell's test points become its
-children's corners, so the builder asks for many points more than once; the
-cache keys them on the integer lattice (see :mod:`.lattice`) and sends only
-new points to the distance oracle.
+The builder asks for two kinds of points: the root's 8 corners, then, level
+by level, the 19 test points (centre, face centres, edge midpoints) of the
+cells it evaluates. A level-l test point has a coordinate that is an odd
+multiple of half a level-l cell, while every earlier sample (corners and test
+points of coarser cells) lies on the level-l lattice, so **no test point was
+ever queried before**: the only repeats are within one level, where two
+evaluated neighbours share a face centre and up to four an edge midpoint.
+Those are removed by one sort of packed (key, slot) words
+(:func:`.lattice.unique_keys`), and the values of known points (a cell's
+corners) travel with the cells in the builder, so nothing is stored or looked
+up here — earlier versions kept every sample in a sorted key array, searched
+it for each request and inserted into it per level (issue 12: about a second
+of a 6 s bunny build).
 
-Sign inheritance: with each value the cache keeps the sample's certified sign
-*margin* (float32, a lower bound of |w - 1/2|, see
-:meth:`.distance.SignedDistance.signed_and_margin`). When the builder names
-the known samples ``near`` each requested point (a cell's corners for its test
-points), a new point p inherits the sign of a neighbour q with
-``|p - q| < |d(q)|`` if q's margin exceeds the bound on w's change over that
-distance (:meth:`.winding_bound.WindingBound.change_bound`) by more than
+Sign inheritance: with each value the builder keeps the sample's certified
+sign *margin* (float32, a lower bound of |w - 1/2|, see
+:meth:`.distance.SignedDistance.signed_and_margin`). A new test point p
+inherits the sign of a corner q of its cell with ``|p - q| < |d(q)|`` if q's
+margin exceeds the bound on w's change over that distance
+(:meth:`.winding_bound.WindingBound.change_bound`) by more than
 ``tol.winding_error_allowance``: then the winding number at p, exact or at
 libigl's reference accuracy, is on q's side of 1/2, and only |d| is queried.
+A point shared by several cells is decided by the first of them in the
+level's (Morton) order.
 """
 
 from __future__ import annotations
@@ -26,19 +36,32 @@ from . import lattice
 from .distance import SignedDistance
 from .tolerance import tol
 
+#: (27, 3) int64 points of a cell's 3x3x3 half-lattice, index a + 3b + 9c.
+GRID27 = np.array([[a, b, c] for c in range(3) for b in range(3) for a in range(3)], dtype=np.int64)
+_IS_CORNER = np.all(GRID27 != 1, axis=1)
+#: Indices into the 27 grid of the 8 corners (in corner order) and of the 19 test points.
+CORNER27 = np.array([int(np.flatnonzero(np.all(GRID27 == 2 * off, axis=1))[0]) for off in lattice.CORNER_OFFSETS])
+TEST27 = np.flatnonzero(~_IS_CORNER)
+#: (19, 3) test points and (8, 3) corners of a cell in half-cell units.
+TEST_HALF = GRID27[TEST27]
+CORNER_HALF = GRID27[CORNER27]
+
 
 class SampleCache:
-    """Sorted ``keys`` (K,) int64 with their signed distances ``values`` (K,) float64
-    and sign margins ``margins`` (K,) float32 (negative inside)."""
+    """Queries the distance oracle for a build's new samples and counts them.
+
+    Args:
+        distance: the field's oracle (a :class:`.distance.SignedDistance` or a sheet field).
+        origin: (3,) float64 lattice origin; ``step`` the finest cell; ``max_level`` L.
+    """
 
     def __init__(self, distance: SignedDistance, origin: np.ndarray, step: float, max_level: int):
         self.distance = distance
         self.origin = origin
         self.step = step
         self.max_level = max_level
-        self.keys = np.empty(0, dtype=np.int64)
-        self.values = np.empty(0, dtype=np.float64)
-        self.margins = np.empty(0, dtype=np.float32)
+        #: Distinct lattice points queried so far (each exactly once).
+        self.queried = 0
         #: Seconds spent in the distance oracle.
         self.seconds = 0.0
         #: Seconds spent deciding which new points inherit a sign.
@@ -47,41 +70,61 @@ class SampleCache:
         self.inherited = 0
 
     def __len__(self) -> int:
-        return len(self.keys)
+        return self.queried
 
-    def get(self, lattice_points: np.ndarray, progress=None, near: np.ndarray | None = None) -> np.ndarray:
-        """Signed distances (float64) at integer ``lattice_points`` (..., 3); same leading shape.
+    def corners(self, lattice_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(values (N, 8) float64, margins (N, 8) float32)`` at the distinct (N, 8, 3) lattice corners of N cells.
 
-        ``near``: optional (M, C, 3) lattice points already in the cache, C
-        neighbours for each of M congruent groups of requested points
-        (``lattice_points`` then has shape (M, K, 3), every group placed the
-        same way relative to its neighbours — e.g. the (M, 19, 3) test points
-        of M cells of one level with their (M, 8, 3) corners); new points may
-        inherit a neighbour's sign.
+        Only for corners never queried before that are all distinct (the root cell's).
         """
-        shape = lattice_points.shape[:-1]
         flat = lattice_points.reshape(-1, 3)
-        keys = lattice.sample_keys(flat, self.max_level)
-        pos = np.searchsorted(self.keys, keys)
-        known = pos < len(self.keys)
-        known[known] = self.keys[pos[known]] == keys[known]
-        if known.all():
-            return self.values[pos].reshape(shape)
-        out = np.empty(len(keys))
-        out[known] = self.values[pos[known]]
-        requests = np.flatnonzero(~known)
-        missing, first, inverse = np.unique(keys[requests], return_index=True, return_inverse=True)
-        request = requests[first]  # one request naming each new point
-        lat = flat[request]
+        values, margins = self._query(flat, None, None)
+        return values.reshape(lattice_points.shape[:-1]), margins.reshape(lattice_points.shape[:-1])
+
+    def test_points(
+        self,
+        level: int,
+        coords: np.ndarray,
+        corner_values: np.ndarray,
+        corner_margins: np.ndarray,
+        progress=None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Values and margins at the 19 test points of M evaluated cells of one level.
+
+        Args:
+            level: the cells' level (< L).
+            coords: (M, 3) int64 cell coordinates at that level, distinct.
+            corner_values: (M, 8) float64 signed distances at their corners (corner order).
+            corner_margins: (M, 8) float32 certified sign margins there (0: none).
+            progress: ``progress(done, total)`` over this level's queries.
+
+        Returns:
+            ``(values (M, 19) float64, margins (M, 19) float32)`` in test-point
+            order (``TEST27``); a point shared by several cells has one value.
+        """
+        m = len(coords)
+        span = 1 << (self.max_level - level)
+        half = span // 2
+        # Keys on the level-(l+1) lattice, in half cells: a cell's key plus one constant per test point.
+        base = lattice.sample_keys(coords * 2, level + 1)  # (M,)
+        keys = base[:, None] + lattice.sample_keys(TEST_HALF, level + 1)[None, :]  # (M, 19)
+        _, request, inverse = lattice.unique_keys(keys.reshape(-1), lattice.key_bits(level + 1))
+        cell, j = np.divmod(request, 19)
+        lat = coords[cell] * span + TEST_HALF[j] * half  # (Q, 3) lattice points of the distinct new points
         inherited = None
-        if near is not None and self.distance.sign_inheritance:
+        if self.distance.sign_inheritance:
             t0 = time.perf_counter()
-            inherited = self._certificates(lattice_points, near, request)
+            inherited = self._certificates(coords, span, corner_values, corner_margins, cell, j)
             self.inherited += int(np.count_nonzero(inherited))
             self.inherit_seconds += time.perf_counter() - t0
+        values, margins = self._query(lat, inherited, progress)
+        return values[inverse].reshape(m, 19), margins[inverse].reshape(m, 19)
+
+    def _query(self, lat: np.ndarray, inherited: np.ndarray | None, progress) -> tuple[np.ndarray, np.ndarray]:
+        """``(values (Q,) float64, margins (Q,) float32)`` of (Q, 3) distinct new lattice points, in their order."""
         # Morton order keeps consecutive queries close in space: libigl's tree
         # traversals then share cache lines (about 10% faster than key order).
-        order = np.argsort(lattice.morton_encode(lat), kind="stable")
+        order = lattice.argsort_distinct(lattice.morton_encode(lat), 3 * (self.max_level + 1))
         t0 = time.perf_counter()
         values, margins = self.distance.signed_and_margin(
             self.origin + lat[order] * self.step,
@@ -89,73 +132,67 @@ class SampleCache:
             progress=progress,
         )
         self.seconds += time.perf_counter() - t0
-        new_values = np.empty(len(missing))
-        new_margins = np.empty(len(missing), dtype=np.float32)
-        new_values[order], new_margins[order] = values, margins
-        out[requests] = new_values[inverse.ravel()]
-        # Both key lists are sorted: inserting is a linear merge.
-        at = np.searchsorted(self.keys, missing)
-        self.keys = np.insert(self.keys, at, missing)
-        self.values = np.insert(self.values, at, new_values)
-        self.margins = np.insert(self.margins, at, new_margins)
-        return out.reshape(shape)
+        self.queried += len(lat)
+        out_values = np.empty(len(lat))
+        out_margins = np.empty(len(lat), dtype=np.float32)
+        out_values[order], out_margins[order] = values, margins
+        return out_values, out_margins
 
-    def lookup(self, keys: np.ndarray) -> np.ndarray:
-        """Values of keys known to be cached."""
-        return self.values[np.searchsorted(self.keys, keys)]
+    def _certificates(
+        self,
+        coords: np.ndarray,
+        span: int,
+        corner_values: np.ndarray,
+        corner_margins: np.ndarray,
+        cell: np.ndarray,
+        j: np.ndarray,
+    ) -> np.ndarray:
+        """(Q,) float64 margins that new test points inherit from their cell's corners; 0: none.
 
-    def _certificates(self, points: np.ndarray, near: np.ndarray, request: np.ndarray) -> np.ndarray:
-        """(N,) float64 margins that requested points inherit from their cached neighbours; 0: none.
-
-        ``points`` (M, K, 3) and ``near`` (M, C, 3) as for :meth:`get`;
-        ``request`` (N,) flat indices into ``points`` of the new points. A new
-        point inherits from the first of its (up to 4) nearest neighbours q
-        whose margin, less the bound on w's change over |p - q|, still exceeds
+        ``cell`` (Q,) and ``j`` (Q,): the cell (row of ``coords``) and test
+        point (0..18) naming each new point. A new point inherits from the
+        first of its (up to 4) nearest corners q whose margin, less the bound
+        on w's change over |p - q|, still exceeds
         ``tol.winding_error_allowance``; its margin is that remainder. The
         bound uses a lower bound of q's distance to the mesh's net boundary
-        (far from the holes it is large): the distance from the centre of the
-        group's neighbours less their spread. The groups are congruent, so
-        |p - q| takes a few values, the same in every group.
+        (far from the holes it is large): the distance from the cell's centre
+        less its half diagonal. The cells are congruent, so |p - q| takes a
+        few values, the same in every cell.
         """
         bound = self.distance.winding_bound
-        m, k, c = points.shape[0], points.shape[1], near.shape[1]
-        offsets = points[0][:, None, :] - near[0][None, :, :]  # (K, C, 3) lattice units
-        if not np.array_equal(points[-1][:, None, :] - near[-1][None, :, :], offsets):
-            raise ValueError("sample cache: the groups of requested points are not congruent to their neighbours")
-        r2 = (offsets**2).sum(axis=-1)  # (K, C)
-        # The ball's bound grows fast with |p - q|: the nearest neighbours are the ones that certify.
-        nearest = np.argsort(r2, axis=1, kind="stable")[:, : min(4, c)]  # (K, C')
+        half = span // 2
+        m, c = len(coords), 8
+        offsets = (TEST_HALF[:, None, :] - CORNER_HALF[None, :, :]) * half  # (19, 8, 3) lattice units
+        r2 = (offsets**2).sum(axis=-1)  # (19, 8)
+        # The ball's bound grows fast with |p - q|: the nearest corners are the ones that certify.
+        nearest = np.argsort(r2, axis=1, kind="stable")[:, :4]  # (19, 4)
         distinct, which = np.unique(np.take_along_axis(r2, nearest, axis=1), return_inverse=True)
         which = which.reshape(nearest.shape)
         r = np.sqrt(distinct.astype(np.float64)) * self.step  # (n_r,)
-        near_keys = lattice.sample_keys(near, self.max_level).reshape(-1)  # (M*C,)
-        pos = np.minimum(np.searchsorted(self.keys, near_keys), len(self.keys) - 1)
-        if not np.array_equal(self.keys[pos], near_keys):
-            raise ValueError("sample cache: the neighbours named in near must already be cached")
-        radius = np.abs(self.values[pos])
-        margin = self.margins[pos].astype(np.float64)
-        # What a neighbour may hand on: its margin less the allowance for the
+        radius = np.abs(corner_values).reshape(-1)  # (M*8,)
+        margin = corner_margins.reshape(-1).astype(np.float64)
+        # What a corner may hand on: its margin less the allowance for the
         # reference's own error at p (which must be on the same side of 1/2).
         strength = np.abs(margin) - tol.winding_error_allowance
         boundary = None
         if bound.length > 0.0:
-            # dist(q, ∂S) ≥ dist(centre, ∂S) - |q - centre| with the centre of a
-            # group's neighbours: one small-tree query per group, not per neighbour.
+            # dist(q, ∂S) ≥ dist(centre, ∂S) - |q - centre| with the cell's centre:
+            # one small-tree query per cell, not per corner.
             useful = ((strength > 0.0) & (radius > r[0])).reshape(m, c).any(axis=1)
-            middle = near[0].mean(axis=0)  # congruent groups: one offset from the first neighbour
-            centre = near[:, 0] + (middle - near[0, 0])  # (M, 3) lattice units
-            spread = float(np.sqrt(((near[0] - middle) ** 2).sum(axis=-1).max())) * self.step
+            corner0 = CORNER_HALF * half  # (8, 3) one cell's corners, lattice units from its corner 0
+            middle = corner0.mean(axis=0)
+            spread = float(np.sqrt(((corner0 - middle) ** 2).sum(axis=-1).max())) * self.step
             dist = np.zeros(m)
             groups = np.flatnonzero(useful)
-            dist[groups] = bound.boundary_distance(self.distance._local(self.origin + centre[groups] * self.step))
+            centre = coords[groups] * span + middle  # (G, 3) lattice units
+            dist[groups] = bound.boundary_distance(self.distance._local(self.origin + centre * self.step))
             boundary = np.repeat(dist - spread, c)
-        reach = bound.certified_radius(radius, strength, boundary)  # (M*C,)
-        # Try each point's nearest neighbours in turn; most are settled by the first.
-        cell, j = np.divmod(request, k)
+        reach = bound.certified_radius(radius, strength, boundary)  # (M*8,)
+        # Try each point's nearest corners in turn; most are settled by the first.
         base = cell * c
-        r_of = r[which]  # (K, C') |p - q| of each point's candidate neighbours
-        inherited = np.zeros(len(request))
-        todo = np.arange(len(request))
+        r_of = r[which]  # (19, 4) |p - q| of each point's candidate corners
+        inherited = np.zeros(len(cell))
+        todo = np.arange(len(cell))
         for s in range(nearest.shape[1]):
             if not len(todo):
                 break

@@ -65,10 +65,15 @@ def ancestor_estimates(adf, candidates: np.ndarray, generations: int = 1) -> np.
     if not len(idx) or L < generations:
         return out
     span = 1 << (generations - 1)  # the ancestor's half cell in finest cells
-    anc = adf.leaf_coord[idx] >> generations
-    anc, inverse = np.unique(anc, axis=0, return_inverse=True)
-    grid = anc[:, None, :] * (2 * span) + _GRID27[None] * span  # (k, 27, 3) on the level-L lattice
-    keys = lattice.sample_keys(grid, L)
+    # A max-level leaf's start is its own Morton code, so its ancestor's is a shift of it; the leaves
+    # are in Morton order, so equal ancestors are adjacent (no sort).
+    code = adf.leaf_start[idx] >> (3 * generations)
+    new = np.empty(len(code), dtype=bool)
+    new[0] = True
+    np.not_equal(code[1:], code[:-1], out=new[1:])
+    inverse = np.cumsum(new) - 1
+    anc = lattice.morton_decode(code[new])
+    keys = lattice.sample_keys(anc * (2 * span), L)[:, None] + span * lattice.sample_keys(_GRID27, L)[None, :]
     pos = np.minimum(np.searchsorted(adf.sample_key, keys), len(adf.sample_key) - 1)
     present = (adf.sample_key[pos] == keys).all(axis=1)
     values = adf.sample_value.astype(np.float64)[pos]
