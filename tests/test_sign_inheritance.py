@@ -172,17 +172,31 @@ def test_adf_identical_to_the_reference_engine_and_inherited_signs_exact(real_me
         assert np.all(np.abs(margin) > tol.winding_error_allowance)
 
 
-def test_cache_refuses_neighbours_that_are_not_congruent():
-    from adf_addon.core.sample_cache import SampleCache
+def test_test_points_are_queried_once_each_with_the_reference_signs():
+    """A level's test points shared by neighbouring cells are one query; values equal the reference's."""
+    from adf_addon.core import lattice
+    from adf_addon.core.sample_cache import TEST_HALF, SampleCache
 
     mesh = _sphere(cut=0.5, subdivisions=2)
-    cache = SampleCache(SignedDistance(mesh), np.full(3, -1.5), 3.0 / 16, 4)
-    corners = np.array([[[0, 0, 0], [2, 0, 0]], [[4, 4, 4], [6, 4, 4]]])
-    cache.get(corners)
-    tests = np.array([[[1, 0, 0]], [[4, 5, 4]]])  # second group placed differently
-    with pytest.raises(ValueError, match="congruent"):
-        cache.get(tests, near=corners)
-    assert len(cache.get(np.array([[[1, 0, 0]], [[5, 4, 4]]]), near=corners)) == 2
+    oracle = SignedDistance(mesh)
+    origin, step, L, level = np.full(3, -1.5), 3.0 / 16, 4, 2
+    span, half = 1 << (L - level), 1 << (L - level - 1)
+    cells = np.stack(np.meshgrid(*[np.arange(4)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    pick = np.random.default_rng(5).random(len(cells)) < 0.6
+    coords = cells[pick][np.argsort(lattice.morton_encode(cells[pick]))]  # a level's cells, Morton order
+    corners = lattice.corner_lattice(np.full(len(coords), level), coords, L)
+    cv, cm = oracle.signed_and_margin(origin + corners.reshape(-1, 3) * step)
+    cache = SampleCache(oracle, origin, step, L)
+    values, margins = cache.test_points(level, coords, cv.reshape(-1, 8), cm.reshape(-1, 8))
+    lat = coords[:, None, :] * span + TEST_HALF[None] * half
+    keys = lattice.sample_keys(lat, L).reshape(-1)
+    assert cache.queried == len(np.unique(keys)) < keys.size  # shared faces and edges: one query each
+    assert cache.inherited > 0
+    reference = oracle.signed(origin + lat.reshape(-1, 3) * step)
+    assert np.array_equal(values.reshape(-1), reference)  # inherited signs are the reference's
+    order = np.argsort(keys, kind="stable")
+    same = keys[order][1:] == keys[order][:-1]
+    assert np.array_equal(margins.reshape(-1)[order][1:][same], margins.reshape(-1)[order][:-1][same])
 
 
 def test_computed_margins_are_lower_bounds_of_the_exact_winding_number(real_meshes):
