@@ -9,7 +9,9 @@ from conftest import ROOT
 
 def test_core_benchmark_quick(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "benchmarks.core", "--quick", "--out", str(tmp_path)],
+        # This tree as its own baseline: exercises the before/after round-robin of the speed section.
+        [sys.executable, "-m", "benchmarks.core", "--quick", "--out", str(tmp_path), "--baseline", str(ROOT),
+         "--baseline-label", "this tree"],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -31,4 +33,5 @@ def test_core_benchmark_quick(tmp_path):
     assert entry["inherit"]["exact_queries"] == entry["reference"]["exact_queries"]
     assert entry["inherit"]["leaves"] == entry["reference"]["leaves"]
     assert all(v is not None and v >= 0 for v in entry["inherit"]["phases"].values())
-    assert "where the time goes" in report
+    assert entry["baseline_same_octree"] and entry["baseline"]["exact_queries"] == entry["inherit"]["exact_queries"]
+    assert "where the time goes" in report and "*before* (the builder at this tree)" in report

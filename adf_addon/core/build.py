@@ -370,9 +370,10 @@ def build(
     order = lattice.argsort_distinct(starts, 3 * L)
     levels = levels[order]
     cell_coords = np.concatenate(leaf_coords)[order]
-    corner_samples = np.concatenate(leaf_values)[order]
     keys, corner_index, first = lattice.distinct_corners(levels, cell_coords, L, return_first=True)
-    values = corner_samples.reshape(-1)[first]  # every cell naming a key holds that key's one sample
+    # Every leaf naming a key holds that key's one sample: read it from the first, before the reorder.
+    leaf, corner = np.divmod(first, 8)
+    values = np.concatenate(leaf_values)[order[leaf], corner]
     info = {
         "threshold": threshold,
         "level_reached": int(levels.max()),
@@ -417,7 +418,9 @@ def build(
         adf = constrain_t_junctions(adf)  # same octree, C0 field; records info["crack_free"]
         info = adf.info
     info["seconds"]["assemble"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     _check_max_level(adf, threshold, params.kind, adf.info.setdefault("warnings", []), field)
+    info["seconds"]["threshold_check"] = time.perf_counter() - t0
     info["seconds"]["total"] = time.perf_counter() - t_start + t_tree
     report("assemble", 1.0)
     return adf

@@ -83,7 +83,7 @@ def key_bits(max_level: int) -> int:
     return int(n1**3 - 1).bit_length()
 
 
-def unique_keys(keys: np.ndarray, bits: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def unique_keys(keys: np.ndarray, bits: int, overwrite: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Distinct values of non-negative int64 ``keys`` (F,) below ``2^bits``, like ``np.unique`` with
     ``return_index`` and ``return_inverse``.
 
@@ -91,6 +91,7 @@ def unique_keys(keys: np.ndarray, bits: int) -> tuple[np.ndarray, np.ndarray, np
     occurrence, inverse (F,) int32, int64 past 2^31 keys)``. One plain sort of packed ``key << b | i``
     words (b the bits of an index) where they fit in 63 bits: several times
     faster than the stable argsort ``np.unique`` needs for ``return_index``.
+    ``overwrite``: ``keys`` (int64, contiguous) may be used as the work array.
     """
     keys = np.asarray(keys, dtype=np.int64).reshape(-1)
     f = len(keys)
@@ -98,7 +99,7 @@ def unique_keys(keys: np.ndarray, bits: int) -> tuple[np.ndarray, np.ndarray, np
     index = np.int32 if f < 2**31 else np.int64  # (the inverse of a build's keys: half the memory)
     if bits + ib <= 63:
         # In place where possible: these arrays are the build's largest temporaries.
-        ordered = keys << ib
+        ordered = np.left_shift(keys, ib, out=keys if overwrite else None)
         ordered |= np.arange(f, dtype=np.int64)
         ordered.sort()
         pos = ordered & ((1 << ib) - 1)
@@ -138,7 +139,9 @@ def corner_keys(level: np.ndarray, coord: np.ndarray, max_level: int) -> np.ndar
     """
     span = np.left_shift(np.int64(1), max_level - np.asarray(level, dtype=np.int64))
     low = sample_keys(np.asarray(coord, dtype=np.int64) * span[:, None], max_level)
-    return low[:, None] + span[:, None] * sample_keys(CORNER_OFFSETS, max_level)[None, :]
+    keys = span[:, None] * sample_keys(CORNER_OFFSETS, max_level)[None, :]
+    keys += low[:, None]  # in place: (N, 8) is a build's largest array
+    return keys
 
 
 def corner_lattice(level: np.ndarray, coord: np.ndarray, max_level: int) -> np.ndarray:
@@ -155,6 +158,6 @@ def distinct_corners(level: np.ndarray, coord: np.ndarray, max_level: int, retur
     int64 the first flat index (cell * 8 + corner) naming each key.
     """
     keys = corner_keys(level, coord, max_level)
-    unique, first, inverse = unique_keys(keys, key_bits(max_level))
+    unique, first, inverse = unique_keys(keys, key_bits(max_level), overwrite=True)
     corner = inverse.reshape(-1, 8).astype(np.int32, copy=False)
     return (unique, corner, first) if return_first else (unique, corner)

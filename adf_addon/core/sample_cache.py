@@ -108,7 +108,7 @@ class SampleCache:
         # Keys on the level-(l+1) lattice, in half cells: a cell's key plus one constant per test point.
         base = lattice.sample_keys(coords * 2, level + 1)  # (M,)
         keys = base[:, None] + lattice.sample_keys(TEST_HALF, level + 1)[None, :]  # (M, 19)
-        _, request, inverse = lattice.unique_keys(keys.reshape(-1), lattice.key_bits(level + 1))
+        _, request, inverse = lattice.unique_keys(keys.reshape(-1), lattice.key_bits(level + 1), overwrite=True)
         cell, j = np.divmod(request, 19)
         lat = coords[cell] * span + TEST_HALF[j] * half  # (Q, 3) lattice points of the distinct new points
         inherited = None

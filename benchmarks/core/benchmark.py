@@ -10,6 +10,10 @@ measured under the same conditions.
     .venv/bin/python -m benchmarks.core --speed-only  # rerun only the speed section (:mod:`.speed`)
                                                       # into the committed JSON, and rewrite the report
     .venv/bin/python -m benchmarks.core --report-only # rewrite the report from the committed JSON
+
+    # before/after in one run: another revision's builds alternate with ours in the speed section
+    git archive main | tar -x -C /tmp/main-tree
+    .venv/bin/python -m benchmarks.core --speed-only --baseline /tmp/main-tree --baseline-label main@REV
 """
 
 from __future__ import annotations
@@ -41,8 +45,8 @@ def _python() -> str:
     return sys.executable
 
 
-def _run_json(args: list[str], timeout: float) -> dict:
-    proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+def _run_json(args: list[str], timeout: float, cwd: Path = ROOT) -> dict:
+    proc = subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=timeout)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} failed: {proc.stderr.strip().splitlines()[-1:]}")
     lines = proc.stdout.strip().splitlines()
@@ -82,7 +86,7 @@ def _git_revision() -> str:
     return provenance.git_revision()
 
 
-def sweep(quick: bool) -> dict:
+def sweep(quick: bool, baseline=None) -> dict:
     levels = [5, 6] if quick else list(range(5, 11))
     tmp = Path(tempfile.mkdtemp(prefix="adf-bench-"))
     meshes = {"bunny": str(SHARED / "stanford-bunny.obj")}
@@ -108,11 +112,12 @@ def sweep(quick: bool) -> dict:
             peers.append(peer)
             print(f"{name:11s} Mesh to SDF Grid {voxels}: {peer['seconds']:.2f}s area ratio {peer['area_ratio']:.4g}",
                   file=sys.stderr)
-    speed_entries = speed.run(SHARED, _run_json, _python(), _blender_peer, quick)
+    speed_entries = speed.run(SHARED, _run_json, _python(), _blender_peer, quick, baseline=baseline)
     return {
         "generated": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
         "speed": speed_entries,
-        "speed_generated": {"time": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "git": _git_revision(), "load": _load()},
+        "speed_generated": {"time": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "git": _git_revision(), "load": _load(),
+                            "baseline": baseline[1] if baseline else None},
         "quick": quick,
         "load": _load(),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "processor": platform.processor()},
@@ -122,6 +127,12 @@ def sweep(quick: bool) -> dict:
         "rows": rows,
         "blender_mesh_to_sdf_grid": peers,
     }
+
+
+def _tree_label(path: Path) -> str:
+    """A source tree's git revision, or its path where it is no checkout (an exported tree)."""
+    proc = subprocess.run(["git", "-C", str(path), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    return proc.stdout.strip() if proc.returncode == 0 and (path / ".git").exists() else str(path)
 
 
 def _load() -> str:
@@ -185,8 +196,10 @@ def report(data: dict) -> str:
         sg = data.get("speed_generated") or {}
         lines += ["", *speed.report(data["speed"])]
         when, rev = sg.get("time", data["generated"]), sg.get("git", data["git"])
-        lines += ["", f"Speed section measured {when} at git `{rev}`, load averages {sg.get('load', 'n/a')}"
-                  " (1, 5, 15 min) on this shared 2-core machine."]
+        before = f" before the run {sg['load_before']}, after it" if sg.get("load_before") else ""
+        lines += ["", f"Speed section measured {when} at git `{rev}`"
+                  + (f" against *before* = {sg['baseline']}" if sg.get("baseline") else "")
+                  + f", load averages{before} {sg.get('load', 'n/a')} (1, 5, 15 min) on this shared 2-core machine."]
     bunny8 = _find(rows, "bunny", "surface", 8)
     peer = next((p for p in peers if p["name"] == "bunny" and p["voxels"] == 256), None)
     if bunny8 and peer:
@@ -232,7 +245,16 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=OUT, help="output folder")
     ap.add_argument("--speed-only", action="store_true", help="rerun the speed section into the committed JSON")
     ap.add_argument("--report-only", action="store_true", help="rewrite the report from the committed JSON")
+    ap.add_argument("--baseline", type=Path, default=None,
+                    help="speed section: a source tree of another revision (e.g. `git archive main | tar -x -C DIR`)"
+                         " whose builds alternate with ours round by round, reported as *before*")
+    ap.add_argument("--baseline-label", default=None, help="what --baseline is (default: its git revision or path)")
     args = ap.parse_args()
+    baseline = None
+    if args.baseline is not None:
+        if not (args.baseline / "benchmarks" / "core" / "run_one.py").is_file():
+            ap.error(f"--baseline {args.baseline}: no benchmarks/core/run_one.py there (a source tree of the project?)")
+        baseline = (args.baseline.resolve(), args.baseline_label or _tree_label(args.baseline))
     if args.report_only:
         data = json.loads((args.out / "core.json").read_text())
         (args.out / "core.md").write_text(report(data))
@@ -241,15 +263,17 @@ def main() -> None:
     if args.speed_only:
         path = args.out / "core.json"
         data = json.loads(path.read_text())
-        data["speed"] = speed.run(SHARED, _run_json, _python(), _blender_peer, quick=False)
+        load_before = _load()
+        data["speed"] = speed.run(SHARED, _run_json, _python(), _blender_peer, quick=False, baseline=baseline)
         data["speed_generated"] = {
             "time": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "git": _git_revision(), "load": _load(),
+            "load_before": load_before, "baseline": baseline[1] if baseline else None,
         }
         path.write_text(json.dumps(data, indent=1))
         (args.out / "core.md").write_text(report(data))
         print(f"wrote {args.out / 'core'}.md (speed section)", file=sys.stderr)
         return
-    data = sweep(args.quick)
+    data = sweep(args.quick, baseline)
     args.out.mkdir(parents=True, exist_ok=True)
     stem = "core-quick" if args.quick else "core"
     (args.out / f"{stem}.json").write_text(json.dumps(data, indent=1))

@@ -24,12 +24,22 @@ MESHES = (
 #: The issue's bars: ratio of our build to the node in the same run.
 BARS = {"bunny": 2.0, "spot": 2.5, "suzanne": 2.5}
 GOAL_BUNNY = 1.0
-PHASES = ("distance_unsigned", "distance_winding", "sign_inheritance", "subdivision", "assemble")
+PHASES = (
+    "distance_unsigned", "distance_winding", "sign_inheritance", "sheets", "subdivision", "assemble", "threshold_check",
+)
+#: Engines in the order each round runs them: *before* (a baseline tree, when given), ours, the reference.
+ENGINES = ("baseline", "inherit", "reference")
+ENGINE_NAMES = {"inherit": "ours", "baseline": "before", "reference": "reference"}
 
 
-def run(shared, run_json, python, peer, quick: bool) -> list[dict]:
-    """One entry per mesh: our builds (both engines), the node, ratios and the phase breakdown."""
-    from .benchmark import _mesh_extent
+def run(shared, run_json, python, peer, quick: bool, baseline=None) -> list[dict]:
+    """One entry per mesh: our builds (both engines), the node, ratios and the phase breakdown.
+
+    ``baseline``: optional ``(source tree, label)`` of another revision, whose
+    builds (its own ``benchmarks.core.run_one``, sign inheritance on) join the
+    round-robin as *before*, so before and after see the same background load.
+    """
+    from .benchmark import ROOT, _mesh_extent
 
     level = 6 if quick else 8
     rounds = 1 if quick else 5
@@ -39,84 +49,113 @@ def run(shared, run_json, python, peer, quick: bool) -> list[dict]:
         path = str(shared / file)
         extent, faces = _mesh_extent(path)
         error = value if how == "absolute" else value * extent
-        runs = {"inherit": [], "reference": []}
+        runs = {engine: [] for engine in ENGINES if engine != "baseline" or baseline is not None}
         for _ in range(rounds):
             for engine in runs:
                 args = [python, "-m", "benchmarks.core.run_one", path, "surface", str(level), repr(error), "--no-error"]
                 if engine == "reference":
                     args.append("--reference")
-                runs[engine].append(run_json(args, 1800))
+                cwd = baseline[0] if engine == "baseline" else ROOT
+                runs[engine].append(run_json(args, 1800, cwd=cwd))
         node = peer(path, voxels=1 << level, repeats=1 if quick else 5)
         entry = {"name": name, "faces": faces, "level": level, "error": error, "node_seconds": node["seconds"]}
+        if baseline is not None:
+            entry["baseline_label"] = baseline[1]
         for engine, rows in runs.items():
             walls = [r["build_wall_seconds"] for r in rows]
             best = min(rows, key=lambda r: r["build_wall_seconds"])
+            phases = {k: best["seconds"].get(k) for k in PHASES}
             entry[engine] = {
                 "best": min(walls),
                 "median": statistics.median(walls),
                 "walls": walls,
                 "ratio": min(walls) / node["seconds"],
-                "phases": {k: best["seconds"].get(k) for k in PHASES},
+                "phases": phases,
+                # What no phase names (a revision without the newer phases counts them here).
+                "other": best["build_wall_seconds"] - sum(v for v in phases.values() if v),
                 "exact_queries": best["exact_queries"],
                 "sign_inherited": best["sign_inherited"],
                 "winding_queries": best["winding_queries"],
                 "leaves": best["leaves"],
                 "samples": best["samples"],
             }
+        if baseline is not None:
+            same = all(entry["baseline"][k] == entry["inherit"][k] for k in ("exact_queries", "leaves", "samples"))
+            entry["baseline_same_octree"] = same
         print(
             f"speed {name:8s} L{level} ours {entry['inherit']['best']:.2f}s reference {entry['reference']['best']:.2f}s"
-            f" node {node['seconds']:.2f}s -> {entry['inherit']['ratio']:.2f}x",
+            + (f" before {entry['baseline']['best']:.2f}s" if baseline is not None else "")
+            + f" node {node['seconds']:.2f}s -> {entry['inherit']['ratio']:.2f}x",
             file=sys.stderr,
         )
         out.append(entry)
     return out
 
 
+def _engines(entry: dict) -> list[str]:
+    return [e for e in ("inherit", "baseline", "reference") if e in entry]
+
+
+def _ratio_cell(entry: dict, engine: str) -> str:
+    ratio = f"{entry[engine]['ratio']:.2f}×"
+    return f" **{ratio}** |" if engine == "inherit" else f" {ratio} |"
+
+
 def report(entries: list[dict]) -> list[str]:
     """Markdown lines: the bars, then the per-phase breakdown of the best runs."""
     if not entries:
         return []
+    engines = _engines(entries[0])
+    label = entries[0].get("baseline_label")
     lines = [
         "## Build speed against Mesh to SDF Grid (issue 12), and where the time goes",
         "",
         "Surface ADFs at level "
         f"{entries[0]['level']} (bunny `--error 1e-4`, Spot and Suzanne 6.45e-4 × the largest extent), each in a"
-        " fresh process, alternating *ours* (sign inheritance) and the *reference* engine (every sign from the"
-        " winding number: the builder before this change) round by round; the node at the same voxel size."
-        " Best of the runs on each side (median in brackets); both ADFs are identical (tested).",
+        " fresh process, round by round alternating "
+        + (f"*before* (the builder at {label}), " if label else "")
+        + "*ours* (sign inheritance) and the *reference* engine (every sign from the winding number); the node at"
+        " the same voxel size. Best of the runs on each side (median in brackets); the ADFs are identical"
+        " (`tests/test_build_identity.py`, `tests/test_sign_inheritance.py`).",
         "",
-        "| mesh | triangles | ours s | reference s | Mesh to SDF Grid s | ours / node | reference / node | bar |"
-        " met |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| mesh | triangles | " + " | ".join(f"{ENGINE_NAMES[e]} s" for e in engines) + " | Mesh to SDF Grid s | "
+        + " | ".join(f"{ENGINE_NAMES[e]} / node" for e in engines) + " | bar | met |",
+        "|---|---|" + "---|" * (2 * len(engines) + 3),
     ]
     for e in entries:
-        ours, ref = e["inherit"], e["reference"]
+        ours = e["inherit"]
         bar = BARS.get(e["name"])
         met = "—" if bar is None or e["level"] != 8 else ("yes" if ours["ratio"] <= bar else "**no**")
         lines.append(
-            f"| {e['name']} | {e['faces']} | {ours['best']:.2f} ({ours['median']:.2f}) |"
-            f" {ref['best']:.2f} ({ref['median']:.2f}) | {e['node_seconds']:.2f} | **{ours['ratio']:.2f}×** |"
-            f" {ref['ratio']:.2f}× | ≤ {bar:g}× | {met} |"
+            f"| {e['name']} | {e['faces']} |"
+            + "".join(f" {e[g]['best']:.2f} ({e[g]['median']:.2f}) |" for g in engines)
+            + f" {e['node_seconds']:.2f} |"
+            + "".join(_ratio_cell(e, g) for g in engines)
+            + f" ≤ {bar:g}× | {met} |"
         )
     lines += [
         "",
         "Per phase (seconds, best run): *unsigned* is libigl's AABB (|d|, both cores), *winding* the fast winding"
         " number where no sign could be inherited, *inheritance* deciding which signs are certain"
-        " (`core/winding_bound.py`), *subdivision* the vectorised octree logic and the sample cache, *assemble*"
-        " sorting the leaves and gathering their samples.",
+        " (`core/winding_bound.py`), *sheets* finding zero-thickness parts (two winding numbers per triangle,"
+        " `core/sheets.py`), *subdivision* the vectorised octree logic and the test points' deduplication,"
+        " *assemble* sorting the leaves and indexing their distinct corners, *threshold* the max-level check"
+        " (`core/threshold.py`), *other* what no phase names (a revision without the *threshold* phase counts it"
+        " here).",
         "",
-        "| mesh | engine | unsigned | winding | inheritance | subdivision | assemble | exact queries |"
-        " signs inherited | winding numbers |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| mesh | engine | unsigned | winding | inheritance | sheets | subdivision | assemble | threshold | other |"
+        " exact queries | signs inherited | winding numbers |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for e in entries:
-        for engine in ("inherit", "reference"):
+        for engine in engines:
             r = e[engine]
             ph = r["phases"]
             lines.append(
-                f"| {e['name']} | {'ours' if engine == 'inherit' else 'reference'} |"
-                + "".join(f" {ph[k] or 0.0:.2f} |" for k in PHASES)
-                + f" {r['exact_queries']} | {r['sign_inherited']} | {r['winding_queries']} |"
+                f"| {e['name']} | {ENGINE_NAMES[engine]} |"
+                + "".join(f" {ph.get(k) or 0.0:.2f} |" for k in PHASES)
+                + f" {r.get('other', 0.0):.2f} | {r['exact_queries']} | {r['sign_inherited']} |"
+                + f" {r['winding_queries']} |"
             )
     floor = [e for e in entries if e["level"] == 8]
     if floor:
