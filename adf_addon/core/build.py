@@ -147,6 +147,28 @@ def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_
     return split
 
 
+def _distinct_samples(levels, coords, corner_values, parent_coords, parents27, last_level, L):
+    """The ADF's distinct samples: ``(keys (S,) sorted, corner (N, 8) int32, values (S,) float32)``.
+
+    ``levels`` (N',), ``coords`` (N', 3) and float32 ``corner_values`` (N', 8) are the leaves above
+    the last level, in emission order; the last level's leaves are the 8 children (corner order)
+    of each of the cells ``parent_coords`` (g, 3) with 27-grid values ``parents27`` (g, 27). Rows of
+    ``corner`` follow the same order: the N' leaves, then the last level's 8 g.
+    """
+    s = 1 << (L - last_level)  # a last-level cell's span, half its parent's
+    head = lattice.corner_keys(levels, coords, L).reshape(-1)
+    tail = lattice.sample_keys(parent_coords * (2 * s), L)[:, None] + s * lattice.sample_keys(_GRID27, L)[None, :]
+    keys, first, inverse = lattice.unique_keys(np.concatenate([head, tail.reshape(-1)]), lattice.key_bits(L),
+                                               overwrite=True)
+    corner = np.concatenate([
+        inverse[: len(head)].reshape(-1, 8),
+        inverse[len(head):].reshape(-1, 27)[:, _CHILD_CORNER27].reshape(-1, 8),
+    ]).astype(np.int32, copy=False)
+    # Every point naming a key holds that key's one sample.
+    values = np.concatenate([corner_values.reshape(-1), parents27.astype(np.float32).reshape(-1)])[first]
+    return keys, corner, values
+
+
 def _check_max_level(adf: ADF, threshold: float, kind: str, warnings: list, field) -> None:
     """Record in ``adf.info["threshold_unmet"]`` the max-level leaves predicted to miss the threshold.
 
@@ -342,38 +364,48 @@ def build(
                 max_leaf_estimate = max(max_leaf_estimate, float(err[stayed].max()))
 
         leaf = ~split
+        last = not split.any()  # every cell of this level is a leaf
         leaf_levels.append(np.full(int(np.count_nonzero(leaf)), level, dtype=np.uint8))
         leaf_coords.append(coords[leaf])
         leaf_starts.append(morton[leaf] << (3 * (L - level)))  # first finest-level Morton code
-        leaf_values.append(corner_values[leaf].astype(np.float32))  # the samples, as stored
+        if not (last and level):  # the last level's samples are its parents' 27 grids (below)
+            leaf_values.append(corner_values[leaf].astype(np.float32))  # the samples, as stored
         finished_cells += len(leaf_levels[-1])
-        if not split.any():
+        if last:
             break
         # Children of split cells (in corner order, so the next level stays Morton-ordered), their
         # corners read from the parent's 27 grid.
         pcoords = coords[split]
-        margins27 = np.empty((len(idx), 27), dtype=np.float32)
-        margins27[:, _CORNER27] = eval_margins
-        margins27[:, _TEST27] = test_margins
+        parents27 = values27[split_local]
+        margins27 = np.empty((len(pcoords), 27), dtype=np.float32)
+        margins27[:, _CORNER27] = eval_margins[split_local]
+        margins27[:, _TEST27] = test_margins[split_local]
         coords = (pcoords[:, None, :] * 2 + lattice.CORNER_OFFSETS[None]).reshape(-1, 3)
         morton = (morton[split][:, None] * 8 + np.arange(8, dtype=np.int64)[None]).reshape(-1)
-        corner_values = values27[split_local][:, _CHILD_CORNER27].reshape(-1, 8)
-        corner_margins = margins27[split_local][:, _CHILD_CORNER27].reshape(-1, 8)
+        corner_values = parents27[:, _CHILD_CORNER27].reshape(-1, 8)
+        corner_margins = margins27[:, _CHILD_CORNER27].reshape(-1, 8)
         parent_err = np.repeat(err[split_local], 8)
 
     t_build = time.perf_counter() - t_start
     report("assemble", 0.0)
     t0 = time.perf_counter()
     levels = np.concatenate(leaf_levels)
-    starts = np.concatenate(leaf_starts)
+    cell_coords = np.concatenate(leaf_coords)
+    if level:
+        # The last level's cells are all leaves, 8 siblings per parent: their 64 corners are the
+        # parent's 27 grid points, so those enter the deduplication 27 (not 64) per parent.
+        keys, corner_index, values = _distinct_samples(
+            levels[: -len(leaf_levels[-1])], cell_coords[: -len(leaf_levels[-1])], np.concatenate(leaf_values),
+            pcoords, parents27, level, L,
+        )
+    else:
+        keys, corner_index, first = lattice.distinct_corners(levels, cell_coords, L, return_first=True)
+        values = leaf_values[0].reshape(-1)[first]
     # Leaves are disjoint: their start codes are distinct and each level's run is already sorted.
-    order = lattice.argsort_distinct(starts, 3 * L)
+    order = lattice.argsort_distinct(np.concatenate(leaf_starts), 3 * L)
     levels = levels[order]
-    cell_coords = np.concatenate(leaf_coords)[order]
-    keys, corner_index, first = lattice.distinct_corners(levels, cell_coords, L, return_first=True)
-    # Every leaf naming a key holds that key's one sample: read it from the first, before the reorder.
-    leaf, corner = np.divmod(first, 8)
-    values = np.concatenate(leaf_values)[order[leaf], corner]
+    cell_coords = cell_coords[order]
+    corner_index = corner_index[order]
     info = {
         "threshold": threshold,
         "level_reached": int(levels.max()),
