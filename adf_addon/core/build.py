@@ -122,8 +122,10 @@ def _children_absmin_or_negative(values27: np.ndarray) -> np.ndarray:
     return np.maximum(low, -high)
 
 
-def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_half_diag, crossing_self=None):
-    """(m,) bool: must boundary/surface cells with 27-grid values (m, 27) and estimates (m,) split?
+def _split_by_children(kind, children_absmin, err, threshold, surface_tolerance, child_half_diag, crossing_self=None):
+    """(m,) bool: must boundary/surface cells with estimates (m,) split?
+
+    ``children_absmin`` (m, 8): :func:`_children_absmin_or_negative` of the cells' 27 grids.
 
     The children's corners are known from the 27 grid, so the decision is
     taken per child and a cell splits if any child must be kept: a crossing
@@ -132,7 +134,7 @@ def _split_by_children(kind, values27, err, threshold, surface_tolerance, child_
     below ``surface_tolerance`` times that child's smallest |sample| (the
     seed's rule, which makes the error proportional to the distance).
     """
-    absmin = _children_absmin_or_negative(values27)  # exact smallest |sample| of non-crossing children
+    absmin = children_absmin  # exact smallest |sample| of non-crossing children
     crossing = absmin <= child_half_diag
     e = err[:, None]
     if kind == "boundary":
@@ -303,7 +305,8 @@ def build(
         n = len(coords)
         report("build", level / (L + 1))
         half_diag = np.sqrt(3.0) / 2.0 * size / (1 << level)
-        absmin = _absmin_or_negative(corner_values)  # exact smallest |corner| where the signs agree
+        if level == 0:
+            absmin = _absmin_or_negative(corner_values)  # exact smallest |corner| where the signs agree
         crossing = absmin <= half_diag
         if level == L:
             evaluate = np.zeros(n, dtype=bool)
@@ -351,12 +354,13 @@ def build(
             values27[:, _CORNER27] = eval_values
             values27[:, _TEST27] = test_values
             # The threshold is a promise: split with a calibrated margin below it (core/threshold.py).
+            children_absmin = _children_absmin_or_negative(values27)  # (m, 8): the next level's, if split
             if params.kind == "global":
                 split_local = err > split_threshold(threshold)
             else:
                 split_local = _split_by_children(
-                    params.kind, values27, err, split_threshold(threshold), params.surface_tolerance, half_diag / 2.0,
-                    crossing[idx],
+                    params.kind, children_absmin, err, split_threshold(threshold), params.surface_tolerance,
+                    half_diag / 2.0, crossing[idx],
                 )
             split[idx] = split_local
             stayed = ~split_local
@@ -385,6 +389,7 @@ def build(
         corner_values = parents27[:, _CHILD_CORNER27].reshape(-1, 8)
         corner_margins = margins27[:, _CHILD_CORNER27].reshape(-1, 8)
         parent_err = np.repeat(err[split_local], 8)
+        absmin = children_absmin[split_local].reshape(-1)
 
     t_build = time.perf_counter() - t_start
     report("assemble", 0.0)
