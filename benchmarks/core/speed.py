@@ -78,6 +78,7 @@ def run(shared, run_json, python, peer, quick: bool, baseline=None) -> list[dict
                 "winding_queries": best["winding_queries"],
                 "leaves": best["leaves"],
                 "samples": best["samples"],
+                "peak_build_mb": max(r.get("peak_build_mb", 0.0) for r in rows),
             }
         if baseline is not None:
             same = all(entry["baseline"][k] == entry["inherit"][k] for k in ("exact_queries", "leaves", "samples"))
@@ -141,11 +142,12 @@ def report(entries: list[dict]) -> list[str]:
         " `core/sheets.py`), *subdivision* the vectorised octree logic and the test points' deduplication,"
         " *assemble* sorting the leaves and indexing their distinct corners, *threshold* the max-level check"
         " (`core/threshold.py`), *other* what no phase names (a revision without the *threshold* phase counts it"
-        " here).",
+        " here); *peak MB* the largest peak RSS of the build over the runs (above the RSS with the mesh and trees"
+        " loaded).",
         "",
         "| mesh | engine | unsigned | winding | inheritance | sheets | subdivision | assemble | threshold | other |"
-        " exact queries | signs inherited | winding numbers |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        " exact queries | signs inherited | winding numbers | peak MB |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for e in entries:
         for engine in engines:
@@ -155,7 +157,7 @@ def report(entries: list[dict]) -> list[str]:
                 f"| {e['name']} | {ENGINE_NAMES[engine]} |"
                 + "".join(f" {ph.get(k) or 0.0:.2f} |" for k in PHASES)
                 + f" {r.get('other', 0.0):.2f} | {r['exact_queries']} | {r['sign_inherited']} |"
-                + f" {r['winding_queries']} |"
+                + f" {r['winding_queries']} | {r.get('peak_build_mb') or float('nan'):.0f} |"
             )
     floor = [e for e in entries if e["level"] == 8]
     if floor:
