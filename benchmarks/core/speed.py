@@ -97,6 +97,49 @@ def _engines(entry: dict) -> list[str]:
     return [e for e in ("inherit", "baseline", "reference") if e in entry]
 
 
+#: Phases spent in libigl's trees (the queries themselves) and in our numpy code around them.
+LIBIGL_PHASES = ("distance_unsigned", "distance_winding", "sheets")
+NUMPY_PHASES = ("sign_inheritance", "subdivision", "assemble", "threshold_check")
+
+
+def _split_seconds(run: dict) -> tuple[float, float]:
+    """(libigl, numpy) seconds of a best run; *other* counts as numpy (Python between the phases)."""
+    ph = run["phases"]
+    libigl = sum(ph.get(k) or 0.0 for k in LIBIGL_PHASES)
+    return libigl, sum(ph.get(k) or 0.0 for k in NUMPY_PHASES) + run.get("other", 0.0)
+
+
+def _where_the_time_goes(entries: list[dict]) -> list[str]:
+    """Markdown lines: libigl's share against the numpy around it, before and after (when measured)."""
+    lines = [
+        "Where the time goes: *libigl* is unsigned + winding + sheets (tree traversals: the same queries before"
+        " and after, every one needed for a split decision or a stored sample), *numpy* the rest (inheritance,"
+        " subdivision, assemble, threshold, other).",
+        "",
+    ]
+    for e in entries:
+        parts = []
+        for engine in _engines(e):
+            libigl, numpy_s = _split_seconds(e[engine])
+            parts.append(f"{ENGINE_NAMES[engine]} {libigl:.2f} s libigl + {numpy_s:.2f} s numpy")
+        lines.append(f"- {e['name']}: " + "; ".join(parts) + ".")
+    if "baseline" in entries[0]:
+        lines += [
+            "",
+            "What changed between *before* and *ours* is only the numpy around the queries (issue 12; the ADFs are"
+            " bit-identical, `tests/test_build_identity.py`): a level's test points are never in any earlier level,"
+            " so the sample cache keeps no sorted store (no search of each request, no `np.insert` per level);"
+            " the repeats within a level are removed by one plain sort of packed (key, slot) words instead of"
+            " `np.unique`'s stable argsort; corner values and sign margins travel with the cells instead of being"
+            " looked up by key for the certificates; the crossing test and the children's smallest |corner| take"
+            " two reductions (2x2x2 windows of the parent's grid) instead of four over a (m, 64) gather; the"
+            " assembly's distinct corners use the same packed sort, with the last level's siblings as their"
+            " parents' 27 grid points; the threshold check finds ancestors by a Morton shift instead of"
+            " `np.unique(axis=0)`.",
+        ]
+    return lines
+
+
 def _ratio_cell(entry: dict, engine: str) -> str:
     ratio = f"{entry[engine]['ratio']:.2f}×"
     return f" **{ratio}** |" if engine == "inherit" else f" {ratio} |"
@@ -159,6 +202,7 @@ def report(entries: list[dict]) -> list[str]:
                 + f" {r.get('other', 0.0):.2f} | {r['exact_queries']} | {r['sign_inherited']} |"
                 + f" {r['winding_queries']} | {r.get('peak_build_mb') or float('nan'):.0f} |"
             )
+    lines += ["", *_where_the_time_goes(entries)]
     floor = [e for e in entries if e["level"] == 8]
     if floor:
         lines += [
