@@ -117,14 +117,22 @@ class SampleCache:
             inherited = self._certificates(coords, span, corner_values, corner_margins, cell, j)
             self.inherited += int(np.count_nonzero(inherited))
             self.inherit_seconds += time.perf_counter() - t0
-        values, margins = self._query(lat, inherited, progress)
+        # Query in the order of the cells naming the points (cells are Morton-ordered): consecutive
+        # queries stay close in space, so libigl's traversals share cache lines (as fast as sorting the
+        # points themselves by Morton code, measured; about 12% faster than key order).
+        order = lattice.argsort_distinct(request, max(1, (19 * m - 1).bit_length()))
+        values, margins = self._query(lat, inherited, progress, order)
         return values[inverse].reshape(m, 19), margins[inverse].reshape(m, 19)
 
-    def _query(self, lat: np.ndarray, inherited: np.ndarray | None, progress) -> tuple[np.ndarray, np.ndarray]:
-        """``(values (Q,) float64, margins (Q,) float32)`` of (Q, 3) distinct new lattice points, in their order."""
-        # Morton order keeps consecutive queries close in space: libigl's tree
-        # traversals then share cache lines (about 10% faster than key order).
-        order = lattice.argsort_distinct(lattice.morton_encode(lat), 3 * (self.max_level + 1))
+    def _query(
+        self, lat: np.ndarray, inherited: np.ndarray | None, progress, order: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(values (Q,) float64, margins (Q,) float32)`` of (Q, 3) distinct new lattice points, in their order.
+
+        ``order``: the permutation to query them in (default: their Morton order).
+        """
+        if order is None:
+            order = lattice.argsort_distinct(lattice.morton_encode(lat), 3 * (self.max_level + 1))
         t0 = time.perf_counter()
         values, margins = self.distance.signed_and_margin(
             self.origin + lat[order] * self.step,
