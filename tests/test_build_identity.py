@@ -3,7 +3,8 @@ overhead work (commit a392263), so speed work on ``core/build.py`` and ``core/sa
 change a leaf, a sample bit, a sign or the count of exact queries unnoticed.
 
 The digests in ``tests/data/build_digests.json`` were computed by this file's ``--write`` mode on that
-commit. Rewrite them only for a change that is *meant* to change the ADF (and say so in its commit):
+commit (the file copied into ``git archive a392263`` extracted next to ``shared/``). Rewrite them only for
+a change that is *meant* to change the ADF (and say so in its commit):
 
     .venv/bin/python tests/test_build_identity.py --write
 """
@@ -35,6 +36,9 @@ CASES = {
     "sheet_sphere_boundary_L6_crack_free": (
         "demo:sphere_with_sheet", dict(kind="boundary", max_level=6, crack_free=True), True),
     "sheet_disc_global_L5": ("demo:tilted_disc", dict(kind="global", max_level=5), True),
+    "suzanne_surface_L0": ("suzanne.obj", dict(kind="surface", max_level=0), True),
+    "suzanne_boundary_L3_error_0": ("suzanne.obj", dict(kind="boundary", max_level=3, error=0.0), True),
+    "suzanne_global_L5_budget_stops_early": ("suzanne.obj", dict(kind="global", max_level=5, max_memory_mb=0.45), True),
 }
 
 
