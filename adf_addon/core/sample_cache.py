@@ -11,8 +11,8 @@ Those are removed by one sort of packed (key, slot) words
 (:func:`.lattice.unique_keys`), and the values of known points (a cell's
 corners) travel with the cells in the builder, so nothing is stored or looked
 up here — earlier versions kept every sample in a sorted key array, searched
-it for each request and inserted into it per level (issue 12: about a second
-of a 6 s bunny build).
+it for each request and inserted into it per level (issue 12: about 1.3 s of
+CPU in a level-8 bunny build, cProfile).
 
 Sign inheritance: with each value the builder keeps the sample's certified
 sign *margin* (float32, a lower bound of |w - 1/2|, see
