@@ -109,7 +109,15 @@ class SampleCache:
         base = lattice.sample_keys(coords * 2, level + 1)  # (M,)
         keys = base[:, None] + lattice.sample_keys(TEST_HALF, level + 1)[None, :]  # (M, 19)
         _, request, inverse = lattice.unique_keys(keys.reshape(-1), lattice.key_bits(level + 1), overwrite=True)
-        cell, j = np.divmod(request, 19)
+        # Number the new points in the order of the cells naming them first (cells are Morton-ordered)
+        # and query them in that order: consecutive queries stay close in space, so libigl's traversals
+        # share cache lines (as fast as sorting the points themselves by Morton code, measured; about 12%
+        # faster than key order), and the slots read the results back nearly in sequence.
+        order = lattice.argsort_distinct(request, max(1, (19 * m - 1).bit_length()))
+        rank = np.empty(len(request), dtype=inverse.dtype)
+        rank[order] = np.arange(len(request), dtype=inverse.dtype)
+        slot = rank[inverse]  # (M*19,) each slot's new point, in query order
+        cell, j = np.divmod(request[order], 19)
         lat = coords[cell] * span + TEST_HALF[j] * half  # (Q, 3) lattice points of the distinct new points
         inherited = None
         if self.distance.sign_inheritance:
@@ -117,30 +125,30 @@ class SampleCache:
             inherited = self._certificates(coords, span, corner_values, corner_margins, cell, j)
             self.inherited += int(np.count_nonzero(inherited))
             self.inherit_seconds += time.perf_counter() - t0
-        # Query in the order of the cells naming the points (cells are Morton-ordered): consecutive
-        # queries stay close in space, so libigl's traversals share cache lines (as fast as sorting the
-        # points themselves by Morton code, measured; about 12% faster than key order).
-        order = lattice.argsort_distinct(request, max(1, (19 * m - 1).bit_length()))
-        values, margins = self._query(lat, inherited, progress, order)
-        return values[inverse].reshape(m, 19), margins[inverse].reshape(m, 19)
+        values, margins = self._query(lat, inherited, progress, in_order=True)
+        return values[slot].reshape(m, 19), margins[slot].reshape(m, 19)
 
     def _query(
-        self, lat: np.ndarray, inherited: np.ndarray | None, progress, order: np.ndarray | None = None,
+        self, lat: np.ndarray, inherited: np.ndarray | None, progress, in_order: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
         """``(values (Q,) float64, margins (Q,) float32)`` of (Q, 3) distinct new lattice points, in their order.
 
-        ``order``: the permutation to query them in (default: their Morton order).
+        They are queried in Morton order (close in space, see :meth:`test_points`) unless ``in_order``
+        says their own order is already local.
         """
-        if order is None:
+        order = None
+        if not in_order:
             order = lattice.argsort_distinct(lattice.morton_encode(lat), 3 * (self.max_level + 1))
         t0 = time.perf_counter()
         values, margins = self.distance.signed_and_margin(
-            self.origin + lat[order] * self.step,
-            inherited=None if inherited is None else inherited[order],
+            self.origin + (lat if order is None else lat[order]) * self.step,
+            inherited=inherited if inherited is None or order is None else inherited[order],
             progress=progress,
         )
         self.seconds += time.perf_counter() - t0
         self.queried += len(lat)
+        if order is None:
+            return values, margins
         out_values = np.empty(len(lat))
         out_margins = np.empty(len(lat), dtype=np.float32)
         out_values[order], out_margins[order] = values, margins
