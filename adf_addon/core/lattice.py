@@ -21,6 +21,9 @@ import numpy as np
 
 #: (8, 3) int64 corner offsets; corner index = dx + 2*dy + 4*dz.
 CORNER_OFFSETS = np.array([[i & 1, (i >> 1) & 1, (i >> 2) & 1] for i in range(8)], dtype=np.int64)
+#: (27, 3) int64 points of a cell's 3x3x3 half-cell grid, index a + 3b + 9c (so (3, 3, 3) is z, y, x):
+#: its 8 corners (no coordinate 1) and its 19 test points (centre, face centres, edge midpoints).
+GRID27 = np.array([[a, b, c] for c in range(3) for b in range(3) for a in range(3)], dtype=np.int64)
 
 
 def sample_keys(lattice: np.ndarray, max_level: int) -> np.ndarray:

@@ -36,8 +36,7 @@ from . import lattice
 from .distance import SignedDistance
 from .tolerance import tol
 
-#: (27, 3) int64 points of a cell's 3x3x3 half-lattice, index a + 3b + 9c.
-GRID27 = np.array([[a, b, c] for c in range(3) for b in range(3) for a in range(3)], dtype=np.int64)
+GRID27 = lattice.GRID27
 _IS_CORNER = np.all(GRID27 != 1, axis=1)
 #: Indices into the 27 grid of the 8 corners (in corner order) and of the 19 test points.
 CORNER27 = np.array([int(np.flatnonzero(np.all(GRID27 == 2 * off, axis=1))[0]) for off in lattice.CORNER_OFFSETS])

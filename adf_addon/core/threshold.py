@@ -41,7 +41,7 @@ KINK_DECAY = 0.5
 PROMISE_NEAR_SURFACE = True
 
 #: (27, 3) the 3x3x3 half-cell grid, index a + 3b + 9c; corners where no coordinate is 1.
-_GRID27 = np.array([[a, b, c] for c in range(3) for b in range(3) for a in range(3)], dtype=np.int64)
+_GRID27 = lattice.GRID27
 _IS_CORNER = np.all(_GRID27 != 1, axis=1)
 
 
