@@ -11,6 +11,7 @@ import trimesh
 from adf_addon.core import BuildParams, Mesh, ParameterError, SignedDistance, build, sample, storage
 from adf_addon.core.build import cubic_domain
 from adf_addon.core.sheets import detect, sheet_field
+from adf_addon.core.tolerance import tol
 from benchmarks.sheets import scenes
 
 
@@ -85,7 +86,8 @@ def test_stats_say_where_and_storage_keeps_it(tmp_path):
     adf = build(mesh, BuildParams(max_level=6))
     sheets = adf.info["sheets"]
     assert sheets["faces"] == 4 and sheets["parts"] == 2  # the plate's top and bottom, not its sides
-    assert sheets["thickness"] == pytest.approx(adf.finest_cell)
+    assert sheets["thickness"] == pytest.approx(tol.sheet_thickness_cells * adf.finest_cell)
+    assert adf.sheet_count > 0 and sheets["sheet_leaves"] == adf.sheet_count
     lo, hi = mesh.bounds
     for part in sheets["largest_parts"]:
         assert np.all(np.array(part["bounds"][0]) >= lo - 1e-12) and np.all(np.array(part["bounds"][1]) <= hi + 1e-12)
@@ -93,7 +95,14 @@ def test_stats_say_where_and_storage_keeps_it(tmp_path):
     storage.save(adf, path)
     again = storage.load(path)
     assert again.info["sheets"] == json.loads(json.dumps(sheets)) and again.params["thickness"] is None
-    assert "given a shell" in format_stats(summary(again))
+    # The sheet leaves survive the round trip: same table, same half thickness, same field.
+    np.testing.assert_array_equal(again.sheet_leaf, adf.sheet_leaf)
+    np.testing.assert_array_equal(again.sheet_mask, adf.sheet_mask)
+    assert again.sheet_half == adf.sheet_half == 0.5 * sheets["thickness"]
+    p = mesh.vertices[mesh.faces].mean(axis=1)
+    np.testing.assert_array_equal(sample(again, p), sample(adf, p))
+    text = format_stats(summary(again))
+    assert "given a shell" in text and f"({adf.sheet_count} sheet leaves)" in text
     off = build(mesh, BuildParams(max_level=6, thickness=0.0))
     assert off.info["sheets"] is None
     assert not any(line.startswith("sheets") for line in format_stats(summary(off)).splitlines())
@@ -145,16 +154,30 @@ def test_picture_tilted_disc_oblique():
 
 
 def test_picture_tilted_disc_grazing():
-    """3° above the plane: the shell's one-cell thickness shows (0.906 measured; see docs/limits.md)."""
+    """3° above the plane: the sheet leaves hold a 0.05-cell shell, so the silhouette (~14 px tall) gains only
+    the shell plus the tracer's tolerance (0.987 measured; a one-cell shell without sheet leaves: 0.906).
+    Also at the default iteration cap."""
     mesh = scenes.tilted_disc()
     camera = scenes.plane_camera(mesh, scenes.GRAZING_DEG)
-    assert _iou(mesh, camera, max_iter=512) >= 0.88
+    adf = build(mesh, BuildParams(kind="surface", max_level=8))
+    assert adf.sheet_count > 0
+    assert scenes.silhouette(adf, mesh, camera, 512)["iou"] >= 0.98
+    assert scenes.silhouette(adf, mesh, camera, 64)["iou"] >= 0.98
 
 
 @pytest.mark.parametrize("tilted", [True, False])
 def test_picture_box_plate(tilted):
     mesh = scenes.box_plate(tilted)
     assert _iou(mesh, scenes.iso_camera(mesh), max_iter=512) >= 0.98
+
+
+@pytest.mark.parametrize("view", ["iso", "grazing"])
+def test_picture_rotated_blender_plane(view):
+    """The Blender Plane with rotation (0.4, 0.2, 0) applied, through moderngl (tests/blender/cases_sheets.py
+    draws it through the operator and the overlay): 0.994 iso, 0.988 3° above its plane."""
+    mesh = scenes.rotated_plane()
+    camera = scenes.iso_camera(mesh) if view == "iso" else scenes.plane_camera(mesh, scenes.GRAZING_DEG)
+    assert _iou(mesh, camera, max_iter=512) >= 0.98
 
 
 def test_picture_sphere_with_sheet(mixed):
@@ -171,9 +194,16 @@ def test_cpu_oracle_and_gpu_query_agree_on_the_shell():
     on = mesh.vertices[mesh.faces].mean(axis=1)
     p = np.concatenate([on, on + rng.normal(scale=adf.finest_cell, size=on.shape)])
     cpu = sample(adf, p)
-    gpu, _ = gpu_sample(adf, p)
-    assert np.all(cpu[: len(on)] < 0)  # the sheet is inside its shell for both
-    np.testing.assert_allclose(gpu, cpu, atol=1e-6 * adf.size)
+    assert adf.sheet_count > 0 and np.all(cpu[: len(on)] < 0)  # the sheet is inside its shell
+    # Every layout reaches the sheet leaves' masks (brick: 16-bit corners, quantisation ~1e-6 of the size).
+    from adf_addon.core.sampling import gradient
+
+    g_cpu = gradient(adf, p)
+    off_fold = np.abs(cpu + adf.sheet_half) > 0.02 * adf.finest_cell  # |x| - T has a kink on the sheet itself
+    for layout, atol in (("hash", 1e-6), ("grid", 1e-6), ("brick", 5e-6)):
+        gpu, g_gpu = gpu_sample(adf, p, layout=layout)
+        np.testing.assert_allclose(gpu, cpu, atol=atol * adf.size, err_msg=layout)
+        np.testing.assert_allclose(g_gpu[off_fold], g_cpu[off_fold], atol=2e-3, err_msg=layout)
 
 
 def test_the_shells_fold_does_not_warn():
@@ -219,3 +249,48 @@ def test_parts_are_found_without_scipy(monkeypatch):
     assert len(pairs) == len(np.unique(ours))
     plate = build(scenes.box_plate(), BuildParams(max_level=5))
     assert plate.info["sheets"]["parts"] == 2
+
+
+def test_query_model_matches_the_cpu_oracle_on_sheet_leaves():
+    """gpu/query_model.py (the shader's numpy twin) reads the sheet masks of every layout as the shader does."""
+    from adf_addon.core.sampling import gradient
+    from adf_addon.gpu import pack, query_model
+
+    mesh = scenes.tilted_disc()
+    adf = build(mesh, BuildParams(max_level=6))
+    rng = np.random.default_rng(2)
+    on = mesh.vertices[mesh.faces].mean(axis=1)
+    p = on + rng.normal(scale=0.3 * adf.finest_cell, size=on.shape)
+    u = (p - adf.origin) / adf.size
+    for layout in ("hash", "grid", "brick"):
+        pk = pack(adf, layout=layout)
+        d, res = query_model.distance(pk, u, 1, adf.size)
+        assert np.count_nonzero(query_model.sheet_masks(pk, res.leaf)) > len(p) // 2, layout
+        np.testing.assert_allclose(d, sample(adf, p), atol=5e-6 * adf.size, err_msg=layout)
+        g, _ = query_model.gradient(pk, u, 1, adf.size)
+        close = np.abs(sample(adf, p) + adf.sheet_half) > 0.02 * adf.finest_cell  # off the fold on the sheet
+        np.testing.assert_allclose(g[close], gradient(adf, p)[close], atol=1e-3, err_msg=layout)
+
+
+def test_sheet_leaves_straddle_the_sheet_and_their_orientation_does_not_matter():
+    """Every sheet leaf of the flat disc has corners on both sides of its plane, its mask says which (up
+    to a global flip), and flipping every mask leaves the field unchanged (|.|): the sheet's orientation,
+    or a plate's two opposite faces, cannot matter."""
+    from adf_addon.core.adf import ADF
+
+    mesh = scenes.tilted_disc()
+    adf = build(mesh, BuildParams(max_level=6))
+    a, b, c = (mesh.vertices[mesh.faces[0, k]] for k in range(3))
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n)
+    height = (adf.sample_positions()[adf.leaf_corner[adf.sheet_leaf]] - a) @ n  # (K, 8)
+    back = ((adf.sheet_mask[:, None].astype(int) >> np.arange(8)) & 1).astype(bool)
+    clear = np.abs(height) > 1e-9
+    agree = np.where(clear, back == (height < 0), True).all(axis=1)
+    disagree = np.where(clear, back == (height > 0), True).all(axis=1)
+    assert adf.sheet_count > 100 and np.all(agree | disagree)
+    assert np.all((height.min(axis=1) < 0) & (height.max(axis=1) > 0))
+    flipped = ADF(adf.origin, adf.size, adf.max_level, adf.kind, adf.leaf_level, adf.sample_value,
+                  sheet_leaf=adf.sheet_leaf, sheet_mask=~adf.sheet_mask, sheet_half=adf.sheet_half)
+    p = np.random.default_rng(4).uniform(*mesh.bounds, size=(5000, 3))
+    np.testing.assert_allclose(sample(flipped, p), sample(adf, p), atol=1e-12)

@@ -70,9 +70,14 @@ class Tolerance:
     #: below a cell does not decay like a smooth field); at 1/8 none is above 0.9.
     max_level_test_margin: float = 1.0 / 8.0
     #: Default shell thickness of sheets (zero-thickness and sub-cell-thin
-    #: parts), in finest cells: the least that keeps a sheet between two
-    #: lattice planes visible (see core/sheets.py).
-    sheet_thickness_cells: float = 1.0
+    #: parts), in finest cells. Sheet leaves (core/sheets.py) hold a shell of
+    #: any thickness between lattice planes, so this is chosen by the picture:
+    #: thin enough that a sheet seen 3° above its plane is not fattened
+    #: (IoU there: 0.05 cell 0.987, 0.1 0.984, 0.2 0.972, 1.0 0.899; every
+    #: other picture of docs/benchmarks/sheets.md within 0.0006 of 0.1's).
+    #: The tracer solves the shell's roots exactly, so a thin one is never
+    #: missed; exports mesh it at least one voxel thick.
+    sheet_thickness_cells: float = 0.05
     #: Default number of fresh random points used to measure the error.
     error_points: int = 100_000
 

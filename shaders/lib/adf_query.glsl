@@ -5,8 +5,8 @@
 // adf_brick_info, adf_coarse_info (sampler2D) and adf_grid, adf_bricks, adf_brick_normals
 // (sampler3D) and the int uniforms adf_max_level, adf_hash_size,
 // adf_hash_width, adf_hash_max_probes, adf_leaves_width, adf_grid_level,
-// adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shifts (three 5-bit shifts), plus
-// float adf_size.
+// adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shifts (three 5-bit shifts),
+// adf_sheet_split, adf_sheet_table, plus float adf_size and adf_sheet_half; sampler2D adf_sheet_masks.
 //
 // Leaf handles: >= 0 is a leaf (hash/grid layouts) or a coarse leaf (brick
 // layout) whose 8 corners are 2 texels of adf_leaves; < 0 is a leaf
@@ -199,6 +199,37 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
     hi = info.r + info.g * hi;
 }
 
+// Sheet leaves (core/sheets.py, core/sampling.py, adf_addon/gpu/sheet_masks.py): a leaf whose corners
+// lie on both sides of a sheet also interpolates the signed distance to its sheet, x = sigma (v + T),
+// and its field is min(trilinear(v), |trilinear(x)| - T) (T = adf_sheet_half). The 8-bit side mask of
+// a leaf handle, 0 for a plain leaf (adf_sheet_split < 0: the ADF has no sheet leaves, nothing is fetched).
+const int ADF_SHEET_SHIFT = 12;   // rows of 4096 texels (adf_addon.gpu.sheet_masks.WIDTH)
+
+int adf_sheet_mask(int leaf)
+{
+    if (adf_sheet_split < 0) {
+        return 0;
+    }
+    // Sparse: a table of 64-index blocks (0: no sheet leaf there, else 1 + its run after the table).
+    int i = leaf >= 0 ? leaf : adf_sheet_split - 1 - leaf;
+    int b = min(i >> 6, adf_sheet_table - 1);
+    int run = int(texelFetch(adf_sheet_masks, ivec2(b & ((1 << ADF_SHEET_SHIFT) - 1), b >> ADF_SHEET_SHIFT), 0).r);
+    if (run == 0) {
+        return 0;
+    }
+    int k = adf_sheet_table + 64 * (run - 1) + (i & 63);
+    return int(texelFetch(adf_sheet_masks, ivec2(k & ((1 << ADF_SHEET_SHIFT) - 1), k >> ADF_SHEET_SHIFT), 0).r);
+}
+
+// A sheet leaf's corners as signed distances to its sheet: sigma (v + T), sigma = -1 where the bit is set.
+void adf_sheet_corners(int mask, inout vec4 lo, inout vec4 hi)
+{
+    vec4 s_lo = vec4(1.0) - 2.0 * vec4(ivec4(mask, mask >> 1, mask >> 2, mask >> 3) & 1);
+    vec4 s_hi = vec4(1.0) - 2.0 * vec4(ivec4(mask >> 4, mask >> 5, mask >> 6, mask >> 7) & 1);
+    lo = s_lo * (lo + adf_sheet_half);
+    hi = s_hi * (hi + adf_sheet_half);
+}
+
 float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes)
 {
     int leaf = adf_query(u, level, probes);
@@ -207,8 +238,31 @@ float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
     float d = trilinear(lo, hi, t);
+#if ADF_SHEETS  // compiled in only for an ADF with sheet leaves (shading.interface.sheets_variant)
+    if (adf_sheet_split >= 0) {  // uniform: an ADF without sheet leaves skips all sheet work
+        int sheet = adf_sheet_mask(leaf);
+        if (sheet != 0) {
+            adf_sheet_corners(sheet, lo, hi);
+            d = min(d, abs(trilinear(lo, hi, t)) - adf_sheet_half);
+        }
+    }
+#endif
     // Outside the cube: distance to the cube added, like core.sampling.sample.
     return d + length(u - clamp(u, 0.0, 1.0)) * adf_size;
+}
+
+// d/dt (per unit of the cell's edge) of a sheet leaf's field min(trilinear(v), |trilinear(x)| - T):
+// the plain gradient, or sign(x) times x's where the shell term is the smaller.
+vec3 adf_sheet_gradient(int sheet, vec4 lo, vec4 hi, vec3 t)
+{
+    vec4 x_lo = lo;
+    vec4 x_hi = hi;
+    adf_sheet_corners(sheet, x_lo, x_hi);
+    float x = trilinear(x_lo, x_hi, t);
+    if (abs(x) - adf_sheet_half < trilinear(lo, hi, t)) {
+        return (x < 0.0 ? -1.0 : 1.0) * trilinear_gradient(x_lo, x_hi, t);
+    }
+    return trilinear_gradient(lo, hi, t);
 }
 
 vec3 adf_gradient(vec3 u, inout int level, inout int probes)
@@ -217,7 +271,16 @@ vec3 adf_gradient(vec3 u, inout int level, inout int probes)
     vec3 t = adf_local(u, level);
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
-    return trilinear_gradient(lo, hi, t) * (float(1 << level) / adf_size);
+    vec3 g = trilinear_gradient(lo, hi, t);
+#if ADF_SHEETS  // compiled in only for an ADF with sheet leaves (shading.interface.sheets_variant)
+    if (adf_sheet_split >= 0) {  // uniform: an ADF without sheet leaves skips all sheet work
+        int sheet = adf_sheet_mask(leaf);
+        if (sheet != 0) {
+            g = adf_sheet_gradient(sheet, lo, hi, t);
+        }
+    }
+#endif
+    return g * (float(1 << level) / adf_size);
 }
 
 // 24-bit packed normal: qx + 256 qy + 65536 qz, q = round(127 n) + 128.
@@ -285,6 +348,18 @@ vec3 adf_smooth_normal(vec3 u, inout int level, inout int probes)
     }
     int leaf = adf_query(u, level, probes);
     vec3 t = adf_local(u, level);
+#if ADF_SHEETS  // compiled in only for an ADF with sheet leaves (shading.interface.sheets_variant)
+    if (adf_sheet_split >= 0) {  // uniform: an ADF without sheet leaves skips all sheet work
+        int sheet = adf_sheet_mask(leaf);
+        if (sheet != 0) {
+            // The corner normals of a sheet leaf point away from the sheet on both sides and cancel.
+            vec4 lo, hi;
+            adf_corners(leaf, lo, hi);
+            vec3 g = adf_sheet_gradient(sheet, lo, hi, t);
+            return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
+        }
+    }
+#endif
     vec3 c[8];
     adf_corner_normals(leaf, c);
     vec3 x0 = mix(c[0], c[1], t.x);
