@@ -1,10 +1,12 @@
 """The builder's output is frozen: ADFs bit-identical to stored digests of the builder before issue 12's
-overhead work (commit a392263), so speed work on ``core/build.py`` and ``core/sample_cache.py`` cannot
-change a leaf, a sample bit, a sign or the count of exact queries unnoticed.
+overhead work, so speed work on ``core/build.py`` and ``core/sample_cache.py`` cannot change a leaf, a
+sample bit, a sheet leaf, a sign or the count of exact queries unnoticed.
 
-The digests in ``tests/data/build_digests.json`` were computed by this file's ``--write`` mode on that
-commit (the file copied into ``git archive a392263`` extracted next to ``shared/``). Rewrite them only for
-a change that is *meant* to change the ADF (and say so in its commit):
+The digests in ``tests/data/build_digests.json`` were computed by this file's ``--write`` mode on the
+builder before that work: first on a392263, then (after main's sheet leaves and thinner default shell,
+which change sheet ADFs on purpose) on main at f24a33f, each time with this file copied into
+``git archive <commit>`` extracted next to ``shared/``; the overhead work matched both. Rewrite them only
+for a change that is *meant* to change the ADF (and say so in its commit):
 
     .venv/bin/python tests/test_build_identity.py --write
 """
@@ -67,6 +69,9 @@ def digest(adf, distance) -> dict:
         "leaf_level": _sha(adf.leaf_level),
         "sample_value": _sha(adf.sample_value),
         "sample_key": _sha(adf.sample_key),
+        "sheet_leaf": _sha(adf.sheet_leaf),
+        "sheet_mask": _sha(adf.sheet_mask),
+        "sheet_half": float(adf.sheet_half).hex(),
         "leaves": adf.leaf_count,
         "samples": adf.sample_count,
         "exact_queries": info["exact_queries"],

@@ -455,8 +455,9 @@ def build(
     attach_side_masks(adf, field)  # sheet leaves: the shell holds between lattice planes (core/sheets.py)
     if adf.sheet_count:
         adf.info["sheets"]["sheet_leaves"] = adf.sheet_count
-    info["seconds"]["sheets"] += time.perf_counter() - t_sides
-    info["seconds"]["assemble"] = time.perf_counter() - t0
+    t_sides = time.perf_counter() - t_sides
+    info["seconds"]["sheets"] += t_sides
+    info["seconds"]["assemble"] = time.perf_counter() - t0 - t_sides  # the side masks count as sheets, once
     t0 = time.perf_counter()
     _check_max_level(adf, threshold, params.kind, adf.info.setdefault("warnings", []), field)
     info["seconds"]["threshold_check"] = time.perf_counter() - t0
