@@ -185,8 +185,10 @@ def report(entries: list[dict]) -> list[str]:
         " `core/sheets.py`), *subdivision* the vectorised octree logic and the test points' deduplication,"
         " *assemble* sorting the leaves and indexing their distinct corners, *threshold* the max-level check"
         " (`core/threshold.py`), *other* what no phase names (a revision without the *threshold* phase counts it"
-        " here); *peak MB* the largest peak RSS of the build over the runs (above the RSS with the mesh and trees"
-        " loaded).",
+        " here; one that times a step in two phases, as main before issue 12's overhead work did with the sheet"
+        " side masks in both *sheets* and *assemble*, gets a negative *other*); *peak MB* the largest peak RSS"
+        " of the build over the runs (above the RSS with the mesh and trees loaded). *sheets* also holds the"
+        " sheet leaves' side masks (`core/sheets.py`), on the bunny the largest numpy step now.",
         "",
         "| mesh | engine | unsigned | winding | inheritance | sheets | subdivision | assemble | threshold | other |"
         " exact queries | signs inherited | winding numbers | peak MB |",
