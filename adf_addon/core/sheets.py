@@ -274,14 +274,26 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
     half = 0.5 * field.thickness
     span = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level.astype(np.int64))
     slack = 1e-6 * adf.size  # float32 rounding of the samples
-    cand = np.flatnonzero(adf.leaf_corner_values().min(axis=1) + half <= np.sqrt(3.0) * span)
-    values = adf.leaf_corner_values()[cand].astype(np.float64)  # (K, 8)
+    all_values = adf.leaf_corner_values()
+    cand = np.flatnonzero(all_values.min(axis=1) + half <= np.sqrt(3.0) * span)
+    v_s, f_s = field._v, field._sheet_f
+    # Only leaves that can hold a sheet-dominated corner: such a corner p has d_sheet(p) = v_p + T, and
+    # d_sheet(p) is at least the distance from the leaf's box to the sheet triangles' bounding box. A
+    # scan with a few sheet triangles at a hole (the bunny: 2) then checks a few leaves, not every
+    # leaf near its surface (1 s and 760 MB before this filter, same masks).
+    if len(cand) and len(f_s):
+        corners_s = v_s[f_s].reshape(-1, 3) + field.center
+        box_lo, box_hi = corners_s.min(axis=0), corners_s.max(axis=0)
+        leaf_lo = adf.origin + adf.leaf_coord[cand] * span[cand, None]
+        gap = np.maximum(np.maximum(box_lo - (leaf_lo + span[cand, None]), leaf_lo - box_hi), 0.0)
+        reach = all_values[cand].max(axis=1).astype(np.float64) + half
+        cand = cand[np.sqrt((gap**2).sum(axis=1)) <= reach + 2.0 * slack + 1e-6 * np.abs(reach)]
     if not len(cand):
         return np.zeros(0, np.int32), np.zeros(0, np.uint8)
+    values = all_values[cand].astype(np.float64)  # (K, 8)
     corners = adf.leaf_corner[cand]
     uniq, pos = np.unique(corners, return_inverse=True)
     pos = pos.reshape(-1, 8)
-    v_s, f_s = field._v, field._sheet_f
     normal = np.cross(v_s[f_s[:, 1]] - v_s[f_s[:, 0]], v_s[f_s[:, 2]] - v_s[f_s[:, 0]])
     normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
 
