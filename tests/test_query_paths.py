@@ -81,6 +81,18 @@ def test_every_variant_compiles_with_moderngl(ctx):
         build_program(ctx, "trace", defines=defines).release()
 
 
+def _assert_same_frames(fast, full, camera, modes, min_hits, label):
+    """Both renderers draw bit-equal colour, statistics and hit points for each view mode and normal mode."""
+    for mode in modes:
+        for normals in ("gradient", "smooth"):
+            s = TraceSettings(mode=mode, normals=normals)
+            a, b = fast.render(camera, (64, 64), s), full.render(camera, (64, 64), s)
+            assert a.hit_mask.sum() > min_hits, (label, mode)
+            for field in ("color", "stats", "hit"):
+                np.testing.assert_array_equal(getattr(a, field), getattr(b, field),
+                                              err_msg=f"{label} {mode} {normals} {field}")
+
+
 @pytest.mark.gl
 @pytest.mark.parametrize("label", list(PACKS))
 def test_specialised_tracer_draws_what_the_full_one_draws(ctx, adf, packs, label):
@@ -99,14 +111,7 @@ def test_specialised_tracer_draws_what_the_full_one_draws(ctx, adf, packs, label
                             cam.perspective(60.0, 1.0, 1e-3 * adf.size, 4.0 * adf.size))
         cameras = [cam.frame_bounds(lo, hi, "iso"), cam.frame_bounds(lo, hi, "top"), inside]
         for camera in cameras:
-            for mode in ("shaded", "iterations", "levels", "normals"):
-                for normals in ("gradient", "smooth"):
-                    s = TraceSettings(mode=mode, normals=normals)
-                    a, b = fast.render(camera, (64, 64), s), full.render(camera, (64, 64), s)
-                    assert a.hit_mask.sum() > 100, (label, mode)
-                    np.testing.assert_array_equal(a.color, b.color, err_msg=f"{label} {mode} {normals}")
-                    np.testing.assert_array_equal(a.stats, b.stats, err_msg=f"{label} {mode} {normals}")
-                    np.testing.assert_array_equal(a.hit, b.hit, err_msg=f"{label} {mode} {normals}")
+            _assert_same_frames(fast, full, camera, ("shaded", "iterations", "levels", "normals"), 100, label)
     finally:
         fast.release()
         full.release()
@@ -129,13 +134,7 @@ def test_sheet_leaves_draw_the_same_specialised(ctx, layout):
     try:
         assert full.prog.iface.defines["ADF_SHEETS"] == "1"
         camera = cam.frame_bounds(disc.origin, disc.origin + disc.size, "iso")
-        for mode in ("shaded", "iterations", "normals"):
-            for normals in ("gradient", "smooth"):
-                s = TraceSettings(mode=mode, normals=normals)
-                a, b = fast.render(camera, (64, 64), s), full.render(camera, (64, 64), s)
-                assert a.hit_mask.sum() > 50, (layout, mode)
-                np.testing.assert_array_equal(a.color, b.color, err_msg=f"{layout} {mode} {normals}")
-                np.testing.assert_array_equal(a.stats, b.stats, err_msg=f"{layout} {mode} {normals}")
+        _assert_same_frames(fast, full, camera, ("shaded", "iterations", "normals"), 50, layout)
     finally:
         fast.release()
         full.release()

@@ -396,6 +396,16 @@ def case_overlay_collection_instances(tmp):
     assert placements(visible) == []
 
 
+def _store_as_version(store, obj, pack, version):
+    """Store ``pack`` on ``obj``'s mesh with the header an older add-on (pack ``version``) wrote."""
+    real = store.PACK_VERSION
+    store.PACK_VERSION = version
+    try:
+        store.store_pack(obj.data, pack)
+    finally:
+        store.PACK_VERSION = real
+
+
 def case_overlay_draws_packs_of_the_previous_format(tmp):
     """A .blend saved before pack version 2 (the hash layout, no brick samplers) still draws: the overlay
     packs the ADF at draw time, says a rebuild stores the compact pack, and a rebuild does. A version-2
@@ -421,12 +431,7 @@ def case_overlay_draws_packs_of_the_previous_format(tmp):
     # It is read as it is, completed as "no sheet leaves": no packing at draw time, the same pixels.
     v2 = {"textures": {k: v for k, v in stored.textures.items() if k != "adf_sheet_masks"},
           "uniforms": {k: v for k, v in stored.uniforms.items() if not k.startswith("adf_sheet_")}, **stored.extra}
-    real = store.PACK_VERSION
-    store.PACK_VERSION = 2
-    try:
-        store.store_pack(obj.data, v2)
-    finally:
-        store.PACK_VERSION = real
+    _store_as_version(store, obj, v2, 2)
     assert not store.pack_is_outdated(obj.data) and store.load_pack(obj.data).uniforms["adf_sheet_split"] == -1
     cache.CACHE.clear()
     packs = cache.COUNTERS["packs"]
@@ -435,12 +440,7 @@ def case_overlay_draws_packs_of_the_previous_format(tmp):
     # What version 1 wrote: a hash-layout pack of the four old samplers, header version 1.
     old = pack(store.load_adf(obj.data), layout="hash")
     old.textures = {k: v for k, v in old.textures.items() if k in ("adf_hash", "adf_leaves", "adf_normals", "adf_grid")}
-    real = store.PACK_VERSION
-    store.PACK_VERSION = 1
-    try:
-        store.store_pack(obj.data, old)
-    finally:
-        store.PACK_VERSION = real
+    _store_as_version(store, obj, old, 1)
     assert store.pack_is_outdated(obj.data) and store.load_pack(obj.data) is None
     path = tmp / "old-pack.blend"
     names = obj.name, cam.name

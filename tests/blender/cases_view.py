@@ -189,6 +189,7 @@ def case_view_shared_meshes_and_instances(tmp):
     assert rows[near.name]["level"] == rows[twin.name]["level"]
     assert rows[near.name]["shared_with"] == [twin.name]
     level_shared = _stats(near)["level_reached"]
+    rows_shared_level = rows[near.name]["level"]
 
     # Alone at 24 units the mesh needs less.
     bpy.data.objects.remove(twin)
@@ -208,10 +209,13 @@ def case_view_shared_meshes_and_instances(tmp):
     empty.location = (0.4, -18.0, 0.0)  # the instance: near + (0.4, -18, 0) = (0.4, 6, 0)
     bpy.context.scene.collection.objects.link(empty)
     bpy.context.view_layer.update()
-    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0) == {"FINISHED"}
+    # Keep Fitting off: the level-5 ADF built alone may measure within the pixel error from the instance's
+    # place too (sheet leaves made Suzanne's level-5 field closer: 0.97 px), and would then rightly be kept.
+    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, keep_fitting=False) == {"FINISHED"}
     rows = _plan()["rows"]
     _print("instance rows", [(r["name"], r.get("level"), r["built"]) for r in rows])
     assert [r["name"] for r in rows] == [f"{near.name} (instanced by props-instance)"]
+    assert rows[0]["level"] == rows_shared_level
     assert _stats(near)["level_reached"] == level_shared
 
 
