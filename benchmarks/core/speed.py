@@ -145,6 +145,16 @@ def _ratio_cell(entry: dict, engine: str) -> str:
     return f" **{ratio}** |" if engine == "inherit" else f" {ratio} |"
 
 
+def _baseline_differs(entries: list[dict]) -> str:
+    """A sentence naming the meshes where *before* built another octree (queries, leaves or samples differ)."""
+    differ = [e["name"] for e in entries if e.get("baseline_same_octree") is False]
+    if not differ:
+        return ""
+    return (f" *before* builds another ADF of {', '.join(differ)} (its query, leaf or sample count differs):"
+            " a deliberate change between the two revisions (e.g. the default sheet thickness near a scan's few sheet"
+            " triangles), so compare its phases, not its samples.")
+
+
 def report(entries: list[dict]) -> list[str]:
     """Markdown lines: the bars, then the per-phase breakdown of the best runs."""
     if not entries:
@@ -159,8 +169,9 @@ def report(entries: list[dict]) -> list[str]:
         " fresh process, round by round alternating "
         + (f"*before* (the builder at {label}), " if label else "")
         + "*ours* (sign inheritance) and the *reference* engine (every sign from the winding number); the node at"
-        " the same voxel size. Best of the runs on each side (median in brackets); the ADFs are identical"
-        " (`tests/test_build_identity.py`, `tests/test_sign_inheritance.py`).",
+        " the same voxel size. Best of the runs on each side (median in brackets); ours and the reference build"
+        " identical ADFs (`tests/test_sign_inheritance.py`), and ours is held bit for bit to main's builder"
+        " (`tests/test_build_identity.py`)." + _baseline_differs(entries),
         "",
         "| mesh | triangles | " + " | ".join(f"{ENGINE_NAMES[e]} s" for e in engines) + " | Mesh to SDF Grid s | "
         + " | ".join(f"{ENGINE_NAMES[e]} / node" for e in engines) + " | bar | met |",
