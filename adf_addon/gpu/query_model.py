@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.sampling import side_signs
 from .hash_table import cell_hash, key_pair
 from .texture_layout import fetch
 
@@ -272,8 +273,7 @@ def sheet_masks(pack, leaf: np.ndarray) -> np.ndarray:
 
 def _sheet_corners(pack, mask: np.ndarray, v: np.ndarray) -> np.ndarray:
     """(K, 8) ``sigma (v + T)`` of sheet leaves (``adf_sheet_corners``)."""
-    sigma = 1.0 - 2.0 * ((mask[:, None] >> np.arange(8)) & 1)
-    return sigma * (v + float(pack.uniforms["adf_sheet_half"]))
+    return side_signs(mask) * (v + float(pack.uniforms["adf_sheet_half"]))
 
 
 def distance(pack, u: np.ndarray, level, size: float) -> tuple[np.ndarray, QueryResult]:
