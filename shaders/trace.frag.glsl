@@ -70,18 +70,18 @@ void camera_ray(out vec3 origin, out vec3 direction, out float t_far_plane)
   direction = span / t_far_plane;
 }
 
-/* Slab test against the unit cube: INTERSECT_AABB of Algorithm 4.1. */
-bool intersect_unit_box(vec3 origin, vec3 direction, out float t_enter, out float t_exit)
+/* Slab test against the box [lo, hi]: INTERSECT_AABB of Algorithm 4.1. */
+bool intersect_box(vec3 origin, vec3 direction, vec3 lo, vec3 hi, out float t_enter, out float t_exit)
 {
   /* Zero components would divide by zero; a tiny same-signed value keeps the slabs finite. */
   vec3 sgn = vec3(greaterThanEqual(direction, vec3(0.0))) * 2.0 - 1.0;
   vec3 inv = 1.0 / (sgn * max(abs(direction), vec3(1e-12)));
-  vec3 ta = -origin * inv;
-  vec3 tb = (vec3(1.0) - origin) * inv;
-  vec3 lo = min(ta, tb);
-  vec3 hi = max(ta, tb);
-  t_enter = max(max(lo.x, lo.y), lo.z);
-  t_exit = min(min(hi.x, hi.y), hi.z);
+  vec3 ta = (lo - origin) * inv;
+  vec3 tb = (hi - origin) * inv;
+  vec3 near_t = min(ta, tb);
+  vec3 far_t = max(ta, tb);
+  t_enter = max(max(near_t.x, near_t.y), near_t.z);
+  t_exit = min(min(far_t.x, far_t.y), far_t.z);
   return t_exit > max(t_enter, 0.0);
 }
 
@@ -91,11 +91,21 @@ void main()
   float t_far_plane;
   camera_ray(ro, rd, t_far_plane);
   float t_enter, t_exit;
-  if (!intersect_unit_box(ro, rd, t_enter, t_exit)) {
+  if (!intersect_box(ro, rd, vec3(0.0), vec3(1.0), t_enter, t_exit)) {
     discard; /* the proxy's fragment grazes the box edge but the exact ray misses it */
   }
   float t0 = max(t_enter, 0.0);
   float t1 = min(t_exit, t_far_plane);
+  /* The field exceeds c + eps outside params.box_lo..box_hi (the pack's sublevel box,
+   * adf_addon/gpu/trace_bounds.py): the ray starts where it enters that box, not at the padded cube. */
+  float t_box_enter, t_box_exit;
+  if (intersect_box(ro, rd, params.box_lo.xyz, params.box_hi.xyz, t_box_enter, t_box_exit)) {
+    t0 = max(t0, t_box_enter);
+    t1 = min(t1, t_box_exit);
+  }
+  else {
+    t1 = t0; /* the ray misses the box: a miss after no query */
+  }
 
   float inv_size = 1.0 / adf_size;
   float eps_u = max(params.eps * inv_size, EPS_FLOOR_U);

@@ -54,7 +54,7 @@ def test_trace_interface_merges_library_first():
     names = {u.name for u in iface.uniforms}
     assert {u["name"] for u in lib["uniforms"]} <= names and "u_to_clip" not in names  # it is a block member
     block = iface.block("TraceParams")
-    assert block.size % 16 == 0 and block.size == 192
+    assert block.size % 16 == 0 and block.size == 224
     assert iface.depth_write == "any"
 
 
@@ -190,14 +190,15 @@ def test_ubo_packing_is_column_major_std140():
     m = np.arange(16, dtype=np.float64).reshape(4, 4)
     values = {mem.name: 0 for mem in block.members}
     values.update(clip_to_u=m, viewport=(1, 2, 3, 4), iso=0.5, max_iter=64)
-    values.update(u_to_clip=2 * m)
+    values.update(u_to_clip=2 * m, box_lo=(0.1, 0.2, 0.3, 0.0), box_hi=(0.7, 0.8, 0.9, 0.0))
     data = pack_block(block, values)
-    assert len(data) == 192
+    assert len(data) == 224
     floats = np.frombuffer(data, dtype=np.float32)
     assert np.array_equal(floats[:16].reshape(4, 4), m.T)  # first column = first 4 floats
     assert floats[16:20].tolist() == [1, 2, 3, 4] and floats[20] == 0.5
     assert np.frombuffer(data, dtype=np.int32)[22] == 64
     assert np.array_equal(floats[32:48].reshape(4, 4), 2 * m.T)  # u_to_clip, after the scalars
+    assert np.allclose(floats[48:56], [0.1, 0.2, 0.3, 0.0, 0.7, 0.8, 0.9, 0.0])  # the trace box, last
     with pytest.raises(ParameterError, match="no value"):
         pack_block(block, {"iso": 1.0})
 

@@ -96,7 +96,7 @@ class StoredPack:
         textures: name -> array with its original dtype and shape.
         uniforms: the pack's uniforms as JSON values (numpy arrays became lists).
         extra: the pack's other JSON-able attributes (for a GPUPack: ``bytes``,
-            ``layout``, ``logical_bytes``, ``stats``).
+            ``layout``, ``logical_bytes``, ``stats``, ``trace_bounds``).
         header: the whole pack header.
     """
 

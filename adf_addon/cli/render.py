@@ -2,7 +2,8 @@
 
     python -m adf_addon render ADF.npz -o OUT.png [--size W H] [--view front|back|left|right|top|iso]
         [--camera JSON] [--ortho] [--mode shaded|iterations|levels|normals|wire] [--normals gradient|smooth]
-        [--iso C] [--eps E] [--max-iter N] [--safety F] [--relax] [--omega W] [--layout grid|brick|hash|hash_opt]
+        [--iso C] [--eps E] [--max-iter N] [--safety F] [--relax | --no-relax] [--omega W]
+        [--layout grid|brick|hash|hash_opt]
         [--values u16|float32] [--reference MESH] [--repeat N] [--json]
 
 :func:`register` adds the subcommand to the main parser; nothing here imports
@@ -15,11 +16,13 @@ the layout used) and, with
 
 from __future__ import annotations
 
+import argparse
 import os
 
 import numpy as np
 
 from ..core.errors import ParameterError
+from ..shading.trace_settings import DEFAULT_OMEGA, DEFAULT_RELAX  # pure Python: no GL at registration
 
 VIEWS = ("front", "back", "left", "right", "top", "iso")
 MODES = ("shaded", "iterations", "levels", "normals", "wire")
@@ -53,8 +56,10 @@ def add_render_arguments(p) -> None:
     p.add_argument("--max-iter", type=int, default=64, help="iteration cap (default 64)")
     p.add_argument("--safety", type=float, default=None,
                    help="step scale in (0, 1] (default 0.9 for surface ADFs, 1 for global/boundary)")
-    p.add_argument("--relax", action="store_true", help="over-relaxed sphere tracing (Keinert et al. 2014)")
-    p.add_argument("--omega", type=float, default=1.6, help="over-relaxation factor in [1, 2) (default 1.6)")
+    p.add_argument("--relax", action=argparse.BooleanOptionalAction, default=DEFAULT_RELAX,
+                   help="over-relaxed sphere tracing (Keinert et al. 2014; default on, --no-relax for plain steps)")
+    p.add_argument("--omega", type=float, default=DEFAULT_OMEGA,
+                   help=f"over-relaxation factor in [1, 2) (default {DEFAULT_OMEGA})")
     p.add_argument("--layout", choices=("hash", "hash_opt", "grid", "brick"), default="grid",
                    help="GPU pack layout (default grid, the fastest measured)")
     p.add_argument("--values", choices=("u16", "float32"), default="u16",

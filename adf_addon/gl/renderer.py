@@ -116,7 +116,8 @@ class TraceRenderer:
         w, h = size
         viewport = viewport or (0, 0, w, h)
         self.prog.set_uniforms({**self.adf_tex.uniforms, **trace_uniforms(camera, self.adf.origin, self.adf.size)})
-        self.prog.set_block("params", trace_block(settings, camera, self.adf, viewport))
+        self.prog.set_block("params", trace_block(settings, camera, self.adf, viewport,
+                                                  bounds=getattr(self.pack, "trace_bounds", None)))
         self.adf_tex.bind(self.prog.iface)
         ctx = self.ctx
         ctx.enable(ctx.DEPTH_TEST)

@@ -43,6 +43,7 @@ from .normals import (
 )
 from .sheet_masks import sheet_mask_texture
 from .texture_layout import DEFAULT_WIDTH, MAX_EXACT_INT, TextureLimitError, check_exact, wrap_rows
+from .trace_bounds import adf_table, read_slack
 
 #: layout -> (coarse grid, interior jump hints, per-home probe bounds).
 LAYOUT_FEATURES = {
@@ -120,6 +121,8 @@ class GPUPack:
         layout: one of :data:`LAYOUTS`.
         logical_bytes: bytes of the information content (the normals as 24-bit texels), plus ``total``.
         stats: facts for reports: leaf/cell counts, load factor, probes of stored keys, bytes per leaf.
+        trace_bounds: rows ``[t, lo (3), hi (3)]``: the u-space box where the field read from these textures
+            can be <= t (:mod:`.trace_bounds`), so rays start at the surface's box, not at the padded cube.
     """
 
     textures: dict[str, np.ndarray]
@@ -128,6 +131,7 @@ class GPUPack:
     layout: str
     logical_bytes: dict[str, int] = field(default_factory=dict)
     stats: dict = field(default_factory=dict)
+    trace_bounds: list = field(default_factory=list)
 
 
 def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, normal_format: str | None = None,
@@ -220,7 +224,8 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
         "bytes_per_leaf": nbytes["total"] / adf.leaf_count,
         "logical_bytes_per_leaf": logical["total"] / adf.leaf_count,
     }
-    return GPUPack(textures, uniforms, nbytes, layout, logical, stats)
+    return GPUPack(textures, uniforms, nbytes, layout, logical, stats,
+                   trace_bounds=adf_table(adf, read_slack(adf, quantised=False)))
 
 
 def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
@@ -271,7 +276,8 @@ def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
         "bytes_per_leaf": nbytes["total"] / adf.leaf_count,
         "logical_bytes_per_leaf": logical["total"] / adf.leaf_count,
     }
-    return GPUPack(textures, uniforms, nbytes, "brick", logical, stats)
+    return GPUPack(textures, uniforms, nbytes, "brick", logical, stats,
+                   trace_bounds=adf_table(adf, read_slack(adf, quantised=values == "u16")))
 
 
 def _brick_sheet_masks(adf: ADF, bt, textures: dict):

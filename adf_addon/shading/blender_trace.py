@@ -60,7 +60,8 @@ def trace_offscreen(adf, camera: cam.Camera, size, settings: TraceSettings | Non
     shader = create_shader(iface)
     textures = {name: gpu_texture(a) for name, a in pack.textures.items()}
     block = iface.block("params")
-    ubo = gpu.types.GPUUniformBuf(pack_block(block, trace_block(settings, camera, adf, (0, 0, w, h))))
+    members = trace_block(settings, camera, adf, (0, 0, w, h), bounds=getattr(pack, "trace_bounds", None))
+    ubo = gpu.types.GPUUniformBuf(pack_block(block, members))
 
     proxy = cam.proxy_mode(camera, adf.origin, adf.size)
     if proxy == "screen":

@@ -27,7 +27,13 @@ DEFAULT_MAX_ITER = 64
 MAX_ITER_LIMIT = 4096
 #: Safety factor for surface ADFs: their error is up to 10% of |d| (seed section 4.3).
 DEFAULT_SURFACE_SAFETY = 0.9
-DEFAULT_OMEGA = 1.6
+#: Over-relaxation (Keinert et al. 2014), on by default with a small factor: on the render benchmark's
+#: level-8 surface ADFs (5 meshes, 3 views and the bunny's oblique one, llvmpipe, 512^2) omega 1.1 took
+#: the fewest iterations in 12 of 16 views and within 0.09 of the fewest in the rest (2-7% fewer than
+#: plain steps; 1.4-1.8 took more than plain), same hits (IoU 1, depth p99 0), about 3% faster frames.
+#: See shaders/README.md.
+DEFAULT_RELAX = True
+DEFAULT_OMEGA = 1.1
 
 
 @dataclass(frozen=True)
@@ -52,7 +58,7 @@ class TraceSettings:
     eps: float | None = None
     max_iter: int = DEFAULT_MAX_ITER
     safety: float | None = None
-    relax: bool = False
+    relax: bool = DEFAULT_RELAX
     omega: float = DEFAULT_OMEGA
     keep_misses: bool = False
 
@@ -97,7 +103,8 @@ def trace_uniforms(camera: cam.Camera, origin, size: float) -> dict:
     return {}
 
 
-def trace_block(settings: TraceSettings, camera: cam.Camera, adf, viewport, depth_camera=None) -> dict:
+def trace_block(settings: TraceSettings, camera: cam.Camera, adf, viewport, depth_camera=None,
+                bounds=None) -> dict:
     """Members of the ``TraceParams`` block.
 
     Args:
@@ -105,8 +112,13 @@ def trace_block(settings: TraceSettings, camera: cam.Camera, adf, viewport, dept
         viewport: (x, y, width, height) in pixels.
         depth_camera: the camera whose ``u_to_clip`` places the proxy and the depth (default ``camera``; the
             viewport overlay passes a depth-biased one, while the rays keep ``camera``'s exact inverse).
+        bounds: the pack's ``trace_bounds`` rows (:mod:`adf_addon.gpu.trace_bounds`); rays start at the
+            box of the row for ``iso + eps``. None (a pack stored before them, a peer): the unit cube.
     """
+    from ..gpu.trace_bounds import box_for
+
     viewport = np.asarray(viewport, dtype=np.float64).reshape(4)
+    box_lo, box_hi = box_for(bounds, float(settings.iso) + settings.eps_mesh(adf))
     return {
         "u_to_clip": cam.u_to_clip(depth_camera or camera, adf.origin, adf.size),
         "clip_to_u": cam.clip_to_u(camera, adf.origin, adf.size),
@@ -123,4 +135,6 @@ def trace_block(settings: TraceSettings, camera: cam.Camera, adf, viewport, dept
         "pad0": 0,
         "pad1": 0,
         "pad2": 0,
+        "box_lo": np.append(box_lo, 0.0),
+        "box_hi": np.append(box_hi, 0.0),
     }

@@ -168,10 +168,13 @@ class DenseGrid:
     def gpu_pack(self):
         """A stand-in for ``GPUPack``: the grid as ``adf_grid``, 1-texel dummies for the other samplers."""
         from adf_addon.gpu.pack import PLACEHOLDER_UNIFORMS, placeholder_textures
+        from adf_addon.gpu.trace_bounds import lattice_table
 
         textures = {**placeholder_textures(), "adf_grid": self.values[..., None]}
         uniforms = {**PLACEHOLDER_UNIFORMS, "adf_max_level": self.max_level, "adf_grid_level": self.max_level}
-        return _Pack(textures, uniforms, {"adf_grid": self.nbytes, "total": self.nbytes}, "dense")
+        # Its rays start at its own surface's box, as an ADF pack's do (a fair peer for the tracer's frame times).
+        bounds = lattice_table(self.values, self.finest_cell, self.size)
+        return _Pack(textures, uniforms, {"adf_grid": self.nbytes, "total": self.nbytes}, "dense", bounds)
 
 
 @dataclass
@@ -180,6 +183,7 @@ class _Pack:
     uniforms: dict
     bytes: dict
     layout: str
+    trace_bounds: list | None = None
 
 
 def compute(distance, origin, size: float, level: int, chunk: int = 1 << 20) -> DenseGrid:

@@ -61,6 +61,8 @@ def case_build_suzanne(tmp):
             assert stored.textures[name].tobytes() == tex.tobytes(), name
         assert stored.uniforms == fresh.uniforms
         assert stored.extra["layout"] == fresh.layout
+        # The sublevel boxes the tracer starts its rays at travel with the pack (JSON rows in its header).
+        assert stored.extra["trace_bounds"] == fresh.trace_bounds and len(fresh.trace_bounds) > 1
 
     # In background mode INVOKE_DEFAULT (what a button does) builds synchronously too.
     assert bpy.ops.object.adf_build("INVOKE_DEFAULT", max_level=4) == {"FINISHED"}

@@ -305,6 +305,7 @@ def case_overlay_save_reload_no_rebuild(tmp):
         after = overlay([obj], cam, size)
         entry = cache.CACHE.entry_for(obj.data, 2**40)
         assert entry.source == "stored pack" and cache.COUNTERS["packs"] == packs
+        assert entry.trace_bounds and entry.trace_bounds == store.load_pack(obj.data).extra["trace_bounds"]
         assert calls == {"build": 0, "pack": 0}, calls
         assert store.read_header(obj.data)["stats"] == stats_before  # build time stat unchanged
         assert np.array_equal(before.color, after.color) and np.array_equal(before.depth, after.depth)

@@ -78,6 +78,8 @@ class Entry:
     max_level: int
     bytes: int
     source: str  # "stored pack" or "packed at draw time"
+    #: The pack's ``trace_bounds`` rows (adf_addon/gpu/trace_bounds.py); None for a pack stored before them.
+    trace_bounds: list | None = None
     #: ``(iso, batch, bytes)`` of the Octree view's lines, made by its first draw (see wire_draw).
     wire: tuple | None = None
     notes: list = field(default_factory=list)
@@ -188,6 +190,7 @@ class TextureCache:
         stored = store.load_pack(mesh)  # zero-copy views: uploaded right here, not kept
         if stored is not None:
             arrays, uniforms, source = stored.textures, stored.uniforms, "stored pack"
+            bounds = stored.extra.get("trace_bounds") or None
         else:
             from ...gpu.pack import pack  # imported at call time: the tests count calls by patching it
 
@@ -195,6 +198,7 @@ class TextureCache:
             packed = pack(adf, normals=bool((header.get("settings") or {}).get("normals")), layout=_layout())
             COUNTERS["packs"] += 1
             arrays, uniforms, source = packed.textures, dict(packed.uniforms), "packed at draw time"
+            bounds = packed.trace_bounds
             if store.pack_is_outdated(mesh):
                 # A .blend saved before the current pack format: drawn from a fresh pack; a build stores it.
                 source += "; stored pack is an older format, Build ADF again to store the compact one"
@@ -211,7 +215,7 @@ class TextureCache:
             uniforms={k: int(v) for k, v in uniforms.items()},
             origin=np.array(domain[:3], dtype=np.float64), size=float(domain[3]),
             kind=str(header["adf"]["kind"]), max_level=int(header["adf"]["max_level"]),
-            bytes=nbytes, source=source,
+            bytes=nbytes, source=source, trace_bounds=bounds,
         )
 
     def _over_budget(self, needed: int, budget_bytes: float) -> str:

@@ -69,7 +69,7 @@ def draw_trace(program, entry, camera: cam.Camera, viewport, settings: TraceSett
     depth_camera = depth_camera or camera
     batch, proxy = proxy_batch(shader, depth_camera, entry)
     block = iface.block("params")
-    members = trace_block(settings, camera, entry, viewport, depth_camera=depth_camera)
+    members = trace_block(settings, camera, entry, viewport, depth_camera=depth_camera, bounds=entry.trace_bounds)
     ubo = gpu.types.GPUUniformBuf(pack_block(block, members))
     u2c = members["u_to_clip"]
     gpu.state.face_culling_set("NONE" if proxy == "screen" else ("BACK" if proxy == "front" else "FRONT"))
