@@ -68,7 +68,8 @@ def _header(data: dict) -> list[str]:
         f"Setup: error threshold {data['relative_error']:.3g} × the mesh's largest extent; levels"
         f" {', '.join(map(str, plan['levels']))}; {plan['pixels']}² pixels; views {', '.join(plan['views'])} framing"
         " the mesh's bounding box (perspective, 35°); default tracer settings (ε = 0.05 finest cell, cap 64"
-        " iterations, safety 0.9 for surface ADFs and 1 otherwise, gradient normals). Every (mesh, level) is one"
+        " iterations, safety 0.9 for surface ADFs and 1 otherwise, gradient normals, over-relaxation ω = 1.1, rays"
+        " from the pack's sublevel box; the sphere march steps plainly, as it did). Every (mesh, level) is one"
         " fresh process that builds the three kinds, packs each in the three layouts, traces the surface ADF also"
         " with the sphere march the project used before issue 15, computes the dense grid (traced by both tracers)"
         f" and times all of them round-robin: {plan['rounds']} rounds, each drawing every field once per view."
@@ -183,8 +184,12 @@ def _oblique(rows: list[dict]) -> list[str]:
     ]
     for row in rows:
         o = row["oblique"]
-        for label, name in (("sphere", "sphere march"), ("sphere_cap1024", "sphere march"), ("leaf", "leaf")):
-            e = o[label]
+        for label, name in (("sphere", "sphere march"), ("sphere_cap1024", "sphere march"),
+                            ("leaf_cube", "leaf, plain steps, rays from the cube"),
+                            ("leaf_plain", "leaf, plain steps"), ("leaf", "leaf (default: ω 1.1)")):
+            e = o.get(label)
+            if e is None:  # a report of a run before the variants
+                continue
             lines.append(
                 f"| {row['name']} | {row['max_level']} | {o['pixels']}² | {name} | {e['max_iter']} |"
                 f" {e['mean_iterations']:.2f} / {e['mean_iterations_traced']:.2f} | {e['capped_pixels']} |"
@@ -197,6 +202,13 @@ def _oblique(rows: list[dict]) -> list[str]:
                   f" {_f(c.get('depth_max_eps'), '{:.1f}')}"
                   f" ε apart (mean / p99 / max), |d − c| at the leaf tracer's hits at most"
                   f" {_f(c.get('field_max_eps'))} ε."]
+        c = o.get("leaf_vs_leaf_cube")
+        if c:
+            lines += ["", f"{row['name']}: the default leaf tracer vs plain steps from the cube (the tracer before the"
+                      f" sublevel box and the default over-relaxation): IoU {c['iou']:.5f} ({c['only_img']} /"
+                      f" {c['only_ref']} pixels hit by one only), hit points {_f(c.get('depth_mean_eps'))} /"
+                      f" {_f(c.get('depth_p99_eps'))} / {_f(c.get('depth_max_eps'), '{:.1f}')} ε apart"
+                      f" (mean / p99 / max), {c.get('depth_over_2eps', 0)} more than 2 ε."]
     return lines
 
 

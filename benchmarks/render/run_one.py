@@ -118,9 +118,17 @@ def _against_sphere(leaf, sphere, adf, cams: dict, size) -> dict:
 
 
 def _oblique(leaf, sphere, adf, mesh, pixels: int) -> dict:
-    """Issue 15's bunny figure: the oblique camera, both tracers at cap 64, silhouettes against the mesh."""
+    """Issue 15's bunny figure: the oblique camera, both tracers at cap 64, silhouettes against the mesh.
+
+    The leaf tracer also runs with plain steps (``leaf_plain``) and, on top of that, from the padded cube
+    instead of the pack's sublevel box (``leaf_cube``: the tracer as it was before either), so the report
+    shows what each of the two takes off.
+    """
+    import dataclasses
+
     from adf_addon.gl.mesh_raster import MeshRasterizer
     from adf_addon.gl.metrics import iou
+    from adf_addon.gl.renderer import TraceRenderer
     from adf_addon.shading.trace_settings import TraceSettings
 
     from . import measure as rm
@@ -135,12 +143,22 @@ def _oblique(leaf, sphere, adf, mesh, pixels: int) -> dict:
     eps = TraceSettings().eps_mesh(adf)
     out = {"pixels": pixels, "mesh_pixels": int(ref.mask.sum())}
     images = {}
-    for label, renderer, cap in (("leaf", leaf, 64), ("sphere", sphere, 64), ("sphere_cap1024", sphere, 1024)):
-        img = renderer.render(camera, size, TraceSettings(max_iter=cap))
-        images[label] = img
-        out[label] = {**rm.frame_stats(img), "max_iter": cap, "silhouette_iou_mesh": iou(img.hit_mask, ref.mask)}
+    cube = TraceRenderer(adf, pack=dataclasses.replace(leaf.pack, trace_bounds=[]))
+    try:
+        for label, renderer, settings in (
+            ("leaf", leaf, TraceSettings()), ("leaf_plain", leaf, TraceSettings(relax=False)),
+            ("leaf_cube", cube, TraceSettings(relax=False)), ("sphere", sphere, TraceSettings()),
+            ("sphere_cap1024", sphere, TraceSettings(max_iter=1024)),
+        ):
+            img = renderer.render(camera, size, settings)
+            images[label] = img
+            out[label] = {**rm.frame_stats(img), "max_iter": settings.max_iter,
+                          "silhouette_iou_mesh": iou(img.hit_mask, ref.mask)}
+    finally:
+        cube.release()
     out["leaf_vs_sphere"] = rm.compare_images(images["leaf"], images["sphere"], adf, eps)
     out["leaf_vs_sphere_cap1024"] = rm.compare_images(images["leaf"], images["sphere_cap1024"], adf, eps)
+    out["leaf_vs_leaf_cube"] = rm.compare_images(images["leaf"], images["leaf_cube"], adf, eps)
     return out
 
 

@@ -41,6 +41,10 @@ EDITS = {
 }
 #: The cracks study's tracers.
 TRACERS = ("plain", "seed", "bracket")
+#: Every sphere-march variant steps plainly, as the sphere march ran by default before issue 15: the project's
+#: tracer now over-relaxes by default (``TraceSettings.relax``), which the reference must not pick up.
+PLAIN_STEPS = ("float omega = params.relax != 0 ? params.omega : 1.0;",
+               "float omega = 1.0; /* plain steps, as before issue 15 (benchmarks/render/tracers.py) */")
 
 
 def search_path(variant: str) -> list[Path] | None:
@@ -51,11 +55,12 @@ def search_path(variant: str) -> list[Path] | None:
     if edit is None:
         return None
     source = SPHERE_MARCH.read_text(encoding="utf-8")
-    old, new = edit
-    if old:
-        if source.count(old) != 1:
-            raise RuntimeError(f"{SPHERE_MARCH.name} changed: cannot make the {variant!r} tracer (no single {old!r})")
-        source = source.replace(old, new)
+    for old, new in (edit, PLAIN_STEPS):
+        if old:
+            if source.count(old) != 1:
+                raise RuntimeError(
+                    f"{SPHERE_MARCH.name} changed: cannot make the {variant!r} tracer (no single {old!r})")
+            source = source.replace(old, new)
     folder = Path(tempfile.mkdtemp(prefix=f"adf-tracer-{variant}-"))
     (folder / "trace.frag.glsl").write_text(source, encoding="utf-8")
     return [folder, *default_search_path()]
