@@ -5,7 +5,9 @@ sample bit, a sheet leaf, a sign or the count of exact queries unnoticed.
 The digests in ``tests/data/build_digests.json`` were computed by this file's ``--write`` mode on the
 builder before that work: first on a392263, then (after main's sheet leaves and thinner default shell,
 which change sheet ADFs on purpose) on main at f24a33f, each time with this file copied into
-``git archive <commit>`` extracted next to ``shared/``; the overhead work matched both. Rewrite them only
+``git archive <commit>`` extracted next to ``shared/``; the overhead work matched both. Rewritten since for
+issue 15's second look at cells above the max level (``core/threshold.py`` ``DENSE_MARGIN``: fewer leaves on
+purpose; with it switched off the builder still matched the previous digests bit for bit). Rewrite them only
 for a change that is *meant* to change the ADF (and say so in its commit):
 
     .venv/bin/python tests/test_build_identity.py --write

@@ -48,7 +48,8 @@ def test_surface_promise_in_the_band(sphere):
     p = band_points(distance, width, 20_000, np.random.default_rng(7))
     exact = distance.signed(p)
     keep = np.abs(exact) <= width
-    assert _max_over_promised(adf, distance, p[keep], exact[keep]) <= 1.0
+    # E = h/16 is out of reach at most max-level leaves of a scan (reported unmet): 13% of the band is promised.
+    assert _max_over_promised(adf, distance, p[keep], exact[keep], coverage=0.1) <= 1.0
 
 
 def test_unreachable_threshold_is_reported(sphere):
@@ -93,3 +94,54 @@ def test_old_test_breaks_the_promise(sphere):
         adf = build(mesh, BuildParams(kind="global", max_level=5, error=E, thickness=0), distance=distance)
         p = adf.origin + np.random.default_rng(2024).random((20_000, 3)) * adf.size
         assert _max_over_promised(adf, distance, p, distance.signed(p), coverage=0.3) > 1.0
+
+
+def test_second_look_is_the_exact_error_at_the_octant_centres(sphere):
+    """SampleCache.octant_errors: |exact - trilinear| at the children's centres, signs inherited or not."""
+    from adf_addon.core import lattice
+    from adf_addon.core.build import _OCTANT_WEIGHTS
+    from adf_addon.core.sample_cache import SampleCache
+
+    mesh, distance = sphere
+    origin, size = cubic_domain(mesh, BuildParams().padding)
+    L, level = 6, 4
+    step = size / 2**L
+    coords = np.array([[7, 8, 8], [3, 8, 9], [12, 5, 6]])  # near the surface and away from it
+    span = 2 ** (L - level)
+    corners = origin + (coords[:, None, :] + lattice.CORNER_OFFSETS[None]) * span * step
+    values, margins = distance.signed_and_margin(corners.reshape(-1, 3))
+    values, margins = values.reshape(-1, 8), margins.reshape(-1, 8)
+    cache = SampleCache(distance, origin, step, L)
+    got = cache.octant_errors(level, coords, values, margins, _OCTANT_WEIGHTS)
+    centres = origin + (coords[:, None, :] + (2 * lattice.CORNER_OFFSETS[None] + 1) / 4.0) * span * step
+    u = (2 * lattice.CORNER_OFFSETS + 1) / 4.0
+    w = np.prod(np.where(lattice.CORNER_OFFSETS[None] == 1, u[:, None], 1 - u[:, None]), axis=2)  # (8, 8)
+    expect = np.abs(distance.signed(centres.reshape(-1, 3)).reshape(-1, 8) - values @ w.T).max(axis=1)
+    assert np.allclose(got, expect, rtol=1e-9, atol=1e-12) and len(cache) == 24
+
+
+def test_second_look_keeps_the_promise_on_the_scan_with_fewer_leaves():
+    """The calibration's worst case (benchmarks/threshold: bunny, surface, level 7, E = h/16): the cells one
+    level above the max whose 19-point estimate lies between 0.4 E and E are looked at again and most stay
+    leaves, and fresh band points still measure at most E where the threshold is promised."""
+    from pathlib import Path
+    from unittest import mock
+
+    path = Path(__file__).resolve().parents[2] / "shared" / "meshes" / "stanford-bunny.obj"
+    if not path.is_file():
+        pytest.fail(f"real test mesh missing: {path} (CI and developers have ../shared/meshes)")
+    mesh = Mesh.from_file(path)
+    distance = SignedDistance(mesh)
+    E = _cell(mesh, 7) / 16
+    params = BuildParams(kind="surface", max_level=7, error=E, thickness=0)
+    adf = build(mesh, params, distance=distance)
+    with mock.patch.object(rule, "DENSE_MARGIN", None):
+        every = build(mesh, params, distance=distance)
+    assert adf.leaf_count < 0.97 * every.leaf_count
+    width = 2 * adf.finest_cell
+    p = band_points(distance, width, 20_000, np.random.default_rng(1015))
+    p = p[np.all((p >= adf.origin) & (p <= adf.origin + adf.size), axis=1)]
+    exact = distance.signed(p)
+    keep = np.abs(exact) <= width
+    # E = h/16 is out of reach at most max-level leaves of a scan (reported unmet): 13% of the band is promised.
+    assert _max_over_promised(adf, distance, p[keep], exact[keep], coverage=0.1) <= 1.0

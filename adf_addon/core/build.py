@@ -124,31 +124,58 @@ def _children_absmin_or_negative(values27: np.ndarray) -> np.ndarray:
     return np.maximum(low, -high)
 
 
-def _split_by_children(kind, children_absmin, err, threshold, surface_tolerance, child_half_diag, crossing_self=None):
+def _split_by_children(kind, children_absmin, err, exceeds, surface_tolerance, child_half_diag, crossing_self=None):
     """(m,) bool: must boundary/surface cells with estimates (m,) split?
 
-    ``children_absmin`` (m, 8): :func:`_children_absmin_or_negative` of the cells' 27 grids.
+    ``children_absmin`` (m, 8): :func:`_children_absmin_or_negative` of the cells' 27 grids;
+    ``exceeds`` (m,) bool: the threshold test's verdict on each cell (:func:`_exceeds`).
 
     The children's corners are known from the 27 grid, so the decision is
     taken per child and a cell splits if any child must be kept: a crossing
-    child when the parent's estimate exceeds the threshold (both kinds); for
+    child when the cell fails the threshold test (both kinds); for
     surface ADFs also a non-crossing child unless the parent's estimate is
     below ``surface_tolerance`` times that child's smallest |sample| (the
     seed's rule, which makes the error proportional to the distance).
     """
     absmin = children_absmin  # exact smallest |sample| of non-crossing children
     crossing = absmin <= child_half_diag
-    e = err[:, None]
     if kind == "boundary":
-        keep_child = crossing & (e > threshold)
+        keep_child = crossing & exceeds[:, None]
     else:
-        keep_child = np.where(crossing, e > threshold, e >= surface_tolerance * absmin)
+        keep_child = np.where(crossing, exceeds[:, None], err[:, None] >= surface_tolerance * absmin)
     split = keep_child.any(axis=1)
     if crossing_self is not None and threshold_rule.PROMISE_NEAR_SURFACE:
-        # The threshold is promised near the surface: a crossing cell above it splits even when
-        # none of its children crosses (they are still within its half diagonal of the surface).
-        split |= crossing_self & (err > threshold)
+        # The threshold is promised near the surface: a crossing cell above it splits even when none of
+        # its children crosses (they are still within its half diagonal of the surface).
+        split |= crossing_self & exceeds
     return split
+
+
+#: (8, 8) weights of a cell's corners at its 8 octant centres (the children's centres), child order.
+_OCTANT_WEIGHTS = np.prod(
+    np.where(lattice.CORNER_OFFSETS[None, :, :] == 1,
+             (2 * lattice.CORNER_OFFSETS[:, None, :] + 1) / 4.0,
+             1.0 - (2 * lattice.CORNER_OFFSETS[:, None, :] + 1) / 4.0),
+    axis=2,
+)
+
+
+def _exceeds(err, threshold, doubtful, second_look):
+    """(m,) bool: the threshold test of cells with 19-point estimates ``err`` (m,).
+
+    Above ``threshold`` a cell fails; at or below :func:`.threshold.split_threshold` it passes. In between
+    (the kinks a 19-point estimate may miss, core/threshold.py) the cells marked ``doubtful`` (m,) get a
+    second look: ``second_look(indices) -> (k,)`` their error at 8 more points, and they fail when the
+    larger of the two estimates exceeds :data:`.threshold.DENSE_MARGIN` of the threshold.
+    """
+    exceeds = err > split_threshold(threshold)
+    if threshold_rule.DENSE_MARGIN is None or threshold <= 0:
+        return exceeds
+    look = np.flatnonzero(exceeds & (err <= threshold) & doubtful)
+    if len(look):
+        dense = np.maximum(err[look], second_look(look))
+        exceeds[look] = dense > threshold_rule.DENSE_MARGIN * threshold
+    return exceeds
 
 
 def _distinct_samples(levels, coords, corner_values, parent_coords, parents27, last_level, L):
@@ -352,11 +379,24 @@ def build(
             values27[:, _TEST27] = test_values
             # The threshold is a promise: split with a calibrated margin below it (core/threshold.py).
             children_absmin = _children_absmin_or_negative(values27)  # (m, 8): the next level's, if split
+
+            def second_look(look, lv=level, ev=eval_values, em=eval_margins, cells=coords[idx]):
+                # The children's centres: 8 more exact values where 19 points leave the verdict in doubt.
+                return cache.octant_errors(lv, cells[look], ev[look], em[look], _OCTANT_WEIGHTS)
+
+            if level < L - threshold_rule.DENSE_LEVELS:
+                doubtful = np.zeros(len(idx), dtype=bool)
+            elif params.kind == "global":
+                doubtful = np.ones(len(idx), dtype=bool)
+            else:
+                # Only where the threshold test decides anything: a crossing child or a crossing cell.
+                doubtful = crossing[idx] | (children_absmin <= half_diag / 2.0).any(axis=1)
+            exceeds = _exceeds(err, threshold, doubtful, second_look)
             if params.kind == "global":
-                split_local = err > split_threshold(threshold)
+                split_local = exceeds
             else:
                 split_local = _split_by_children(
-                    params.kind, children_absmin, err, split_threshold(threshold), params.surface_tolerance,
+                    params.kind, children_absmin, err, exceeds, params.surface_tolerance,
                     half_diag / 2.0, crossing[idx],
                 )
             split[idx] = split_local

@@ -121,11 +121,38 @@ class SampleCache:
         inherited = None
         if self.distance.sign_inheritance:
             t0 = time.perf_counter()
-            inherited = self._certificates(coords, span, corner_values, corner_margins, cell, j)
+            inherited = self._certificates(coords, span, corner_values, corner_margins, cell, j, TEST_HALF * half)
             self.inherited += int(np.count_nonzero(inherited))
             self.inherit_seconds += time.perf_counter() - t0
         values, margins = self._query(lat, inherited, progress, in_order=True)
         return values[slot].reshape(m, 19), margins[slot].reshape(m, 19)
+
+    def octant_errors(self, level: int, coords: np.ndarray, corner_values: np.ndarray,
+                      corner_margins: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """(M,) float64: the largest |exact - trilinear| of M cells of one level at their 8 octant centres.
+
+        The octant centres (the children's centres, a quarter cell in from each corner) lie off the
+        level's half-cell lattice, between its test points: exact values there, each cell's own (no
+        deduplication: neighbours share none), counted as queries; their signs are inherited from the
+        corners as the test points' are. ``weights`` (8, 8): each centre's trilinear weights of the
+        corners (corner order), so ``corner_values @ weights.T`` is the cell's reconstruction there.
+        """
+        m = len(coords)
+        span = 1 << (self.max_level - level)
+        points = (2 * lattice.CORNER_OFFSETS + 1) * (span / 4.0)  # (8, 3) finest-cell units from corner 0
+        lat = coords[:, None, :] * span + points[None, :, :]  # (M, 8, 3)
+        inherited = None
+        if self.distance.sign_inheritance:
+            t0 = time.perf_counter()
+            cell, j = np.repeat(np.arange(m), 8), np.tile(np.arange(8), m)
+            inherited = self._certificates(coords, span, corner_values, corner_margins, cell, j, points)
+            self.inherited += int(np.count_nonzero(inherited))
+            self.inherit_seconds += time.perf_counter() - t0
+        t0 = time.perf_counter()
+        values, _ = self.distance.signed_and_margin(self.origin + lat.reshape(-1, 3) * self.step, inherited=inherited)
+        self.seconds += time.perf_counter() - t0
+        self.queried += len(values)
+        return np.abs(values.reshape(-1, 8) - corner_values @ weights.T).max(axis=1)
 
     def _query(
         self, lat: np.ndarray, inherited: np.ndarray | None, progress, in_order: bool = False,
@@ -161,11 +188,13 @@ class SampleCache:
         corner_margins: np.ndarray,
         cell: np.ndarray,
         j: np.ndarray,
+        points: np.ndarray,
     ) -> np.ndarray:
-        """(Q,) float64 margins that new test points inherit from their cell's corners; 0: none.
+        """(Q,) float64 margins that new points inherit from their cell's corners; 0: none.
 
-        ``cell`` (Q,) and ``j`` (Q,): the cell (row of ``coords``) and test
-        point (0..18) naming each new point. A new point inherits from the
+        ``cell`` (Q,) and ``j`` (Q,): the cell (row of ``coords``) and point
+        (row of ``points`` (P, 3), finest-cell units from the cell's corner 0:
+        the 19 test points, or the 8 octant centres) naming each new point. A new point inherits from the
         first of its (up to 4) nearest corners q whose margin, less the bound
         on w's change over |p - q|, still exceeds
         ``tol.winding_error_allowance``; its margin is that remainder. The
@@ -177,10 +206,10 @@ class SampleCache:
         bound = self.distance.winding_bound
         half = span // 2
         m, c = len(coords), 8
-        offsets = (TEST_HALF[:, None, :] - CORNER_HALF[None, :, :]) * half  # (19, 8, 3) lattice units
-        r2 = (offsets**2).sum(axis=-1)  # (19, 8)
+        offsets = points[:, None, :] - CORNER_HALF[None, :, :] * half  # (P, 8, 3) finest-cell units
+        r2 = (offsets**2).sum(axis=-1)  # (P, 8)
         # The ball's bound grows fast with |p - q|: the nearest corners are the ones that certify.
-        nearest = np.argsort(r2, axis=1, kind="stable")[:, :4]  # (19, 4)
+        nearest = np.argsort(r2, axis=1, kind="stable")[:, :4]  # (P, 4)
         distinct, which = np.unique(np.take_along_axis(r2, nearest, axis=1), return_inverse=True)
         which = which.reshape(nearest.shape)
         r = np.sqrt(distinct.astype(np.float64)) * self.step  # (n_r,)
@@ -205,7 +234,7 @@ class SampleCache:
         reach = bound.certified_radius(radius, strength, boundary)  # (M*8,)
         # Try each point's nearest corners in turn; most are settled by the first.
         base = cell * c
-        r_of = r[which]  # (19, 4) |p - q| of each point's candidate corners
+        r_of = r[which]  # (P, 4) |p - q| of each point's candidate corners
         inherited = np.zeros(len(cell))
         todo = np.arange(len(cell))
         for s in range(nearest.shape[1]):

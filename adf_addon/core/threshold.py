@@ -10,6 +10,14 @@ error reached 2.45x its estimate. So a cell splits when its estimate exceeds
 calibrated by ``python -m benchmarks.threshold`` (docs/benchmarks/tradeoff.md,
 "The threshold as a promise").
 
+That margin splits many cells whose error is in fact below the threshold, and one
+level above the max level each split is 8 leaves. There a cell whose estimate lies
+between :data:`MARGIN` and 1 times the threshold gets a *second look*: its error at
+its 8 octant centres (the children's centres, between the 19 points; their signs are
+inherited like the test points'), and it splits only when the larger of the two
+estimates exceeds :data:`DENSE_MARGIN` times the threshold (0.7, calibrated by the same
+benchmark; ``tol.error_dense_margin`` says what was measured).
+
 No margin helps the cells the max level stops: near a kink the interpolation
 error only halves per level, so a threshold can be out of reach at the chosen
 level. :func:`unmet_leaves` finds those leaves *from the ADF alone*: a
@@ -37,6 +45,11 @@ MARGIN = tol.error_test_margin
 MAX_LEVEL_MARGIN = tol.max_level_test_margin
 #: Error decay per level assumed where no grandparent tells (a kink: linear in the cell size).
 KINK_DECAY = 0.5
+#: A cell one level above the max whose 19-point estimate lies between MARGIN x E and E gets a second look
+#: at its 8 octant centres and splits only when the larger estimate exceeds this fraction of E (None: none).
+DENSE_MARGIN = tol.error_dense_margin
+#: The second look is taken in the cells of this many levels above the max level.
+DENSE_LEVELS = 1
 #: Boundary and surface ADFs: a crossing cell above the split test splits even when no child crosses.
 PROMISE_NEAR_SURFACE = True
 

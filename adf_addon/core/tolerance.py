@@ -62,6 +62,16 @@ class Tolerance:
     #: was 2.45 (kinks of the medial axis between test points); see
     #: core/threshold.py and benchmarks/threshold.
     error_test_margin: float = 0.4
+    #: A cell one level above the max level whose 19-point estimate lies between that margin and the
+    #: threshold is checked at its 8 octant centres too (the children's centres), and splits only when
+    #: the larger estimate exceeds this fraction of the threshold (None: every such cell splits, as
+    #: before issue 15's memory work). Calibrated by benchmarks/threshold (sphere, torus and bunny; global
+    #: ADFs at levels 5-7, boundary and surface at 7; 20,000 fresh points per row): the worst max error /
+    #: E in promised leaves was 0.901 at 0.6, 0.917 at 0.7 and 1.087 at 0.8 (torus, surface). Taken two
+    #: levels above the max, a bunny level-5 leaf measured 1.11 E at 0.6 (27-point estimate 0.58 E, true
+    #: max 1.26 E): coarser cells hold detail 27 points miss, so the look stays one level up. It cuts the
+    #: level-8 surface bunny from 594,931 to 413,358 leaves (Spot -22%, Suzanne -9%).
+    error_dense_margin: float | None = 0.7
     #: A max-level leaf is reported as missing the threshold when its error
     #: predicted from its parent and grandparent (core/threshold.py) exceeds
     #: this fraction of it. Calibrated with benchmarks/threshold on the sphere,
