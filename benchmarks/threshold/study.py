@@ -8,7 +8,9 @@ level 7 with E = 1e-3) and at level 7 for surface and boundary ADFs (the band
 within two finest cells of the surface), build twice: with the old split test
 (estimate > E, ``MARGIN = 1``; boundary/surface cells split only for a
 crossing child) and with the new one (``adf_addon.core.threshold.MARGIN``,
-crossing cells above it split), and measure at 20,000 fresh random
+crossing cells above it split; one level above the max level, a cell between
+the margin and E splits only when its second look, 8 more points, says so:
+``DENSE_MARGIN``), and measure at 20,000 fresh random
 points never used by the build (a different seed per row):
 
 * ``max/E all``: over every point (global) or every band point;
@@ -127,6 +129,7 @@ def main(argv=None) -> None:
         rows.append({"mesh": name, "kind": kind, "level": level, "E": E, **pair})
         print(json.dumps(rows[-1]), flush=True)
     doc = {"rows": rows, "points": args.points, "margin": threshold_rule.MARGIN,
+           "dense_margin": threshold_rule.DENSE_MARGIN, "dense_levels": threshold_rule.DENSE_LEVELS,
            "kink_decay": threshold_rule.KINK_DECAY, "machine": machine(), "versions": versions(),
            "git": git_revision(), "load_average": os.getloadavg()}
     out = Path(args.out)
