@@ -112,8 +112,8 @@ def _split_seconds(run: dict) -> tuple[float, float]:
 def _where_the_time_goes(entries: list[dict]) -> list[str]:
     """Markdown lines: libigl's share against the numpy around it, before and after (when measured)."""
     lines = [
-        "Where the time goes: *libigl* is unsigned + winding + sheets (tree traversals: the same queries before"
-        " and after, every one needed for a split decision or a stored sample), *numpy* the rest (inheritance,"
+        "Where the time goes: *libigl* is unsigned + winding + sheets (tree traversals, every one needed for a"
+        " split decision or a stored sample), *numpy* the rest (inheritance,"
         " subdivision, assemble, threshold, other).",
         "",
     ]
@@ -124,18 +124,17 @@ def _where_the_time_goes(entries: list[dict]) -> list[str]:
             parts.append(f"{ENGINE_NAMES[engine]} {libigl:.2f} s libigl + {numpy_s:.2f} s numpy")
         lines.append(f"- {e['name']}: " + "; ".join(parts) + ".")
     if "baseline" in entries[0]:
+        same = all(e.get("baseline_same_octree") for e in entries)
+        counts = "; ".join(
+            f"{e['name']} {e['baseline']['leaves']:,} → {e['inherit']['leaves']:,} leaves,"
+            f" {e['baseline']['exact_queries']:,} → {e['inherit']['exact_queries']:,} exact queries"
+            for e in entries if "leaves" in e["baseline"])
         lines += [
             "",
-            "What changed between *before* and *ours* is only the numpy around the queries (issue 12; the ADFs are"
-            " bit-identical, `tests/test_build_identity.py`): a level's test points are never in any earlier level,"
-            " so the sample cache keeps no sorted store (no search of each request, no `np.insert` per level);"
-            " the repeats within a level are removed by one plain sort of packed (key, slot) words instead of"
-            " `np.unique`'s stable argsort; corner values and sign margins travel with the cells instead of being"
-            " looked up by key for the certificates; the crossing test and the children's smallest |corner| take"
-            " two reductions (2x2x2 windows of the parent's grid) instead of four over a (m, 64) gather; the"
-            " assembly's distinct corners use the same packed sort, with the last level's siblings as their"
-            " parents' 27 grid points; the threshold check finds ancestors by a Morton shift instead of"
-            " `np.unique(axis=0)`.",
+            f"*before* ({entries[0].get('baseline_label')}) → *ours*: {counts}."
+            + (" The same octrees: only the code around the queries differs." if same else
+               " The octrees differ: compare the phases and counts, not the samples (`git log` between the two"
+               " revisions says what changed in the builder)."),
         ]
     return lines
 
