@@ -99,7 +99,6 @@ def test_old_test_breaks_the_promise(sphere):
 def test_second_look_is_the_exact_error_at_the_octant_centres(sphere):
     """SampleCache.octant_errors: |exact - trilinear| at the children's centres, signs inherited or not."""
     from adf_addon.core import lattice
-    from adf_addon.core.build import _OCTANT_WEIGHTS
     from adf_addon.core.sample_cache import SampleCache
 
     mesh, distance = sphere
@@ -112,7 +111,7 @@ def test_second_look_is_the_exact_error_at_the_octant_centres(sphere):
     values, margins = distance.signed_and_margin(corners.reshape(-1, 3))
     values, margins = values.reshape(-1, 8), margins.reshape(-1, 8)
     cache = SampleCache(distance, origin, step, L)
-    got = cache.octant_errors(level, coords, values, margins, _OCTANT_WEIGHTS)
+    got = cache.octant_errors(level, coords, values, margins)
     centres = origin + (coords[:, None, :] + (2 * lattice.CORNER_OFFSETS[None] + 1) / 4.0) * span * step
     u = (2 * lattice.CORNER_OFFSETS + 1) / 4.0
     w = np.prod(np.where(lattice.CORNER_OFFSETS[None] == 1, u[:, None], 1 - u[:, None]), axis=2)  # (8, 8)

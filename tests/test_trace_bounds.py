@@ -15,7 +15,7 @@ import trimesh
 
 from adf_addon.core import BuildParams, Mesh, build, sample
 from adf_addon.gpu import pack as make_pack
-from adf_addon.gpu.trace_bounds import THRESHOLD_CELLS, adf_table, box_for, lattice_table, read_slack
+from adf_addon.gpu.trace_bounds import THRESHOLD_CELLS, adf_table, box_for, read_slack
 from adf_addon.shading import camera as cam
 from adf_addon.shading.trace_settings import TraceSettings
 
@@ -110,6 +110,8 @@ def test_sheet_leaves_are_in_every_row():
 
 
 def test_lattice_table_holds_the_dense_grids_sublevel_sets():
+    from benchmarks.tradeoff.dense import lattice_table
+
     n = 33
     axis = np.linspace(0.0, 1.0, n)
     z, y, x = np.meshgrid(axis, axis, axis, indexing="ij")

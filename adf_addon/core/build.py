@@ -47,23 +47,14 @@ from .sample_cache import CORNER27 as _CORNER27
 from .sample_cache import GRID27 as _GRID27
 from .sample_cache import TEST27 as _TEST27
 from .sample_cache import SampleCache
+from .sampling import trilinear_weights
 from .sheets import attach_side_masks, resolve_thickness, sheet_field
 from .threshold import report as threshold_report
 from .threshold import split_threshold
 from .tolerance import tol
 
-
-def _trilinear_matrix() -> np.ndarray:
-    """(19, 8) weights of a cell's corners reconstructing its 19 test points."""
-    t = _GRID27[_TEST27] / 2.0
-    w = np.ones((len(t), 8))
-    for c, off in enumerate(lattice.CORNER_OFFSETS):
-        for axis in range(3):
-            w[:, c] *= t[:, axis] if off[axis] else 1.0 - t[:, axis]
-    return w
-
-
-_PREDICT = _trilinear_matrix()
+#: (19, 8) weights of a cell's corners reconstructing its 19 test points.
+_PREDICT = trilinear_weights(_GRID27[_TEST27] / 2.0)
 #: (8 children, 8 corners) index into the 27 grid of each child's corner.
 _CHILD_CORNER27 = np.array(
     [
@@ -149,15 +140,6 @@ def _split_by_children(kind, children_absmin, err, exceeds, surface_tolerance, c
         # its children crosses (they are still within its half diagonal of the surface).
         split |= crossing_self & exceeds
     return split
-
-
-#: (8, 8) weights of a cell's corners at its 8 octant centres (the children's centres), child order.
-_OCTANT_WEIGHTS = np.prod(
-    np.where(lattice.CORNER_OFFSETS[None, :, :] == 1,
-             (2 * lattice.CORNER_OFFSETS[:, None, :] + 1) / 4.0,
-             1.0 - (2 * lattice.CORNER_OFFSETS[:, None, :] + 1) / 4.0),
-    axis=2,
-)
 
 
 def _exceeds(err, threshold, doubtful, second_look):
@@ -382,7 +364,7 @@ def build(
 
             def second_look(look, lv=level, ev=eval_values, em=eval_margins, cells=coords[idx]):
                 # The children's centres: 8 more exact values where 19 points leave the verdict in doubt.
-                return cache.octant_errors(lv, cells[look], ev[look], em[look], _OCTANT_WEIGHTS)
+                return cache.octant_errors(lv, cells[look], ev[look], em[look])
 
             if level < L - threshold_rule.DENSE_LEVELS:
                 doubtful = np.zeros(len(idx), dtype=bool)

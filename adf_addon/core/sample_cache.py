@@ -34,6 +34,7 @@ import numpy as np
 
 from . import lattice
 from .distance import SignedDistance
+from .sampling import trilinear_weights
 from .tolerance import tol
 
 GRID27 = lattice.GRID27
@@ -44,6 +45,10 @@ TEST27 = np.flatnonzero(~_IS_CORNER)
 #: (19, 3) test points and (8, 3) corners of a cell in half-cell units.
 TEST_HALF = GRID27[TEST27]
 CORNER_HALF = GRID27[CORNER27]
+#: (8, 3) a cell's octant centres (its children's centres, child order) in quarter-cell units, and
+#: (8, 8) the corners' trilinear weights there.
+OCTANT_QUARTER = 2 * lattice.CORNER_OFFSETS + 1
+OCTANT_WEIGHTS = trilinear_weights(OCTANT_QUARTER / 4.0)
 
 
 class SampleCache:
@@ -128,18 +133,18 @@ class SampleCache:
         return values[slot].reshape(m, 19), margins[slot].reshape(m, 19)
 
     def octant_errors(self, level: int, coords: np.ndarray, corner_values: np.ndarray,
-                      corner_margins: np.ndarray, weights: np.ndarray) -> np.ndarray:
+                      corner_margins: np.ndarray) -> np.ndarray:
         """(M,) float64: the largest |exact - trilinear| of M cells of one level at their 8 octant centres.
 
         The octant centres (the children's centres, a quarter cell in from each corner) lie off the
         level's half-cell lattice, between its test points: exact values there, each cell's own (no
         deduplication: neighbours share none), counted as queries; their signs are inherited from the
-        corners as the test points' are. ``weights`` (8, 8): each centre's trilinear weights of the
-        corners (corner order), so ``corner_values @ weights.T`` is the cell's reconstruction there.
+        corners as the test points' are; ``corner_values @ OCTANT_WEIGHTS.T`` is the cell's
+        reconstruction there.
         """
         m = len(coords)
         span = 1 << (self.max_level - level)
-        points = (2 * lattice.CORNER_OFFSETS + 1) * (span / 4.0)  # (8, 3) finest-cell units from corner 0
+        points = OCTANT_QUARTER * (span / 4.0)  # (8, 3) finest-cell units from corner 0
         lat = coords[:, None, :] * span + points[None, :, :]  # (M, 8, 3)
         inherited = None
         if self.distance.sign_inheritance:
@@ -152,7 +157,7 @@ class SampleCache:
         values, _ = self.distance.signed_and_margin(self.origin + lat.reshape(-1, 3) * self.step, inherited=inherited)
         self.seconds += time.perf_counter() - t0
         self.queried += len(values)
-        return np.abs(values.reshape(-1, 8) - corner_values @ weights.T).max(axis=1)
+        return np.abs(values.reshape(-1, 8) - corner_values @ OCTANT_WEIGHTS.T).max(axis=1)
 
     def _query(
         self, lat: np.ndarray, inherited: np.ndarray | None, progress, in_order: bool = False,

@@ -139,28 +139,6 @@ def adf_table(adf, slack: float = 0.0) -> list[list[float]]:
     return table(cell_lo, span, adf.leaf_corner_values(), adf.finest_cell, adf.size, always, slack)
 
 
-def lattice_table(values: np.ndarray, finest: float, size: float) -> list[list[float]]:
-    """:func:`table`'s rows for a dense lattice of samples (values (n, n, n) float32, [z, y, x], spacing ``finest``).
-
-    Conservative by one cell: a cell's field is <= t only where a corner is, so the box of the lattice
-    points <= t, widened by one cell on each side, holds the set. (The render benchmarks' dense-grid peer:
-    its rays start at its own surface's box, as the ADF's do.)
-    """
-    rows = []
-    n = values.shape[0]
-    for s in THRESHOLD_CELLS:
-        t = s * finest
-        below = values <= t
-        lo, hi = np.full(3, 1.0), np.zeros(3)
-        if below.any():
-            for axis, reduce_over in ((0, (0, 1)), (1, (0, 2)), (2, (1, 2))):  # x, y, z of a [z, y, x] array
-                hit = np.flatnonzero(below.any(axis=reduce_over))
-                lo[axis] = max(0.0, (hit[0] - 1) / (n - 1))
-                hi[axis] = min(1.0, (hit[-1] + 1) / (n - 1))
-        rows.append([float(t), *map(float, lo), *map(float, hi)])
-    return rows
-
-
 def read_slack(adf, quantised: bool) -> float:
     """How far below the float32 samples the field a GPU layout reads may lie, mesh units.
 

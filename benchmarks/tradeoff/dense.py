@@ -168,13 +168,37 @@ class DenseGrid:
     def gpu_pack(self):
         """A stand-in for ``GPUPack``: the grid as ``adf_grid``, 1-texel dummies for the other samplers."""
         from adf_addon.gpu.pack import PLACEHOLDER_UNIFORMS, placeholder_textures
-        from adf_addon.gpu.trace_bounds import lattice_table
 
         textures = {**placeholder_textures(), "adf_grid": self.values[..., None]}
         uniforms = {**PLACEHOLDER_UNIFORMS, "adf_max_level": self.max_level, "adf_grid_level": self.max_level}
         # Its rays start at its own surface's box, as an ADF pack's do (a fair peer for the tracer's frame times).
         bounds = lattice_table(self.values, self.finest_cell, self.size)
         return _Pack(textures, uniforms, {"adf_grid": self.nbytes, "total": self.nbytes}, "dense", bounds)
+
+
+def lattice_table(values: np.ndarray, finest: float, size: float) -> list[list[float]]:
+    """``adf_addon.gpu.trace_bounds.table``'s rows for a dense lattice of samples (values (n, n, n) float32,
+    [z, y, x], spacing ``finest``).
+
+    Conservative by one cell: a cell's field is <= t only where a corner is, so the box of the lattice
+    points <= t, widened by one cell on each side, holds the set. (The render benchmarks' dense-grid peer:
+    its rays start at its own surface's box, as the ADF's do.)
+    """
+    rows = []
+    n = values.shape[0]
+    from adf_addon.gpu.trace_bounds import THRESHOLD_CELLS
+
+    for s in THRESHOLD_CELLS:
+        t = s * finest
+        below = values <= t
+        lo, hi = np.full(3, 1.0), np.zeros(3)
+        if below.any():
+            for axis, reduce_over in ((0, (0, 1)), (1, (0, 2)), (2, (1, 2))):  # x, y, z of a [z, y, x] array
+                hit = np.flatnonzero(below.any(axis=reduce_over))
+                lo[axis] = max(0.0, (hit[0] - 1) / (n - 1))
+                hi[axis] = min(1.0, (hit[-1] + 1) / (n - 1))
+        rows.append([float(t), *map(float, lo), *map(float, hi)])
+    return rows
 
 
 @dataclass
