@@ -87,9 +87,11 @@ def test_coarse_leaves_are_quantised_to_their_own_range(adfs):
     adf = adfs["sphere-boundary-6"]
     g, _ = brick_levels(adf.max_level)
     coarse = np.flatnonzero(adf.leaf_level <= g)
+    coarse = coarse[np.argsort(adf.leaf_level[coarse], kind="stable")]  # a 16-bit grid orders them by level
     want = adf.leaf_corner_values()[coarse].astype(np.float64)
     for values in ("u16", "float32"):
         pk = pack(adf, layout="brick", values=values)
+        assert pk.stats["brick_grid_bits"] == 16
         assert pk.stats["coarse_leaves"] == len(coarse) > 0
         got = query_model.corner_values(pk, np.arange(len(coarse))).astype(np.float64)
         bound = query_model.corner_error_bound(pk, np.arange(len(coarse)))
@@ -164,3 +166,49 @@ def test_auto_layout_is_brick_unless_grid_is_smaller(torus7):
     sparse = _build(trimesh.creation.box(), "boundary", 9, 1e-2)
     assert choose_layout(sparse) == "grid" and pack(sparse).layout == "grid"
     assert pack(sparse, layout="brick").bytes["total"] > pack(sparse, layout="grid").bytes["total"]
+
+
+def test_coarse_end_slots_round_trip():
+    from adf_addon.gpu.bricks import coarse_end_uniforms, coarse_ends
+
+    ends = np.sort(np.random.default_rng(3).integers(0, 65536, 16))
+    u = coarse_end_uniforms(ends)
+    words = u["adf_coarse_ends_lo"] + u["adf_coarse_ends_hi"]
+    assert len(words) == 8 and all(-2**31 <= w < 2**31 for w in words)  # what a GLSL int holds
+    np.testing.assert_array_equal(coarse_ends(json.loads(json.dumps(u))), ends)
+    np.testing.assert_array_equal(coarse_ends(coarse_end_uniforms([7, 9]))[:3], [7, 9, 0])
+
+
+@pytest.mark.parametrize("name", ["torus-surface-7", "sphere-boundary-6", "box-global-4"])
+def test_16_and_32_bit_grids_find_the_same_leaves(adfs, name):
+    """Both forms of the index grid answer every query with the same leaf, level and corners; the
+    16-bit one takes half the grid's bytes."""
+    from adf_addon.gpu.bricks import brick_textures
+
+    adf = adfs[name]
+    p16, p32 = (pack(adf, layout="brick", brick_grid_bits=b) for b in (16, 32))
+    assert p16.textures["adf_grid"].dtype == np.uint16 and p32.textures["adf_grid"].dtype == np.float32
+    assert 2 * p16.bytes["adf_grid"] == p32.bytes["adf_grid"]
+    assert p16.stats["brick_grid_bits"] == 16 and p32.stats["brick_grid_bits"] == 32
+    u = np.random.default_rng(5).random((20_000, 3))
+    r16, r32 = query_model.brick_query(p16, u), query_model.brick_query(p32, u)
+    np.testing.assert_array_equal(r16.level, r32.level)
+    np.testing.assert_array_equal(r16.probes, r32.probes)
+    coarse = r16.leaf >= 0
+    np.testing.assert_array_equal(coarse, r32.leaf >= 0)
+    np.testing.assert_array_equal(r16.leaf[~coarse], r32.leaf[~coarse])  # brick handles: position in the cubes
+    leaf16 = brick_textures(adf, grid_bits=16).coarse_leaf[r16.leaf[coarse]]
+    leaf32 = brick_textures(adf, grid_bits=32).coarse_leaf[r32.leaf[coarse]]
+    np.testing.assert_array_equal(leaf16, leaf32)
+    np.testing.assert_array_equal(leaf16, locate(adf, adf.origin + u[coarse] * adf.size)[0])
+    np.testing.assert_array_equal(query_model.corner_values(p16, r16.leaf), query_model.corner_values(p32, r32.leaf))
+
+
+def test_16_bit_grid_only_where_it_fits():
+    from adf_addon.gpu.bricks import GRID16_MAX_LEVEL, grid_is_16bit
+
+    assert grid_is_16bit(6, 30_000, 35_536) and not grid_is_16bit(6, 30_000, 35_537)
+    assert not grid_is_16bit(GRID16_MAX_LEVEL + 1, 1, 1)
+    with pytest.raises(ValueError, match="grid_bits"):
+        pack(build(Mesh.from_arrays(trimesh.creation.box().vertices, trimesh.creation.box().faces),
+                   BuildParams(max_level=3)), layout="brick", brick_grid_bits=8)

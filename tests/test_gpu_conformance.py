@@ -49,6 +49,8 @@ CASES = {
     "torus-surface-L7-brick": (_torus, BuildParams(kind="surface", max_level=7), "brick"),
     "sphere-global-L5-brick": (_sphere, BuildParams(kind="global", max_level=5, error=1e-3), "brick"),
     "sphere-boundary-L7-brick-f32": (_sphere, BuildParams(kind="boundary", max_level=7), "brick-float32"),
+    # The 32-bit index grid (bigger ADFs, and packs stored before the 16-bit one) on the same ADF.
+    "sphere-boundary-L7-brick-grid32": (_sphere, BuildParams(kind="boundary", max_level=7), "brick-u16-32"),
 }
 
 
@@ -59,7 +61,10 @@ def case(request, ctx):
     mesh_fn, params, layout = CASES[request.param]
     adf = build(mesh_fn(), params)
     layout, _, values = layout.partition("-")
-    pk = pack(adf, layout=layout, values=values or "u16")
+    values, _, grid_bits = values.partition("-")
+    pk = pack(adf, layout=layout, values=values or "u16", brick_grid_bits=int(grid_bits) if grid_bits else None)
+    if layout == "brick":
+        assert pk.stats["brick_grid_bits"] == (int(grid_bits) if grid_bits else 16)
     sampler = GPUSampler(adf, pack=pk)
     u = boundary_points(adf, N_POINTS, np.random.default_rng(7))
     d_gpu, g_gpu = sampler.sample_u(u)

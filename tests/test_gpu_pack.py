@@ -197,17 +197,23 @@ def test_interface_matches_pack(packs):
         assert set(pk.uniforms) == set(UNIFORM_NAMES)
         for name, tex in pk.textures.items():
             assert tex.ndim == {"FLOAT_2D": 3, "FLOAT_3D": 4}[samplers[name]]
-        # Each uniform has its declared type (adf_sheet_half, the shell's half thickness, is the one float).
-        assert all(isinstance(v, {"int": int, "float": float}[uniforms[k]]) for k, v in pk.uniforms.items())
+        # Each uniform has its declared type (adf_sheet_half, the shell's half thickness, is the one float;
+        # the 16-bit brick grid's coarse ends are two ivec4).
+        def typed(v, t):
+            if t == "ivec4":
+                return isinstance(v, list) and len(v) == 4 and all(isinstance(x, int) and -2**31 <= x < 2**31
+                                                                    for x in v)
+            return isinstance(v, {"int": int, "float": float}[t])
+        assert all(typed(v, uniforms[k]) for k, v in pk.uniforms.items())
 
 
 def test_textures_within_limits_and_bytes(packs):
     for pk in packs.values():
         for name, tex in pk.textures.items():
-            # Blender has no RGB32F; uint16 (the brick atlases) uploads as R16 unorm.
+            # Blender has no RGB32F; uint16 (the brick atlases, a 16-bit index grid) uploads as R16 unorm.
             assert tex.shape[-1] in (1, 2, 4), name
             assert tex.dtype == np.float32 or (
-                tex.dtype == np.uint16 and name in ("adf_bricks", "adf_brick_normals", "adf_leaves"))
+                tex.dtype == np.uint16 and name in ("adf_bricks", "adf_brick_normals", "adf_leaves", "adf_grid"))
             limit = MAX_2D_SIDE if tex.ndim == 3 else MAX_3D_SIDE
             assert max(tex.shape[:-1]) <= limit, name
             assert pk.bytes[name] == tex.nbytes

@@ -11,7 +11,14 @@ from adf_addon.core import BuildParams, Mesh, build
 from adf_addon.shading import camera as cam
 from adf_addon.shading.errors import ShaderInterfaceError
 from adf_addon.shading.interface import load_program, with_defines
-from adf_addon.shading.query_paths import PATH_BRICK, PATH_GRID, PATH_HASH, query_defines, query_paths
+from adf_addon.shading.query_paths import (
+    PATH_BRICK,
+    PATH_BRICK16,
+    PATH_GRID,
+    PATH_HASH,
+    query_defines,
+    query_paths,
+)
 from adf_addon.shading.trace_settings import TraceSettings
 
 
@@ -28,8 +35,9 @@ PACKS = {
                                                  PATH_GRID | PATH_HASH, 2),
     "hash, rgb8 normals": (dict(layout="hash", normals=True), PATH_HASH, 1),
     "hash_opt, oct16 normals": (dict(layout="hash_opt", normals=True, normal_format="oct16"), PATH_HASH, 4),
-    "brick": (dict(layout="brick"), PATH_BRICK, 0),
-    "brick, oct16 normals": (dict(layout="brick", normals=True), PATH_BRICK, 4),
+    "brick": (dict(layout="brick"), PATH_BRICK16, 0),
+    "brick, oct16 normals": (dict(layout="brick", normals=True), PATH_BRICK16, 4),
+    "brick, 32-bit index grid": (dict(layout="brick", brick_grid_bits=32), PATH_BRICK, 0),
 }
 
 
@@ -60,7 +68,7 @@ def test_sheet_leaves_get_their_path():
 
 def test_library_defaults_keep_every_path():
     iface = load_program("trace")
-    assert iface.defines["ADF_QUERY_PATHS"] == str(PATH_GRID | PATH_HASH | PATH_BRICK)
+    assert iface.defines["ADF_QUERY_PATHS"] == str(PATH_GRID | PATH_HASH | PATH_BRICK | PATH_BRICK16)
     assert iface.defines["ADF_NORMAL_FORMATS"] == "7"
 
 

@@ -170,8 +170,9 @@ def test_explain_log_names_body_files():
 def test_blender_recipe_of_trace():
     rec = blender_info.recipe(load_program("trace"))
     calls = rec.calls
-    # u_to_clip is in the block: the query library's push constants alone stay well below Blender's 128 bytes.
-    assert not any(c[0] == "push_constant" and c[-1] == "u_to_clip" for c in calls) and rec.push_constant_bytes <= 64
+    # u_to_clip is in the block: the query library's push constants alone (56 B of scalars, then the
+    # 16-bit grid's two ivec4 coarse ends at 16-byte alignment) stay below Blender's 128 bytes.
+    assert not any(c[0] == "push_constant" and c[-1] == "u_to_clip" for c in calls) and rec.push_constant_bytes == 96
     assert ("sampler", 0, "FLOAT_2D", "adf_hash") in calls and ("sampler", 3, "FLOAT_3D", "adf_grid") in calls
     assert ("uniform_buf", 0, "TraceParams", "params") in calls
     assert ("vertex_in", 0, "VEC3", "pos") in calls

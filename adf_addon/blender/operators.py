@@ -173,7 +173,7 @@ class BuildOperatorMixin(ModalJobMixin):
             if header is None or header.get("source_hash") != digest:
                 return False
             store.load_adf(mesh, copy=False)  # validated, then dropped at once
-            store.load_pack(mesh)  # size checks only; the views are dropped at once
+            store.load_pack(mesh, samples=False)  # size checks only; the views are dropped at once
         except StorageError:
             return False  # damaged data is simply replaced by the build
         return True
@@ -182,6 +182,7 @@ class BuildOperatorMixin(ModalJobMixin):
     def _finish(self, context, prepared: Prepared, results: list) -> set:
         """Write successful results (main thread), report, and say whether anything changed."""
         built = []
+        keep_samples = bool(getattr(get_prefs(), "store_gpu_samples", False))
         errors = list(prepared.errors) + [f"{r.task.name}: {r.error}" for r in results if r.error]
         for r in results:
             if r.error:
@@ -192,7 +193,7 @@ class BuildOperatorMixin(ModalJobMixin):
                 continue
             store.write_adf(
                 mesh, r.adf, geometry_hash=r.task.geometry_hash, settings=r.task.settings.canonical(),
-                source_hash=r.task.source_hash, stats=r.stats, pack=r.pack,
+                source_hash=r.task.source_hash, stats=r.stats, pack=r.pack, keep_samples=keep_samples,
             )
             mesh.adf_build.apply(r.task.settings)
             built.append(r)

@@ -44,6 +44,10 @@ class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
     store_gpu_pack: BoolProperty(name="Store GPU Pack", default=True,
                                  description="Save the packed GPU textures with the ADF in the .blend "
                                              "(faster preview after loading, larger files)")
+    store_gpu_samples: BoolProperty(
+        name="Store Quantised Samples", default=False,
+        description="Also save the Bricks layout's 16-bit sample textures, which repeat the ADF's own samples: "
+                    "about twice the file size, and no re-quantising (about 1 us per cell) when the file is opened")
 
     def draw(self, context):
         layout = self.layout
@@ -54,6 +58,9 @@ class ADFPreferences(BuildSettingsProps, bpy.types.AddonPreferences):
         col = layout.column(heading="Build")
         col.prop(self, "error_points")
         col.prop(self, "store_gpu_pack")
+        sub = col.column()
+        sub.active = self.store_gpu_pack
+        sub.prop(self, "store_gpu_samples")
         col = layout.column(heading="Preview")
         col.prop(self, "gpu_memory_mb")
         col.prop(self, "gpu_layout")
@@ -67,6 +74,7 @@ DEFAULTS = SimpleNamespace(
     gpu_memory_mb=DEFAULT_GPU_MEMORY_MB,
     error_points=DEFAULT_ERROR_POINTS,
     store_gpu_pack=True,
+    store_gpu_samples=False,
     gpu_layout=DEFAULT_GPU_LAYOUT.upper(),
     scene_gpu_budget_mb=DEFAULT_SCENE_GPU_BUDGET_MB,
 )

@@ -11,7 +11,14 @@ Everything lives under one custom property, ``mesh["adf"]``, a group::
     adf/pack/header   JSON string: the GPU pack's texture shapes and uniforms
     adf/pack/<name>   one array per packed texture
 
-Pack versions. 3 (this add-on): 2 plus the sheet leaves' side-mask sampler
+Pack versions. 4 (this add-on): 3, but a ``brick`` pack leaves out the textures that hold
+nothing but the ADF's samples (``gpu.pack.SAMPLE_TEXTURES``: the 16-bit cubes and coarse-leaf
+corners, 2-3 copies of every sample). The pack header lists them under ``from_samples`` with
+their dtype and shape, and :func:`load_pack` makes them again from the stored ADF with the
+packer's own code (``gpu.pack.sample_textures``: bit-identical; with the ADF's checks about 1 us per leaf), after
+checking that the index textures it makes with them equal the stored ones. A sample is thus
+stored once, exactly, in the ADF. Older add-ons see an unknown version and pack at draw time.
+3: 2 plus the sheet leaves' side-mask sampler
 ``adf_sheet_masks`` and its uniforms ``adf_sheet_split``, ``adf_sheet_table``, ``adf_sheet_half``.
 A version-2 pack is still read as it is: its ADF predates sheet leaves, so
 :func:`load_pack` adds the 1-texel mask and "no sheet leaves" uniforms
@@ -66,6 +73,8 @@ import numpy as np
 from ..core import storage as core_storage
 from ..core.adf import ADF
 from ..core.errors import StorageError
+from ..gpu.pack import INDEX_TEXTURES, NO_COARSE_ENDS, SAMPLE_TEXTURES, sample_textures
+from ..gpu.texture_layout import TextureLimitError
 
 KEY = "adf"
 PACK_KEY = "pack"
@@ -73,9 +82,10 @@ HEADER_KEY = "header"
 FORMAT = "adf-blender"
 VERSION = 1
 PACK_FORMAT = "adf-blender-pack"
-PACK_VERSION = 3
-#: Pack versions :func:`load_pack` reads (2: before sheet leaves, completed with :data:`SHEETLESS`).
-READABLE_PACK_VERSIONS = (2, 3)
+PACK_VERSION = 4
+#: Pack versions :func:`load_pack` reads (2: before sheet leaves, completed with :data:`SHEETLESS`;
+#: 3: every texture stored).
+READABLE_PACK_VERSIONS = (2, 3, 4)
 #: What a version-2 pack lacks: the sampler and uniforms of an ADF without sheet leaves.
 SHEETLESS = {"textures": {"adf_sheet_masks": ((1, 1, 1), np.float32)},
              "uniforms": {"adf_sheet_split": -1, "adf_sheet_table": 0, "adf_sheet_half": 0.0}}
@@ -133,7 +143,7 @@ def decode(stored, meta, name: str, source: str, copy: bool = True) -> np.ndarra
         dtype = np.dtype(meta["dtype"])
         shape = tuple(int(n) for n in meta["shape"])
         encoding = meta["encoding"]
-    except (TypeError, KeyError, ValueError, OverflowError) as exc:
+    except (TypeError, KeyError, ValueError, OverflowError, SyntaxError) as exc:  # np.dtype("[") raises SyntaxError
         raise StorageError(f"{where} has unreadable metadata ({exc})") from None
     if any(n < 0 for n in shape) or dtype.kind not in "biuf":
         raise StorageError(f"{where} has an invalid shape {list(shape)} or dtype {dtype}")
@@ -191,8 +201,12 @@ def has_adf(idp) -> bool:
 
 
 def write_adf(idp, adf: ADF, *, geometry_hash: str, settings: dict, source_hash: str,
-              stats: dict | None = None, pack=None) -> None:
-    """Store ``adf`` (and optionally its GPU ``pack``) on ``idp``, replacing what was there."""
+              stats: dict | None = None, pack=None, keep_samples: bool = False) -> None:
+    """Store ``adf`` (and optionally its GPU ``pack``) on ``idp``, replacing what was there.
+
+    ``keep_samples`` stores a ``brick`` pack's sample textures too (as pack version 3 did):
+    a larger file, nothing to make again on load (preference *Store Quantised Samples*).
+    """
     header = {
         "format": FORMAT,
         "version": VERSION,
@@ -207,7 +221,7 @@ def write_adf(idp, adf: ADF, *, geometry_hash: str, settings: dict, source_hash:
     for name, array in adf.stored_arrays().items():
         group[name], header["arrays"][name] = encode(array)
     if pack is not None:
-        group[PACK_KEY] = _pack_group(pack, source_hash)
+        group[PACK_KEY] = _pack_group(pack, source_hash, keep_samples)
     group[HEADER_KEY] = _json(header)
     idp[KEY] = group  # one whole-group swap: see the module docstring
 
@@ -298,20 +312,25 @@ def _pack_parts(pack) -> tuple[dict, dict, dict]:
     return textures, uniforms, extra
 
 
-def _pack_group(pack, source_hash: str) -> dict:
+def _pack_group(pack, source_hash: str, keep_samples: bool = False) -> dict:
     textures, uniforms, extra = _pack_parts(pack)
     header = {"format": PACK_FORMAT, "version": PACK_VERSION, "source_hash": source_hash,
-              "textures": {}, "uniforms": uniforms, "extra": extra}
+              "textures": {}, "uniforms": uniforms, "extra": extra, "from_samples": {}}
+    from_samples = () if keep_samples or extra.get("layout") != "brick" else SAMPLE_TEXTURES
     group = {}
     for name, array in textures.items():
         if not isinstance(name, str) or not name or name == HEADER_KEY or len(name.encode()) > MAX_NAME:
             raise StorageError(f"GPU pack texture name {name!r} is not usable (1..{MAX_NAME} bytes, not 'header')")
+        if name in from_samples:
+            a = np.asarray(array)
+            header["from_samples"][name] = {"dtype": a.dtype.name, "shape": [int(n) for n in a.shape]}
+            continue
         group[name], header["textures"][name] = encode(array)
     group[HEADER_KEY] = _json(header)
     return group
 
 
-def store_pack(idp, pack) -> None:
+def store_pack(idp, pack, keep_samples: bool = False) -> None:
     """Attach a GPU pack to the ADF stored on ``idp`` (replacing any previous pack).
 
     ``pack`` is an ``adf_addon.gpu.pack.GPUPack`` (``.textures``: name ->
@@ -321,14 +340,16 @@ def store_pack(idp, pack) -> None:
     header = read_header(idp)
     if header is None:
         raise StorageError(f"{_source(idp)} has no ADF to attach a GPU pack to")
-    idp[KEY][PACK_KEY] = _pack_group(pack, header["source_hash"])
+    idp[KEY][PACK_KEY] = _pack_group(pack, header["source_hash"], keep_samples)
 
 
-def load_pack(idp, copy: bool = False) -> StoredPack | None:
+def load_pack(idp, copy: bool = False, samples: bool = True) -> StoredPack | None:
     """The GPU pack stored with the ADF, or None (no ADF, no pack, or a pack of another ADF).
 
-    With ``copy=False`` (default) the textures are zero-copy views of the ID
-    property memory: upload them right away and do not keep them.
+    With ``copy=False`` (default) the stored textures are zero-copy views of the ID
+    property memory: upload them right away and do not keep them. The textures a
+    version-4 pack left out (``from_samples``) are made again from the stored ADF;
+    ``samples=False`` skips that (the result then lacks them: for checks only).
     """
     header = read_header(idp)
     if header is None or PACK_KEY not in idp[KEY].keys():
@@ -360,7 +381,40 @@ def load_pack(idp, copy: bool = False) -> StoredPack | None:
         for name, (shape, dtype) in SHEETLESS["textures"].items():
             textures.setdefault(name, np.zeros(shape, dtype=dtype))
         uniforms = {**SHEETLESS["uniforms"], **uniforms}
+    if version <= 3:  # before the 16-bit brick grid: a 32-bit one, whose shader path reads no coarse ends
+        uniforms = {**NO_COARSE_ENDS, **uniforms}
+    from_samples = pack_header.get("from_samples") or {}
+    if not isinstance(from_samples, dict):
+        raise StorageError(f"{source}: the stored GPU pack's sample list is damaged; rebuild the ADF")
+    if from_samples and samples:
+        textures.update(_samples_again(idp, from_samples, textures, pack_header.get("extra") or {}, source))
     return StoredPack(textures, uniforms, pack_header.get("extra") or {}, pack_header)
+
+
+def _samples_again(idp, metas: dict, stored: dict, extra: dict, source: str) -> dict:
+    """The sample textures a version-4 pack left out, made from the ADF stored beside it."""
+    if extra.get("layout") != "brick" or not set(metas) <= set(SAMPLE_TEXTURES):
+        raise StorageError(f"{source}: the stored GPU pack names sample textures {sorted(metas)} "
+                           "it cannot make again; rebuild the ADF")
+    stats = extra.get("stats") or {}
+    try:
+        made = sample_textures(load_adf(idp, copy=False), stats.get("brick_values", "u16"),
+                               stats.get("brick_grid_bits"))
+    except (ValueError, TextureLimitError) as exc:
+        raise StorageError(f"{source}: the stored GPU pack's samples cannot be made again ({exc}); "
+                           "rebuild the ADF") from None
+    # The stored index textures place the samples: they must be what the packer makes of this ADF now.
+    for name in INDEX_TEXTURES:
+        if name not in stored or not np.array_equal(np.asarray(stored[name]), made[name]):
+            raise StorageError(f"{source}: the stored GPU pack's {name} does not match its ADF; rebuild the ADF")
+    out = {}
+    for name, meta in metas.items():
+        a = made[name]
+        if not isinstance(meta, dict) or meta.get("dtype") != a.dtype.name or meta.get("shape") != list(a.shape):
+            raise StorageError(f"{source}: GPU pack texture {name} made from the samples is {a.dtype.name} "
+                               f"{list(a.shape)}, the header says {meta}; rebuild the ADF")
+        out[name] = a
+    return out
 
 
 def pack_is_outdated(idp) -> bool:

@@ -5,10 +5,22 @@ floats into every leaf (32 B per leaf) and find the leaf through a spatial
 hash (16 B per slot, ~2.3 slots per leaf). Here the octree is cut at level
 ``G = L - B`` (``B = min(2, L)``, :func:`brick_levels`):
 
-* ``adf_grid`` (R32F, (2^G)^3, texel ``[z, y, x]`` of level-G cell ``(x, y, z)``)
-  holds an exact integer per level-G cell: ``b >= 0`` names the brick of a cell
-  whose leaves are deeper than G; ``-1 - (16 i + l)`` a *coarse* leaf ``i`` of
-  level ``l <= G`` covering the cell.
+* ``adf_grid`` ((2^G)^3, texel ``[z, y, x]`` of level-G cell ``(x, y, z)``) holds an
+  exact integer per level-G cell, in one of two forms:
+
+  - *16-bit* (R16 unorm, 2 B per cell; whenever bricks + coarse leaves <= 65535 and
+    G <= 15, which is every ADF of level <= 8 measured): ``v = texel * 65535``. The
+    coarse leaves come first, ordered by level (then leaf order), so ``v`` below
+    ``end(G)`` is coarse leaf ``v``, whose level is the first ``l`` with
+    ``v < end(l)``; ``end(l)``, the number of coarse leaves of level <= l, is 16-bit
+    slot ``l`` of the uniforms ``adf_coarse_ends_lo``/``_hi`` (two slots per int).
+    ``v >= end(G)`` is brick ``v - end(G)``. Bit 15 of ``adf_brick_shifts`` says so.
+  - *32-bit* (R32F, 4 B per cell; larger ADFs, and packs stored before the 16-bit
+    form): ``b >= 0`` names the brick of a cell whose leaves are deeper than G;
+    ``-1 - (16 i + l)`` a *coarse* leaf ``i`` (leaf order) of level ``l <= G`` covering it.
+
+  The grid is a quarter to a third of the layout's bytes at level 8: halving it is
+  what brings the preview's memory to half OpenVDB's on every shared mesh.
 * A **brick** is one such cell. Its samples live in *cubes* of 3^3 lattice
   points (``CUBE``): cube ``first`` holds the cell's level-(G+1) lattice (the
   corners of its level-(G+1) children), then one cube per *interior* child, in
@@ -71,8 +83,36 @@ VALUE_FORMATS = ("u16", "float32")
 MAX_INFO_WIDTH = 4096
 #: Octahedral steps per axis of oct16 (codes 0..254 of 8 bits: an odd count keeps 0 and +-1 exact).
 OCT_STEPS = 254
-#: Coarse-leaf grid entries pack the level in 4 bits.
+#: Coarse-leaf grid entries pack the level in 4 bits (32-bit grid).
 LEVEL_BASE = 16
+#: Largest grid value of the 16-bit index grid, and the deepest G it serves (16 slots of 16 bits
+#: in the two ivec4 uniforms ``adf_coarse_ends_lo``/``_hi``).
+GRID16_MAX = 65535
+GRID16_MAX_LEVEL = 15
+#: Bit of ``adf_brick_shifts`` set when the index grid is 16-bit (below it: three 5-bit shifts).
+GRID16_BIT = 1 << 15
+
+
+def grid_is_16bit(grid_level: int, bricks: int, coarse: int) -> bool:
+    """Whether the index grid of ``bricks`` bricks and ``coarse`` coarse leaves takes the 16-bit form."""
+    return grid_level <= GRID16_MAX_LEVEL and bricks + coarse <= GRID16_MAX + 1
+
+
+def coarse_end_uniforms(ends) -> dict[str, list[int]]:
+    """``adf_coarse_ends_lo``/``_hi``: ``ends[l]`` (<= 65535, l <= 15) in 16-bit slots, two per int32
+    (slot ``l`` is bits ``16 (l & 1)`` of component ``(l >> 1) & 3`` of ``_lo`` for l < 8, else of ``_hi``)."""
+    words = np.zeros(8, dtype=np.int64)
+    for level, end in enumerate(ends):
+        words[level >> 1] |= int(end) << (16 * (level & 1))
+    words = np.where(words >= 1 << 31, words - (1 << 32), words)  # as the shader's signed int reads them
+    return {"adf_coarse_ends_lo": [int(w) for w in words[:4]], "adf_coarse_ends_hi": [int(w) for w in words[4:]]}
+
+
+def coarse_ends(uniforms) -> np.ndarray:
+    """(16,) int64 ``end(l)`` slots of :func:`coarse_end_uniforms` (what the shader's ``adf_coarse_end`` reads)."""
+    words = np.array(list(uniforms["adf_coarse_ends_lo"]) + list(uniforms["adf_coarse_ends_hi"]), dtype=np.int64)
+    words &= 0xFFFFFFFF
+    return np.stack([words & 0xFFFF, words >> 16], axis=1).reshape(-1)
 
 
 def brick_levels(max_level: int) -> tuple[int, int]:
@@ -85,7 +125,7 @@ def brick_levels(max_level: int) -> tuple[int, int]:
 class BrickTextures:
     """The brick layout's arrays (see module doc); ``count`` bricks, ``coarse`` coarse leaves."""
 
-    grid: np.ndarray          # (n, n, n, 1) float32
+    grid: np.ndarray          # (n, n, n, 1) uint16 (16-bit form) or float32 (32-bit form)
     atlas: np.ndarray         # (NZ*3, NY*3, NX*3, 1) uint16 or float32: the sample cubes
     info: np.ndarray          # (H, W, 4) float32 brick headers
     leaves: np.ndarray        # (H, W, 4) uint16 (or float32) coarse-leaf corners
@@ -102,6 +142,17 @@ class BrickTextures:
     depth: int
     info_shift: int
     values: str
+    coarse_ends: np.ndarray   # (G + 1,) int64 coarse leaves of level <= l (16-bit grid), else empty
+
+    @property
+    def grid16(self) -> bool:
+        return self.grid.dtype == np.uint16
+
+    def uniforms(self) -> dict:
+        """The query's brick uniforms: ``adf_brick_level``, ``adf_brick_shifts`` and the coarse ends."""
+        shifts = self.info_shift | self.cube_shifts[0] << 5 | self.cube_shifts[1] << 10
+        return {"adf_brick_level": self.grid_level, "adf_brick_shifts": shifts | (GRID16_BIT if self.grid16 else 0),
+                **coarse_end_uniforms(self.coarse_ends)}
 
 
 def cube_atlas_blocks(cubes: int) -> tuple[int, int, int, int, int]:
@@ -134,10 +185,13 @@ def level_g_cells(adf: ADF, grid_level: int) -> tuple[np.ndarray, np.ndarray]:
     return leaf, adf.leaf_level[leaf].astype(np.int64)
 
 
-def brick_textures(adf: ADF, values: str = "u16") -> BrickTextures:
-    """Build the brick layout's textures of ``adf`` (``values``: ``u16`` or ``float32``)."""
+def brick_textures(adf: ADF, values: str = "u16", grid_bits: int | None = None) -> BrickTextures:
+    """Build the brick layout's textures of ``adf`` (``values``: ``u16`` or ``float32``; ``grid_bits``:
+    the index grid's form, 16 or 32; None: 16 where it fits, :func:`grid_is_16bit`)."""
     if values not in VALUE_FORMATS:
         raise ValueError(f"values must be one of {', '.join(VALUE_FORMATS)}, got {values!r}")
+    if grid_bits not in (None, 16, 32):
+        raise ValueError(f"grid_bits must be 16, 32 or None, got {grid_bits!r}")
     L = adf.max_level
     G, B = brick_levels(L)
     if (1 << G) > MAX_3D_SIDE:
@@ -145,24 +199,36 @@ def brick_textures(adf: ADF, values: str = "u16") -> BrickTextures:
     n, P, span = 1 << G, (1 << B) + 1, 1 << B
     cell_leaf, cell_level = level_g_cells(adf, G)
 
-    # Coarse leaves (level <= G), in leaf order.
-    coarse_leaf = np.flatnonzero(adf.leaf_level.astype(np.int64) <= G)
-    if len(coarse_leaf) * LEVEL_BASE + LEVEL_BASE >= MAX_EXACT_INT:
-        raise TextureLimitError(f"{len(coarse_leaf)} coarse leaves: grid entries would not be exact in float32")
-    coarse_of_leaf = np.full(adf.leaf_count, -1, dtype=np.int64)
-    coarse_of_leaf[coarse_leaf] = np.arange(len(coarse_leaf))
-
+    # Coarse leaves (level <= G), in leaf order; by level first for the 16-bit grid.
+    levels = adf.leaf_level.astype(np.int64)
+    coarse_leaf = np.flatnonzero(levels <= G)
     # Bricks: the level-G cells whose leaves are deeper, numbered in Morton (leaf) order.
     deep_cells = np.flatnonzero(cell_level > G)
     order = np.argsort(cell_leaf[deep_cells], kind="stable")
     deep_cells = deep_cells[order]
     count = len(deep_cells)
-    if count >= MAX_EXACT_INT:
-        raise TextureLimitError(f"{count} bricks: brick ids would not be exact in float32")
-    grid = np.empty(n ** 3, dtype=np.float64)
     shallow = cell_level <= G
-    grid[shallow] = -1.0 - (coarse_of_leaf[cell_leaf[shallow]] * LEVEL_BASE + cell_level[shallow])
-    grid[deep_cells] = np.arange(count)
+    fits16 = grid_is_16bit(G, count, len(coarse_leaf))
+    if grid_bits == 16 and not fits16:
+        raise TextureLimitError(f"{count} bricks and {len(coarse_leaf)} coarse leaves do not fit a 16-bit index grid")
+    if fits16 and grid_bits != 32:
+        coarse_leaf = coarse_leaf[np.argsort(levels[coarse_leaf], kind="stable")]
+        ends = np.cumsum(np.bincount(levels[coarse_leaf], minlength=G + 1))[: G + 1].astype(np.int64)
+        first_brick = len(coarse_leaf)
+    else:
+        if len(coarse_leaf) * LEVEL_BASE + LEVEL_BASE >= MAX_EXACT_INT:
+            raise TextureLimitError(f"{len(coarse_leaf)} coarse leaves: grid entries would not be exact in float32")
+        if count >= MAX_EXACT_INT:
+            raise TextureLimitError(f"{count} bricks: brick ids would not be exact in float32")
+        ends, first_brick = np.zeros(0, np.int64), 0
+    coarse_of_leaf = np.full(adf.leaf_count, -1, dtype=np.int64)
+    coarse_of_leaf[coarse_leaf] = np.arange(len(coarse_leaf))
+    grid = np.empty(n ** 3, dtype=np.float64)
+    if len(ends):
+        grid[shallow] = coarse_of_leaf[cell_leaf[shallow]]
+    else:
+        grid[shallow] = -1.0 - (coarse_of_leaf[cell_leaf[shallow]] * LEVEL_BASE + cell_level[shallow])
+    grid[deep_cells] = first_brick + np.arange(count)
     brick_cell = np.stack([deep_cells % n, (deep_cells // n) % n, deep_cells // (n * n)], axis=1).astype(np.int64)
 
     # Every deep leaf's corners, scattered into its brick's lattice (each lattice point is one sample).
@@ -250,12 +316,13 @@ def brick_textures(adf: ADF, values: str = "u16") -> BrickTextures:
     info = wrap_rows(info_rows.astype(np.float32) if count else np.zeros((1, 4), np.float32), width,
                      name="adf_brick_info")
     leaves, coarse_info = coarse_textures(adf.leaf_corner_values()[coarse_leaf], values)
+    grid = grid.astype(np.uint16 if len(ends) else np.float32).reshape(n, n, n, 1)
     return BrickTextures(
-        grid=grid.astype(np.float32).reshape(n, n, n, 1), atlas=atlas[..., None], info=info, leaves=leaves,
+        grid=grid, atlas=atlas[..., None], info=info, leaves=leaves,
         coarse_info=coarse_info,
         count=count, cubes=cubes, coarse=len(coarse_leaf), coarse_leaf=coarse_leaf, cube_origin=cube_origin,
         cube_step=cube_step, blocks=(nx, ny, nz), cube_shifts=(shift_x, shift_y), grid_level=G, depth=B,
-        info_shift=int(width).bit_length() - 1, values=values,
+        info_shift=int(width).bit_length() - 1, values=values, coarse_ends=ends,
     )
 
 
@@ -372,7 +439,8 @@ def layout_bytes(max_level: int, cells_per_level, leaves_per_level, values: str 
     width = 8
     while width * 2 <= min(max(count, 8), MAX_INFO_WIDTH):
         width *= 2
-    total = (8 ** G) * 4 + atlas_texels * item + _wrapped_bytes(count, 4, width) + 16  # grid, atlas, info, hash
+    grid_item = 2 if grid_is_16bit(G, count, coarse) else 4
+    total = (8 ** G) * grid_item + atlas_texels * item + _wrapped_bytes(count, 4, width) + 16  # grid, atlas, info, hash
     total += _wrapped_bytes(2 * coarse, 4, 4096, item) + _wrapped_bytes(2 * coarse, 1, 4096)  # leaves + ranges
     if normals:
         total += _wrapped_bytes(2 * coarse, 4, 4096) + atlas_texels * 2

@@ -58,6 +58,12 @@ LAYOUTS = (*LAYOUT_FEATURES, "brick")
 #: and the .blend size it sets, are what the default is chosen for)
 #: unless its dense level-(L-2) index (8 MiB at L = 9, 64 MiB at L = 10) makes it larger than ``grid``.
 DEFAULT_LAYOUT = "auto"
+#: The ``brick`` textures that hold nothing but the ADF's samples, quantised and placed by position:
+#: a store that keeps the ADF beside its pack may leave them out and make them again
+#: (:func:`sample_textures`), so a sample is stored once, not once in the ADF and 2-3 times in the cubes.
+SAMPLE_TEXTURES = ("adf_bricks", "adf_leaves")
+#: The ``brick`` index textures :func:`sample_textures` makes with them, to check a stored pack against.
+INDEX_TEXTURES = ("adf_grid", "adf_brick_info", "adf_coarse_info")
 
 
 def grid_layout_bytes(adf: ADF, grid_level: int | None = None, load_factor: float = DEFAULT_LOAD_FACTOR) -> int:
@@ -81,8 +87,10 @@ TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid", "adf_brick
 UNIFORM_NAMES = (
     "adf_max_level", "adf_hash_size", "adf_hash_width", "adf_hash_max_probes", "adf_leaves_width",
     "adf_grid_level", "adf_normal_mode", "adf_normals_width", "adf_brick_level", "adf_brick_shifts",
-    "adf_sheet_split", "adf_sheet_table", "adf_sheet_half",
+    "adf_sheet_split", "adf_sheet_table", "adf_sheet_half", "adf_coarse_ends_lo", "adf_coarse_ends_hi",
 )
+#: The coarse ends of a pack without a 16-bit brick grid (hash and grid layouts, 32-bit grids).
+NO_COARSE_ENDS = {"adf_coarse_ends_lo": [0, 0, 0, 0], "adf_coarse_ends_hi": [0, 0, 0, 0]}
 
 
 def placeholder_textures() -> dict:
@@ -97,7 +105,7 @@ def placeholder_textures() -> dict:
 PLACEHOLDER_UNIFORMS = {
     "adf_max_level": 0, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 0, "adf_leaves_width": 1,
     "adf_grid_level": -1, "adf_normal_mode": 0, "adf_normals_width": 1, "adf_brick_level": -1, "adf_brick_shifts": 0,
-    "adf_sheet_split": -1, "adf_sheet_table": 0, "adf_sheet_half": 0.0,
+    "adf_sheet_split": -1, "adf_sheet_table": 0, "adf_sheet_half": 0.0, **NO_COARSE_ENDS,
 }
 
 
@@ -136,7 +144,7 @@ class GPUPack:
 
 def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, normal_format: str | None = None,
          load_factor: float = DEFAULT_LOAD_FACTOR, grid_level: int | None = None,
-         texture_width: int = DEFAULT_WIDTH, values: str = "u16") -> GPUPack:
+         texture_width: int = DEFAULT_WIDTH, values: str = "u16", brick_grid_bits: int | None = None) -> GPUPack:
     """Pack ``adf`` for the GPU.
 
     Args:
@@ -149,6 +157,7 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
             (octahedral 2 x 8 bits); default ``oct16`` for ``brick`` (the only one it takes), else ``rgb8``.
             Where ``auto`` may pick either, leave it None.
         values: ``brick`` only: ``u16`` (16 bits relative to each brick's range) or ``float32``.
+        brick_grid_bits: ``brick`` only: the index grid's form, 16 or 32 bits (None: 16 where it fits).
         load_factor: fraction of hash slots used.
         grid_level: G of the ``grid`` layout (default min(L, 6)).
         texture_width: row width of the wrapped 2D textures (multiple of 8).
@@ -167,7 +176,7 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
     if layout == "brick":
         if normal_format != "oct16":
             raise ValueError(f"the brick layout stores normals as oct16, got normal_format={normal_format!r}")
-        return _pack_bricks(adf, normals, values)
+        return _pack_bricks(adf, normals, values, brick_grid_bits)
     if normal_format not in NORMAL_FORMATS:
         raise ValueError(f"normal_format must be one of {', '.join(NORMAL_FORMATS)}, got {normal_format!r}")
     if adf.leaf_count > MAX_EXACT_INT:
@@ -207,6 +216,7 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
         "adf_normals_width": int(normal_tex.shape[1]),
         "adf_brick_level": -1,
         "adf_brick_shifts": 0,
+        **NO_COARSE_ENDS,
         **sheet_uniforms,
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
@@ -228,9 +238,17 @@ def pack(adf: ADF, normals: bool = False, layout: str = DEFAULT_LAYOUT, *, norma
                    trace_bounds=adf_table(adf, read_slack(adf, quantised=False)))
 
 
-def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
+def sample_textures(adf: ADF, values: str = "u16", grid_bits: int | None = None) -> dict[str, np.ndarray]:
+    """The ``brick`` pack's :data:`SAMPLE_TEXTURES` of ``adf`` and its :data:`INDEX_TEXTURES`, as
+    :func:`pack` makes them (bit for bit: the same code), without normals, sheet masks or trace bounds."""
+    bt = brick_textures(adf, values, grid_bits)
+    return {"adf_bricks": bt.atlas, "adf_leaves": bt.leaves, "adf_grid": bt.grid, "adf_brick_info": bt.info,
+            "adf_coarse_info": bt.coarse_info}
+
+
+def _pack_bricks(adf: ADF, normals: bool, values: str, grid_bits: int | None = None) -> GPUPack:
     """The ``brick`` layout (see :mod:`.bricks`)."""
-    bt = brick_textures(adf, values)
+    bt = brick_textures(adf, values, grid_bits)
     if bt.count >= 1 << 24:
         # The shader's leaf handle packs brick id, child octant and corner into a 31-bit int.
         raise TextureLimitError(f"{bt.count} bricks: more than 2^24 do not fit the shader's leaf handle")
@@ -257,9 +275,9 @@ def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
     uniforms = {
         "adf_max_level": adf.max_level, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 1,
         "adf_leaves_width": int(bt.leaves.shape[1]), "adf_grid_level": -1, "adf_normal_mode": mode,
-        "adf_normals_width": int(normal_tex.shape[1]), "adf_brick_level": bt.grid_level,
-        # Three shifts in one int (5 bits each): push constants are scarce (Blender warns above 128 bytes).
-        "adf_brick_shifts": bt.info_shift | bt.cube_shifts[0] << 5 | bt.cube_shifts[1] << 10,
+        "adf_normals_width": int(normal_tex.shape[1]),
+        # Three shifts and the grid's form in one int: push constants are scarce (Blender warns above 128 bytes).
+        **bt.uniforms(),
         **sheet_uniforms,
     }
     nbytes = {name: int(t.nbytes) for name, t in textures.items()}
@@ -273,6 +291,7 @@ def _pack_bricks(adf: ADF, normals: bool, values: str) -> GPUPack:
         "coarse_leaves": bt.coarse,
         "brick_grid_level": bt.grid_level,
         "brick_values": values,
+        "brick_grid_bits": 16 if bt.grid16 else 32,
         "bytes_per_leaf": nbytes["total"] / adf.leaf_count,
         "logical_bytes_per_leaf": logical["total"] / adf.leaf_count,
     }
@@ -291,7 +310,5 @@ def _brick_sheet_masks(adf: ADF, bt, textures: dict):
     leaf = adf.sheet_leaf.astype(np.int64)
     span = np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[leaf].astype(np.int64))
     centre = (adf.leaf_coord[leaf] * span[:, None] + 0.5 * span[:, None]) / float(1 << adf.max_level)
-    probe = SimpleNamespace(textures=textures, uniforms={
-        "adf_max_level": adf.max_level, "adf_brick_level": bt.grid_level,
-        "adf_brick_shifts": bt.info_shift | bt.cube_shifts[0] << 5 | bt.cube_shifts[1] << 10})
+    probe = SimpleNamespace(textures=textures, uniforms={"adf_max_level": adf.max_level, **bt.uniforms()})
     return sheet_mask_texture(adf, brick_query(probe, centre).leaf, split=bt.coarse, handles=bt.coarse + 64 * bt.count)

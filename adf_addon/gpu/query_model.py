@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.sampling import side_signs
+from .bricks import GRID16_BIT, coarse_ends
 from .hash_table import cell_hash, key_pair
 from .texture_layout import fetch
 
@@ -169,10 +170,18 @@ def brick_query(pack, u: np.ndarray) -> QueryResult:
     probes = np.ones(len(fine), dtype=np.int64)
     leaf = np.empty(len(fine), dtype=np.int64)
     level = np.empty(len(fine), dtype=np.int64)
-    coarse = e < 0
-    code = -1 - e[coarse]
-    level[coarse] = code & 15
-    leaf[coarse] = code >> 4
+    if int(pack.uniforms["adf_brick_shifts"]) & GRID16_BIT:
+        # 16-bit grid: coarse leaves first (by level), then the bricks (the uint16 texel is v itself).
+        ends = coarse_ends(pack.uniforms)
+        coarse = e < ends[g]
+        level[coarse] = np.searchsorted(ends[: g + 1], e[coarse], side="right")
+        leaf[coarse] = e[coarse]
+        e = e - ends[g]
+    else:
+        coarse = e < 0
+        code = -1 - e[coarse]
+        level[coarse] = code & 15
+        leaf[coarse] = code >> 4
     deep = np.flatnonzero(~coarse)
     if len(deep):
         b = e[deep]
@@ -209,7 +218,7 @@ def brick_texels(pack, handle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     corner = np.where(leaf_child, k, c)
     local = np.stack([corner & 1, (corner >> 1) & 1, corner >> 2], axis=1)
     shifts = int(pack.uniforms["adf_brick_shifts"])
-    sx, sy = (shifts >> 5) & 31, shifts >> 10
+    sx, sy = (shifts >> 5) & 31, (shifts >> 10) & 31
     block = np.stack([cube & ((1 << sx) - 1), (cube >> sx) & ((1 << sy) - 1), (cube >> sx) >> sy], axis=1)
     base = block * 3 + local
     return base[:, None, :] + CORNER_OFFSETS[None], info

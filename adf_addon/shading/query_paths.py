@@ -18,8 +18,11 @@ stored in a .blend gets the same program as a fresh one.
 
 from __future__ import annotations
 
-#: ``ADF_QUERY_PATHS`` bits: the grid layout's index grid, the hash table, the brick layout.
-PATH_GRID, PATH_HASH, PATH_BRICK = 1, 2, 4
+#: ``ADF_QUERY_PATHS`` bits: the grid layout's index grid, the hash table, the brick layout with a 32-bit
+#: index grid, the brick layout with a 16-bit one (``gpu/bricks.py``: a pack has one form, so one is compiled).
+PATH_GRID, PATH_HASH, PATH_BRICK, PATH_BRICK16 = 1, 2, 4, 8
+#: Bit 15 of ``adf_brick_shifts`` (``gpu.bricks.GRID16_BIT``): the pack's brick index grid is 16-bit.
+_GRID16_BIT = 1 << 15
 #: ``adf_normal_mode`` (1 rgb8, 2 float, 3 oct16) -> its ``ADF_NORMAL_FORMATS`` bit (0: no normal texture).
 NORMAL_FORMAT_BITS = {0: 0, 1: 1, 2: 2, 3: 4}
 
@@ -27,7 +30,7 @@ NORMAL_FORMAT_BITS = {0: 0, 1: 1, 2: 2, 3: 4}
 def query_paths(uniforms: dict) -> int:
     """``ADF_QUERY_PATHS`` of a pack (its uniforms, ``adf_addon.gpu.pack``'s names)."""
     if int(uniforms["adf_brick_level"]) >= 0:
-        return PATH_BRICK
+        return PATH_BRICK16 if int(uniforms.get("adf_brick_shifts", 0)) & _GRID16_BIT else PATH_BRICK
     grid_level, max_level = int(uniforms["adf_grid_level"]), int(uniforms["adf_max_level"])
     paths = PATH_GRID if grid_level >= 0 else 0
     if grid_level < max_level:
@@ -39,8 +42,9 @@ def every_variant() -> list[dict[str, str]]:
     """The defines of every variant a pack can get (each layout family with each normal format it takes, and
     with sheet leaves), for compiling them all once (``blender_info.compile_all``)."""
     table = [PATH_GRID, PATH_GRID | PATH_HASH, PATH_HASH]
-    combos = [(p, n, "0") for p in table for n in (0, 1, 2, 4)] + [(PATH_BRICK, 0, "0"), (PATH_BRICK, 4, "0")]
-    combos += [(p, 0, "1") for p in (*table, PATH_BRICK)]
+    bricks = (PATH_BRICK, PATH_BRICK16)
+    combos = [(p, n, "0") for p in table for n in (0, 1, 2, 4)] + [(p, n, "0") for p in bricks for n in (0, 4)]
+    combos += [(p, 0, "1") for p in (*table, *bricks)]
     return [{"ADF_QUERY_PATHS": str(p), "ADF_NORMAL_FORMATS": str(n), "ADF_SHEETS": sheets} for p, n, sheets in combos]
 
 

@@ -1,19 +1,21 @@
 """The .blend a scene of many ADFs makes, per GPU layout, and that it reopens and draws as before (bpy).
 
     python -m benchmarks.gpu_memory.blend_size --out DIR [--suzannes 20] [--spheres 20] [--level 7]
-        [--layouts hash,brick]
+        [--layouts hash,brick+samples,brick]
 
 For every layout (in this one bpy process, so the same meshes and settings):
 an empty scene gets the Suzannes and UV spheres (each its own mesh
 data-block), all selected, **one** *Build ADF* at ``--level``, the stored
 packs in that layout (the operator's packer is swapped for
 ``pack(adf, layout=...)``: ``hash`` is what the add-on stored before the brick
-layout, ``brick`` what it stores now); the overlay draws every object from one
+layout, ``brick+samples`` the brick packs with every texture (pack version 3),
+``brick`` what it stores now: the brick packs without the textures that are the
+ADF's samples again, made anew on load); the overlay draws every object from one
 camera; the file is saved (uncompressed, Blender's default; and a compressed
 copy, *File › Compress*), the uncompressed one reopened and drawn again. Prints one JSON object:
 per layout the file size, the bytes of the stored ADF arrays and packs, the
-build seconds, whether the reopened file drew pixel-identically from its stored
-packs (no build, no packing).
+build seconds, the seconds from opening the file to its first overlay frame, and
+whether the reopened file drew pixel-identically from its stored packs (no build, no packing).
 """
 
 from __future__ import annotations
@@ -72,16 +74,17 @@ def _draw(objs, cam, size):
 
 
 def _stored_bytes(meshes) -> dict:
+    """Bytes of the arrays in the ID properties: the ADF's and the pack's (what the .blend holds)."""
     from adf_addon.blender import store
 
     adf = pack = 0
     for mesh in meshes:
-        header = store.read_header(mesh)
-        adf += sum(store.encode(a)[0].nbytes for a in store.load_adf(mesh).stored_arrays().values())
-        stored = store.load_pack(mesh, copy=False)
-        if stored is not None:
-            pack += sum(store.encode(t)[0].nbytes for t in stored.textures.values())
-        assert header is not None
+        assert store.read_header(mesh) is not None
+        group = mesh[store.KEY]
+        adf += sum(memoryview(group[k]).nbytes for k in group.keys() if k not in (store.HEADER_KEY, store.PACK_KEY))
+        if store.PACK_KEY in group.keys():
+            stored = group[store.PACK_KEY]
+            pack += sum(memoryview(stored[k]).nbytes for k in stored.keys() if k != store.HEADER_KEY)
     return {"adf_arrays": adf, "packs": pack}
 
 
@@ -93,7 +96,7 @@ def run_layout(layout: str, out: Path, suzannes: int, spheres: int, level: int, 
     import numpy as np
 
     import adf_addon
-    from adf_addon.blender import operators
+    from adf_addon.blender import operators, prefs
     from adf_addon.blender.overlay import cache
     from adf_addon.gpu.pack import pack
     from adf_addon.shading.blender_info import init_gpu_background
@@ -106,37 +109,42 @@ def run_layout(layout: str, out: Path, suzannes: int, spheres: int, level: int, 
     if not hasattr(bpy.types.Mesh, "adf_build"):
         adf_addon.register()
     objs = _scene(suzannes, spheres)
-    real = operators.gpu_pack_function
-    operators.gpu_pack_function = lambda prefs: functools.partial(pack, layout=layout)
+    real, keep = operators.gpu_pack_function, prefs.DEFAULTS.store_gpu_samples
+    packer = layout.split("+")[0]
+    operators.gpu_pack_function = lambda prefs: functools.partial(pack, layout=packer)
+    prefs.DEFAULTS.store_gpu_samples = layout.endswith("+samples")  # registered from a checkout: the defaults
     try:
         t0 = time.perf_counter()
         assert bpy.ops.object.adf_build(max_level=level) == {"FINISHED"}
         build_s = time.perf_counter() - t0
     finally:
-        operators.gpu_pack_function = real
+        operators.gpu_pack_function, prefs.DEFAULTS.store_gpu_samples = real, keep
     for o in objs:
         o.adf_display.show = True
     cam = _camera(objs)
     names = [o.name for o in objs], cam.name
     before = _draw(objs, cam, size)
     stored = _stored_bytes([o.data for o in objs])
-    path = out / f"adfs-{layout}.blend"
-    packed_path = out / f"adfs-{layout}-compressed.blend"
+    path = out / f"adfs-{layout.replace('+', '-')}.blend"
+    packed_path = out / f"adfs-{layout.replace('+', '-')}-compressed.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(packed_path), compress=True, copy=True)
     compressed_bytes = os.path.getsize(packed_path)
     bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=False)
     file_bytes = os.path.getsize(path)
 
     packs_before = cache.COUNTERS["packs"]
+    t0 = time.perf_counter()
     bpy.ops.wm.open_mainfile(filepath=str(path))
     objs = [bpy.data.objects[n] for n in names[0]]
     cam = bpy.data.objects[names[1]]
     after = _draw(objs, cam, size)
+    reopen_s = time.perf_counter() - t0
     sources = {cache.CACHE.entry_for(o.data, 2**40).source for o in objs}
     return {
         "layout": layout, "objects": len(objs), "level": level, "file_bytes": file_bytes,
         "file_mib": file_bytes / 2**20, "compressed_bytes": compressed_bytes,
         "compressed_mib": compressed_bytes / 2**20, "stored": stored, "build_seconds": build_s,
+        "reopen_draw_seconds": reopen_s,
         "leaves": int(sum(o.data["adf"] and json.loads(o.data["adf"]["header"])["stats"]["leaves"] for o in objs)),
         "drawn_pixels": int((before.color[..., 3] > 0).sum()),
         "reopened_identical": bool(np.array_equal(before.color, after.color)
@@ -151,7 +159,7 @@ def main(argv: list[str]) -> None:
     ap.add_argument("--suzannes", type=int, default=20)
     ap.add_argument("--spheres", type=int, default=20)
     ap.add_argument("--level", type=int, default=7)
-    ap.add_argument("--layouts", default="hash,brick")
+    ap.add_argument("--layouts", default="hash,brick+samples,brick")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -5,7 +5,8 @@
 // adf_brick_info, adf_coarse_info (sampler2D) and adf_grid, adf_bricks, adf_brick_normals
 // (sampler3D) and the int uniforms adf_max_level, adf_hash_size,
 // adf_hash_width, adf_hash_max_probes, adf_leaves_width, adf_grid_level,
-// adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shifts (three 5-bit shifts),
+// adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shifts (three 5-bit shifts and
+// bit 15: a 16-bit index grid), ivec4 adf_coarse_ends_lo/_hi (that grid's coarse-leaf ends),
 // adf_sheet_split, adf_sheet_table, plus float adf_size and adf_sheet_half; sampler2D adf_sheet_masks.
 //
 // Leaf handles: >= 0 is a leaf (hash/grid layouts) or a coarse leaf (brick
@@ -28,11 +29,14 @@
 // adf_query.interface.json (as ADF_SHEETS does for sheet leaves); their defaults keep every path, selected at run
 // time by the uniforms as before. The uniform tests stay inside the #if
 // blocks, so a program with more paths than its pack uses draws the same.
-//   ADF_QUERY_PATHS:    1 index grid of the grid layout, 2 hash, 4 bricks
+//   ADF_QUERY_PATHS:    1 index grid of the grid layout, 2 hash, 4 bricks with a 32-bit index grid,
+//                       8 bricks with a 16-bit index grid
 //   ADF_NORMAL_FORMATS: 1 rgb8, 2 float, 4 oct16 (adf_normal_mode 1, 2, 3)
 #define ADF_HAS_GRID ((ADF_QUERY_PATHS & 1) != 0)
 #define ADF_HAS_HASH ((ADF_QUERY_PATHS & 2) != 0)
-#define ADF_HAS_BRICK ((ADF_QUERY_PATHS & 4) != 0)
+#define ADF_HAS_GRID32 ((ADF_QUERY_PATHS & 4) != 0)
+#define ADF_HAS_GRID16 ((ADF_QUERY_PATHS & 8) != 0)
+#define ADF_HAS_BRICK ((ADF_QUERY_PATHS & 12) != 0)
 #define ADF_HAS_TABLE ((ADF_QUERY_PATHS & 3) != 0)
 #define ADF_HAS_NORMALS (ADF_NORMAL_FORMATS != 0)
 
@@ -102,6 +106,15 @@ ivec3 adf_fine_cell(vec3 u)
 // mask, first cube), whose mask says whether the point's level-(G+1) child k
 // is a leaf (its corners: the brick's first cube) or holds level-L leaves (the
 // cube of that child). The handle names the brick, k and the corner in the cube.
+// A 16-bit grid (bit 15 of adf_brick_shifts) holds v = texel * 65535: coarse
+// leaves first, by level, then the bricks. adf_coarse_end(l), the number of
+// coarse leaves of level <= l, is 16-bit slot l of adf_coarse_ends_lo/_hi.
+int adf_coarse_end(int l)
+{
+    ivec4 q = l < 8 ? adf_coarse_ends_lo : adf_coarse_ends_hi;
+    return (q[(l >> 1) & 3] >> (16 * (l & 1))) & 0xFFFF;
+}
+
 int adf_brick_query(vec3 u, inout int level, inout int probes)
 {
     ivec3 fine = adf_fine_cell(u);
@@ -109,12 +122,32 @@ int adf_brick_query(vec3 u, inout int level, inout int probes)
     ivec3 gc = fine >> depth;
     float e = texelFetch(adf_grid, gc, 0).r;
     probes += 1;
-    if (e < 0.0) {
-        int code = -1 - int(e);
-        level = code & 15;
-        return code >> 4;
+    int b = 0;
+#if ADF_HAS_GRID16
+    if ((adf_brick_shifts & 32768) != 0) {
+        int v = int(e * 65535.0 + 0.5);
+        int coarse = adf_coarse_end(adf_brick_level);
+        if (v < coarse) {
+            int l = 0;
+            while (l < adf_brick_level && v >= adf_coarse_end(l)) {
+                l += 1;
+            }
+            level = l;
+            return v;
+        }
+        b = v - coarse;
     }
-    int b = int(e);
+#endif
+#if ADF_HAS_GRID32
+    if ((adf_brick_shifts & 32768) == 0) {
+        if (e < 0.0) {
+            int code = -1 - int(e);
+            level = code & 15;
+            return code >> 4;
+        }
+        b = int(e);
+    }
+#endif
     vec4 info = texelFetch(adf_brick_info, ivec2(b & ((1 << (adf_brick_shifts & 31)) - 1), b >> (adf_brick_shifts & 31)), 0);
     probes += 1;
     ivec3 sub = fine - (gc << depth);
@@ -148,7 +181,7 @@ ivec3 adf_brick_texel(int leaf, out vec4 info)
     int cube = leaf_child ? first : first + 1 + adf_popcount8(~mask & ((1 << k) - 1) & 255);
     int corner = leaf_child ? k : c;
     int sx = (adf_brick_shifts >> 5) & 31;
-    int sy = adf_brick_shifts >> 10;
+    int sy = (adf_brick_shifts >> 10) & 31;
     int row = cube >> sx;
     ivec3 block = ivec3(cube & ((1 << sx) - 1), row & ((1 << sy) - 1), row >> sy);
     return block * 3 + ivec3(corner & 1, (corner >> 1) & 1, corner >> 2);

@@ -402,15 +402,16 @@ def _store_as_version(store, obj, pack, version):
     real = store.PACK_VERSION
     store.PACK_VERSION = version
     try:
-        store.store_pack(obj.data, pack)
+        store.store_pack(obj.data, pack, keep_samples=True)  # versions before 4 stored every texture
     finally:
         store.PACK_VERSION = real
 
 
 def case_overlay_draws_packs_of_the_previous_format(tmp):
     """A .blend saved before pack version 2 (the hash layout, no brick samplers) still draws: the overlay
-    packs the ADF at draw time, says a rebuild stores the compact pack, and a rebuild does. A version-2
-    pack (before sheet leaves) draws as stored."""
+    packs the ADF at draw time, says a rebuild stores the compact pack, and a rebuild does. Version-2
+    (before sheet leaves) and version-3 packs (every texture stored) draw as stored; version 4 stores
+    no sample textures and makes them again from the ADF, bit for bit."""
     import bpy
     import numpy as np
     from overlay_scene import add_camera, overlay, start_with_monkey
@@ -425,18 +426,41 @@ def case_overlay_draws_packs_of_the_previous_format(tmp):
     size = (120, 120)
     new = overlay([obj], cam, size)
     stored = store.load_pack(obj.data, copy=True)
-    assert stored.extra["layout"] == "brick" and stored.header["version"] == store.PACK_VERSION == 3
+    assert stored.extra["layout"] == "brick" and stored.header["version"] == store.PACK_VERSION == 4
     assert stored.textures["adf_bricks"].dtype == np.uint16
+    assert "adf_bricks" not in obj.data["adf"]["pack"].keys() and "adf_bricks" in stored.header["from_samples"]
 
-    # What version 2 wrote (before sheet leaves): the same pack without the sheet sampler and uniforms.
-    # It is read as it is, completed as "no sheet leaves": no packing at draw time, the same pixels.
+    # What version 3 wrote: every texture, no sample list. Read as it is: the same pixels, no packing.
+    _store_as_version(store, obj, {"textures": stored.textures, "uniforms": stored.uniforms, **stored.extra}, 3)
+    assert "adf_bricks" in obj.data["adf"]["pack"].keys() and not store.pack_is_outdated(obj.data)
+    cache.CACHE.clear()
+    packs = cache.COUNTERS["packs"]
+    assert np.array_equal(new.color, overlay([obj], cam, size).color) and cache.COUNTERS["packs"] == packs
+
+    # The overlay hands the shader the pack's uniforms with their types: the sheet shell's half
+    # thickness stays a float (this Suzanne has sheet leaves), the coarse ends ivec4 lists.
+    entry = cache.CACHE.entry_for(obj.data, 2**40)
+    assert stored.uniforms["adf_sheet_split"] >= 0 and entry.uniforms["adf_sheet_half"] == stored.uniforms[
+        "adf_sheet_half"] > 0
+    assert entry.uniforms["adf_coarse_ends_lo"] == stored.uniforms["adf_coarse_ends_lo"]
+
+    # What version 2 wrote (before sheet leaves): the pack without the sheet sampler and uniforms.
+    # It is read as it is, completed as "no sheet leaves": no packing at draw time, and the same
+    # pixels as the same sheetless textures stored whole by version 3.
+    sheetless = {"textures": {**stored.textures, "adf_sheet_masks": np.zeros((1, 1, 1), np.float32)},
+                 "uniforms": {**stored.uniforms, **store.SHEETLESS["uniforms"]}, **stored.extra}
+    _store_as_version(store, obj, sheetless, 3)
+    cache.CACHE.clear()
+    plain = overlay([obj], cam, size)
     v2 = {"textures": {k: v for k, v in stored.textures.items() if k != "adf_sheet_masks"},
           "uniforms": {k: v for k, v in stored.uniforms.items() if not k.startswith("adf_sheet_")}, **stored.extra}
     _store_as_version(store, obj, v2, 2)
     assert not store.pack_is_outdated(obj.data) and store.load_pack(obj.data).uniforms["adf_sheet_split"] == -1
     cache.CACHE.clear()
     packs = cache.COUNTERS["packs"]
-    assert np.array_equal(new.color, overlay([obj], cam, size).color) and cache.COUNTERS["packs"] == packs
+    again = overlay([obj], cam, size)
+    assert cache.COUNTERS["packs"] == packs, cache.CACHE.entry_for(obj.data, 2**40).source
+    assert np.array_equal(plain.color, again.color) and not np.array_equal(plain.color, new.color)
 
     # What version 1 wrote: a hash-layout pack of the four old samplers, header version 1.
     old = pack(store.load_adf(obj.data), layout="hash")

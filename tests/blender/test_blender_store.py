@@ -4,6 +4,7 @@ The bpy-specific behaviour (memcpy, buffer protocol, save/reload) is covered
 by the background-mode cases; this checks the format and every error path.
 """
 
+import importlib
 import json
 
 import numpy as np
@@ -28,9 +29,9 @@ def adf():
     return build(Mesh.from_arrays(box.vertices, box.faces), BuildParams(max_level=4))
 
 
-def _write(idp, adf, pack=None):
+def _write(idp, adf, pack=None, keep_samples=False):
     store.write_adf(idp, adf, geometry_hash="g", settings={"max_level": 4}, source_hash="s",
-                    stats={"leaves": adf.leaf_count}, pack=pack)
+                    stats={"leaves": adf.leaf_count}, pack=pack, keep_samples=keep_samples)
 
 
 @pytest.mark.parametrize("dtype", ["float32", "float64", "int32", "uint8", "int8", "bool", "uint16", "int64",
@@ -211,3 +212,110 @@ def test_real_gpu_pack_roundtrip(adf):
         assert back.textures[name].shape == tex.shape and back.textures[name].tobytes() == tex.tobytes()
     assert back.uniforms == json.loads(json.dumps(pack.uniforms))
     assert back.extra["layout"] == pack.layout
+
+
+@pytest.fixture(scope="module")
+def deep_adf():
+    """An ADF deep enough for bricks (max level 5: a level-3 index grid, 2 levels in the bricks)."""
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    return build(Mesh.from_arrays(sphere.vertices, sphere.faces), BuildParams(max_level=5))
+
+
+def _stored_names(idp) -> set:
+    return {k for k in idp["adf"]["pack"].keys() if k != "header"}
+
+
+@pytest.mark.parametrize("values", ["u16", "float32"])
+def test_brick_pack_stores_each_sample_once(deep_adf, values):
+    gpu_pack = importlib.import_module("adf_addon.gpu.pack")
+
+    pack = gpu_pack.pack(deep_adf, layout="brick", values=values)
+    assert pack.stats["bricks"] > 0 and pack.stats["coarse_leaves"] > 0
+    idp = FakeID()
+    _write(idp, deep_adf, pack=pack)
+    # The cubes and coarse corners are left out: they are the ADF's samples again.
+    assert _stored_names(idp) == set(pack.textures) - set(gpu_pack.SAMPLE_TEXTURES)
+    info = store.pack_info(idp)
+    assert info["version"] == 4 and set(info["from_samples"]) == set(gpu_pack.SAMPLE_TEXTURES)
+    back = store.load_pack(idp)
+    assert set(back.textures) == set(pack.textures)
+    for name, tex in pack.textures.items():  # made again bit for bit
+        assert back.textures[name].dtype == tex.dtype and back.textures[name].shape == tex.shape
+        assert back.textures[name].tobytes() == tex.tobytes(), name
+    checks_only = store.load_pack(idp, samples=False)
+    assert set(checks_only.textures) == set(pack.textures) - set(gpu_pack.SAMPLE_TEXTURES)
+
+
+def test_brick_pack_kept_whole_on_request(deep_adf):
+    gpu_pack = importlib.import_module("adf_addon.gpu.pack")
+
+    pack = gpu_pack.pack(deep_adf, layout="brick")
+    small, whole = FakeID(), FakeID()
+    _write(small, deep_adf, pack=pack)
+    _write(whole, deep_adf, pack=pack, keep_samples=True)
+    assert _stored_names(whole) == set(pack.textures) and not store.pack_info(whole)["from_samples"]
+    nbytes = {id(i): sum(np.asarray(i["adf"]["pack"][k]).nbytes for k in _stored_names(i)) for i in (small, whole)}
+    saved = sum(pack.textures[k].nbytes for k in gpu_pack.SAMPLE_TEXTURES)
+    assert nbytes[id(whole)] - nbytes[id(small)] >= saved  # (bytes-in-int32 pads to 4)
+    for idp in (small, whole):
+        back = store.load_pack(idp)
+        assert all(back.textures[k].tobytes() == t.tobytes() for k, t in pack.textures.items())
+
+
+def test_hash_pack_is_stored_whole(deep_adf):
+    gpu_pack = importlib.import_module("adf_addon.gpu.pack")
+
+    pack = gpu_pack.pack(deep_adf, layout="grid")
+    idp = FakeID()
+    _write(idp, deep_adf, pack=pack)
+    assert _stored_names(idp) == set(pack.textures) and not store.pack_info(idp)["from_samples"]
+
+
+def test_version_3_pack_reads_as_stored(deep_adf):
+    """A .blend saved by the previous add-on (every texture stored, no sample list) draws as it was."""
+    gpu_pack = importlib.import_module("adf_addon.gpu.pack")
+
+    pack = gpu_pack.pack(deep_adf, layout="brick")
+    idp = FakeID()
+    _write(idp, deep_adf, pack=pack, keep_samples=True)
+    h = json.loads(idp["adf"]["pack"]["header"])
+    h["version"] = 3
+    del h["from_samples"]
+    idp["adf"]["pack"]["header"] = json.dumps(h)
+    back = store.load_pack(idp)
+    assert all(back.textures[k].tobytes() == t.tobytes() for k, t in pack.textures.items())
+
+
+@pytest.mark.parametrize("how, message", [
+    ("index grid", "adf_grid does not match its ADF"),
+    ("unknown name", "cannot make again"),
+    ("shape", "made from the samples is"),
+    ("list", "sample list is damaged"),
+    ("index missing", "adf_brick_info does not match"),
+])
+def test_sample_textures_that_cannot_be_made_again(deep_adf, how, message):
+    gpu_pack = importlib.import_module("adf_addon.gpu.pack")
+
+    idp = FakeID()
+    _write(idp, deep_adf, pack=gpu_pack.pack(deep_adf, layout="brick"))
+    group = idp["adf"]["pack"]
+    h = json.loads(group["header"])
+    if how == "index grid":
+        grid = np.asarray(group["adf_grid"]).copy()
+        grid[0] += 1.0
+        group["adf_grid"] = grid
+    elif how == "unknown name":
+        h["from_samples"]["adf_hash"] = {"dtype": "float32", "shape": [1, 1, 4]}
+    elif how == "shape":
+        h["from_samples"]["adf_bricks"]["shape"][0] += 1
+    elif how == "list":
+        h["from_samples"] = [1, 2]
+    elif how == "index missing":
+        del group["adf_brick_info"]
+        del h["textures"]["adf_brick_info"]
+    group["header"] = json.dumps(h)
+    with pytest.raises(StorageError, match=message):
+        store.load_pack(idp)
+    assert store.load_adf(idp).leaf_count == deep_adf.leaf_count  # the ADF itself is untouched

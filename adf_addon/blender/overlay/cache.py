@@ -51,6 +51,15 @@ def _layout() -> str:
         return DEFAULT_GPU_LAYOUT
 
 
+def _uniform_value(value):
+    """A pack uniform as the shader takes it: ints stay ints, floats floats (``adf_sheet_half``), vectors lists."""
+    if np.ndim(value):
+        return [_uniform_value(v) for v in np.asarray(value).tolist()]
+    if isinstance(value, (bool, int, np.integer)):
+        return int(value)
+    return float(value)
+
+
 @dataclass
 class Refusal:
     """Why a mesh is not drawn: ``needed`` bytes over the budget, or an error (``needed`` None)."""
@@ -212,7 +221,7 @@ class TextureCache:
         COUNTERS["uploads"] += 1
         return Entry(
             key=key, mesh_name=mesh.name, textures=textures,
-            uniforms={k: int(v) for k, v in uniforms.items()},
+            uniforms={k: _uniform_value(v) for k, v in uniforms.items()},
             origin=np.array(domain[:3], dtype=np.float64), size=float(domain[3]),
             kind=str(header["adf"]["kind"]), max_level=int(header["adf"]["max_level"]),
             bytes=nbytes, source=source, trace_bounds=bounds,
