@@ -132,10 +132,9 @@ void main()
     }
     iterations = i + 1;
     vec3 p = clamp(ro + t * rd, 0.0, 1.0);
-    int leaf = adf_query(p, level, probes);
-    leaf_level = level;
     vec4 lo, hi;
-    adf_corners(leaf, lo, hi);
+    int leaf = adf_leaf_at(p, level, probes, lo, hi);
+    leaf_level = level;
     int sheet = 0; /* a sheet leaf: its field is min(plain, |x| - T) (lib/adf_query.glsl) */
     vec4 sheet_lo = lo;
     vec4 sheet_hi = hi;

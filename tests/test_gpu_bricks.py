@@ -176,7 +176,11 @@ def test_coarse_end_slots_round_trip():
     words = u["adf_coarse_ends_lo"] + u["adf_coarse_ends_hi"]
     assert len(words) == 8 and all(-2**31 <= w < 2**31 for w in words)  # what a GLSL int holds
     np.testing.assert_array_equal(coarse_ends(json.loads(json.dumps(u))), ends)
-    np.testing.assert_array_equal(coarse_ends(coarse_end_uniforms([7, 9]))[:3], [7, 9, 0])
+    # Slots past the last end hold 65535, so a coarse id's level is the number of slots <= it.
+    np.testing.assert_array_equal(coarse_ends(coarse_end_uniforms([7, 9]))[:3], [7, 9, 65535])
+    slots = coarse_ends(coarse_end_uniforms([7, 9, 20]))
+    assert [int((slots <= v).sum()) for v in (0, 6, 7, 8, 9, 19)] == [0, 0, 1, 1, 2, 2]
+    assert u["adf_coarse_count"] == ends[-1] and coarse_end_uniforms([])["adf_coarse_count"] == 0
 
 
 @pytest.mark.parametrize("name", ["torus-surface-7", "sphere-boundary-6", "box-global-4"])

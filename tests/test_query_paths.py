@@ -146,3 +146,21 @@ def test_sheet_leaves_draw_the_same_specialised(ctx, layout):
     finally:
         fast.release()
         full.release()
+
+
+@pytest.mark.gl
+def test_16_and_32_bit_brick_grids_draw_the_same(ctx, adf, packs):
+    """The two forms of the brick index grid, each with its own compiled path, draw bit-equal frames."""
+    from adf_addon.gl.renderer import TraceRenderer
+
+    p16, p32 = packs["brick"], packs["brick, 32-bit index grid"]
+    assert p16.textures["adf_grid"].dtype == np.uint16 and p32.textures["adf_grid"].dtype == np.float32
+    r16, r32 = TraceRenderer(adf, pack=p16), TraceRenderer(adf, pack=p32)
+    try:
+        lo, hi = adf.origin, adf.origin + adf.size
+        for view in ("iso", "top"):
+            _assert_same_frames(r16, r32, cam.frame_bounds(lo, hi, view), ("shaded", "iterations", "levels"), 100,
+                                f"16/32-bit grid {view}")
+    finally:
+        r16.release()
+        r32.release()

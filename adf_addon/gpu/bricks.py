@@ -98,14 +98,20 @@ def grid_is_16bit(grid_level: int, bricks: int, coarse: int) -> bool:
     return grid_level <= GRID16_MAX_LEVEL and bricks + coarse <= GRID16_MAX + 1
 
 
-def coarse_end_uniforms(ends) -> dict[str, list[int]]:
-    """``adf_coarse_ends_lo``/``_hi``: ``ends[l]`` (<= 65535, l <= 15) in 16-bit slots, two per int32
-    (slot ``l`` is bits ``16 (l & 1)`` of component ``(l >> 1) & 3`` of ``_lo`` for l < 8, else of ``_hi``)."""
+def coarse_end_uniforms(ends) -> dict:
+    """The 16-bit grid's coarse ends as uniforms: ``adf_coarse_ends_lo``/``_hi`` hold ``ends[l]``
+    (<= 65535, l <= 15) in 16-bit slots, two per int32 (slot ``l`` is bits ``16 (l & 1)`` of component
+    ``(l >> 1) & 3`` of ``_lo`` for l < 8, else of ``_hi``), the slots past the last end 65535, so that a
+    coarse id's level is the number of slots <= it (the shader's ``adf_coarse_level``);
+    ``adf_coarse_count`` is the last end (ids from it on are bricks)."""
+    ends = [int(e) for e in ends]
+    slots = ends + [GRID16_MAX] * (2 * 8 - len(ends)) if ends else [0] * 16
     words = np.zeros(8, dtype=np.int64)
-    for level, end in enumerate(ends):
-        words[level >> 1] |= int(end) << (16 * (level & 1))
+    for level, end in enumerate(slots):
+        words[level >> 1] |= end << (16 * (level & 1))
     words = np.where(words >= 1 << 31, words - (1 << 32), words)  # as the shader's signed int reads them
-    return {"adf_coarse_ends_lo": [int(w) for w in words[:4]], "adf_coarse_ends_hi": [int(w) for w in words[4:]]}
+    return {"adf_coarse_count": ends[-1] if ends else 0,
+            "adf_coarse_ends_lo": [int(w) for w in words[:4]], "adf_coarse_ends_hi": [int(w) for w in words[4:]]}
 
 
 def coarse_ends(uniforms) -> np.ndarray:

@@ -87,10 +87,11 @@ TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid", "adf_brick
 UNIFORM_NAMES = (
     "adf_max_level", "adf_hash_size", "adf_hash_width", "adf_hash_max_probes", "adf_leaves_width",
     "adf_grid_level", "adf_normal_mode", "adf_normals_width", "adf_brick_level", "adf_brick_shifts",
-    "adf_sheet_split", "adf_sheet_table", "adf_sheet_half", "adf_coarse_ends_lo", "adf_coarse_ends_hi",
+    "adf_sheet_split", "adf_sheet_table", "adf_sheet_half", "adf_coarse_count", "adf_coarse_ends_lo",
+    "adf_coarse_ends_hi",
 )
 #: The coarse ends of a pack without a 16-bit brick grid (hash and grid layouts, 32-bit grids).
-NO_COARSE_ENDS = {"adf_coarse_ends_lo": [0, 0, 0, 0], "adf_coarse_ends_hi": [0, 0, 0, 0]}
+NO_COARSE_ENDS = {"adf_coarse_count": 0, "adf_coarse_ends_lo": [0, 0, 0, 0], "adf_coarse_ends_hi": [0, 0, 0, 0]}
 
 
 def placeholder_textures() -> dict:

@@ -1,7 +1,7 @@
 """The .blend a scene of many ADFs makes, per GPU layout, and that it reopens and draws as before (bpy).
 
     python -m benchmarks.gpu_memory.blend_size --out DIR [--suzannes 20] [--spheres 20] [--level 7]
-        [--layouts hash,brick+samples,brick]
+        [--layouts hash,brick+samples,brick,brick+samples@distinct,brick@distinct]
 
 For every layout (in this one bpy process, so the same meshes and settings):
 an empty scene gets the Suzannes and UV spheres (each its own mesh
@@ -16,6 +16,11 @@ copy, *File › Compress*), the uncompressed one reopened and drawn again. Print
 per layout the file size, the bytes of the stored ADF arrays and packs, the
 build seconds, the seconds from opening the file to its first overlay frame, and
 whether the reopened file drew pixel-identically from its stored packs (no build, no packing).
+
+``@distinct`` rows scale every mesh a little differently (1 + 0.013 i, 1 - 0.007 i, 1 + 0.005 i),
+so no two ADFs are alike: in the issue's scene 20 copies of one Suzanne and 20 of one sphere let
+a compressor store each copy as a reference to the first (Blender's zstd does, within its window),
+which the distinct scene shows apart from what the layout itself saves.
 """
 
 from __future__ import annotations
@@ -29,8 +34,9 @@ import time
 from pathlib import Path
 
 
-def _scene(suzannes: int, spheres: int):
+def _scene(suzannes: int, spheres: int, distinct: bool = False):
     import bpy
+    from mathutils import Matrix
 
     objs = []
     for i in range(suzannes + spheres):
@@ -39,7 +45,10 @@ def _scene(suzannes: int, spheres: int):
             bpy.ops.mesh.primitive_monkey_add(location=(x, y, 0.0))
         else:
             bpy.ops.mesh.primitive_uv_sphere_add(location=(x, y, 0.0))
-        objs.append(bpy.context.active_object)
+        obj = bpy.context.active_object
+        if distinct:  # every mesh its own shape: no ADF repeats another's bytes
+            obj.data.transform(Matrix.Diagonal((1 + 0.013 * i, 1 - 0.007 * i, 1 + 0.005 * i, 1.0)))
+        objs.append(obj)
     for o in bpy.context.view_layer.objects:
         o.select_set(o in objs)
     bpy.context.view_layer.objects.active = objs[0]
@@ -108,7 +117,8 @@ def run_layout(layout: str, out: Path, suzannes: int, spheres: int, level: int, 
     bpy.ops.wm.read_homefile(use_empty=True)
     if not hasattr(bpy.types.Mesh, "adf_build"):
         adf_addon.register()
-    objs = _scene(suzannes, spheres)
+    layout, _, scene = layout.partition("@")
+    objs = _scene(suzannes, spheres, distinct=scene == "distinct")
     real, keep = operators.gpu_pack_function, prefs.DEFAULTS.store_gpu_samples
     packer = layout.split("+")[0]
     operators.gpu_pack_function = lambda prefs: functools.partial(pack, layout=packer)
@@ -125,8 +135,8 @@ def run_layout(layout: str, out: Path, suzannes: int, spheres: int, level: int, 
     names = [o.name for o in objs], cam.name
     before = _draw(objs, cam, size)
     stored = _stored_bytes([o.data for o in objs])
-    path = out / f"adfs-{layout.replace('+', '-')}.blend"
-    packed_path = out / f"adfs-{layout.replace('+', '-')}-compressed.blend"
+    stem = f"adfs-{layout.replace('+', '-')}-{scene or 'copies'}"
+    path, packed_path = out / f"{stem}.blend", out / f"{stem}-compressed.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(packed_path), compress=True, copy=True)
     compressed_bytes = os.path.getsize(packed_path)
     bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=False)
@@ -141,7 +151,7 @@ def run_layout(layout: str, out: Path, suzannes: int, spheres: int, level: int, 
     reopen_s = time.perf_counter() - t0
     sources = {cache.CACHE.entry_for(o.data, 2**40).source for o in objs}
     return {
-        "layout": layout, "objects": len(objs), "level": level, "file_bytes": file_bytes,
+        "layout": layout, "scene": scene or "copies", "objects": len(objs), "level": level, "file_bytes": file_bytes,
         "file_mib": file_bytes / 2**20, "compressed_bytes": compressed_bytes,
         "compressed_mib": compressed_bytes / 2**20, "stored": stored, "build_seconds": build_s,
         "reopen_draw_seconds": reopen_s,
@@ -159,7 +169,7 @@ def main(argv: list[str]) -> None:
     ap.add_argument("--suzannes", type=int, default=20)
     ap.add_argument("--spheres", type=int, default=20)
     ap.add_argument("--level", type=int, default=7)
-    ap.add_argument("--layouts", default="hash,brick+samples,brick")
+    ap.add_argument("--layouts", default="hash,brick+samples,brick,brick+samples@distinct,brick@distinct")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -30,13 +30,26 @@ def _figures(data: dict) -> list[str]:
         out.append("- At equal band error, level 8, the stored layout against OpenVDB's in-memory grid (bar ≤ 0.5 on"
                    " every shared mesh): " + ", ".join(f"{p['mesh']} **{p['default_bytes'] / p['openvdb_bytes']:.3f}×**"
                                                        for p in at8) + "; other levels in the table below.")
-    blend = {b["layout"]: b for b in data.get("blend", [])}
-    if "hash" in blend and "brick" in blend:
-        h, b = blend["hash"], blend["brick"]
+    blend = {(b["layout"], b.get("scene", "copies")): b for b in data.get("blend", [])}
+    if ("hash", "copies") in blend and ("brick", "copies") in blend:
+        h, b = blend["hash", "copies"], blend["brick", "copies"]
+        whole = blend.get(("brick+samples", "copies"))
         out.append(f"- {b['objects']} level-{b['level']} ADFs in one .blend: compressed {h['compressed_mib']:.1f} MiB"
-                   f" with the packs stored before (`hash`) → **{b['compressed_mib']:.1f} MiB** (bar ≤ 25);"
-                   f" uncompressed {h['file_mib']:.1f} → {b['file_mib']:.1f} MiB; reopened and drawn pixel-identically"
-                   f" from the stored packs: {b['reopened_identical'] and b['packed_at_draw_after_reopen'] == 0}.")
+                   f" with the packs stored before (`hash`)"
+                   + (f", {whole['compressed_mib']:.1f} MiB with every brick texture stored" if whole else "")
+                   + f" → **{b['compressed_mib']:.1f} MiB** (bar ≤ 25); uncompressed {h['file_mib']:.1f}"
+                   + (f" → {whole['file_mib']:.1f}" if whole else "") + f" → {b['file_mib']:.1f} MiB;"
+                   f" reopened and drawn pixel-identically from the stored packs:"
+                   f" {b['reopened_identical'] and b['packed_at_draw_after_reopen'] == 0}"
+                   + (f"; open to first frame {whole['reopen_draw_seconds']:.1f} → {b['reopen_draw_seconds']:.1f} s"
+                      " (the sample textures made again from the ADF)" if whole and "reopen_draw_seconds" in b else "")
+                   + ".")
+        d, dw = blend.get(("brick", "distinct")), blend.get(("brick+samples", "distinct"))
+        if d and dw:
+            out.append(f"- The same scene with every mesh scaled differently (no ADF repeats another, so the compressor"
+                       f" cannot store copies as references): compressed {dw['compressed_mib']:.1f} →"
+                       f" **{d['compressed_mib']:.1f} MiB**, uncompressed {dw['file_mib']:.1f} →"
+                       f" {d['file_mib']:.1f} MiB.")
     return [line for line in out if line] + [""]
 
 
@@ -81,13 +94,15 @@ def write_report(data: dict, normals: dict | None = None) -> str:
         f" layout drawn round-robin in one process ({plan['rounds']} rounds × {len(plan['views'])} views,"
         f" {plan['pixels']}², the ratio is the median over rounds of the per-round ratio to `grid`).",
         "",
-        "The layout (`docs/gpu-layout.md`, `adf_addon/gpu/bricks.py`): a level-(L−2) index grid (R32F, one exact"
-        " integer per cell: a coarse leaf or a brick); for every cell with deeper leaves (a **brick**) its samples"
+        "The layout (`docs/gpu-layout.md`, `adf_addon/gpu/bricks.py`): a level-(L−2) index grid (one exact"
+        " integer per cell: a coarse leaf or a brick; R16, 2 B per cell, wherever bricks + coarse leaves ≤ 65,535,"
+        " which holds for every row below, else R32F); for every cell with deeper leaves (a **brick**) its samples"
         " in **cubes** of 3³ lattice points (R16 unorm: 2 B per point): one cube with the corners of its level-(L−1)"
         " leaf children, one per interior child with the corners of its level-L leaves. Every corner of every leaf"
         " is a cube point, so leaves need no corner copies and no index; a header per brick (RGBA32F: range, child"
         " mask, first cube). Coarse leaves (level ≤ L−2) keep 8 corners each, 16-bit relative to their own range."
-        " No hash, two fetches to find a leaf.",
+        " No hash, two fetches to find a leaf. The stored pack in a .blend leaves out the cubes and coarse"
+        " corners (they are the ADF's samples again) and makes them from the stored ADF on load.",
         "",
         *_figures(data),
         f"## Layouts, level-{plan['level']} surface ADFs",
@@ -185,18 +200,26 @@ def write_report(data: dict, normals: dict | None = None) -> str:
             "20 Suzannes and 20 UV spheres (Blender's primitives, default build settings), one *Build ADF* over all"
             " objects, the packs stored in the layout of the row; saved uncompressed (Blender's default) and as a"
             " compressed copy (*Compress*; the issue's 61 MiB is that figure for the `hash` packs), the"
-            " uncompressed file reopened and drawn again by the overlay (`benchmarks/gpu_memory/blend_size.py`, bpy).",
+            " uncompressed file reopened and drawn again by the overlay (`benchmarks/gpu_memory/blend_size.py`, bpy)."
+            " `brick+samples` stores every brick texture (pack version 3, preference *Store Quantised Samples*);"
+            " `brick` (the default, version 4) leaves out the 16-bit cubes and coarse-leaf corners, which are the"
+            " ADF's samples again, and makes them from the stored ADF when the file is opened (*open → frame*: from"
+            " `open_mainfile` to the first overlay frame of all objects). *copies*: the issue's scene (20 copies of one"
+            " Suzanne, 20 of one sphere, which a compressor may store as references to the first); *distinct*: every"
+            " mesh scaled a little differently, so no two ADFs are alike.",
             "",
-            "| layout stored | objects | level | leaves | .blend MiB | compressed .blend MiB | stored ADF arrays MiB |"
-            " stored packs MiB | build s | reopened draws identical, from the stored packs |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "| layout stored | scene | objects | level | leaves | .blend MiB | compressed .blend MiB |"
+            " stored ADF arrays MiB | stored packs MiB | build s | open → frame s |"
+            " reopened draws identical, from the stored packs |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for b in data["blend"]:
+            reopen = f"{b['reopen_draw_seconds']:.2f}" if "reopen_draw_seconds" in b else "—"
             lines.append(
-                f"| {b['layout']} | {b['objects']} | {b['level']} | {b['leaves']:,} | {b['file_mib']:.1f} |"
-                f" {b['compressed_mib']:.1f} |"
+                f"| {b['layout']} | {b.get('scene', 'copies')} | {b['objects']} | {b['level']} | {b['leaves']:,} |"
+                f" {b['file_mib']:.1f} | {b['compressed_mib']:.1f} |"
                 f" {b['stored']['adf_arrays'] / MiB:.1f} | {b['stored']['packs'] / MiB:.1f} |"
-                f" {b['build_seconds']:.1f} |"
+                f" {b['build_seconds']:.1f} | {reopen} |"
                 f" {b['reopened_identical'] and b['packed_at_draw_after_reopen'] == 0}"
                 f" ({', '.join(b['reopened_sources'])}) |")
         lines.append("")

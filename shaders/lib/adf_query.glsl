@@ -6,7 +6,8 @@
 // (sampler3D) and the int uniforms adf_max_level, adf_hash_size,
 // adf_hash_width, adf_hash_max_probes, adf_leaves_width, adf_grid_level,
 // adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shifts (three 5-bit shifts and
-// bit 15: a 16-bit index grid), ivec4 adf_coarse_ends_lo/_hi (that grid's coarse-leaf ends),
+// bit 15: a 16-bit index grid), adf_coarse_count and ivec4 adf_coarse_ends_lo/_hi
+// (that grid's coarse-leaf ends),
 // adf_sheet_split, adf_sheet_table, plus float adf_size and adf_sheet_half; sampler2D adf_sheet_masks.
 //
 // Leaf handles: >= 0 is a leaf (hash/grid layouts) or a coarse leaf (brick
@@ -107,16 +108,22 @@ ivec3 adf_fine_cell(vec3 u)
 // is a leaf (its corners: the brick's first cube) or holds level-L leaves (the
 // cube of that child). The handle names the brick, k and the corner in the cube.
 // A 16-bit grid (bit 15 of adf_brick_shifts) holds v = texel * 65535: coarse
-// leaves first, by level, then the bricks. adf_coarse_end(l), the number of
-// coarse leaves of level <= l, is 16-bit slot l of adf_coarse_ends_lo/_hi.
-int adf_coarse_end(int l)
+// leaves first, by level, then the bricks (from adf_coarse_count = end(G)).
+// end(l), the number of coarse leaves of level <= l, is 16-bit slot l of
+// adf_coarse_ends_lo/_hi (slots past G hold 65535), so a coarse leaf's level
+// is the number of slots <= v: no loop, no indexing, the same work for every
+// lane (a loop over the ends cost llvmpipe 5% of a frame).
+int adf_coarse_level(int v)
 {
-    ivec4 q = l < 8 ? adf_coarse_ends_lo : adf_coarse_ends_hi;
-    return (q[(l >> 1) & 3] >> (16 * (l & 1))) & 0xFFFF;
+    ivec4 a = adf_coarse_ends_lo, b = adf_coarse_ends_hi, w = ivec4(v);
+    ivec4 n = ivec4(lessThanEqual(a & 0xFFFF, w)) + ivec4(lessThanEqual((a >> 16) & 0xFFFF, w))
+            + ivec4(lessThanEqual(b & 0xFFFF, w)) + ivec4(lessThanEqual((b >> 16) & 0xFFFF, w));
+    return n.x + n.y + n.z + n.w;
 }
 
-int adf_brick_query(vec3 u, inout int level, inout int probes)
+int adf_brick_query_info(vec3 u, inout int level, inout int probes, out vec4 info)
 {
+    info = vec4(0.0);
     ivec3 fine = adf_fine_cell(u);
     int depth = adf_max_level - adf_brick_level;
     ivec3 gc = fine >> depth;
@@ -126,16 +133,11 @@ int adf_brick_query(vec3 u, inout int level, inout int probes)
 #if ADF_HAS_GRID16
     if ((adf_brick_shifts & 32768) != 0) {
         int v = int(e * 65535.0 + 0.5);
-        int coarse = adf_coarse_end(adf_brick_level);
-        if (v < coarse) {
-            int l = 0;
-            while (l < adf_brick_level && v >= adf_coarse_end(l)) {
-                l += 1;
-            }
-            level = l;
+        if (v < adf_coarse_count) {
+            level = adf_coarse_level(v);
             return v;
         }
-        b = v - coarse;
+        b = v - adf_coarse_count;
     }
 #endif
 #if ADF_HAS_GRID32
@@ -148,7 +150,7 @@ int adf_brick_query(vec3 u, inout int level, inout int probes)
         b = int(e);
     }
 #endif
-    vec4 info = texelFetch(adf_brick_info, ivec2(b & ((1 << (adf_brick_shifts & 31)) - 1), b >> (adf_brick_shifts & 31)), 0);
+    info = texelFetch(adf_brick_info, ivec2(b & ((1 << (adf_brick_shifts & 31)) - 1), b >> (adf_brick_shifts & 31)), 0);
     probes += 1;
     ivec3 sub = fine - (gc << depth);
     ivec3 o = sub >> max(depth - 1, 0);
@@ -157,6 +159,12 @@ int adf_brick_query(vec3 u, inout int level, inout int probes)
     level = leaf_child ? adf_brick_level + 1 : adf_max_level;
     ivec3 c = leaf_child ? ivec3(0) : sub - 2 * o;
     return -1 - ((b * 8 + k) * 8 + c.x + 2 * c.y + 4 * c.z);
+}
+
+int adf_brick_query(vec3 u, inout int level, inout int probes)
+{
+    vec4 info;
+    return adf_brick_query_info(u, level, probes, info);
 }
 
 int adf_popcount8(int v)
@@ -168,13 +176,11 @@ int adf_popcount8(int v)
 
 // Atlas texel of a brick leaf's first corner (its 8 corners are the 2x2x2 texels
 // from there) and the brick header.
-ivec3 adf_brick_texel(int leaf, out vec4 info)
+ivec3 adf_brick_texel_of(int leaf, vec4 info)
 {
     int h = -1 - leaf;
     int c = h & 7;
     int k = (h >> 3) & 7;
-    int b = h >> 6;
-    info = texelFetch(adf_brick_info, ivec2(b & ((1 << (adf_brick_shifts & 31)) - 1), b >> (adf_brick_shifts & 31)), 0);
     int mask = int(info.b);
     int first = int(info.a);
     bool leaf_child = ((mask >> k) & 1) != 0;
@@ -185,6 +191,13 @@ ivec3 adf_brick_texel(int leaf, out vec4 info)
     int row = cube >> sx;
     ivec3 block = ivec3(cube & ((1 << sx) - 1), row & ((1 << sy) - 1), row >> sy);
     return block * 3 + ivec3(corner & 1, (corner >> 1) & 1, corner >> 2);
+}
+
+ivec3 adf_brick_texel(int leaf, out vec4 info)
+{
+    int b = (-1 - leaf) >> 6;
+    info = texelFetch(adf_brick_info, ivec2(b & ((1 << (adf_brick_shifts & 31)) - 1), b >> (adf_brick_shifts & 31)), 0);
+    return adf_brick_texel_of(leaf, info);
 }
 
 int adf_query(vec3 u, inout int level, inout int probes)
@@ -240,19 +253,37 @@ vec3 adf_local(vec3 u, int leaf_level)
 // Corner distances of a leaf: lo = corners 0..3 (z = 0), hi = corners 4..7;
 // within each, corner = dx + 2 dy. A brick leaf reads its 8 lattice points
 // (an R16 texel reads as q / 65535; float32 bricks have lo = 0, range = 1).
+void adf_table_corners(int leaf, out vec4 lo, out vec4 hi)  // leaf >= 0
+{
+    lo = texelFetch(adf_leaves, adf_texel(2 * leaf, adf_leaves_width), 0);
+    hi = texelFetch(adf_leaves, adf_texel(2 * leaf + 1, adf_leaves_width), 0);
+#if ADF_HAS_BRICK
+    if (adf_brick_level >= 0) {
+        // A brick layout's coarse leaf: 16-bit corners relative to its own range (float32: 0, 1).
+        vec2 r = texelFetch(adf_coarse_info, adf_texel(leaf, adf_leaves_width / 2), 0).rg;
+        lo = r.x + r.y * lo;
+        hi = r.x + r.y * hi;
+    }
+#endif
+}
+
+#if ADF_HAS_BRICK
+void adf_brick_corners(int leaf, vec4 info, out vec4 lo, out vec4 hi)  // leaf < 0, info: its brick's header
+{
+    ivec3 p = adf_brick_texel_of(leaf, info);
+    lo = vec4(texelFetch(adf_bricks, p, 0).r, texelFetch(adf_bricks, p + ivec3(1, 0, 0), 0).r,
+              texelFetch(adf_bricks, p + ivec3(0, 1, 0), 0).r, texelFetch(adf_bricks, p + ivec3(1, 1, 0), 0).r);
+    hi = vec4(texelFetch(adf_bricks, p + ivec3(0, 0, 1), 0).r, texelFetch(adf_bricks, p + ivec3(1, 0, 1), 0).r,
+              texelFetch(adf_bricks, p + ivec3(0, 1, 1), 0).r, texelFetch(adf_bricks, p + ivec3(1, 1, 1), 0).r);
+    lo = info.r + info.g * lo;
+    hi = info.r + info.g * hi;
+}
+#endif
+
 void adf_corners(int leaf, out vec4 lo, out vec4 hi)
 {
     if (leaf >= 0) {
-        lo = texelFetch(adf_leaves, adf_texel(2 * leaf, adf_leaves_width), 0);
-        hi = texelFetch(adf_leaves, adf_texel(2 * leaf + 1, adf_leaves_width), 0);
-#if ADF_HAS_BRICK
-        if (adf_brick_level >= 0) {
-            // A brick layout's coarse leaf: 16-bit corners relative to its own range (float32: 0, 1).
-            vec2 r = texelFetch(adf_coarse_info, adf_texel(leaf, adf_leaves_width / 2), 0).rg;
-            lo = r.x + r.y * lo;
-            hi = r.x + r.y * hi;
-        }
-#endif
+        adf_table_corners(leaf, lo, hi);
         return;
     }
 #if !ADF_HAS_BRICK
@@ -260,14 +291,30 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
     hi = vec4(0.0);
 #else
     vec4 info;
-    ivec3 p = adf_brick_texel(leaf, info);
-    lo = vec4(texelFetch(adf_bricks, p, 0).r, texelFetch(adf_bricks, p + ivec3(1, 0, 0), 0).r,
-              texelFetch(adf_bricks, p + ivec3(0, 1, 0), 0).r, texelFetch(adf_bricks, p + ivec3(1, 1, 0), 0).r);
-    hi = vec4(texelFetch(adf_bricks, p + ivec3(0, 0, 1), 0).r, texelFetch(adf_bricks, p + ivec3(1, 0, 1), 0).r,
-              texelFetch(adf_bricks, p + ivec3(0, 1, 1), 0).r, texelFetch(adf_bricks, p + ivec3(1, 1, 1), 0).r);
-    lo = info.r + info.g * lo;
-    hi = info.r + info.g * hi;
+    adf_brick_texel(leaf, info);
+    adf_brick_corners(leaf, info, lo, hi);
 #endif
+}
+
+// QUERY and the leaf's corners at once: a brick leaf's header, which the query reads
+// for the child mask, serves the corners too (adf_query then adf_corners fetch it twice).
+int adf_leaf_at(vec3 u, inout int level, inout int probes, out vec4 lo, out vec4 hi)
+{
+#if ADF_HAS_BRICK
+    if (adf_brick_level >= 0) {
+        vec4 info;
+        int leaf = adf_brick_query_info(u, level, probes, info);
+        if (leaf < 0) {
+            adf_brick_corners(leaf, info, lo, hi);
+        } else {
+            adf_table_corners(leaf, lo, hi);
+        }
+        return leaf;
+    }
+#endif
+    int leaf = adf_query(u, level, probes);
+    adf_corners(leaf, lo, hi);
+    return leaf;
 }
 
 // Sheet leaves (core/sheets.py, core/sampling.py, adf_addon/gpu/sheet_masks.py): a leaf whose corners
