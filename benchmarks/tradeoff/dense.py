@@ -63,6 +63,16 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
     adf_dense_corners(ivec3(leaf % n, (leaf / n) % n, leaf / (n * n)), lo, hi);
 }
 
+// The tracer's step: the cell and its corners at once, as adf_query.glsl's adf_leaf_at.
+int adf_leaf_at(vec3 u, inout int level, inout int probes, out vec4 lo, out vec4 hi)
+{
+    ivec3 c = adf_fine_cell(u);
+    int n = 1 << adf_max_level;
+    level = adf_max_level;
+    adf_dense_corners(c, lo, hi);
+    return c.x + n * (c.y + n * c.z);
+}
+
 float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes)
 {
     ivec3 c = adf_fine_cell(u);

@@ -312,9 +312,15 @@ int adf_leaf_at(vec3 u, inout int level, inout int probes, out vec4 lo, out vec4
         return leaf;
     }
 #endif
+#if ADF_HAS_TABLE
     int leaf = adf_query(u, level, probes);
     adf_corners(leaf, lo, hi);
     return leaf;
+#else
+    lo = vec4(0.0);  // a program compiled for bricks only never gets here (llvmpipe would run it anyway)
+    hi = vec4(0.0);
+    return 0;
+#endif
 }
 
 // Sheet leaves (core/sheets.py, core/sampling.py, adf_addon/gpu/sheet_masks.py): a leaf whose corners
