@@ -53,10 +53,10 @@ LAYOUT_FEATURES = {
 }
 LAYOUTS = (*LAYOUT_FEATURES, "brick")
 #: What the Blender add-on stores and the tools use unless told otherwise: ``auto`` picks
-#: ``brick`` (the smallest at L <= 8: 0.10-0.24x ``grid``'s GPU bytes; on llvmpipe its frames are 1.66x ``grid``'s at
-#: level 6, 1.12x at 7, 1.08x at 8 once each program compiles only its own paths, docs/benchmarks/render.md: memory,
-#: and the .blend size it sets, are what the default is chosen for)
-#: unless its dense level-(L-2) index (8 MiB at L = 9, 64 MiB at L = 10) makes it larger than ``grid``.
+#: ``brick`` (the smallest at L <= 8: 0.09-0.22x ``grid``'s GPU bytes; on llvmpipe its frames are 1.60x ``grid``'s at
+#: level 6, 1.09x at 7, 1.02x at 8, surface ADFs, docs/benchmarks/render.md: memory, and the .blend size it sets, are
+#: what the default is chosen for) unless its dense level-(L-2) index (8 MiB at L = 9, 64 MiB at L = 10; half that
+#: in its 16-bit form, which needs bricks + coarse leaves <= 65,535) makes it larger than ``grid``.
 DEFAULT_LAYOUT = "auto"
 #: The ``brick`` textures that hold nothing but the ADF's samples, quantised and placed by position:
 #: a store that keeps the ADF beside its pack may leave them out and make them again
