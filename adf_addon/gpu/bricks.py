@@ -115,7 +115,7 @@ def coarse_end_uniforms(ends) -> dict:
 
 
 def coarse_ends(uniforms) -> np.ndarray:
-    """(16,) int64 ``end(l)`` slots of :func:`coarse_end_uniforms` (what the shader's ``adf_coarse_end`` reads)."""
+    """(16,) int64 ``end(l)`` slots of :func:`coarse_end_uniforms` (what the shader's ``adf_coarse_level`` reads)."""
     words = np.array(list(uniforms["adf_coarse_ends_lo"]) + list(uniforms["adf_coarse_ends_hi"]), dtype=np.int64)
     words &= 0xFFFFFFFF
     return np.stack([words & 0xFFFF, words >> 16], axis=1).reshape(-1)

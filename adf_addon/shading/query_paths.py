@@ -18,11 +18,11 @@ stored in a .blend gets the same program as a fresh one.
 
 from __future__ import annotations
 
+from ..gpu.bricks import GRID16_BIT
+
 #: ``ADF_QUERY_PATHS`` bits: the grid layout's index grid, the hash table, the brick layout with a 32-bit
 #: index grid, the brick layout with a 16-bit one (``gpu/bricks.py``: a pack has one form, so one is compiled).
 PATH_GRID, PATH_HASH, PATH_BRICK, PATH_BRICK16 = 1, 2, 4, 8
-#: Bit 15 of ``adf_brick_shifts`` (``gpu.bricks.GRID16_BIT``): the pack's brick index grid is 16-bit.
-_GRID16_BIT = 1 << 15
 #: ``adf_normal_mode`` (1 rgb8, 2 float, 3 oct16) -> its ``ADF_NORMAL_FORMATS`` bit (0: no normal texture).
 NORMAL_FORMAT_BITS = {0: 0, 1: 1, 2: 2, 3: 4}
 
@@ -30,7 +30,7 @@ NORMAL_FORMAT_BITS = {0: 0, 1: 1, 2: 2, 3: 4}
 def query_paths(uniforms: dict) -> int:
     """``ADF_QUERY_PATHS`` of a pack (its uniforms, ``adf_addon.gpu.pack``'s names)."""
     if int(uniforms["adf_brick_level"]) >= 0:
-        return PATH_BRICK16 if int(uniforms.get("adf_brick_shifts", 0)) & _GRID16_BIT else PATH_BRICK
+        return PATH_BRICK16 if int(uniforms.get("adf_brick_shifts", 0)) & GRID16_BIT else PATH_BRICK
     grid_level, max_level = int(uniforms["adf_grid_level"]), int(uniforms["adf_max_level"])
     paths = PATH_GRID if grid_level >= 0 else 0
     if grid_level < max_level:
