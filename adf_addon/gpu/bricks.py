@@ -9,7 +9,8 @@ hash (16 B per slot, ~2.3 slots per leaf). Here the octree is cut at level
   exact integer per level-G cell, in one of two forms:
 
   - *16-bit* (R16 unorm, 2 B per cell; whenever bricks + coarse leaves <= 65535 and
-    G <= 15, which is every ADF of level <= 8 measured): ``v = texel * 65535``. The
+    G <= 15: every ADF of level <= 7 the trade-off sweep measured, 37 of its 40 at
+    level 8): ``v = texel * 65535``. The
     coarse leaves come first, ordered by level (then leaf order), so ``v`` below
     ``end(G)`` is coarse leaf ``v``, whose level is the first ``l`` with
     ``v < end(l)``; ``end(l)``, the number of coarse leaves of level <= l, is 16-bit

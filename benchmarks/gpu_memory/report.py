@@ -81,6 +81,7 @@ def write_report(data: dict, normals: dict | None = None) -> str:
     m = data["machine"]
     gl = m.get("gl") or {}
     plan = data["plan"]
+    grid16 = sum(1 for mesh in data["meshes"] if mesh["bricks"].get("brick_grid_bits") == 16)
     lines = [
         "# GPU memory: shared samples, 16-bit bricks, octahedral normals",
         "",
@@ -96,7 +97,8 @@ def write_report(data: dict, normals: dict | None = None) -> str:
         "",
         "The layout (`docs/gpu-layout.md`, `adf_addon/gpu/bricks.py`): a level-(L−2) index grid (one exact"
         " integer per cell: a coarse leaf or a brick; R16, 2 B per cell, wherever bricks + coarse leaves ≤ 65,535,"
-        " which holds for every row below, else R32F); for every cell with deeper leaves (a **brick**) its samples"
+        f" else R32F: {grid16} of the {len(data['meshes'])} level-{plan['level']} surface ADFs below are 16-bit);"
+        " for every cell with deeper leaves (a **brick**) its samples"
         " in **cubes** of 3³ lattice points (R16 unorm: 2 B per point): one cube with the corners of its level-(L−1)"
         " leaf children, one per interior child with the corners of its level-L leaves. Every corner of every leaf"
         " is a cube point, so leaves need no corner copies and no index; a header per brick (RGBA32F: range, child"
