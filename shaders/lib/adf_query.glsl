@@ -193,10 +193,16 @@ ivec3 adf_brick_texel_of(int leaf, vec4 info)
     return block * 3 + ivec3(corner & 1, (corner >> 1) & 1, corner >> 2);
 }
 
-ivec3 adf_brick_texel(int leaf, out vec4 info)
+// The header of a brick leaf's brick.
+vec4 adf_brick_header(int leaf)
 {
     int b = (-1 - leaf) >> 6;
-    info = texelFetch(adf_brick_info, ivec2(b & ((1 << (adf_brick_shifts & 31)) - 1), b >> (adf_brick_shifts & 31)), 0);
+    return texelFetch(adf_brick_info, ivec2(b & ((1 << (adf_brick_shifts & 31)) - 1), b >> (adf_brick_shifts & 31)), 0);
+}
+
+ivec3 adf_brick_texel(int leaf, out vec4 info)
+{
+    info = adf_brick_header(leaf);
     return adf_brick_texel_of(leaf, info);
 }
 
@@ -290,9 +296,7 @@ void adf_corners(int leaf, out vec4 lo, out vec4 hi)
     lo = vec4(0.0);  // no brick leaves (handles < 0) in a pack compiled without them
     hi = vec4(0.0);
 #else
-    vec4 info;
-    adf_brick_texel(leaf, info);
-    adf_brick_corners(leaf, info, lo, hi);
+    adf_brick_corners(leaf, adf_brick_header(leaf), lo, hi);
 #endif
 }
 
