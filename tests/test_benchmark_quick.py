@@ -35,3 +35,10 @@ def test_core_benchmark_quick(tmp_path):
     assert all(v is not None and v >= 0 for v in entry["inherit"]["phases"].values())
     assert entry["baseline_same_octree"] and entry["baseline"]["exact_queries"] == entry["inherit"]["exact_queries"]
     assert "where the time goes" in report and "*before* (the builder at this tree)" in report
+    # The floors no engine can change: taking parts away can only lower the ratio, in this order.
+    from benchmarks.core.speed import floors
+
+    f = floors(entry)
+    assert 0.0 < f["free_engine"] < f["samples_only"] < entry["inherit"]["ratio"]
+    assert 0.0 < f["stored_fraction"] < 1.0
+    assert "What no exact-distance engine can change" in report

@@ -139,6 +139,71 @@ def _where_the_time_goes(entries: list[dict]) -> list[str]:
     return lines
 
 
+def floors(entry: dict) -> dict:
+    """What the best run of *ours* says about any engine: the build's ratio to the node with parts taken away.
+
+    Three figures from the measured phases (seconds of one run, so they share its load):
+
+    * ``free_engine``: libigl's phases (|d|, winding numbers, sheets) cost nothing; the numpy
+      bookkeeping stays (the octree logic, sign inheritance, assembly, the threshold check);
+    * ``samples_only``: only the stored samples are queried (every query that only decides a split, the
+      test points of cells that stay leaves and the second look's octant centres, costs nothing);
+    * ``engine_speedup_needed``: how many times faster libigl's phases must get to meet the bar with the
+      numpy as measured (``None``: the numpy alone is over the bar, so no engine suffices), and the same
+      with the numpy halved (``..._numpy_halved``).
+    """
+    ours = entry["inherit"]
+    node = entry["node_seconds"]
+    libigl, numpy_s = _split_seconds(ours)
+    queries = (ours["phases"].get("distance_unsigned") or 0.0) + (ours["phases"].get("distance_winding") or 0.0)
+    stored = ours["samples"] / ours["exact_queries"]
+    bar = BARS.get(entry["name"])
+
+    def needed(numpy_part: float):
+        room = bar * node - numpy_part if bar is not None else None
+        return None if room is None or room <= 0 else libigl / room
+
+    return {
+        "libigl": libigl,
+        "numpy": numpy_s,
+        "stored_fraction": stored,
+        "free_engine": numpy_s / node,
+        "samples_only": (libigl - queries * (1.0 - stored) + numpy_s) / node,
+        "engine_speedup_needed": needed(numpy_s),
+        "engine_speedup_needed_numpy_halved": needed(numpy_s / 2.0),
+        "bar": bar,
+    }
+
+
+def _floors_report(entries: list[dict]) -> list[str]:
+    """Markdown lines: the floors of :func:`floors` per mesh."""
+
+    def speedup(x):
+        return "none suffices" if x is None else f"{x:.1f}×"
+
+    lines = [
+        "What no exact-distance engine can change (from the phases of *ours* above): *free engine* is the"
+        " build's ratio to the node if libigl's phases (unsigned, winding, sheets) took no time at all;"
+        " *samples only* if every query that only decides a split (the test points of cells that stay leaves,"
+        " the second look's octant centres) were free and only the stored samples paid; the last two columns"
+        " are how many times faster libigl's phases would have to run to meet the bar with the numpy"
+        " bookkeeping as measured, and with it halved (*none suffices*: the numpy alone is over the bar).",
+        "",
+        "| mesh | bar | libigl s | numpy s | stored samples / queries | free engine | samples only |"
+        " engine speed-up needed | same, numpy halved |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for e in entries:
+        f = floors(e)
+        bar = "—" if f["bar"] is None else f"≤ {f['bar']:g}×"
+        lines.append(
+            f"| {e['name']} | {bar} | {f['libigl']:.2f} | {f['numpy']:.2f} | {f['stored_fraction']:.0%} |"
+            f" {f['free_engine']:.2f}× | {f['samples_only']:.2f}× | {speedup(f['engine_speedup_needed'])} |"
+            f" {speedup(f['engine_speedup_needed_numpy_halved'])} |"
+        )
+    return lines
+
+
 def _ratio_cell(entry: dict, engine: str) -> str:
     ratio = f"{entry[engine]['ratio']:.2f}×"
     return f" **{ratio}** |" if engine == "inherit" else f" {ratio} |"
@@ -214,7 +279,7 @@ def report(entries: list[dict]) -> list[str]:
                 + f" {r.get('other', 0.0):.2f} | {r['exact_queries']} | {r['sign_inherited']} |"
                 + f" {r['winding_queries']} | {r.get('peak_build_mb') or float('nan'):.0f} |"
             )
-    lines += ["", *_where_the_time_goes(entries)]
+    lines += ["", *_where_the_time_goes(entries), "", *_floors_report(entries)]
     floor = [e for e in entries if e["level"] == 8]
     if floor:
         lines += [
