@@ -41,4 +41,6 @@ def test_core_benchmark_quick(tmp_path):
     f = floors(entry)
     assert 0.0 < f["free_engine"] < f["samples_only"] < entry["inherit"]["ratio"]
     assert 0.0 < f["stored_fraction"] < 1.0
+    for key in ("engine_speedup_needed", "engine_speedup_needed_numpy_halved", "unsigned_speedup_needed_numpy_free"):
+        assert f[key] is None or f[key] > 0.0
     assert "What no exact-distance engine can change" in report

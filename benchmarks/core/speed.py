@@ -150,7 +150,10 @@ def floors(entry: dict) -> dict:
       test points of cells that stay leaves and the second look's octant centres, costs nothing);
     * ``engine_speedup_needed``: how many times faster libigl's phases must get to meet the bar with the
       numpy as measured (``None``: the numpy alone is over the bar, so no engine suffices), and the same
-      with the numpy halved (``..._numpy_halved``).
+      with the numpy halved (``..._numpy_halved``);
+    * ``unsigned_speedup_needed_numpy_free``: how many times faster the |d| queries alone (the AABB, what a
+      closest-point engine such as fcpw replaces; it has no winding number) must get with the numpy free
+      and the winding numbers and sheets as measured (``None``: those alone are over the bar).
     """
     ours = entry["inherit"]
     node = entry["node_seconds"]
@@ -158,6 +161,10 @@ def floors(entry: dict) -> dict:
     queries = (ours["phases"].get("distance_unsigned") or 0.0) + (ours["phases"].get("distance_winding") or 0.0)
     stored = ours["samples"] / ours["exact_queries"]
     bar = BARS.get(entry["name"])
+
+    unsigned = ours["phases"].get("distance_unsigned") or 0.0
+    unsigned_room = None if bar is None else bar * node - (libigl - unsigned)
+    unsigned_needed = None if unsigned_room is None or unsigned_room <= 0 else unsigned / unsigned_room
 
     def needed(numpy_part: float):
         room = bar * node - numpy_part if bar is not None else None
@@ -171,6 +178,7 @@ def floors(entry: dict) -> dict:
         "samples_only": (libigl - queries * (1.0 - stored) + numpy_s) / node,
         "engine_speedup_needed": needed(numpy_s),
         "engine_speedup_needed_numpy_halved": needed(numpy_s / 2.0),
+        "unsigned_speedup_needed_numpy_free": unsigned_needed,
         "bar": bar,
     }
 
@@ -187,11 +195,14 @@ def _floors_report(entries: list[dict]) -> list[str]:
         " *samples only* if every query that only decides a split (the test points of cells that stay leaves,"
         " the second look's octant centres) were free and only the stored samples paid; the last two columns"
         " are how many times faster libigl's phases would have to run to meet the bar with the numpy"
-        " bookkeeping as measured, and with it halved (*none suffices*: the numpy alone is over the bar).",
+        " bookkeeping as measured, and with it halved (*none suffices*: the numpy alone is over the bar);"
+        " *|d| alone, numpy free* how many times faster the AABB queries alone (what a closest-point engine"
+        " such as fcpw would replace: it has no winding number) would have to run with the numpy free and"
+        " the winding numbers and sheets as measured.",
         "",
         "| mesh | bar | libigl s | numpy s | stored samples / queries | free engine | samples only |"
-        " engine speed-up needed | same, numpy halved |",
-        "|---|---|---|---|---|---|---|---|---|",
+        " engine speed-up needed | same, numpy halved | \\|d\\| alone, numpy free |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for e in entries:
         f = floors(e)
@@ -200,6 +211,7 @@ def _floors_report(entries: list[dict]) -> list[str]:
             f"| {e['name']} | {bar} | {f['libigl']:.2f} | {f['numpy']:.2f} | {f['stored_fraction']:.0%} |"
             f" {f['free_engine']:.2f}× | {f['samples_only']:.2f}× | {speedup(f['engine_speedup_needed'])} |"
             f" {speedup(f['engine_speedup_needed_numpy_halved'])} |"
+            f" {speedup(f['unsigned_speedup_needed_numpy_free'])} |"
         )
     return lines
 
