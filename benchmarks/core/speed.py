@@ -142,7 +142,7 @@ def _where_the_time_goes(entries: list[dict]) -> list[str]:
 def floors(entry: dict) -> dict:
     """What the best run of *ours* says about any engine: the build's ratio to the node with parts taken away.
 
-    Three figures from the measured phases (seconds of one run, so they share its load):
+    Figures from the measured phases (seconds of one run, so they share its load):
 
     * ``free_engine``: libigl's phases (|d|, winding numbers, sheets) cost nothing; the numpy
       bookkeeping stays (the octree logic, sign inheritance, assembly, the threshold check);
@@ -158,17 +158,15 @@ def floors(entry: dict) -> dict:
     ours = entry["inherit"]
     node = entry["node_seconds"]
     libigl, numpy_s = _split_seconds(ours)
-    queries = (ours["phases"].get("distance_unsigned") or 0.0) + (ours["phases"].get("distance_winding") or 0.0)
+    unsigned = ours["phases"].get("distance_unsigned") or 0.0
+    queries = unsigned + (ours["phases"].get("distance_winding") or 0.0)
     stored = ours["samples"] / ours["exact_queries"]
     bar = BARS.get(entry["name"])
 
-    unsigned = ours["phases"].get("distance_unsigned") or 0.0
-    unsigned_room = None if bar is None else bar * node - (libigl - unsigned)
-    unsigned_needed = None if unsigned_room is None or unsigned_room <= 0 else unsigned / unsigned_room
-
-    def needed(numpy_part: float):
-        room = bar * node - numpy_part if bar is not None else None
-        return None if room is None or room <= 0 else libigl / room
+    def needed(part: float, fixed: float):
+        """How many times faster ``part`` must run for ``part + fixed`` to meet the bar (None: ``fixed`` misses it)."""
+        room = None if bar is None else bar * node - fixed
+        return None if room is None or room <= 0 else part / room
 
     return {
         "libigl": libigl,
@@ -176,9 +174,9 @@ def floors(entry: dict) -> dict:
         "stored_fraction": stored,
         "free_engine": numpy_s / node,
         "samples_only": (libigl - queries * (1.0 - stored) + numpy_s) / node,
-        "engine_speedup_needed": needed(numpy_s),
-        "engine_speedup_needed_numpy_halved": needed(numpy_s / 2.0),
-        "unsigned_speedup_needed_numpy_free": unsigned_needed,
+        "engine_speedup_needed": needed(libigl, numpy_s),
+        "engine_speedup_needed_numpy_halved": needed(libigl, numpy_s / 2.0),
+        "unsigned_speedup_needed_numpy_free": needed(unsigned, libigl - unsigned),
         "bar": bar,
     }
 
