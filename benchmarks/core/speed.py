@@ -161,7 +161,7 @@ def floors(entry: dict) -> dict:
     unsigned = ours["phases"].get("distance_unsigned") or 0.0
     queries = unsigned + (ours["phases"].get("distance_winding") or 0.0)
     stored = ours["samples"] / ours["exact_queries"]
-    bar = BARS.get(entry["name"])
+    bar = BARS.get(entry["name"]) if entry["level"] == 8 else None  # the bars name level 8, as the "met" column
 
     def needed(part: float, fixed: float):
         """How many times faster ``part`` must run for ``part + fixed`` to meet the bar (None: ``fixed`` misses it)."""
