@@ -44,13 +44,19 @@ ZIP_PLATFORMS = {("Linux", "x86_64"): "linux_x64", ("Darwin", "arm64"): "macos_a
 
 
 # ------------------------------------------------------------------ set-up
+#: The zip variant (scripts/build_extension.py) for the Python that runs this script: Blender 4.5-5.0
+#: embed 3.11, 5.1 and later 3.13.
+ZIP_VARIANTS = {(3, 11): "blender4.5", (3, 13): "blender5.1"}
+
+
 def find_zip(dist: Path = ROOT / "dist") -> Path:
-    """The extension zip of this platform that ``scripts/build_extension.py`` wrote to ``dist``."""
+    """The zip of this platform and Python that ``scripts/build_extension.py`` wrote to ``dist``."""
     suffix = ZIP_PLATFORMS.get((platform.system(), platform.machine()))
-    zips = sorted(dist.glob(f"adf_preview-*-{suffix}.zip")) if suffix else []
+    variant = ZIP_VARIANTS.get(sys.version_info[:2])
+    zips = sorted(dist.glob(f"adf_preview-*-{variant}-{suffix}.zip")) if suffix and variant else []
     if not zips:
-        raise SystemExit(f"blender_demo: no extension zip for this platform in {dist}; "
-                         "run scripts/build_extension.py first")
+        raise SystemExit(f"blender_demo: no extension zip for this platform and Python "
+                         f"{sys.version_info[0]}.{sys.version_info[1]} in {dist}; run scripts/build_extension.py first")
     return zips[-1]
 
 
@@ -78,7 +84,7 @@ def addon_module(name: str):
 
 
 def init_gpu(bpy) -> None:
-    """Make ``gpu`` usable in background mode (one tiny Workbench render), then start from an empty scene."""
+    """Make ``gpu`` usable in background mode (``gpu.init`` or one tiny Workbench render), then an empty scene."""
     addon_module("shading.blender_info").init_gpu_background()
     bpy.ops.wm.read_homefile(use_empty=True)
     bpy.context.scene.view_settings.view_transform = "Standard"  # PNG colours as drawn, no tone mapping

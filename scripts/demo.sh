@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The README's main job: set everything up, build the Blender extension zip,
-# install it into a throw-away Blender user repository, build Suzanne's ADF
-# with the Build ADF operator, save out/demo.blend and write the overlay's
+# The README's main job, on the newest Blender (.venv: bpy 5.3.1): set
+# everything up, build the Blender extension zips, install the one for this
+# platform and Python into a throw-away Blender user repository, build
+# Suzanne's ADF with the Build ADF operator, save out/demo.blend and write the overlay's
 # pictures to out/ (scripts/blender_demo.py; extra arguments go to it, e.g.
 # --level 7 --size 384).
 #

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The README's test command: set everything up, lint, run the whole suite.
-# The Blender background cases (tests/blender) run once per tested Blender,
-# 4.5 LTS and 5.0, each from its own virtual environment made by the
-# bootstrap; a missing one is a failure here, not a skip.
-#   bash scripts/test.sh                          everything, both Blenders
+# The Blender background cases (tests/blender) run once per tested Blender:
+# 4.5 LTS, 5.2 LTS and 5.3 (on Vulkan, and the cases that draw once more on
+# OpenGL), each from its own virtual environment made by the bootstrap; a
+# missing one is a failure here, not a skip.
+#   bash scripts/test.sh                          everything, every Blender
 #   ADF_BLENDER=4.5 bash scripts/test.sh tests/blender   one Blender's cases
 #   ADF_BLENDER_JOBS=1 bash scripts/test.sh       cases one at a time (default: 2 in parallel)
 set -euo pipefail

@@ -39,7 +39,7 @@ from adf_addon.core.distance import SignedDistance
 tm = trimesh.creation.icosphere(3)
 sd = SignedDistance(Mesh(np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64), {}))
 p = np.array([[0.0, 0, 0], [2.0, 0, 0], [0.5, 0, 0]])
-print(list(np.round(sd.unsigned(p), 2)), list(np.round(sd.winding_number(p), 1)))
+print(np.round(sd.unsigned(p), 2).tolist(), np.round(sd.winding_number(p), 1).tolist())  # plain floats on numpy 1 and 2
 print(sorted(m for m in sys.modules if m.split(".")[0] == "scipy"))
 """)
     assert out.splitlines() == ["[1.0, 1.0, 0.5] [1.0, 0.0, 1.0]", "[]"], out

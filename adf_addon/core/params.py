@@ -19,8 +19,12 @@ from .tolerance import tol
 BYTES_PER_CELL = 73
 BYTES_PER_CACHED_SAMPLE = 28
 #: libigl's AABB and fast-winding-number trees plus the mesh arrays, per
-#: triangle (measured: 351 B/face on a 1.3M-triangle sphere).
-BYTES_PER_FACE = 400
+#: triangle. Measured on a 1,310,720-triangle sphere inside bpy 4.5.18, 5.2.6
+#: and 5.3.1 alike (resident memory after malloc_trim): AABB 240 MiB, fast
+#: winding number 285-289 MiB, float64/int64 mesh arrays 45 MiB, 456-459 B/face.
+#: (The 351 B/face measured earlier was RSS growth inside a process whose
+#: allocator had freed pages to reuse, not what the trees hold.)
+BYTES_PER_FACE = 460
 #: Default memory budget: generous on a desktop, finite so an unreachable
 #: target error cannot exhaust the machine.
 DEFAULT_MAX_MEMORY_MB = 2048.0

@@ -114,11 +114,18 @@ def create_shader(iface: ProgramInterface):
 def init_gpu_background() -> None:
     """Make ``gpu`` usable in ``blender --background`` / ``import bpy``.
 
-    Blender creates its GPU context lazily; in background mode the ``gpu``
-    constructors fail until something has rendered, so render one 8x8
-    Workbench frame first.
+    Blender creates its GPU context lazily. 5.2 and later have ``gpu.init()``
+    for exactly this (and refuse ``gpu`` calls until it ran); older ones only
+    make the context when something renders, so there one 8x8 Workbench frame
+    of the current scene is rendered (its render engine and resolution are
+    changed: call it before setting a scene up).
     """
-    import bpy  # lazy: only inside Blender
+    import gpu  # lazy: only inside Blender
+
+    if hasattr(gpu, "init"):
+        gpu.init()  # idempotent; raises SystemError when no backend can start
+        return
+    import bpy
 
     scene = bpy.context.scene
     scene.render.engine = "BLENDER_WORKBENCH"

@@ -6,10 +6,11 @@ The pytest process itself never imports bpy: every bpy case runs in its own
 version of :data:`BLENDERS` (each its own virtual environment, made by
 ``scripts/bootstrap.sh``).
 
-Choosing versions: ``ADF_BLENDER=4.5`` (or ``5.0``, or ``4.5,5.0``, the
-default) runs the cases on those only; pytest's ``-k 4.5`` does the same per
-test. A version whose environment is missing is skipped with the command
-that makes it, unless ``ADF_REQUIRE_BLENDERS=1`` (``scripts/test.sh`` sets it),
+Choosing versions: ``ADF_BLENDER=4.5`` (or ``5.2``, ``5.3``, ``5.3-opengl``,
+``4.5,5.3``; unset: 4.5, 5.2 and 5.3 on both backends, see :data:`BLENDERS`)
+runs the cases on those only; pytest's ``-k 4.5`` does the same per test.
+A version whose environment is missing is skipped with the command that
+makes it, unless ``ADF_REQUIRE_BLENDERS=1`` (``scripts/test.sh`` sets it),
 which makes that a failure.
 
 How a case ends, and what the test says (:func:`outcome`): a case passes
@@ -54,11 +55,22 @@ ZIP_PLATFORM = {
 
 @dataclass(frozen=True)
 class Blender:
-    """One tested Blender: the bpy wheel of ``requirements`` installed in ``venv``."""
+    """One tested Blender run: the bpy wheel of ``requirements`` installed in ``venv``, on one GPU backend.
 
-    series: str  # "4.5"
+    ``series`` names the run in test ids and ``ADF_BLENDER`` (``"5.3-opengl"``); ``release`` is the
+    Blender it is (``"5.3"``). ``backend`` is the GPU backend every case that draws must report
+    (None: not checked, Blenders before 5.2 have no ``gpu.init`` to ask without drawing); ``env``
+    is added to the case's environment; a ``draws_only`` run takes only the cases marked
+    ``@draws`` (:mod:`case_marks`).
+    """
+
+    series: str  # "4.5", "5.3-opengl"
+    release: str  # "5.3"
     venv: Path
     requirements: Path
+    backend: str | None = None
+    env: tuple = ()
+    draws_only: bool = False
 
     @property
     def python(self) -> Path:
@@ -71,31 +83,54 @@ class Blender:
         assert m, f"{self.requirements} pins no bpy version"
         return m.group(1)
 
+    @property
+    def python_tag(self) -> str:
+        """``"cp311"`` / ``"cp313"``: the Python of the bpy wheel, which picks the extension zip."""
+        return "cp311" if self.release in ("4.5", "5.0") else "cp313"
+
     def missing(self) -> str | None:
         """Why this Blender cannot run here (None when it can)."""
         if not self.python.is_file():
             return (f"Blender {self.series}: no virtual environment {self.venv.relative_to(ROOT)} "
-                    f"(make it with: bash scripts/bootstrap.sh)")
+                    f"(make it with: {'ADF_BLENDER=' + self.release + ' ' if self.release == '5.0' else ''}"
+                    f"bash scripts/bootstrap.sh)")
         return None
 
 
-#: The tested Blenders, newest 4.5 LTS and newest 5.0 on PyPI. ``.venv`` is the project's own
-#: environment (bpy 5.0.1, what everything else uses); 4.5 has one of its own.
+#: Environment that hides every Vulkan driver, so Blender 5.3 starts on OpenGL (its fallback).
+NO_VULKAN = (("VK_ICD_FILENAMES", "/none"), ("VK_DRIVER_FILES", "/none"))
+
+#: Every Blender run the suite knows, oldest first: the newest 4.5 LTS, 5.2 LTS and 5.3 on PyPI, 5.3 once
+#: on Vulkan (what it starts on; Mesa's lavapipe here) and once more on OpenGL for the cases that draw.
+#: ``.venv`` is the project's own environment (bpy 5.3.1, what everything else uses). 5.0 (Python 3.11,
+#: like 4.5) runs only when ``ADF_BLENDER`` names it: the suite's time goes to the Blenders of today.
 BLENDERS = {
-    "4.5": Blender("4.5", ROOT / ".venv-blender-4.5", ROOT / "requirements-blender-4.5.txt"),
-    "5.0": Blender("5.0", ROOT / ".venv", ROOT / "requirements.txt"),
+    "4.5": Blender("4.5", "4.5", ROOT / ".venv-blender-4.5", ROOT / "requirements-blender-4.5.txt"),
+    "5.0": Blender("5.0", "5.0", ROOT / ".venv-blender-5.0", ROOT / "requirements-blender-5.0.txt"),
+    "5.2": Blender("5.2", "5.2", ROOT / ".venv-blender-5.2", ROOT / "requirements-blender-5.2.txt",
+                   backend="OPENGL"),
+    "5.3": Blender("5.3", "5.3", ROOT / ".venv", ROOT / "requirements.txt", backend="VULKAN"),
+    "5.3-opengl": Blender("5.3-opengl", "5.3", ROOT / ".venv", ROOT / "requirements.txt", backend="OPENGL",
+                          env=NO_VULKAN, draws_only=True),
 }
+#: What runs when ``ADF_BLENDER`` is unset.
+DEFAULT_SERIES = ("4.5", "5.2", "5.3", "5.3-opengl")
 #: Seconds a process may take to exit after it printed ``CASE OK`` (a clean exit takes well under 2 s).
 EXIT_GRACE_S = 30.0
 
 
 def selected_series() -> list[str]:
-    """The versions to run (``ADF_BLENDER``, default all), in :data:`BLENDERS` order."""
-    wanted = [s.strip() for s in os.environ.get("ADF_BLENDER", ",".join(BLENDERS)).split(",") if s.strip()]
+    """The runs to make (``ADF_BLENDER``, default :data:`DEFAULT_SERIES`), in :data:`BLENDERS` order.
+
+    A release names all its runs (``5.3``: Vulkan and OpenGL); ``5.3-opengl`` names one.
+    """
+    raw = os.environ.get("ADF_BLENDER")
+    wanted = [s.strip() for s in raw.split(",") if s.strip()] if raw else list(DEFAULT_SERIES)
     unknown = [s for s in wanted if s not in BLENDERS]
     if unknown:
-        raise pytest.UsageError(f"ADF_BLENDER: unknown Blender {unknown}; tested: {', '.join(BLENDERS)}")
-    return [s for s in BLENDERS if s in wanted]
+        raise pytest.UsageError(f"ADF_BLENDER: unknown Blender {unknown}; known: {', '.join(BLENDERS)}")
+    chosen = set(wanted) | {s for s, b in BLENDERS.items() if b.release in wanted and raw}
+    return [s for s in BLENDERS if s in chosen]
 
 
 def require_blender(series: str) -> Blender:
@@ -107,6 +142,26 @@ def require_blender(series: str) -> Blender:
             pytest.fail(why, pytrace=False)
         pytest.skip(why)
     return blender
+
+
+# ----------------------------------------------------------------- which cases
+def case_functions() -> dict[str, bool]:
+    """``case_*`` function name -> whether it is marked ``@draws``, found without importing (they need bpy)."""
+    import ast
+
+    cases = {}
+    for path in sorted(HERE.glob("cases_*.py")):
+        for n in ast.parse(path.read_text()).body:
+            if isinstance(n, ast.FunctionDef) and n.name.startswith("case_"):
+                assert n.name not in cases, f"two cases modules define {n.name}"
+                cases[n.name] = any(isinstance(d, ast.Name) and d.id == "draws" for d in n.decorator_list)
+    return cases
+
+
+def runs_case(series: str, case: str, cases: dict[str, bool] | None = None) -> bool:
+    """Whether the run ``series`` takes ``case`` (a draws-only run takes the ``@draws`` cases)."""
+    cases = case_functions() if cases is None else cases
+    return cases[case] or not BLENDERS[series].draws_only
 
 
 # ----------------------------------------------------------------- one case
@@ -210,9 +265,43 @@ def _follow(proc, marker, failed_marker, timeout, grace, t0, name, series) -> Ca
 def execute(case: str, series: str, tmp_path: Path, env: dict | None = None, timeout: float = 300.0) -> CaseRun:
     """Run ``case`` with Blender ``series``'s Python in its own process (see :func:`watch`)."""
     tmp_path.mkdir(parents=True, exist_ok=True)
-    full_env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "res"), **(env or {}))
-    cmd = [str(BLENDERS[series].python), str(RUNNER), case, str(tmp_path)]
+    blender = BLENDERS[series]
+    full_env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "res"), **dict(blender.env), **(env or {}))
+    cmd = [str(blender.python), str(RUNNER), case, str(tmp_path)]
     return watch(cmd, f"CASE OK {case}", full_env, timeout, case, series, failed_marker=f"CASE FAILED {case}")
+
+
+#: A line Blender or Python prints when something deprecated was used (a case passes only without one).
+DEPRECATION = re.compile(r"^.*\bdeprecated?\b.*$", re.M | re.I)
+#: run_case.py's line saying which GPU backend the case drew on ("gpu backend VULKAN"; "gpu backend none").
+BACKEND_LINE = re.compile(r"^gpu backend (\S+)$", re.M)
+
+
+def backend_problem(run: CaseRun, cases: dict[str, bool] | None = None) -> str | None:
+    """Why a passed case's GPU backend is wrong for its run (None when it is right or not checked).
+
+    A run with a :attr:`Blender.backend` must draw there, never silently on the fallback; a case that
+    drew on a Blender whose release has an OpenGL-only run must be marked ``@draws`` (else OpenGL
+    would never see it); a draws-only run's case must draw.
+    """
+    blender = BLENDERS[run.series]
+    if blender.backend is None:
+        return None
+    found = BACKEND_LINE.findall(run.stdout)
+    if not found:
+        return "run_case.py printed no 'gpu backend' line"
+    drew = found[-1] != "none"
+    if drew and found[-1] != blender.backend:
+        return (f"drew on {found[-1]}, not {blender.backend}"
+                + (" (is Mesa's lavapipe installed? scripts/bootstrap.sh installs mesa-vulkan-drivers)"
+                   if blender.backend == "VULKAN" else ""))
+    marked = (case_functions() if cases is None else cases).get(run.case, True)
+    split = any(b.draws_only and b.release == blender.release for b in BLENDERS.values())
+    if drew and split and not marked:
+        return "the case draws but is not marked @draws (case_marks.py), so its OpenGL run would be missed"
+    if blender.draws_only and not drew:
+        return "the case is marked @draws but did not draw"
+    return None
 
 
 def check(run: CaseRun) -> str:
@@ -221,13 +310,20 @@ def check(run: CaseRun) -> str:
     if why is None:
         expected = BLENDERS[run.series].bpy_version
         assert f"bpy {expected}" in run.stdout, f"{run.case} did not run on bpy {expected}:\n{run.stdout[-2000:]}"
-        return run.stdout
+        why = backend_problem(run)
+        if why is None:
+            deprecated = DEPRECATION.findall(run.stdout + run.stderr)
+            if not deprecated:
+                return run.stdout
+            why = f"DEPRECATED API used: {deprecated[:3]}"
+        else:
+            why = f"GPU BACKEND: {why}"
     pytest.fail(f"{run.case} on Blender {run.series}: {why}\n--- stdout\n{run.stdout[-8000:]}\n"
                 f"--- stderr\n{run.stderr[-8000:]}", pytrace=False)
 
 
 def run_case(case: str, tmp_path: Path, env: dict | None = None, timeout: float = 300.0,
-             series: str = "5.0") -> str:
+             series: str = "5.3") -> str:
     """Run one case on Blender ``series`` now; fail unless it passed (see :func:`outcome`)."""
     require_blender(series)
     return check(execute(case, series, tmp_path, env, timeout))
@@ -273,18 +369,19 @@ class CasePool:
 _BUILT: dict = {}
 
 
-@pytest.fixture(scope="session", name="extension_zip")
-def extension_zip_fixture(tmp_path_factory) -> Path:
-    """The extension zip for this platform, built by scripts/build_extension.py into a tmp dir.
+@pytest.fixture(scope="session", name="extension_zips")
+def extension_zips_fixture(tmp_path_factory) -> dict[str, Path]:
+    """This platform's extension zips by Python tag (``"cp311"``, ``"cp313"``), built by
+    scripts/build_extension.py into a tmp dir.
 
     Wheels are cached in the repository's wheels/ (ignored by git); only the
     first run on a machine downloads them from PyPI. Test modules import this
     fixture (there is deliberately no conftest.py here: other test modules do
     ``from conftest import ...`` and a second conftest would shadow theirs);
-    ``_BUILT`` makes the two imports share one build.
+    ``_BUILT`` makes the imports share one build.
     """
-    if "zip" in _BUILT:
-        return _BUILT["zip"]
+    if "zips" in _BUILT:
+        return _BUILT["zips"]
     if ZIP_PLATFORM is None:
         pytest.skip(f"no extension platform for {platform.system()} {platform.machine()}")
     out = tmp_path_factory.mktemp("extension")
@@ -295,7 +392,10 @@ def extension_zip_fixture(tmp_path_factory) -> Path:
     )
     if proc.returncode != 0:
         pytest.fail(f"scripts/build_extension.py failed\n{proc.stdout[-6000:]}\n{proc.stderr[-6000:]}", pytrace=False)
-    zips = sorted((out / "dist").glob(f"adf_preview-*-{ZIP_PLATFORM}.zip"))
-    assert len(zips) == 1, sorted(p.name for p in (out / "dist").iterdir())
-    _BUILT["zip"] = zips[0]
-    return zips[0]
+    zips = {}
+    for tag, label in (("cp311", "blender4.5"), ("cp313", "blender5.1")):
+        found = sorted((out / "dist").glob(f"adf_preview-*-{label}-{ZIP_PLATFORM}.zip"))
+        assert len(found) == 1, (tag, sorted(p.name for p in (out / "dist").iterdir()))
+        zips[tag] = found[0]
+    _BUILT["zips"] = zips
+    return zips

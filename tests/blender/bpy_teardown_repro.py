@@ -5,7 +5,8 @@
 Imports bpy, registers one thing (MODE), prints ``END <version> <MODE>`` and
 lets the interpreter exit without unregistering it. Never imports the add-on.
 
-Measured with bpy 4.5.17 (Linux, Python 3.11), and the reason the add-on
+Measured with bpy 4.5.17 and 4.5.18 (Linux, Python 3.11; 5.0.1, 5.2.6 and 5.3.1 exit 0 in every
+mode), and the reason the add-on
 unregisters itself from Python's ``atexit`` when bpy runs as a module
 (``adf_addon/blender/registration.py``):
 

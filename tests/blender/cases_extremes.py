@@ -218,10 +218,14 @@ def _progress_lines(text: str, name: str) -> list:
     return out
 
 
+#: The big case's budget: the trees (BYTES_PER_FACE x 1,310,720 = 575 MiB) and level 5 fit.
+BIG_BUDGET_MB = 700
+
+
 def case_million_triangles_progress_and_budget(tmp):
     """1,310,720 triangles at level 5: progress reported, budget respected, refusals clear and harmless.
 
-    * 600 MiB budget (trees ~500 MiB): builds; the background-mode progress
+    * 700 MiB budget (trees ~575 MiB): builds; the background-mode progress
       lines rise monotonically from 0% to 100%; at every progress report the
       process holds less than the budget above where it started (at each
       report of the tree and refinement phases: trees, cache, ADF and the mesh
@@ -231,7 +235,7 @@ def case_million_triangles_progress_and_budget(tmp):
       band points in the error measurement) are bounded at 256 B per triangle.
     * 256 MiB: refused with the triangle count and MiB needed, before any
       distance tree is built; the previous ADF and the mesh settings unchanged.
-    * 327,680 triangles, 125.5 MiB (holds the trees, not level 5): builds,
+    * 327,680 triangles, 144.25 MiB (holds the trees, not level 5): builds,
       stops early with a warning and ``budget_limited`` in the stats and panel.
     """
     import bpy
@@ -265,7 +269,7 @@ def case_million_triangles_progress_and_budget(tmp):
     try:
         t0 = time.perf_counter()
         with captured_output() as out, _PeakRSS() as rss:
-            assert build(max_level=5, max_memory_mb=600) == {"FINISHED"}
+            assert build(max_level=5, max_memory_mb=BIG_BUDGET_MB) == {"FINISHED"}
         seconds = time.perf_counter() - t0
     finally:
         operators.sync_progress = sync_progress
@@ -274,17 +278,17 @@ def case_million_triangles_progress_and_budget(tmp):
     assert len(lines) >= 8 and fractions == sorted(fractions), lines
     assert fractions[0] <= 0.1 and fractions[-1] == 1.0, lines
     assert {"distance tree", "build", "assemble", "done"} <= {p for p, _ in lines}, lines
-    budget = 600 * 2**20
+    budget = BIG_BUDGET_MB * 2**20
     if rss.base:
         worst = max(held, key=lambda h: h[1])
-        assert worst[1] < budget, f"held {worst[1] / 2**20:.0f} MiB at {worst[0]!r}, over the 600 MiB budget"
+        assert worst[1] < budget, f"held {worst[1] / 2**20:.0f} MiB at {worst[0]!r}, over {BIG_BUDGET_MB} MiB"
         assert rss.increase < budget + 256 * faces, f"peak RSS grew by {rss.increase / 2**20:.0f} MiB"
     header = store.read_header(obj.data)
     stats = header["stats"]
     assert header["adf"]["info"]["mesh"]["faces"] == faces and not stats["budget_limited"], stats
     assert stats["level_reached"] == 5 and state_of(obj).state == status.OK
     _check_sphere(obj, store.load_adf(obj.data))
-    print(f"1.3M triangles, level 5, 600 MiB: {seconds:.1f} s, {len(lines)} progress lines, held at most "
+    print(f"1.3M triangles, level 5, {BIG_BUDGET_MB} MiB: {seconds:.1f} s, {len(lines)} progress lines, held at most "
           f"{max(h for _, h in held) / 2**20:.0f} MiB, peak +{rss.increase / 2**20:.0f} MiB, "
           f"{stats['leaves']:,} leaves")
 
@@ -301,25 +305,25 @@ def case_million_triangles_progress_and_budget(tmp):
     try:
         t0 = time.perf_counter()
         message = expect_error(lambda: build(max_level=5, max_memory_mb=256), "Big", "1,310,720 triangles",
-                               "500 MiB", "256 MiB memory budget")
+                               "575 MiB", "256 MiB memory budget")
         refused = time.perf_counter() - t0
     finally:
         job.ResponsiveDistance.__init__ = original_init
     assert trees == [], "the distance trees were built before the refusal"
     assert snapshot(obj.data) == before and data_counts() == counts
-    assert obj.data.adf_build.max_memory_mb == 600 and state_of(obj).state == status.OK
+    assert obj.data.adf_build.max_memory_mb == BIG_BUDGET_MB and state_of(obj).state == status.OK
     print(f"256 MiB: refused in {refused:.1f} s: {message.strip()}")
 
-    # Trees fit (400 B x 327,680 = 125 MiB), level 5 does not: a coarser ADF, flagged.
+    # Trees fit (460 B x 327,680 = 143.75 MiB), level 5 does not: a coarser ADF, flagged.
     small = _add_big_sphere(subdivisions=7)
     assert len(small.data.polygons) == 327_680
     with captured_output() as out:
-        assert build(max_level=5, max_memory_mb=125.5) == {"FINISHED"}
+        assert build(max_level=5, max_memory_mb=144.25) == {"FINISHED"}
     stats = store.read_header(small.data)["stats"]
     assert stats["budget_limited"] and 0 < stats["level_reached"] < 5, stats
-    assert "stopped at level" in out.text and "125.5 MiB memory budget" in out.text, out.text[-2000:]
+    assert "stopped at level" in out.text and "144.25 MiB memory budget" in out.text, out.text[-2000:]
     assert ("label", "Stopped by the memory budget") in draw_panels()
-    print(f"327,680 triangles, 125.5 MiB: budget-limited at level {stats['level_reached']}, "
+    print(f"327,680 triangles, 144.25 MiB: budget-limited at level {stats['level_reached']}, "
           f"{stats['leaves']:,} leaves")
 
 

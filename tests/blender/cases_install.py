@@ -2,7 +2,12 @@
 
 The extension ships libigl and trimesh, no scipy (see adf_addon/core/libigl.py);
 the case blocks the test venv's own copies, so it passes only if the zip's
-wheels are enough.
+wheels are enough. ``ADF_TEST_ZIP`` is the zip for this Blender's Python
+(``blender4.5`` or ``blender5.1``); the other Python's zip must be refused
+(``ADF_TEST_OTHER_ZIP``, when set). The level-8 overlay is checked against
+Workbench (IoU >= 0.99), survives save and reopen pixel for pixel, and its
+mask is written to ``ADF_TEST_FRAME`` (when set) so the harness can compare
+Blender 5.3's Vulkan and OpenGL pictures.
 """
 
 import importlib
@@ -11,6 +16,8 @@ import importlib.machinery
 import os
 import sys
 from pathlib import Path
+
+from case_marks import draws
 
 BUNDLED_TOP_LEVEL = ("igl", "scipy", "trimesh")
 #: Enable/disable cycles through Blender's preferences (the source-tree cycles: cases_registration).
@@ -37,6 +44,12 @@ class _OnlyFromExtensionWheels(importlib.abc.MetaPathFinder):
         return spec
 
 
+#: The overlay against Workbench in the installed case: picture size and the IoU it must reach.
+WORKBENCH_SIZE = (256, 256)
+WORKBENCH_IOU = 0.99
+
+
+@draws
 def case_installed_zip(tmp):
     import bpy
     from cases_registration import _Counted, _diff, footprint
@@ -49,6 +62,9 @@ def case_installed_zip(tmp):
     module = "bl_ext.user_default.adf_preview"
     installed = extensions / "user_default" / "adf_preview"
 
+    other = os.environ.get("ADF_TEST_OTHER_ZIP")
+    if other:
+        _refused(other, installed)
     with _Counted() as counted:
         before = footprint(counted, full=True, package=module)
         result = bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default",
@@ -105,7 +121,9 @@ def case_installed_zip(tmp):
 
         assert Path(igl.__file__).resolve().is_relative_to(site.resolve()), igl.__file__
         assert "scipy" not in sys.modules and "scipy.sparse" not in sys.modules  # the stand-in is gone again
+        bpy.data.objects[f"{obj.name} ADF mesh"].hide_render = True
         cam = _camera()
+        obj, cam = _workbench_and_reopen(module, obj, cam, tmp)
         for i in range(PREFERENCE_CYCLES):
             assert _draw(module, obj, cam) > 50, i
             assert len(sys.modules[f"{module}.blender.overlay.cache"].CACHE) == 1, i
@@ -129,6 +147,67 @@ def case_installed_zip(tmp):
     print(f"INSTALL {PREFERENCE_CYCLES} preference cycles and removal: nothing left")
 
 
+def _refused(zip_path: str, installed: Path) -> None:
+    """The other Python's zip is refused by this Blender with a message naming the versions, and installs nothing.
+
+    Blender's operator returns FINISHED and reports the refusal as an ERROR line (measured on 4.5.18,
+    5.2.6, 5.3.1); what counts is that line and that nothing was installed or enabled.
+    """
+    import bpy
+    from cases_extremes import captured_output
+
+    with captured_output() as out:
+        bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
+    lines = [line for line in out.text.splitlines() if line.startswith("ERROR adf_preview:")]
+    assert lines and "Blender version" in lines[0], out.text[-2000:]
+    assert not installed.exists(), installed
+    assert "bl_ext.user_default.adf_preview" not in bpy.context.preferences.addons
+    print(f"INSTALL refused {Path(zip_path).name}: {lines[0]}")
+
+
+def _workbench_and_reopen(module: str, obj, cam, tmp: Path):
+    """Level-8 Build ADF, the overlay against Workbench, save, reopen, the same pixels again.
+
+    Returns the reopened ``(object, camera)``: the file's own, the old ones are gone with the old file.
+    """
+    import bpy
+    import numpy as np
+
+    reference = importlib.import_module(f"{module}.blender.overlay.reference")
+    store = sys.modules[f"{module}.blender.store"]
+    for other in bpy.context.view_layer.objects:
+        other.select_set(other == obj)
+    bpy.context.view_layer.objects.active = obj
+    assert bpy.ops.object.adf_build(max_level=8) == {"FINISHED"}
+    obj.adf_display.show = False
+    bpy.context.view_layer.update()
+    mask = reference.silhouette(reference.workbench_render(bpy.context.scene, cam, WORKBENCH_SIZE,
+                                                           tmp / "workbench.png"))
+    obj.adf_display.show = True
+    drawn = _frame(module, obj, cam, WORKBENCH_SIZE).drawn
+    score = reference.iou(mask, drawn)
+    print(f"INSTALL overlay vs Workbench, level 8, {WORKBENCH_SIZE[0]}x{WORKBENCH_SIZE[1]}: IoU {score:.4f} "
+          f"({int(drawn.sum())} / {int(mask.sum())} px)")
+    assert mask.sum() > 5000 and score >= WORKBENCH_IOU, score
+    frame_path = os.environ.get("ADF_TEST_FRAME")
+    if frame_path:
+        np.save(frame_path, drawn)
+    built = store.load_adf(obj.data)
+
+    path = tmp / "installed.blend"
+    name, cam_name = obj.name, cam.name
+    assert bpy.ops.wm.save_as_mainfile(filepath=str(path)) == {"FINISHED"}
+    assert bpy.ops.wm.open_mainfile(filepath=str(path)) == {"FINISHED"}
+    obj, cam = bpy.data.objects[name], bpy.data.objects[cam_name]
+    reopened = store.load_adf(obj.data)
+    assert reopened.leaf_count == built.leaf_count
+    assert np.array_equal(reopened.sample_value, built.sample_value)
+    again = _frame(module, obj, cam, WORKBENCH_SIZE).drawn
+    assert np.array_equal(again, drawn), int((again != drawn).sum())
+    print(f"INSTALL saved and reopened {path.name}: {reopened.leaf_count} leaves, the same pixels")
+    return obj, cam
+
+
 def _repo_index(module: str) -> int:
     import bpy
 
@@ -149,14 +228,17 @@ def _camera():
     return cam
 
 
-def _draw(module: str, obj, cam) -> int:
-    """Pixels the installed extension's overlay draws of ``obj`` from ``cam`` (its own modules, not the source's)."""
+def _frame(module: str, obj, cam, size):
+    """The installed extension's overlay of ``obj`` from ``cam`` (its own modules, not the source's)."""
     import bpy
 
     snapshot = importlib.import_module(f"{module}.blender.overlay.snapshot")
     prefs = importlib.import_module(f"{module}.blender.prefs").get_prefs()
-    size = (48, 48)
     view, projection = snapshot.camera_matrices(cam, bpy.context.evaluated_depsgraph_get(), size)
     obj.adf_display.show = True
-    frame = snapshot.render(size, [snapshot.overlay_step([obj], view, projection, size, prefs)])
-    return int(frame.drawn.sum())
+    return snapshot.render(size, [snapshot.overlay_step([obj], view, projection, size, prefs)])
+
+
+def _draw(module: str, obj, cam) -> int:
+    """Pixels the installed extension's overlay draws of ``obj`` from ``cam`` at 48 x 48."""
+    return int(_frame(module, obj, cam, (48, 48)).drawn.sum())

@@ -5,6 +5,8 @@ Each case prints its measurements (``OVERLAY ...`` lines) so a run by hand
 numbers behind the thresholds.
 """
 
+from case_marks import draws
+
 SIZE = (512, 512)
 #: Where the test camera looks at Suzanne from (about 6.5 units away: she fills ~40% of the frame).
 EYE = (2.6, -5.6, 2.0)
@@ -14,6 +16,7 @@ def _print(*parts):
     print("OVERLAY", *parts, flush=True)
 
 
+@draws
 def case_overlay_silhouettes_level8(tmp):
     """Level-8 Suzanne: IoU >= 0.99 against Workbench, unscaled, non-uniformly scaled, mirrored."""
     import bpy
@@ -59,6 +62,7 @@ def case_overlay_silhouettes_level8(tmp):
             assert p99 < 2.0, p99
 
 
+@draws
 def case_overlay_depth_composite(tmp):
     """ADF and meshes occlude each other: the composite holds the nearer of the two, both ways round."""
     import bpy
@@ -114,6 +118,7 @@ def case_overlay_depth_composite(tmp):
     assert np.count_nonzero(hidden) > 1000 and covered > 0.999, covered
 
 
+@draws
 def case_overlay_views_and_settings(tmp):
     """Every view draws, and the display properties (iso, ε, cap, safety, normals) act on the next draw."""
     import numpy as np
@@ -186,6 +191,7 @@ def case_overlay_views_and_settings(tmp):
     assert CACHE.report(obj.data)[0] == "CHECKMARK", CACHE.report(obj.data)
 
 
+@draws
 def case_overlay_cache_lifecycle(tmp):
     """Shared entries for linked duplicates, sweeps on delete, budget refusals, clears on load and unregister."""
     import bpy
@@ -263,6 +269,7 @@ def case_overlay_cache_lifecycle(tmp):
     _print(f"lifecycle: {cache.COUNTERS['uploads']} uploads in all, none alive after unregister")
 
 
+@draws
 def case_overlay_save_reload_no_rebuild(tmp):
     """After save and reload the overlay draws from the stored pack: no build, no packing, same pixels."""
     import importlib
@@ -328,6 +335,7 @@ def case_overlay_save_reload_no_rebuild(tmp):
     _print("reload: drawn from the stored pack, pixel-identical, no build and no packing")
 
 
+@draws
 def case_overlay_collection_instances(tmp):
     """An ADF mesh in an excluded collection, placed twice by collection-instancing empties (one nested):
     each instance's ADF is drawn where Blender draws the instance, exactly as the source moved there."""
@@ -407,6 +415,7 @@ def _store_as_version(store, obj, pack, version):
         store.PACK_VERSION = real
 
 
+@draws
 def case_overlay_draws_packs_of_the_previous_format(tmp):
     """A .blend saved before pack version 2 (the hash layout, no brick samplers) still draws: the overlay
     packs the ADF at draw time, says a rebuild stores the compact pack, and a rebuild does. Version-2

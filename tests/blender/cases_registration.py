@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import gc
 
+from case_marks import draws
+
 #: Register/unregister cycles of the cycle case.
 CYCLES = 50
 
@@ -200,6 +202,7 @@ def _draw(obj, cam, view: str):
     return overlay([obj], cam, (48, 48))
 
 
+@draws
 def case_register_cycle_50(tmp):
     """50 enable/disable cycles, an ADF drawn (shaded, octree wire) in each: nothing left after any disable."""
     import bpy

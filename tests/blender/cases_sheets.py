@@ -7,6 +7,8 @@ is off the lattice, and without the sheet shell the overlay draws nothing
 (``python tests/blender/run_case.py sheets_rotated_plane``).
 """
 
+from case_marks import draws
+
 SIZE = (384, 384)
 EYE = (2.2, -3.4, 2.6)
 
@@ -28,6 +30,7 @@ def _rotated_plane():
     return obj
 
 
+@draws
 def case_sheets_rotated_plane(tmp):
     """Level 8, rotation applied: IoU >= 0.98 against Workbench with the default shell; stats and panel say so."""
     import bpy

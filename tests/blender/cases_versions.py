@@ -1,8 +1,14 @@
 """The version-specific paths of adf_addon/blender/versions.py, on the Blender running the case."""
 
 
+#: OpenVDB major version bundled by each tested Blender (bpy wheels 4.5.18, 5.0.1, 5.2.6, 5.3.1).
+OPENVDB_MAJOR = {(4, 5): 12, (5, 0): 12, (5, 2): 13, (5, 3): 13}
+
+
 def case_version_specific_paths(tmp):
     """OpenVDB module, grid nodes and ID-property layout answer as measured on this Blender."""
+    import sys
+
     import bpy
 
     from adf_addon.blender import versions
@@ -10,7 +16,13 @@ def case_version_specific_paths(tmp):
 
     vdb = openvdb_module.load()
     assert vdb.__name__ in ("openvdb", "pyopenvdb"), vdb.__name__
-    assert openvdb_module.version().startswith("12."), openvdb_module.version()
+    # Measured: 4.5 LTS and 5.0 bundle OpenVDB 12, 5.2 LTS and 5.3 OpenVDB 13 (same Python API for ours).
+    major = OPENVDB_MAJOR[bpy.app.version[:2]]
+    assert openvdb_module.version().startswith(f"{major}."), (bpy.app.version_string, openvdb_module.version())
+    # In the bpy wheel it sits in Blender's own site-packages of this Python (python3.11 or python3.13).
+    where = f"python{sys.version_info[0]}.{sys.version_info[1]}"
+    assert where in vdb.__file__ or "site-packages" not in vdb.__file__, vdb.__file__
+    print(f"VERSIONS Blender {bpy.app.version_string}: OpenVDB {openvdb_module.version()} from {vdb.__file__}")
     grid = vdb.createLevelSetSphere(radius=1.0, voxelSize=0.1)
     assert grid.activeVoxelCount() > 0
     path = tmp / "sphere.vdb"

@@ -6,7 +6,8 @@
 ``CASE`` is the name of a ``case_*`` function in one of the ``cases_*.py``
 modules beside this file (with or without the ``case_`` prefix; a new
 ``cases_*.py`` needs no registration anywhere); ``list`` prints them all.
-Prints ``bpy <version>`` and ``CASE OK <name>`` and exits 0 on success; a
+Prints ``bpy <version>``, ``gpu backend <name>`` (what it drew on, see
+:func:`gpu_backend`) and ``CASE OK <name>`` and exits 0 on success; a
 failure prints the traceback and ``CASE FAILED <name>`` and exits 1. pytest runs every case in its own
 subprocess, once per tested Blender (test_blender_cases.py), so a crash in
 bpy cannot take the suite down, and a process that dies *after* ``CASE OK``
@@ -24,6 +25,7 @@ import os
 import sys
 import tempfile
 import traceback
+import warnings
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -45,6 +47,22 @@ def all_cases() -> dict:
     return cases
 
 
+def gpu_backend() -> str:
+    """The GPU backend the case drew on (``VULKAN``, ``OPENGL``), ``none`` when it drew nothing, ``unknown`` before 5.2.
+
+    Blender 5.2+ has ``gpu.init`` and refuses ``gpu.platform`` queries until the GPU is initialised,
+    so asking draws nothing; older Blenders cannot be asked without drawing.
+    """
+    import gpu
+
+    if not hasattr(gpu, "init"):
+        return "unknown"
+    try:
+        return gpu.platform.backend_type_get()
+    except SystemError:  # "GPU functions for drawing requires the gpu module to be initialized"
+        return "none"
+
+
 def main(argv) -> int:
     args = argv[argv.index("--") + 1:] if "--" in argv else argv[1:]
     if not args:
@@ -53,6 +71,9 @@ def main(argv) -> int:
     tmp = Path(args[1]) if len(args) > 1 else Path(tempfile.mkdtemp(prefix="adf-case-"))
     tmp.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("BLENDER_USER_RESOURCES", str(tmp / "res"))
+    # A deprecated Blender API (bpy, gpu, mathutils) called from the add-on's code, from the source tree or
+    # installed, is an error in every case on every Blender: the next release may remove it.
+    warnings.filterwarnings("error", category=DeprecationWarning, module=r"(adf_addon|bl_ext)(\.|$)")
     for p in (str(ROOT), str(HERE)):
         if p not in sys.path:
             sys.path.insert(0, p)
@@ -74,6 +95,7 @@ def main(argv) -> int:
         return 1
     bpy = sys.modules.get("bpy") or importlib.import_module("bpy")
     print(f"bpy {'.'.join(map(str, bpy.app.version))}")
+    print(f"gpu backend {gpu_backend()}")
     print(f"CASE OK {name}")
     sys.stdout.flush()
     return 0

@@ -14,6 +14,8 @@ from blender_testing import BLENDERS, EXIT_GRACE_S, HERE, CaseRun, outcome, requ
 
 pytestmark = pytest.mark.blender
 REPRO = HERE / "bpy_teardown_repro.py"
+#: Each Blender once: the repro draws nothing, so a release's second GPU backend adds nothing here.
+SERIES = [s for s in selected_series() if not BLENDERS[s].draws_only]
 
 
 def _repro(series: str, mode: str) -> CaseRun:
@@ -22,17 +24,17 @@ def _repro(series: str, mode: str) -> CaseRun:
     return watch([str(blender.python), str(REPRO), mode], "END ", dict(os.environ), 120.0, mode, series, grace=10.0)
 
 
-@pytest.mark.parametrize("series", selected_series())
+@pytest.mark.parametrize("series", SERIES)
 @pytest.mark.parametrize("mode", ["none", "draw_handler_atexit", "operator_atexit"])
 def test_bpy_exits_cleanly_when_nothing_is_left(series, mode):
     run = _repro(series, mode)
     assert run.passed_checks and run.returncode == 0, (outcome(run), run.stdout[-2000:], run.stderr[-2000:])
 
 
-@pytest.mark.parametrize("series", selected_series())
+@pytest.mark.parametrize("series", SERIES)
 @pytest.mark.parametrize("mode", ["draw_handler", "operator"])
 def test_bpy_teardown_with_something_left(series, mode):
-    """bpy 4.5.17 alone: a draw handler left at exit is a SIGSEGV, an operator class a hang; 5.0.1 exits 0."""
+    """bpy 4.5 alone: a draw handler left at exit is a SIGSEGV, an operator class a hang; 5.x exits 0."""
     run = _repro(series, mode)
     assert run.passed_checks, run.stdout[-2000:]
     if series == "4.5":
@@ -64,4 +66,4 @@ def test_outcome_names_every_ending():
 
 def test_every_blender_has_its_requirements():
     for series, blender in BLENDERS.items():
-        assert blender.bpy_version.startswith(series + "."), (series, blender.bpy_version)
+        assert blender.bpy_version.startswith(blender.release + "."), (series, blender.bpy_version)
