@@ -5,11 +5,11 @@
 # on) and one virtual environment per tested Blender:
 #   .venv               Python 3.13  requirements.txt              bpy 5.3.1 + everything (what the project uses)
 #   .venv-blender-5.2   Python 3.13  requirements-blender-5.2.txt  bpy 5.2.6 + what tests/blender's cases need
+#   .venv-blender-5.0   Python 3.11  requirements-blender-5.0.txt  bpy 5.0.1 + what tests/blender's cases need
 #   .venv-blender-4.5   Python 3.11  requirements-blender-4.5.txt  bpy 4.5.18 + the cases' needs + the numpy 1 leg
-#   .venv-blender-5.0   Python 3.11  requirements-blender-5.0.txt  only when ADF_BLENDER names 5.0
 # Each is (re)installed only when its requirements file changed (a hash stamp
 # inside it), so re-running does nothing when everything is in place.
-#   bash scripts/bootstrap.sh                    the default Blenders (4.5, 5.2, 5.3)
+#   bash scripts/bootstrap.sh                    the default Blenders (4.5, 5.0, 5.2, 5.3)
 #   ADF_BLENDER=5.3 bash scripts/bootstrap.sh    .venv only (ADF_BLENDER: the tested Blenders, e.g. 4.5,5.3;
 #                                                .venv is always made: lint and pytest run in it)
 # Python 3.11 and 3.13 are looked for on PATH (python3.11, python3.13, python3)
@@ -32,7 +32,7 @@ if ((${#missing[@]})); then
   apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 
-blenders=",${ADF_BLENDER:-4.5,5.2,5.3},"
+blenders=",${ADF_BLENDER:-4.5,5.0,5.2,5.3},"
 
 # find_python X.Y: an interpreter of Python X.Y (PYTHONXY, PATH, then pyenv's versions), or a message and exit 1.
 find_python() {

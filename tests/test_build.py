@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from adf_addon.core import BudgetError, BuildParams, Mesh, SignedDistance, build, sample
-from adf_addon.core.build import leaf_crossing
+from adf_addon.core.crossing import leaf_crossing
 from adf_addon.core.sampling import locate
 
 N_POINTS = 100_000

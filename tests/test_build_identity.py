@@ -7,7 +7,10 @@ builder before that work: first on a392263, then (after main's sheet leaves and 
 which change sheet ADFs on purpose) on main at f24a33f, each time with this file copied into
 ``git archive <commit>`` extracted next to ``shared/``; the overhead work matched both. Rewritten since for
 issue 15's second look at cells above the max level (``core/threshold.py`` ``DENSE_MARGIN``: fewer leaves on
-purpose; with it switched off the builder still matched the previous digests bit for bit). Rewrite them only
+purpose; with it switched off the builder still matched the previous digests bit for bit), and for issue 22's
+honest tree estimate (``BYTES_PER_FACE`` 400 -> 460: less room for cells under a budget, so only the two
+budget-limited cases changed; the L5 one's budget went 0.45 -> 0.5 MiB to stop inside level 5 as before;
+all 13 match on numpy 1.26 and 2.5, ``tests/test_numpy1.py``). Rewrite them only
 for a change that is *meant* to change the ADF (and say so in its commit):
 
     .venv/bin/python tests/test_build_identity.py --write
@@ -42,7 +45,7 @@ CASES = {
     "sheet_disc_global_L5": ("demo:tilted_disc", dict(kind="global", max_level=5), True),
     "suzanne_surface_L0": ("suzanne.obj", dict(kind="surface", max_level=0), True),
     "suzanne_boundary_L3_error_0": ("suzanne.obj", dict(kind="boundary", max_level=3, error=0.0), True),
-    "suzanne_global_L5_budget_stops_early": ("suzanne.obj", dict(kind="global", max_level=5, max_memory_mb=0.45), True),
+    "suzanne_global_L5_budget_stops_early": ("suzanne.obj", dict(kind="global", max_level=5, max_memory_mb=0.5), True),
 }
 
 

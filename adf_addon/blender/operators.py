@@ -26,8 +26,8 @@ from .geometry import evaluated_triangles
 from .job import BuildJob, BuildTask
 from .modal import ModalJobMixin
 from .prefs import get_prefs, gpu_layout
-from .props import BuildSettingsProps, skip_save
 from .settings import BuildSettings, geometry_hash, source_hash
+from .settings_props import BuildSettingsProps, skip_save
 
 
 def gpu_pack_function(prefs):

@@ -9,8 +9,8 @@ from types import SimpleNamespace
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
-from .props import BuildSettingsProps
 from .settings import DEFAULT_GPU_LAYOUT, BuildSettings
+from .settings_props import BuildSettingsProps
 
 ROOT_PACKAGE = __package__.rpartition(".")[0]
 DEFAULT_GPU_MEMORY_MB = 1024.0

@@ -112,7 +112,7 @@ def view_mark(obj, context, header: dict) -> tuple[str, str] | None:
 
     from ..core.mesh import Mesh
     from ..planning import view as view_plan
-    from . import view_ops
+    from .cameras import as_matrix, scene_camera, viewport_camera
 
     built = ((header or {}).get("stats") or {}).get("view")
     if not isinstance(built, dict):
@@ -120,12 +120,12 @@ def view_mark(obj, context, header: dict) -> tuple[str, str] | None:
     depsgraph = context.evaluated_depsgraph_get()
     try:
         if built.get("source") == "viewport" and getattr(getattr(context, "space_data", None), "region_3d", None):
-            camera = view_ops.viewport_camera(context)
+            camera = viewport_camera(context)
         else:
-            camera = view_ops.scene_camera(context.scene, depsgraph)
+            camera = scene_camera(context.scene, depsgraph)
     except Exception as exc:  # noqa: BLE001 - no camera: say so, the panel goes on
         return ("INFO", f"Cannot compare with the view: {exc}")
-    world = view_ops.as_matrix(obj.matrix_world)
+    world = as_matrix(obj.matrix_world)
     geometry = cached_geometry_hash(obj, depsgraph)
     key = (obj.as_pointer(), geometry, camera.view.tobytes(), camera.projection.tobytes(), camera.width,
            camera.height, world.tobytes())

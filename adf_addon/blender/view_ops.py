@@ -41,6 +41,7 @@ from ..core.errors import ADFError, ParameterError
 from ..core.mesh import Mesh
 from ..planning import view as view_plan
 from . import store
+from .cameras import as_matrix, scene_camera, viewport_camera
 from .geometry import evaluated_triangles
 from .job import CallJob
 from .operators import BuildOperatorMixin, Prepared, _in_object_mode, gpu_pack_function
@@ -56,45 +57,6 @@ VIEW_KIND_ITEMS = [
     ("SURFACE", "Surface", "Error bounded near the surface, relative to the distance elsewhere"),
 ]
 DEFAULT_VIEW_MAX_LEVEL = 10
-
-
-def as_matrix(m) -> np.ndarray:
-    return np.array([list(row) for row in m], dtype=np.float64)
-
-
-def scene_camera(scene, depsgraph) -> view_plan.ViewCamera:
-    """The scene camera at the render resolution; ParameterError with a clear message when unusable."""
-    cam = scene.camera
-    if cam is None:
-        raise ParameterError("the scene has no camera: set one (Scene Properties > Camera) or use From Viewport")
-    if cam.type != "CAMERA":
-        raise ParameterError(f"the scene camera '{cam.name}' is a {cam.type.lower()}, not a camera")
-    if cam.data.type == "PANO":
-        raise ParameterError(f"camera '{cam.name}' is panoramic: Build for View plans perspective and "
-                             "orthographic cameras only")
-    r = scene.render
-    w = max(1, int(r.resolution_x * r.resolution_percentage / 100))
-    h = max(1, int(r.resolution_y * r.resolution_percentage / 100))
-    world = as_matrix(cam.matrix_world)
-    if abs(np.linalg.det(world[:3, :3])) < 1e-12:
-        raise ParameterError(f"camera '{cam.name}' has a zero scale")
-    rigid = world.copy()
-    rigid[:3, :3] /= np.linalg.norm(rigid[:3, :3], axis=0)
-    projection = as_matrix(cam.calc_matrix_camera(depsgraph, x=w, y=h, scale_x=r.pixel_aspect_x,
-                                                  scale_y=r.pixel_aspect_y))
-    return view_plan.ViewCamera(np.linalg.inv(rigid), projection, w, h)
-
-
-def viewport_camera(context) -> view_plan.ViewCamera:
-    """The 3D viewport's view at its region size."""
-    space = getattr(context, "space_data", None)
-    rv3d = getattr(space, "region_3d", None) if getattr(space, "type", None) == "VIEW_3D" else None
-    area = getattr(context, "area", None)
-    region = next((r for r in getattr(area, "regions", ()) if r.type == "WINDOW"), None)
-    if rv3d is None or region is None:
-        raise ParameterError("From Viewport needs a 3D viewport: run it from the 3D view's sidebar or menu")
-    return view_plan.ViewCamera(as_matrix(rv3d.view_matrix), as_matrix(rv3d.window_matrix),
-                                max(1, region.width), max(1, region.height))
 
 
 @dataclass

@@ -84,17 +84,6 @@ def _crossing(corner_values: np.ndarray, half_diag: float) -> np.ndarray:
     return _absmin_or_negative(corner_values) <= half_diag
 
 
-def leaf_crossing(adf) -> np.ndarray:
-    """(N,) bool: the builder's crossing test applied to every leaf of ``adf``."""
-    half_diag = np.sqrt(3.0) / 2.0 * adf.finest_cell * np.left_shift(1, adf.max_level - adf.leaf_level.astype(np.int64))
-    # min and max of float32 values are the float32 of the float64 ones: reduce first, widen (N,) only.
-    values = adf.leaf_corner_values()
-    # Over the 8 columns, not along the short rows (3x faster); float32 min and max are exact.
-    columns = [values[:, c] for c in range(8)]
-    low, high = np.minimum.reduce(columns), np.maximum.reduce(columns)
-    return np.maximum(low.astype(np.float64), -high.astype(np.float64)) <= half_diag
-
-
 def _window_pairs(grid: np.ndarray, reduce) -> np.ndarray:
     """(m, 2, 2, 2) ``reduce`` over the 2x2x2 windows of (m, 3, 3, 3) grids: each child's 8 corners."""
     g = reduce(grid[..., :2], grid[..., 1:])

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .adf import ADF
-from .build import leaf_crossing
+from .crossing import leaf_crossing
 from .distance import SignedDistance
 from .sampling import locate, sample
 from .sheets import field_of

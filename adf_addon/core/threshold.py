@@ -37,6 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import lattice
+from .crossing import leaf_crossing
 from .tolerance import tol
 
 #: Fraction of the threshold above which a cell's 19-point estimate splits it.
@@ -121,7 +122,6 @@ def unmet_leaves(adf, threshold: float, candidates: np.ndarray) -> tuple[np.ndar
 
 def promised_leaves(adf) -> np.ndarray:
     """(N,) bool: leaves where the threshold is promised (global: all; others: crossing), unmet ones excluded."""
-    from .build import leaf_crossing  # build imports this module
 
     threshold = float((adf.info or {}).get("threshold") or 0.0)
     candidates = np.ones(len(adf.leaf_level), dtype=bool) if adf.kind == "global" else leaf_crossing(adf)
@@ -140,7 +140,6 @@ def report(adf, threshold: float, kind: str, near_sheet=None) -> dict:
     (``|d| - t/2`` is V-shaped there) is expected to be above a tight
     threshold: those are counted as ``likely_missed_at_sheets`` instead.
     """
-    from .build import leaf_crossing
 
     candidates = adf.leaf_level == adf.max_level
     if kind != "global":

@@ -49,7 +49,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import lattice
-from ..core.build import build, cubic_domain, leaf_crossing
+from ..core.build import build, cubic_domain
+from ..core.crossing import leaf_crossing
 from ..core.distance import SignedDistance
 from ..core.errors import ParameterError
 from ..core.mesh import Mesh

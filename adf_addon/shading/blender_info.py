@@ -120,13 +120,12 @@ def init_gpu_background() -> None:
     of the current scene is rendered (its render engine and resolution are
     changed: call it before setting a scene up).
     """
-    import gpu  # lazy: only inside Blender
+    import bpy  # lazy: only inside Blender (and first: ``gpu`` exists once bpy is imported)
+    import gpu
 
     if hasattr(gpu, "init"):
         gpu.init()  # idempotent; raises SystemError when no backend can start
         return
-    import bpy
-
     scene = bpy.context.scene
     scene.render.engine = "BLENDER_WORKBENCH"
     scene.render.resolution_x = scene.render.resolution_y = 8

@@ -30,8 +30,8 @@ from pathlib import Path
 
 from ..common import provenance
 from . import speed
+from .inputs import ROOT, mesh_extent
 
-ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "meshes"
 OUT = ROOT / "docs" / "benchmarks"
 KINDS = ("boundary", "surface", "global")
@@ -53,14 +53,6 @@ def _run_json(args: list[str], timeout: float, cwd: Path = ROOT) -> dict:
     # The JSON document is the output's tail: one line, or an indented block starting with "{".
     start = max(i for i, line in enumerate(lines) if line.startswith("{"))
     return json.loads("\n".join(lines[start:]))
-
-
-def _mesh_extent(spec: str) -> tuple[float, int]:
-    from adf_addon.cli.commands import load_mesh
-
-    mesh = load_mesh(spec)
-    lo, hi = mesh.bounds
-    return float((hi - lo).max()), int(len(mesh.faces))
 
 
 def _analytic_obj(tmp: Path) -> str:
@@ -94,7 +86,7 @@ def sweep(quick: bool, baseline=None) -> dict:
         meshes["torus-102k"] = _analytic_obj(tmp)
     rows, peers = [], []
     for name, path in meshes.items():
-        extent, faces = _mesh_extent(path)
+        extent, faces = mesh_extent(path)
         error = RELATIVE_ERROR * extent
         for kind in KINDS:
             for level in levels:
@@ -182,7 +174,8 @@ def report(data: dict) -> str:
             b, s = _find(rows, name, "boundary", level), _find(rows, name, "surface", level)
             if b and s:
                 lines.append(f"| {name} | {level} | {b['cells']} | {s['cells']} | {s['cells'] / b['cells']:.2f} |")
-    lines += ["", "## Blender 5.0 *Mesh to SDF Grid* (OpenVDB), band 3 voxels, same finest voxel size", "",
+    lines += ["", "## Blender's *Mesh to SDF Grid* (OpenVDB; version in the header), band 3 voxels, "
+              "same finest voxel size", "",
               "| mesh | voxels across | seconds (best of runs) | SDF only s | active voxels | narrow-band bytes |"
               " output area / input area | Hausdorff |", "|---|---|---|---|---|---|---|---|"]
     for p in peers:

@@ -39,7 +39,7 @@ def run(shared, run_json, python, peer, quick: bool, baseline=None) -> list[dict
     builds (its own ``benchmarks.core.run_one``, sign inheritance on) join the
     round-robin as *before*, so before and after see the same background load.
     """
-    from .benchmark import ROOT, _mesh_extent
+    from .inputs import ROOT, mesh_extent
 
     level = 6 if quick else 8
     rounds = 1 if quick else 5
@@ -47,7 +47,7 @@ def run(shared, run_json, python, peer, quick: bool, baseline=None) -> list[dict
     out = []
     for name, file, (how, value) in meshes:
         path = str(shared / file)
-        extent, faces = _mesh_extent(path)
+        extent, faces = mesh_extent(path)
         error = value if how == "absolute" else value * extent
         runs = {engine: [] for engine in ENGINES if engine != "baseline" or baseline is not None}
         for _ in range(rounds):

@@ -33,6 +33,7 @@ from pathlib import Path
 
 from ..common import provenance
 from . import modelcheck as tradeoff_modelcheck
+from .jsonfile import dump
 from .shapes import mesh_paths
 from .sweep import FULL, QUICK, Plan, Sweep
 
@@ -45,33 +46,6 @@ def _extent(path: str) -> float:
 
     lo, hi = load_mesh(path).bounds
     return float((hi - lo).max())
-
-
-def _rounded(obj, digits: int = 5):
-    """``obj`` with every float rounded to ``digits`` significant digits (timings and errors need no more)."""
-    if isinstance(obj, float):
-        return float(f"{obj:.{digits}g}")
-    if isinstance(obj, dict):
-        return {k: _rounded(v, digits) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_rounded(v, digits) for v in obj]
-    return obj
-
-
-def dump(data: dict) -> str:
-    """The JSON document with one row per line (diff-friendly, a third of the indented size)."""
-    data = _rounded(data)
-    parts = []
-    for key, value in data.items():
-        if isinstance(value, list) and value and isinstance(value[0], dict):
-            body = "[\n" + ",\n".join(json.dumps(v, separators=(",", ":")) for v in value) + "\n]"
-        elif key == "model" and isinstance(value, dict):
-            body = "{\n" + ",\n".join(f"{json.dumps(k)}: {json.dumps(v, separators=(',', ':'))}"
-                                       for k, v in value.items()) + "\n}"
-        else:
-            body = json.dumps(value)
-        parts.append(f"{json.dumps(key)}: {body}")
-    return "{\n" + ",\n".join(parts) + "\n}\n"
 
 
 def _document(plan: Plan, quick: bool, sweep: Sweep | None, complete: bool) -> dict:

@@ -1,4 +1,4 @@
-"""Blender 5.0's *Mesh to SDF Grid* at the voxel sizes of several ADF levels, in one bpy process.
+"""Blender's *Mesh to SDF Grid* (the bpy of .venv) at the voxel sizes of several ADF levels, in one bpy process.
 
     python -m benchmarks.tradeoff.blender MESH --levels 5,6,7 [--repeats N]
 

@@ -74,7 +74,7 @@ def main(argv: list[str]) -> None:
     data = json.loads(path.read_text())
     paths = mesh_paths(ta.names(data), Path(tempfile.mkdtemp(prefix="adf-tradeoff-")))
     data["model"] = run(data, paths)
-    from .benchmark import dump
+    from .jsonfile import dump
 
     path.write_text(dump(data))
 

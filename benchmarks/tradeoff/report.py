@@ -70,7 +70,7 @@ def _header(data: dict) -> list[str]:
         " a saved ADF holds (1 B per leaf + 4 B per sample).",
         "- Peers on the same meshes in the same run: a dense float32 grid of the finest resolution (exact distance"
         " at all (2^L+1)^3 points, traced by the *same* trace shader through a drop-in dense `adf_query.glsl`:"
-        " `benchmarks/tradeoff/dense.py`), and Blender 5.0's Mesh to SDF Grid at the same voxel size"
+        " `benchmarks/tradeoff/dense.py`), and Blender's Mesh to SDF Grid at the same voxel size"
         " (`benchmarks/tradeoff/blender.py`).",
         "",
         "Budget rules that keep the sweep finite (`benchmarks/tradeoff/sweep.py`):"
@@ -320,7 +320,7 @@ def _dense(data: dict) -> list[str]:
 
 def _blender(data: dict) -> list[str]:
     lines = [
-        "## Peer: Blender 5.0 Mesh to SDF Grid (OpenVDB narrow band, 3 voxels), same voxel size",
+        "## Peer: Blender's Mesh to SDF Grid (OpenVDB narrow band, 3 voxels), same voxel size",
         "",
         "Time of Mesh to SDF Grid + Grid to Mesh (best of the repeats), the meshed zero level against the input"
         " (area ratio, Hausdorff / size), the grid's memory: *values* = active voxels × 4 B, *OpenVDB* = its own"

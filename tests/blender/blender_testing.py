@@ -7,7 +7,7 @@ version of :data:`BLENDERS` (each its own virtual environment, made by
 ``scripts/bootstrap.sh``).
 
 Choosing versions: ``ADF_BLENDER=4.5`` (or ``5.2``, ``5.3``, ``5.3-opengl``,
-``4.5,5.3``; unset: 4.5, 5.2 and 5.3 on both backends, see :data:`BLENDERS`)
+``4.5,5.3``; unset: 4.5, 5.0, 5.2 and 5.3 on both backends, see :data:`BLENDERS`)
 runs the cases on those only; pytest's ``-k 4.5`` does the same per test.
 A version whose environment is missing is skipped with the command that
 makes it, unless ``ADF_REQUIRE_BLENDERS=1`` (``scripts/test.sh`` sets it),
@@ -92,8 +92,7 @@ class Blender:
         """Why this Blender cannot run here (None when it can)."""
         if not self.python.is_file():
             return (f"Blender {self.series}: no virtual environment {self.venv.relative_to(ROOT)} "
-                    f"(make it with: {'ADF_BLENDER=' + self.release + ' ' if self.release == '5.0' else ''}"
-                    f"bash scripts/bootstrap.sh)")
+                    f"(make it with: bash scripts/bootstrap.sh)")
         return None
 
 
@@ -102,8 +101,8 @@ NO_VULKAN = (("VK_ICD_FILENAMES", "/none"), ("VK_DRIVER_FILES", "/none"))
 
 #: Every Blender run the suite knows, oldest first: the newest 4.5 LTS, 5.2 LTS and 5.3 on PyPI, 5.3 once
 #: on Vulkan (what it starts on; Mesa's lavapipe here) and once more on OpenGL for the cases that draw.
-#: ``.venv`` is the project's own environment (bpy 5.3.1, what everything else uses). 5.0 (Python 3.11,
-#: like 4.5) runs only when ``ADF_BLENDER`` names it: the suite's time goes to the Blenders of today.
+#: ``.venv`` is the project's own environment (bpy 5.3.1, what everything else uses); 5.0 (Python 3.11,
+#: like 4.5) stays in the matrix since the suite's time allows it (about 2.4 min of ~17 here).
 BLENDERS = {
     "4.5": Blender("4.5", "4.5", ROOT / ".venv-blender-4.5", ROOT / "requirements-blender-4.5.txt"),
     "5.0": Blender("5.0", "5.0", ROOT / ".venv-blender-5.0", ROOT / "requirements-blender-5.0.txt"),
@@ -114,7 +113,7 @@ BLENDERS = {
                           env=NO_VULKAN, draws_only=True),
 }
 #: What runs when ``ADF_BLENDER`` is unset.
-DEFAULT_SERIES = ("4.5", "5.2", "5.3", "5.3-opengl")
+DEFAULT_SERIES = ("4.5", "5.0", "5.2", "5.3", "5.3-opengl")
 #: Seconds a process may take to exit after it printed ``CASE OK`` (a clean exit takes well under 2 s).
 EXIT_GRACE_S = 30.0
 

@@ -410,7 +410,7 @@ def case_view_camera_matches_blender(tmp):
     from bpy_extras.object_utils import world_to_camera_view
     from mathutils import Vector
 
-    from adf_addon.blender.view_ops import scene_camera
+    from adf_addon.blender.cameras import scene_camera
 
     cam, *_ = _scene()
     scene = bpy.context.scene

@@ -1,0 +1,252 @@
+"""Flat outlines at z = 0 and how far their traced rim lies from the true one (issue 26's figures).
+
+    python -m benchmarks.sheets.outlines [--quick] [--out DIR]
+
+The generated outlines of the issue — a 5-pointed star, a disc with a notch,
+a thin 20:1 strip — and the rotated-and-applied Blender *Plane*, each built
+at the default settings (level-8 surface, default threshold and shell),
+traced at 384² from three views and compared with the rasterised mesh from
+the same camera:
+
+* silhouette IoU of the traced ADF against the raster;
+* the rim distance: for every *rim pixel* of the traced picture (a hit pixel
+  with a 4-neighbour that is not a hit), the distance from its hit point to
+  the mesh's boundary edges, in finest cells (max and 99th percentile). An
+  outline drawn where it is gives about 0; an outline eroded by a cell
+  (the leaves beside the rim stay plain, see ``core/sheets.py``) about 1.
+
+Writes ``sheet-outlines[-quick].json`` and ``.md`` into ``--out`` (default ``docs/benchmarks``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from adf_addon.core.build import build
+from adf_addon.core.distance import SignedDistance
+from adf_addon.core.mesh import Mesh
+from adf_addon.core.params import BuildParams
+from adf_addon.shading import camera as cam
+
+from ..common.provenance import git_revision, machine, versions
+from ..tradeoff.shapes import ROOT
+from . import scenes
+
+LEVEL = 8
+#: The views of every outline: elevation above its plane in degrees (90: straight down) and azimuth offset.
+VIEWS = ((90.0, 0.0), (35.0, 20.0), (12.0, -40.0))
+
+
+# ---------------------------------------------------------------- outlines
+def _fan(outline: np.ndarray) -> Mesh:
+    """A flat mesh at z = 0: the (n, 2) closed ``outline`` (counter-clockwise, star-shaped from its centroid) fanned."""
+    n = len(outline)
+    centre = outline.mean(axis=0)
+    vertices = np.vstack([np.append(centre, 0.0), np.column_stack([outline, np.zeros(n)])])
+    i = np.arange(n)
+    faces = np.column_stack([np.zeros(n, np.int64), 1 + i, 1 + (i + 1) % n])
+    return Mesh.from_arrays(vertices, faces)
+
+
+def star(points: int = 5, outer: float = 1.0, inner: float = 0.4) -> Mesh:
+    """A flat ``points``-pointed star at z = 0 (2·points fan triangles, as the issue's bmesh star)."""
+    angle = np.pi / 2 + np.arange(2 * points) * np.pi / points
+    radius = np.where(np.arange(2 * points) % 2 == 0, outer, inner)
+    return _fan(np.column_stack([radius * np.cos(angle), radius * np.sin(angle)]))
+
+
+def notched_disc(radius: float = 1.0, sections: int = 96, notch_deg: float = 30.0, depth: float = 0.5) -> Mesh:
+    """A flat disc at z = 0 with a V notch cut ``depth`` into it around angle 0."""
+    angle = np.linspace(0.0, 2 * np.pi, sections, endpoint=False)
+    r = np.full(sections, radius)
+    off = np.abs((angle + np.pi) % (2 * np.pi) - np.pi)  # angular distance from 0
+    half = math.radians(notch_deg) / 2
+    inside = off < half
+    r[inside] = radius - depth * (1.0 - off[inside] / half)
+    return _fan(np.column_stack([r * np.cos(angle), r * np.sin(angle)]))
+
+
+def strip(length: float = 2.0, ratio: float = 20.0, segments: int = 20) -> Mesh:
+    """A thin flat ``length`` x ``length / ratio`` strip at z = 0, ``segments`` quads along it."""
+    width = length / ratio
+    x = np.linspace(-length / 2, length / 2, segments + 1)
+    vertices = np.concatenate([np.column_stack([x, np.full_like(x, -width / 2), np.zeros_like(x)]),
+                               np.column_stack([x, np.full_like(x, width / 2), np.zeros_like(x)])])
+    a = np.arange(segments)
+    b, c, d = a + 1, a + segments + 2, a + segments + 1
+    faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    return Mesh.from_arrays(vertices, faces)
+
+
+OUTLINES = {
+    "5-pointed star": star,
+    "disc with a notch": notched_disc,
+    "20:1 strip": strip,
+    "Blender Plane, rotation (0.4, 0.2, 0) applied": scenes.rotated_plane,
+}
+
+
+# ------------------------------------------------------------------ metric
+def boundary_edges(mesh: Mesh) -> np.ndarray:
+    """(E, 2, 3) float64 end points of the edges used by exactly one triangle (the outline)."""
+    f = mesh.faces
+    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    unique, counts = np.unique(edges, axis=0, return_counts=True)
+    return mesh.vertices[unique[counts == 1]]
+
+
+def distance_to_segments(points: np.ndarray, segments: np.ndarray, chunk: int = 4096) -> np.ndarray:
+    """(N,) float64 distance of (N, 3) ``points`` to the nearest of (E, 2, 3) ``segments``."""
+    a, b = segments[:, 0], segments[:, 1]
+    ab = b - a
+    length2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
+    out = np.empty(len(points))
+    for start in range(0, len(points), chunk):
+        p = points[start : start + chunk, None, :]
+        t = np.clip(((p - a) * ab).sum(axis=2) / length2, 0.0, 1.0)
+        q = a + t[..., None] * ab
+        out[start : start + chunk] = np.sqrt(((p - q) ** 2).sum(axis=2)).min(axis=1)
+    return out
+
+
+def rim_pixels(hit: np.ndarray, outside: np.ndarray | None = None) -> np.ndarray:
+    """(H, W) bool: hit pixels with a 4-neighbour in ``outside`` (default: any pixel that is not a hit).
+
+    The image border counts as outside.
+    """
+    outside = ~hit if outside is None else outside
+    padded = np.pad(outside, 1, constant_values=True)
+    touches = padded[:-2, 1:-1] | padded[2:, 1:-1] | padded[1:-1, :-2] | padded[1:-1, 2:]
+    return hit & touches
+
+
+def exterior(hit: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the pixels that are not hits and connect (4-neighbours) to the image border.
+
+    The other non-hit pixels are holes inside the drawn shape (rays that slipped through the sheet);
+    they are counted apart, so the rim distance measures the outline.
+    """
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(~hit)
+    border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    return np.isin(labels, border[border > 0])
+
+
+def outline_camera(mesh: Mesh, elevation_deg: float, azimuth_deg: float, distance: float = 4.0) -> cam.Camera:
+    """A perspective camera looking at the flat mesh's centre from ``elevation_deg`` above its plane."""
+    v = mesh.vertices[np.unique(mesh.faces)]
+    centre = v.mean(axis=0)
+    largest = int(np.argmax(mesh.face_areas))
+    a, b, c = (mesh.vertices[mesh.faces[largest, k]] for k in range(3))
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n)
+    t = np.cross(n, [1.0, 0.0, 0.0])
+    if np.linalg.norm(t) < 1e-6:
+        t = np.cross(n, [0.0, 1.0, 0.0])
+    t /= np.linalg.norm(t)
+    s = np.cross(n, t)
+    az, e = math.radians(azimuth_deg), math.radians(elevation_deg)
+    horizontal = math.cos(az) * t + math.sin(az) * s
+    up = horizontal if elevation_deg >= 89.0 else n  # looking straight down, "up" must not be the view axis
+    eye = centre + distance * (math.cos(e) * horizontal + math.sin(e) * n)
+    return cam.Camera(cam.look_at(eye, centre, up), cam.perspective(35.0, 1.0, 0.5, 10.0))
+
+
+def measure(adf, mesh: Mesh, camera: cam.Camera, size=scenes.SIZE, max_iter: int = 512) -> dict:
+    """IoU against the raster and the rim distance (finest cells) of ``adf`` traced from ``camera``."""
+    from adf_addon.gl.mesh_raster import MeshRasterizer
+    from adf_addon.gl.metrics import iou
+    from adf_addon.gl.renderer import TraceRenderer
+    from adf_addon.shading.trace_settings import TraceSettings
+
+    tracer = TraceRenderer(adf)
+    raster = MeshRasterizer(mesh.vertices, mesh.faces, adf.origin, adf.size)
+    try:
+        img = tracer.render(camera, size, TraceSettings(max_iter=max_iter))
+        ref = raster.render(camera, size)
+    finally:
+        tracer.release()
+        raster.release()
+    hit = img.hit_mask
+    outside = exterior(hit)
+    rim = rim_pixels(hit, outside)
+    points = adf.origin + img.hit[rim][:, :3].astype(np.float64) * adf.size
+    cells = distance_to_segments(points, boundary_edges(mesh)) / adf.finest_cell if len(points) else np.zeros(0)
+    return {"iou": iou(hit, ref.mask), "mesh_pixels": int(ref.mask.sum()), "adf_pixels": int(hit.sum()),
+            "missing_pixels": int((ref.mask & ~hit).sum()), "extra_pixels": int((hit & ~ref.mask).sum()),
+            "hole_pixels": int((~hit & ~outside).sum()) - int((~ref.mask & ~exterior(ref.mask)).sum()),
+            "rim_pixels": int(rim.sum()),
+            "rim_max_cells": float(cells.max()) if len(cells) else None,
+            "rim_p99_cells": float(np.percentile(cells, 99)) if len(cells) else None,
+            "rim_median_cells": float(np.median(cells)) if len(cells) else None}
+
+
+def rows(level: int, quick: bool) -> list[dict]:
+    out = []
+    names = list(OUTLINES)[:1] if quick else list(OUTLINES)
+    for name in names:
+        mesh = OUTLINES[name]()
+        t0 = time.perf_counter()
+        adf = build(mesh, BuildParams(kind="surface", max_level=level), distance=SignedDistance(mesh))
+        seconds = time.perf_counter() - t0
+        for elevation, azimuth in (VIEWS[:1] if quick else VIEWS):
+            r = measure(adf, mesh, outline_camera(mesh, elevation, azimuth))
+            out.append({"mesh": name, "view": f"{elevation:g}° above, azimuth {azimuth:g}°", "level": level,
+                        "leaves": adf.leaf_count, "sheet_leaves": adf.sheet_count, "build_seconds": seconds, **r})
+    return out
+
+
+def report(doc: dict) -> str:
+    def g(x):
+        return "—" if x is None else f"{x:.3g}"
+
+    lines = [
+        "# Sheet outlines: where the traced rim lies",
+        "",
+        f"Generated by `python -m benchmarks.sheets.outlines` (git {doc['git']}, {doc['machine'].get('cpus', '?')} "
+        "cores; Mesa llvmpipe). "
+        f"Level-{doc['level']} surface ADFs at the default settings, 384² frames, 512 iterations; IoU of the traced "
+        "ADF against the rasterised mesh from the same camera; *holes*: pixels inside the drawn shape left "
+        "undrawn (beyond the mesh's own); *rim*: the traced picture's pixels beside its exterior, and the "
+        "distance from their hit points to the mesh's boundary edges in finest cells (0: the outline is drawn "
+        "where it is; about 1: eroded by a cell). Issue 26 asks for IoU ≥ 0.99 (Plane: ≥ 0.995 from the iso-like "
+        "views, ≥ 0.98 at 3°) and a rim within 0.25 finest cell.",
+        "",
+        "| mesh | view | leaves | sheet leaves | IoU | mesh px | ADF px | missing px | extra px | holes px | rim px "
+        "| rim max (cells) | rim p99 | rim median |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in doc["rows"]:
+        lines.append(f"| {r['mesh']} | {r['view']} | {r['leaves']} | {r['sheet_leaves']} | {r['iou']:.4f} | "
+                     f"{r['mesh_pixels']} | {r['adf_pixels']} | {r['missing_pixels']} | {r['extra_pixels']} | "
+                     f"{r['hole_pixels']} | "
+                     f"{r['rim_pixels']} | {g(r['rim_max_cells'])} | {g(r['rim_p99_cells'])} | "
+                     f"{g(r['rim_median_cells'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.sheets.outlines", description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="level 6, the star from one view (run by the tests)")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for the .json/.md")
+    args = ap.parse_args(argv)
+    level = 6 if args.quick else LEVEL
+    doc = {"git": git_revision(), "machine": machine(), "versions": versions(), "level": level,
+           "rows": rows(level, args.quick)}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = "sheet-outlines-quick" if args.quick else "sheet-outlines"
+    (out / f"{stem}.json").write_text(json.dumps(doc, indent=1))
+    (out / f"{stem}.md").write_text(report(doc))
+    print(report(doc))
+
+
+if __name__ == "__main__":
+    main()
