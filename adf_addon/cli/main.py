@@ -11,7 +11,7 @@ import json
 import sys
 
 from ..core.errors import ADFError
-from . import commands, export_commands
+from . import commands, export_commands, field_commands
 
 EXIT_USER_ERROR = 2
 
@@ -76,6 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.set_defaults(func=commands.stats_command)
 
     export_commands.register(sub)  # mesh, vdb
+    field_commands.register(sub)  # combine, offset, shell, morph
 
     _register_optional(sub)
     return parser
