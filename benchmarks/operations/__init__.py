@@ -1,0 +1,1 @@
+"""Bakes of field operations against the same formula on exact distances (python -m benchmarks.operations)."""
