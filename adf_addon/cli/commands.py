@@ -44,7 +44,10 @@ def build_command(args) -> dict | None:
     bar = ProgressBar()
     distance = SignedDistance(mesh)
     try:
-        adf = planned_build(mesh, params, progress=bar, distance=distance)
+        if getattr(args, "progressive", False):
+            adf = _progressive(mesh, params, distance, bar, args.error_points)
+        else:
+            adf = planned_build(mesh, params, progress=bar, distance=distance)
         if args.error_points:
             bar("measure", 0.0)
             adf.info["error"] = measure_error(adf, distance, n_points=args.error_points)
@@ -52,10 +55,41 @@ def build_command(args) -> dict | None:
         bar.close()
     storage.save(adf, args.output)
     stats = summary(adf)
+    if adf.info.get("progressive"):
+        stats["progressive"] = adf.info["progressive"]
     if args.json:
         return stats
     print(format_stats(stats))
     return None
+
+
+#: Fresh points of the error measured at each coarse level of a progressive build (the last gets --error-points).
+PROGRESSIVE_ERROR_POINTS = 20_000
+
+
+def _progressive(mesh, params, distance, bar, error_points: int):
+    """``build --progressive``: one JSON line per landed level on stdout, the last level's ADF returned."""
+    import json
+
+    from ..planning.progressive import progressive_build
+    from ..planning.target import plan
+
+    plan_info = None
+    if params.target_error is not None:
+        params, plan_info = plan(mesh, params, distance)
+
+    def landed(level, adf, seconds):
+        line = {"level": level, "seconds": round(seconds, 4), "leaves": adf.leaf_count}
+        if error_points:
+            err = measure_error(adf, distance, n_points=min(error_points, PROGRESSIVE_ERROR_POINTS))
+            line["error"] = {"band_max": err["band"]["max"], "box_max": err["box"]["max"],
+                             "points": err["band"]["points"]}
+        print(json.dumps(line), flush=True)  # stdout; the progress bar is on stderr
+
+    adf = progressive_build(mesh, params, landed, progress=bar, distance=distance)
+    if plan_info is not None:
+        adf.info["plan"] = plan_info
+    return adf
 
 
 def sample_command(args) -> None:

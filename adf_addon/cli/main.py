@@ -59,6 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
         " parts (default: 0.05 finest cell; 0: off, sheets vanish)",
     )
     b.add_argument("--error-points", type=int, default=100_000, help="fresh random points for the error measurement")
+    b.add_argument("--progressive", action="store_true",
+                   help="build coarse to fine (level 4, 6, ... up to --max-level, one distance tree) and print one "
+                        "JSON line per landed level: level, seconds, leaves, measured error")
     b.add_argument("--json", action="store_true", help="print the stats as JSON")
     b.set_defaults(func=commands.build_command)
 
