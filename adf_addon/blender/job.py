@@ -16,7 +16,9 @@ shared with the export job.
 
 from __future__ import annotations
 
+import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -27,6 +29,8 @@ from ..core.build import check_tree_budget
 from ..core.errors import ADFError
 from ..core.stats import measure_error, summary
 from ..planning import planned_build
+from ..planning.progressive import StopRefining, progressive_build
+from ..planning.target import plan
 from .settings import BuildSettings
 from .thread_job import ThreadJob
 
@@ -83,6 +87,8 @@ class BuildTask:
         geometry_hash, source_hash: see :mod:`.settings`.
         error_points: random points for the error measurement (0: skip).
         pack_fn: ``pack_fn(adf, normals=bool)`` -> GPU pack, or None.
+        progressive: build coarse to fine (:mod:`adf_addon.planning.progressive`), handing each
+            landed level (packed) to the job's ``on_level`` so the overlay can draw it at once.
     """
 
     name: str
@@ -93,6 +99,19 @@ class BuildTask:
     source_hash: str
     error_points: int = 0
     pack_fn: Callable | None = None
+    progressive: bool = False
+
+
+@dataclass
+class Landed:
+    """One level of a progressive build, ready to draw: the task's mesh name, the level, the ADF and its pack."""
+
+    name: str
+    level: int
+    max_level: int
+    adf: object
+    pack: object | None
+    seconds: float
 
 
 @dataclass
@@ -105,8 +124,14 @@ class BuildResult:
     seconds: float = 0.0
 
 
-def run_task(task: BuildTask, progress: Callable[[str, float], None]) -> BuildResult:
-    """Build one task; ADFErrors become ``result.error``, BuildCancelled propagates."""
+def run_task(task: BuildTask, progress: Callable[[str, float], None],
+             on_level: Callable[[Landed], None] | None = None,
+             stop_requested: Callable[[], bool] | None = None) -> BuildResult:
+    """Build one task; ADFErrors become ``result.error``, BuildCancelled propagates.
+
+    A progressive task hands each landed level to ``on_level`` (packed, when the task packs) and stops
+    refining once ``stop_requested()`` is true, keeping the last landed level as its result.
+    """
     t0 = time.perf_counter()
     try:
         mesh = Mesh.from_arrays(task.vertices, task.triangles)
@@ -114,12 +139,15 @@ def run_task(task: BuildTask, progress: Callable[[str, float], None]) -> BuildRe
         check_tree_budget(len(mesh.faces), params)
         progress("distance tree", 0.0)
         distance = ResponsiveDistance(mesh)
-        adf = planned_build(mesh, params, progress=_core_progress(progress), distance=distance)
+        pack = None
+        if task.progressive:
+            adf, pack = _progressive(task, mesh, params, distance, progress, on_level, stop_requested, t0)
+        else:
+            adf = planned_build(mesh, params, progress=_core_progress(progress), distance=distance)
         if task.error_points:
             progress("measure error", _MEASURE_AT)
             adf.info["error"] = measure_error(adf, distance, n_points=task.error_points)
-        pack = None
-        if task.pack_fn is not None:
+        if task.pack_fn is not None and pack is None:
             progress("GPU pack", _PACK_AT)
             pack = task.pack_fn(adf, normals=task.settings.normals)
         stats = summary(adf)
@@ -127,6 +155,29 @@ def run_task(task: BuildTask, progress: Callable[[str, float], None]) -> BuildRe
     except ADFError as exc:
         return BuildResult(task, error=str(exc), seconds=time.perf_counter() - t0)
     return BuildResult(task, adf=adf, stats=stats, pack=pack, seconds=time.perf_counter() - t0)
+
+
+def _progressive(task, mesh, params, distance, progress, on_level, stop_requested, t0):
+    """``(adf, pack)``: the task built level by level, each landing packed and handed over."""
+    plan_info = None
+    if params.target_error is not None:
+        params, plan_info = plan(mesh, params, distance)
+    landed = {"pack": None}
+
+    def level_done(level, adf, seconds):
+        pack = task.pack_fn(adf, normals=task.settings.normals) if task.pack_fn is not None else None
+        landed["pack"] = pack
+        if on_level is not None:
+            on_level(Landed(task.name, level, params.max_level, adf, pack, time.perf_counter() - t0))
+        if stop_requested is not None and stop_requested():
+            raise StopRefining
+
+    # One bar over the whole schedule: the phases' own ranges would run backwards from level to level.
+    adf = progressive_build(mesh, params, level_done, progress=lambda phase, f: progress(phase, _MEASURE_AT * f),
+                            distance=distance)
+    if plan_info is not None:
+        adf.info["plan"] = plan_info
+    return adf, landed["pack"]
 
 
 @dataclass
@@ -138,6 +189,31 @@ class BuildJob(ThreadJob):
 
     tasks: list
     results: list = field(default_factory=list)
+    #: Levels of progressive tasks that landed and were not yet taken (:meth:`take_landed`, main thread).
+    landed: deque = field(default_factory=deque)
+    #: Called with each :class:`Landed` in the building thread too (synchronous runs draw it at once).
+    on_level: Callable | None = None
+    _stop: threading.Event = field(default_factory=threading.Event, init=False, repr=False, compare=False)
+
+    def stop_refining(self) -> None:
+        """Keep the levels built so far: each progressive task ends at its next landed level."""
+        self._stop.set()
+
+    @property
+    def stop_requested(self) -> bool:
+        return self._stop.is_set()
+
+    def take_landed(self) -> list:
+        """The levels landed since the last call, oldest first."""
+        out = []
+        while self.landed:
+            out.append(self.landed.popleft())
+        return out
+
+    def _level(self, landed: Landed) -> None:
+        self.landed.append(landed)
+        if self.on_level is not None:
+            self.on_level(landed)
 
     def run(self, progress: Callable[[str, float], None] | None = None) -> list:
         """Build every task in this thread; returns the results (empty when cancelled).
@@ -154,7 +230,8 @@ class BuildJob(ThreadJob):
                     if progress is not None:
                         progress(self.phase, self.fraction)
 
-                self.results.append(run_task(task, report))
+                self.results.append(run_task(task, report, on_level=self._level,
+                                             stop_requested=lambda: self._stop.is_set()))
         except BuildCancelled:
             self.cancelled = True
             self.results = []

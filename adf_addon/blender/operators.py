@@ -19,6 +19,7 @@ import traceback
 from dataclasses import dataclass, field
 
 import bpy
+from bpy.props import BoolProperty
 
 from ..core.errors import ADFError, StorageError
 from . import status, store
@@ -43,6 +44,39 @@ def gpu_pack_function(prefs):
     def pack_in_layout(adf, normals=False):
         return pack(adf, normals=normals, layout=layout)
     return pack_in_layout
+
+
+def preview_pack_function(prefs):
+    """The packer of a progressive build's landed levels: the preferences' layout, stored or not."""
+    from ..gpu.pack import pack
+
+    layout = gpu_layout(prefs)
+
+    def pack_in_layout(adf, normals=False):
+        return pack(adf, normals=normals, layout=layout)
+    return pack_in_layout
+
+
+#: Called on the main thread with ``(context, landed)`` for each level a *synchronous* progressive build lands
+#: (scripts, background mode), where nothing draws by itself; the modal build shows each level in the viewport.
+landed_hooks: list = []
+
+
+def show_landed(context, landed) -> bool:
+    """Draw a progressive build's landed level for its mesh until the build ends; whether it is shown."""
+    from .overlay.cache import CACHE
+
+    mesh = bpy.data.meshes.get((landed.name, None))
+    if mesh is None or landed.pack is None:
+        return False
+    prefs = get_prefs()
+    label = f"level {landed.level} of {landed.max_level}, building"
+    entry = CACHE.show_preview(mesh, landed.adf, landed.pack, float(prefs.gpu_memory_mb) * 2**20, label)
+    screen = getattr(context, "screen", None)
+    for area in getattr(screen, "areas", ()):
+        if area.type == "VIEW_3D":
+            area.tag_redraw()
+    return entry is not None
 
 
 def _safe_pack(pack_fn):
@@ -142,11 +176,23 @@ class BuildOperatorMixin(ModalJobMixin):
         digest = source_hash(geometry, settings)
         if self._up_to_date(mesh, digest):
             return None
+        progressive = self._progressive()
+        if progressive and pack_fn is None:
+            pack_fn = preview_pack_function(prefs)  # the levels must draw; the result's pack is not stored
         return BuildTask(
             name=mesh.name, vertices=vertices, triangles=triangles, settings=settings,
             geometry_hash=geometry, source_hash=digest, error_points=int(prefs.error_points),
-            pack_fn=_safe_pack(pack_fn) if pack_fn is not None else None,
+            pack_fn=_safe_pack(pack_fn) if pack_fn is not None else None, progressive=progressive,
         )
+
+    def _progressive(self) -> bool:
+        """Build coarse to fine? Interactively by default (the *Progressive* option); from a script only when
+        the call sets ``progressive=True`` (so scripted builds do exactly what they did)."""
+        if not hasattr(self, "progressive"):
+            return False
+        if not getattr(self, "_interactive", False) and not self.properties.is_property_set("progressive"):
+            return False
+        return bool(self.progressive)
 
     def _add_task(self, prepared: Prepared, name: str, obj, depsgraph, prefs, overrides, pack_fn) -> None:
         """:meth:`_task` of ``obj`` into ``prepared``: a task, ``name`` as up to date, or ``name: error``."""
@@ -181,8 +227,12 @@ class BuildOperatorMixin(ModalJobMixin):
     # ---------------------------------------------------------------- finish
     def _finish(self, context, prepared: Prepared, results: list) -> set:
         """Write successful results (main thread), report, and say whether anything changed."""
+        from .overlay.cache import CACHE
+
+        CACHE.end_previews()  # the stored ADFs (new, or the previous ones) are drawn again
         built = []
-        keep_samples = bool(getattr(get_prefs(), "store_gpu_samples", False))
+        prefs = get_prefs()
+        keep_samples = bool(getattr(prefs, "store_gpu_samples", False))
         errors = list(prepared.errors) + [f"{r.task.name}: {r.error}" for r in results if r.error]
         for r in results:
             if r.error:
@@ -193,7 +243,8 @@ class BuildOperatorMixin(ModalJobMixin):
                 continue
             store.write_adf(
                 mesh, r.adf, geometry_hash=r.task.geometry_hash, settings=r.task.settings.canonical(),
-                source_hash=r.task.source_hash, stats=r.stats, pack=r.pack, keep_samples=keep_samples,
+                source_hash=r.task.source_hash, stats=r.stats, keep_samples=keep_samples,
+                pack=r.pack if prefs.store_gpu_pack else None,  # a progressive build packs to draw its levels
             )
             mesh.adf_build.apply(r.task.settings)
             built.append(r)
@@ -201,6 +252,10 @@ class BuildOperatorMixin(ModalJobMixin):
             s = r.stats
             self.report({"INFO"}, f"Built ADF of '{r.task.name}': {_plural(s['leaves'], 'cell')}, "
                                   f"{_plural(s['samples'], 'sample')}, {_mib(s['bytes_total'])}, {r.seconds:.2f} s")
+            landed = (r.adf.info.get("progressive") or {})
+            if landed and landed.get("landed") != r.task.settings.max_level:
+                self.report({"INFO"}, f"ADF of '{r.task.name}': kept level {landed['landed']} of "
+                                      f"{r.task.settings.max_level} (refining was stopped)")
             if s.get("budget_limited"):
                 self.report({"WARNING"}, f"ADF of '{r.task.name}' stopped at level {s.get('level_reached')} of "
                                          f"{s.get('max_level')}: the {r.task.settings.max_memory_mb:g} MiB memory "
@@ -221,8 +276,16 @@ class BuildOperatorMixin(ModalJobMixin):
         if prepared is None:
             return {"CANCELLED"}
         progress, end = sync_progress(context)
+        job = BuildJob(prepared.tasks)
+        if landed_hooks:
+            job.on_level = lambda landed: [hook(context, landed) for hook in list(landed_hooks)]
         try:
-            results = BuildJob(prepared.tasks).run(progress=progress)
+            results = job.run(progress=progress)
+        except BaseException:
+            from .overlay.cache import CACHE
+
+            CACHE.end_previews()
+            raise
         finally:
             end()
         return self._finish(context, prepared, results)
@@ -230,6 +293,7 @@ class BuildOperatorMixin(ModalJobMixin):
     def invoke(self, context, event):
         if bpy.app.background or context.window is None:
             return self.execute(context)
+        self._interactive = True
         prepared = self._prepare(context)
         if prepared is None:
             return {"CANCELLED"}
@@ -248,13 +312,28 @@ class BuildOperatorMixin(ModalJobMixin):
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
-        return self._poll_job(context, event, self._job, "Cancelling ADF build…",
-                              lambda job: f"ADF {job.phase}: {job.fraction:.0%} (Esc to cancel)",
+        job = self._job
+        if event.type == "TIMER":
+            for landed in job.take_landed():  # main thread: upload the level and redraw
+                self._shown = show_landed(context, landed) or getattr(self, "_shown", False)
+        if event.type in {"RET", "NUMPAD_ENTER"} and event.value == "PRESS" and getattr(self, "_shown", False):
+            job.stop_refining()
+            self._status(context, "Keeping the levels built so far…")
+        return self._poll_job(context, event, job, "Cancelling ADF build…", self._running_text,
                               lambda job: self._built(context, job))
+
+    def _running_text(self, job) -> str:
+        if getattr(self, "_shown", False) and not job.stop_requested:
+            return f"ADF {job.phase}: {job.fraction:.0%} (Enter keeps the level drawn, Esc cancels)"
+        return f"ADF {job.phase}: {job.fraction:.0%} (Esc to cancel)"
 
     def _built(self, context, job) -> set:
         """The build worker ended (last timer event): report a bug or a cancel, or write the results."""
         self._end_modal(context)
+        if job.exception is not None or job.cancel_requested or job.cancelled:
+            from .overlay.cache import CACHE
+
+            CACHE.end_previews()  # nothing written: the previous ADF is drawn again
         if job.exception is not None:
             traceback.print_exception(job.exception)
             self.report({"ERROR"}, f"ADF build failed: {job.exception!r} (details in the console)")
@@ -266,7 +345,10 @@ class BuildOperatorMixin(ModalJobMixin):
 
     def cancel(self, context):
         """Blender aborts the modal operator (file load, window closed): stop the worker, change nothing."""
+        from .overlay.cache import CACHE
+
         self._stop_job(getattr(self, "_job", None))
+        CACHE.end_previews()
         self._end_modal(context)
 
 
@@ -276,7 +358,13 @@ class OBJECT_OT_adf_build(BuildOperatorMixin, bpy.types.Operator):
     bl_idname = "object.adf_build"
     bl_label = "Build ADF"
     bl_options = {"REGISTER", "UNDO"}
-    __annotations__ = skip_save(BuildSettingsProps.__annotations__)
+    __annotations__ = {
+        **skip_save(BuildSettingsProps.__annotations__),
+        "progressive": BoolProperty(
+            name="Progressive", default=True, options={"SKIP_SAVE"},
+            description="Draw a coarse ADF at once and refine it level by level (4, 6, ... up to Max Level); "
+                        "Enter keeps the level drawn, Esc cancels. From a script only when set explicitly"),
+    }
 
     @classmethod
     def poll(cls, context):

@@ -324,7 +324,7 @@ class _FakeWorkspace:
 
 
 #: The modal scaffolding every stand-in operator needs (``modal.ModalJobMixin`` and the operator's loop).
-MODAL_METHODS = ("modal", "cancel", "_poll_job", "_end_modal", "_stop_job", "_status", "_finish")
+MODAL_METHODS = ("modal", "cancel", "_poll_job", "_end_modal", "_stop_job", "_status", "_finish", "_running_text")
 
 
 def stand_in(op_class, names):

@@ -123,11 +123,14 @@ class TextureCache:
         self._entries: dict[tuple, Entry] = {}
         #: session uid -> why that mesh is not drawn (its key, the bytes it needs, the message).
         self._refused: dict[int, Refusal] = {}
+        #: session uid -> the level a progressive build landed last, drawn instead of the stored ADF
+        #: until the build ends (:meth:`end_previews`): written, cancelled or failed.
+        self._previews: dict[int, Entry] = {}
         self._alive = weakref.WeakSet()
 
     # -------------------------------------------------------------- queries
     def __len__(self) -> int:
-        return len(self._entries)
+        return len(self._entries) + len(self._previews)
 
     def keys(self) -> list:
         return list(self._entries)
@@ -136,7 +139,11 @@ class TextureCache:
         return bool(self._refused)
 
     def total_bytes(self) -> int:
-        return sum(e.bytes for e in self._entries.values())
+        return sum(e.bytes for e in self._entries.values()) + sum(e.bytes for e in self._previews.values())
+
+    def previews(self) -> dict:
+        """session uid -> the preview entry drawn for that mesh (a progressive build's latest level)."""
+        return dict(self._previews)
 
     def live_entries(self) -> int:
         """Entries still referenced anywhere (cached or leaked), after a garbage collection."""
@@ -146,6 +153,8 @@ class TextureCache:
     def report(self, mesh) -> tuple[str, str] | None:
         """``(icon, text)`` about ``mesh``'s textures for the panel, or None before its first draw."""
         uid = mesh.session_uid
+        if uid in self._previews:
+            return "TIME", f"Building: level {self._previews[uid].max_level} drawn ({self._previews[uid].source})"
         if uid in self._refused:
             return "ERROR", self._refused[uid].message
         for entry in self._entries.values():
@@ -156,8 +165,14 @@ class TextureCache:
 
     # ------------------------------------------------------------- lookups
     def entry_for(self, mesh, budget_bytes: float) -> Entry | None:
-        """The mesh's entry, made (uploaded) if needed; None when it has no ADF or is refused."""
+        """The mesh's entry, made (uploaded) if needed; None when it has no ADF or is refused.
+
+        While a progressive build of the mesh runs, its latest landed level (:meth:`show_preview`).
+        """
         uid = mesh.session_uid
+        preview = self._previews.get(uid)
+        if preview is not None:
+            return preview
         try:
             key = mesh_key(mesh)
         except ADFError as exc:
@@ -227,6 +242,35 @@ class TextureCache:
             bytes=nbytes, source=source, trace_bounds=bounds,
         )
 
+    # ------------------------------------------------------------ previews
+    def show_preview(self, mesh, adf, pack, budget_bytes: float, label: str) -> Entry | None:
+        """Upload ``pack`` (of ``adf``) and draw it for ``mesh`` until :meth:`end_previews`; None over budget.
+
+        The stored ADF is not touched: a cancelled build draws it again, a finished one draws its result.
+        """
+        uid = mesh.session_uid
+        old = self._previews.pop(uid, None)
+        nbytes = int(sum(np.asarray(a).nbytes for a in pack.textures.values()))
+        if not self.fits(nbytes, budget_bytes):
+            if old is not None:
+                self._previews[uid] = old  # keep the coarser level rather than nothing
+            return None
+        entry = Entry(
+            key=(uid, f"preview:{adf.max_level}"), mesh_name=mesh.name,
+            textures={name: gpu_texture(a) for name, a in pack.textures.items()},
+            uniforms={k: _uniform_value(v) for k, v in pack.uniforms.items()},
+            origin=np.asarray(adf.origin, dtype=np.float64), size=float(adf.size), kind=str(adf.kind),
+            max_level=int(adf.max_level), bytes=nbytes, source=label, trace_bounds=pack.trace_bounds,
+        )
+        COUNTERS["uploads"] += 1
+        self._previews[uid] = entry
+        self._alive.add(entry)
+        return entry
+
+    def end_previews(self) -> None:
+        """Drop every preview: the stored ADFs (new or previous) are drawn again."""
+        self._previews.clear()
+
     def _over_budget(self, needed: int, budget_bytes: float) -> str:
         return (f"Not drawn: needs {_mib(needed)} of GPU memory; budget {_mib(budget_bytes)}, "
                 f"{_mib(self.total_bytes())} in use (Preferences › Add-ons › ADF Preview)")
@@ -260,6 +304,7 @@ class TextureCache:
         """Drop everything (file load, unregister)."""
         self._entries.clear()
         self._refused.clear()
+        self._previews.clear()
 
 
 def live_keys(objects) -> set:
