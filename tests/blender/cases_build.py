@@ -324,7 +324,7 @@ class _FakeWorkspace:
 
 
 #: The modal scaffolding every stand-in operator needs (``modal.ModalJobMixin`` and the operator's loop).
-MODAL_METHODS = ("modal", "cancel", "_poll_job", "_end_modal", "_stop_job", "_status", "_finish", "_running_text")
+MODAL_METHODS = ("modal", "cancel", "_poll_job", "_end_modal", "_stop_job", "_status", "_finish")
 
 
 def stand_in(op_class, names):
@@ -343,7 +343,7 @@ def _fake_modal_operator(job, prepared):
 
     from adf_addon.blender.operators import OBJECT_OT_adf_build as Op
 
-    op = stand_in(Op, MODAL_METHODS + ("_built",))
+    op = stand_in(Op, MODAL_METHODS + ("_built", "_running_text"))
     op._job, op._prepared, op._timer = job, prepared, "timer"
     context = SimpleNamespace(window_manager=_FakeWindowManager(), workspace=_FakeWorkspace())
     return op, context

@@ -338,7 +338,7 @@ def _fake_view_operator(**props):
 
     op = stand_in(Op, MODAL_METHODS + ("_built", "_planned", "_tasks_for", "_inputs", "_plan", "_budget",
                                        "_write_plan", "_task", "_add_task", "_up_to_date", "_start_build",
-                                       "_begin_modal"))
+                                       "_begin_modal", "_progressive", "_running_text"))
     values = {"pixel_error": 1.0, "gpu_budget_mb": 0.0, "max_level": 10, "kind": "BOUNDARY", "use_viewport": False,
               "keep_fitting": True}
     values.update(props)
