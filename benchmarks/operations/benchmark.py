@@ -22,9 +22,7 @@ Writes ``operations[-quick].json`` and ``.md`` into ``--out`` (default ``docs/be
 from __future__ import annotations
 
 import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -34,6 +32,7 @@ from adf_addon.fields.bake import error_vs_field
 from adf_addon.fields.field import Field
 
 from ..common.provenance import git_revision, machine, versions
+from ..common.report_files import write_report
 from ..tradeoff.shapes import ROOT, SHARED
 
 LEVEL = 8
@@ -165,12 +164,7 @@ def main(argv=None) -> None:
     rows = [run_scene(name, *spec, level) for name, spec in chosen.items()]
     doc = {"git": git_revision(), "machine": machine(), "versions": versions(), "level": level, "rows": rows,
            "bunny_build_seconds": bunny_build_seconds(level)}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    stem = "operations-quick" if args.quick else "operations"
-    (out / f"{stem}.json").write_text(json.dumps(doc, indent=1))
-    (out / f"{stem}.md").write_text(report(doc))
-    print(report(doc))
+    write_report(args.out, "operations-quick" if args.quick else "operations", doc, report(doc))
 
 
 if __name__ == "__main__":

@@ -21,10 +21,8 @@ Writes ``sheet-outlines[-quick].json`` and ``.md`` into ``--out`` (default ``doc
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -35,6 +33,7 @@ from adf_addon.core.params import BuildParams
 from adf_addon.shading import camera as cam
 
 from ..common.provenance import git_revision, machine, versions
+from ..common.report_files import write_report
 from ..tradeoff.shapes import ROOT
 from . import scenes
 
@@ -141,16 +140,7 @@ def exterior(hit: np.ndarray) -> np.ndarray:
 
 def outline_camera(mesh: Mesh, elevation_deg: float, azimuth_deg: float, distance: float = 4.0) -> cam.Camera:
     """A perspective camera looking at the flat mesh's centre from ``elevation_deg`` above its plane."""
-    v = mesh.vertices[np.unique(mesh.faces)]
-    centre = v.mean(axis=0)
-    largest = int(np.argmax(mesh.face_areas))
-    a, b, c = (mesh.vertices[mesh.faces[largest, k]] for k in range(3))
-    n = np.cross(b - a, c - a)
-    n /= np.linalg.norm(n)
-    t = np.cross(n, [1.0, 0.0, 0.0])
-    if np.linalg.norm(t) < 1e-6:
-        t = np.cross(n, [0.0, 1.0, 0.0])
-    t /= np.linalg.norm(t)
+    centre, n, t = scenes.plane_frame(mesh)
     s = np.cross(n, t)
     az, e = math.radians(azimuth_deg), math.radians(elevation_deg)
     horizontal = math.cos(az) * t + math.sin(az) * s
@@ -161,19 +151,9 @@ def outline_camera(mesh: Mesh, elevation_deg: float, azimuth_deg: float, distanc
 
 def measure(adf, mesh: Mesh, camera: cam.Camera, size=scenes.SIZE, max_iter: int = 512) -> dict:
     """IoU against the raster and the rim distance (finest cells) of ``adf`` traced from ``camera``."""
-    from adf_addon.gl.mesh_raster import MeshRasterizer
     from adf_addon.gl.metrics import iou
-    from adf_addon.gl.renderer import TraceRenderer
-    from adf_addon.shading.trace_settings import TraceSettings
 
-    tracer = TraceRenderer(adf)
-    raster = MeshRasterizer(mesh.vertices, mesh.faces, adf.origin, adf.size)
-    try:
-        img = tracer.render(camera, size, TraceSettings(max_iter=max_iter))
-        ref = raster.render(camera, size)
-    finally:
-        tracer.release()
-        raster.release()
+    img, ref = scenes.traced_and_raster(adf, mesh, camera, max_iter, size)
     hit = img.hit_mask
     outside = exterior(hit)
     rim = rim_pixels(hit, outside)
@@ -240,12 +220,7 @@ def main(argv=None) -> None:
     level = 6 if args.quick else LEVEL
     doc = {"git": git_revision(), "machine": machine(), "versions": versions(), "level": level,
            "rows": rows(level, args.quick)}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    stem = "sheet-outlines-quick" if args.quick else "sheet-outlines"
-    (out / f"{stem}.json").write_text(json.dumps(doc, indent=1))
-    (out / f"{stem}.md").write_text(report(doc))
-    print(report(doc))
+    write_report(args.out, "sheet-outlines-quick" if args.quick else "sheet-outlines", doc, report(doc))
 
 
 if __name__ == "__main__":

@@ -78,8 +78,9 @@ def sheet_faces_of_mixed(mesh: Mesh) -> np.ndarray:
     return out
 
 
-def plane_camera(mesh: Mesh, elevation_deg: float, distance: float = 4.0) -> cam.Camera:
-    """A perspective camera looking at a flat mesh's centre from ``elevation_deg`` above its plane."""
+def plane_frame(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(centre, normal, tangent)`` of a flat mesh: its vertices' mean, its largest triangle's unit normal and a
+    unit vector in its plane."""
     v = mesh.vertices[np.unique(mesh.faces)]
     centre = v.mean(axis=0)
     largest = int(np.argmax(mesh.face_areas))
@@ -89,7 +90,12 @@ def plane_camera(mesh: Mesh, elevation_deg: float, distance: float = 4.0) -> cam
     t = np.cross(n, [1.0, 0.0, 0.0])
     if np.linalg.norm(t) < 1e-6:
         t = np.cross(n, [0.0, 1.0, 0.0])
-    t /= np.linalg.norm(t)
+    return centre, n, t / np.linalg.norm(t)
+
+
+def plane_camera(mesh: Mesh, elevation_deg: float, distance: float = 4.0) -> cam.Camera:
+    """A perspective camera looking at a flat mesh's centre from ``elevation_deg`` above its plane."""
+    centre, n, t = plane_frame(mesh)
     e = math.radians(elevation_deg)
     eye = centre + distance * (math.cos(e) * t + math.sin(e) * n)
     return cam.Camera(cam.look_at(eye, centre, n), cam.perspective(35.0, 1.0, 0.5, 10.0))
@@ -101,21 +107,26 @@ def iso_camera(mesh: Mesh) -> cam.Camera:
     return cam.frame_bounds(lo, hi, "iso")
 
 
-def silhouette(adf, mesh: Mesh, camera, max_iter: int = 64, size=SIZE) -> dict:
-    """Silhouette IoU of the traced ADF against the rasterised mesh, same camera (moderngl)."""
+def traced_and_raster(adf, mesh: Mesh, camera, max_iter: int = 64, size=SIZE):
+    """``(traced image, mesh raster)`` of ``adf`` and ``mesh`` from the same camera (moderngl)."""
     from adf_addon.gl.mesh_raster import MeshRasterizer
-    from adf_addon.gl.metrics import iou, trace_metrics
     from adf_addon.gl.renderer import TraceRenderer
     from adf_addon.shading.trace_settings import TraceSettings
 
     tracer = TraceRenderer(adf)
     raster = MeshRasterizer(mesh.vertices, mesh.faces, adf.origin, adf.size)
     try:
-        img = tracer.render(camera, size, TraceSettings(max_iter=max_iter))
-        ref = raster.render(camera, size)
+        return tracer.render(camera, size, TraceSettings(max_iter=max_iter)), raster.render(camera, size)
     finally:
         tracer.release()
         raster.release()
+
+
+def silhouette(adf, mesh: Mesh, camera, max_iter: int = 64, size=SIZE) -> dict:
+    """Silhouette IoU of the traced ADF against the rasterised mesh, same camera (moderngl)."""
+    from adf_addon.gl.metrics import iou, trace_metrics
+
+    img, ref = traced_and_raster(adf, mesh, camera, max_iter, size)
     m = trace_metrics(img.stats)
     return {"iou": iou(img.hit_mask, ref.mask), "mesh_pixels": int(ref.mask.sum()),
             "adf_pixels": int(img.hit_mask.sum()), "capped_pixels": m["capped_pixels"], "max_iter": max_iter}
