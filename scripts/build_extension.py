@@ -197,15 +197,13 @@ def manifest_with_wheels(text: str, wheel_names: list[str]) -> str:
 
 def manifest_for_variant(text: str, variant: Variant, wheel_names: list[str]) -> str:
     """The manifest text for one variant: its wheels and its Blender range (``blender_version_max`` exclusive)."""
-    text = manifest_with_wheels(text, wheel_names)
-    text, count = re.subn(r'(?m)^blender_version_min\s*=.*$', f'blender_version_min = "{variant.blender_min}"', text)
+    text = re.sub(r'(?m)^blender_version_max\s*=.*\n', "", manifest_with_wheels(text, wheel_names))
+    versions = f'blender_version_min = "{variant.blender_min}"'
+    if variant.blender_max:
+        versions += f'\nblender_version_max = "{variant.blender_max}"'
+    text, count = re.subn(r'(?m)^blender_version_min\s*=.*$', lambda _: versions, text)
     if count != 1:
         raise SystemExit("build_extension: blender_manifest.toml must hold one blender_version_min")
-    text = re.sub(r'(?m)^blender_version_max\s*=.*\n', "", text)
-    if variant.blender_max:
-        text = text.replace(f'blender_version_min = "{variant.blender_min}"',
-                            f'blender_version_min = "{variant.blender_min}"\n'
-                            f'blender_version_max = "{variant.blender_max}"', 1)
     return text
 
 
@@ -237,9 +235,8 @@ def blender_ext_path(explicit: str | None) -> Path:
     raise SystemExit("build_extension: blender_ext.py not found inside the bpy package")
 
 
-def build_variant(variant: Variant, args, manifest: dict, tool: Path) -> list[Path]:
-    """Stage, validate and build one variant's zips into ``args.dist``; returns them."""
-    wheels = ensure_wheels(args.wheels, manifest["platforms"], args.offline, variant.python)
+def build_variant(variant: Variant, wheels: list[Path], args, manifest: dict, tool: Path) -> list[Path]:
+    """Stage ``variant`` with its ``wheels``, validate and build its zips into ``args.dist``; returns them."""
     stage_dir = args.build_dir / variant.label
     stage(stage_dir, wheels, variant)
     subprocess.run([sys.executable, str(tool), "validate", str(stage_dir)], check=True)
@@ -282,8 +279,8 @@ def main(argv=None) -> int:
     manifest = tomllib.loads(MANIFEST.read_text())
     tool = blender_ext_path(args.blender_ext)
     args.dist.mkdir(parents=True, exist_ok=True)
-    every = sorted({w for v in VARIANTS for w in ensure_wheels(args.wheels, manifest["platforms"], args.offline,
-                                                               v.python)})
+    wheels = {v.label: ensure_wheels(args.wheels, manifest["platforms"], args.offline, v.python) for v in VARIANTS}
+    every = sorted({w for found in wheels.values() for w in found})
     listed = sorted(Path(w).name for w in manifest.get("wheels", []))
     if listed != [w.name for w in every]:
         if args.write_manifest:
@@ -295,7 +292,7 @@ def main(argv=None) -> int:
     for variant in VARIANTS:
         if args.variant and variant.label not in args.variant:
             continue
-        for z in build_variant(variant, args, manifest, tool):
+        for z in build_variant(variant, wheels[variant.label], args, manifest, tool):
             shown = z.relative_to(ROOT) if z.is_relative_to(ROOT) else z
             print(f"build_extension: {shown} ({z.stat().st_size / 1e6:.1f} MB; Blender {variant.blenders})")
     return 0

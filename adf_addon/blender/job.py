@@ -30,7 +30,6 @@ from ..core.errors import ADFError
 from ..core.stats import measure_error, summary
 from ..planning import planned_build
 from ..planning.progressive import StopRefining, progressive_build
-from ..planning.target import plan
 from .settings import BuildSettings
 from .thread_job import ThreadJob
 
@@ -159,24 +158,20 @@ def run_task(task: BuildTask, progress: Callable[[str, float], None],
 
 def _progressive(task, mesh, params, distance, progress, on_level, stop_requested, t0):
     """``(adf, pack)``: the task built level by level, each landing packed and handed over."""
-    plan_info = None
-    if params.target_error is not None:
-        params, plan_info = plan(mesh, params, distance)
     landed = {"pack": None}
 
     def level_done(level, adf, seconds):
         pack = task.pack_fn(adf, normals=task.settings.normals) if task.pack_fn is not None else None
         landed["pack"] = pack
         if on_level is not None:
-            on_level(Landed(task.name, level, params.max_level, adf, pack, time.perf_counter() - t0))
+            last = adf.info["progressive"]["levels"][-1]  # the planned level when a target was given
+            on_level(Landed(task.name, level, last, adf, pack, time.perf_counter() - t0))
         if stop_requested is not None and stop_requested():
             raise StopRefining
 
     # One bar over the whole schedule: the phases' own ranges would run backwards from level to level.
     adf = progressive_build(mesh, params, level_done, progress=lambda phase, f: progress(phase, _MEASURE_AT * f),
                             distance=distance)
-    if plan_info is not None:
-        adf.info["plan"] = plan_info
     return adf, landed["pack"]
 
 
@@ -231,7 +226,7 @@ class BuildJob(ThreadJob):
                         progress(self.phase, self.fraction)
 
                 self.results.append(run_task(task, report, on_level=self._level,
-                                             stop_requested=lambda: self._stop.is_set()))
+                                             stop_requested=lambda: self.stop_requested))
         except BuildCancelled:
             self.cancelled = True
             self.results = []

@@ -31,25 +31,15 @@ from .settings import BuildSettings, geometry_hash, source_hash
 from .settings_props import BuildSettingsProps, skip_save
 
 
-def gpu_pack_function(prefs):
-    """The GPU packer to run after each build, in the preferences' layout, or None (disabled or not available)."""
-    if not prefs.store_gpu_pack:
+def gpu_pack_function(prefs, stored: bool = True):
+    """The GPU packer in the preferences' layout, or None (not available, or ``stored`` and the preferences
+    store no pack). ``stored=False``: the packer of a progressive build's landed levels, which must draw."""
+    if stored and not prefs.store_gpu_pack:
         return None
     try:
         from ..gpu.pack import pack
     except ImportError:
         return None
-    layout = gpu_layout(prefs)
-
-    def pack_in_layout(adf, normals=False):
-        return pack(adf, normals=normals, layout=layout)
-    return pack_in_layout
-
-
-def preview_pack_function(prefs):
-    """The packer of a progressive build's landed levels: the preferences' layout, stored or not."""
-    from ..gpu.pack import pack
-
     layout = gpu_layout(prefs)
 
     def pack_in_layout(adf, normals=False):
@@ -178,7 +168,7 @@ class BuildOperatorMixin(ModalJobMixin):
             return None
         progressive = self._progressive()
         if progressive and pack_fn is None:
-            pack_fn = preview_pack_function(prefs)  # the levels must draw; the result's pack is not stored
+            pack_fn = gpu_pack_function(prefs, stored=False)  # the levels must draw; the result's pack is not stored
         return BuildTask(
             name=mesh.name, vertices=vertices, triangles=triangles, settings=settings,
             geometry_hash=geometry, source_hash=digest, error_points=int(prefs.error_points),

@@ -72,11 +72,6 @@ def _progressive(mesh, params, distance, bar, error_points: int):
     import json
 
     from ..planning.progressive import progressive_build
-    from ..planning.target import plan
-
-    plan_info = None
-    if params.target_error is not None:
-        params, plan_info = plan(mesh, params, distance)
 
     def landed(level, adf, seconds):
         line = {"level": level, "seconds": round(seconds, 4), "leaves": adf.leaf_count}
@@ -86,10 +81,7 @@ def _progressive(mesh, params, distance, bar, error_points: int):
                              "points": err["band"]["points"]}
         print(json.dumps(line), flush=True)  # stdout; the progress bar is on stderr
 
-    adf = progressive_build(mesh, params, landed, progress=bar, distance=distance)
-    if plan_info is not None:
-        adf.info["plan"] = plan_info
-    return adf
+    return progressive_build(mesh, params, landed, progress=bar, distance=distance)
 
 
 def sample_command(args) -> None:

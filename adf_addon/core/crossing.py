@@ -20,3 +20,10 @@ def leaf_crossing(adf) -> np.ndarray:
     columns = [values[:, c] for c in range(8)]
     low, high = np.minimum.reduce(columns), np.maximum.reduce(columns)
     return np.maximum(low.astype(np.float64), -high.astype(np.float64)) <= half_diag
+
+
+def crossing_boxes(adf) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo (K, 3) float64, edge (K,) float64)``: the boxes of the K leaves that can hold the surface."""
+    leaf = np.flatnonzero(leaf_crossing(adf))
+    edge = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[leaf].astype(np.int64))
+    return adf.origin + adf.leaf_coord[leaf] * edge[:, None], edge

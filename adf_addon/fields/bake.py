@@ -70,22 +70,21 @@ def box_mesh(lo: np.ndarray, hi: np.ndarray) -> Mesh:
 def error_vs_field(adf, field: Field, n_points: int = ERROR_POINTS, seed: int = 0) -> dict:
     """Max and p99 of |ADF - field| at fresh random points within two finest cells of the ADF's surface.
 
-    Points are drawn uniformly inside random leaves of the finest level that can hold the surface (the
-    surface lies in them: the builder refined there), kept where the field's |value| is within two
-    finest cells; up to a few rounds until ``n_points`` are found.
+    Points are drawn uniformly inside random leaves that can hold the surface (crossing leaves: the
+    surface lies in them), kept where the field's |value| is within two finest cells; up to a few
+    rounds until ``n_points`` are found.
     """
-    from ..core.crossing import leaf_crossing
+    from ..core.crossing import crossing_boxes
 
     rng = np.random.default_rng(seed)
     width = 2.0 * adf.finest_cell
-    crossing = np.flatnonzero(leaf_crossing(adf))
-    if not len(crossing):
+    lo, edge = crossing_boxes(adf)
+    if not len(edge):
         return {"points": 0, "max": None, "p99": None, "rms": None}
-    span = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[crossing].astype(np.int64))
     found, values = [], []
     for _ in range(8):
-        pick = rng.integers(0, len(crossing), size=2 * n_points)
-        p = adf.origin + (adf.leaf_coord[crossing[pick]] + rng.random((len(pick), 3))) * span[pick, None]
+        pick = rng.integers(0, len(edge), size=2 * n_points)
+        p = lo[pick] + rng.random((len(pick), 3)) * edge[pick, None]
         f = field.signed(p)
         keep = np.abs(f) <= width
         found.append(p[keep])

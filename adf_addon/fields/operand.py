@@ -14,6 +14,8 @@ the ADF's cube the reconstruction adds the distance to the cube
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
 from ..core.adf import ADF
@@ -67,24 +69,20 @@ class Operand(Field):
 
     def bounds(self):
         """The transformed box of the ADF's leaves that can hold its surface (crossing leaves)."""
-        from ..core.crossing import leaf_crossing
-
-        adf = self.adf
-        crossing = np.flatnonzero(leaf_crossing(adf))
-        if len(crossing):
-            span = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[crossing].astype(
-                np.int64))
-            lo_l = adf.origin + adf.leaf_coord[crossing] * span[:, None]
-            lo, hi = lo_l.min(axis=0), (lo_l + span[:, None]).max(axis=0)
-        else:
-            lo, hi = adf.origin, adf.origin + adf.size
+        lo, hi = self._surface_box
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         world = corners @ self.matrix[:3, :3].T + self.matrix[:3, 3]
         return world.min(axis=0), world.max(axis=0)
 
-    def finest_cell(self) -> float:
-        """The operand's finest cell in combined-space units (its largest stretch of the ADF's cell)."""
-        return float(self.adf.finest_cell * np.linalg.svd(self.matrix[:3, :3], compute_uv=False)[0])
+    @cached_property
+    def _surface_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The crossing leaves' box in the ADF's own space (the whole cube when none crosses); found once."""
+        from ..core.crossing import crossing_boxes
+
+        lo, edge = crossing_boxes(self.adf)
+        if not len(edge):
+            return self.adf.origin, self.adf.origin + self.adf.size
+        return lo.min(axis=0), (lo + edge[:, None]).max(axis=0)
 
     def description(self) -> dict:
         return {"operand": self.name, "max_level": self.adf.max_level, "kind": self.adf.kind,

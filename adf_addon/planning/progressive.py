@@ -4,9 +4,10 @@ A schedule of ordinary builds at rising max levels (:func:`schedule`: the
 first at ``FIRST_LEVEL``, then every ``STEP`` levels, the last at the
 requested level), all sharing one :class:`~adf_addon.core.distance.SignedDistance`:
 the distance trees are built once, and since a surface ADF has about four
-times the cells per level, the coarse builds add about 1/16 + 1/256 of the
-last one (measured in ``tests/test_progressive.py``). The final ADF is the
-plain build at the requested settings, bit for bit.
+times the cells per level, the coarse builds add little to the last one
+(measured: 8-11 % of its exact distance queries at level 8 on the bunny,
+Spot and Suzanne; ``tests/test_progressive.py`` bounds it). The final ADF is
+the plain build at the requested settings, bit for bit.
 
 Each landed level goes to ``on_level(level, adf, seconds)``, which may raise
 :class:`StopRefining` to keep what has landed (the last ADF is returned) or
@@ -25,8 +26,9 @@ from ..core.distance import SignedDistance
 from ..core.errors import ParameterError
 from ..core.mesh import Mesh
 from ..core.params import BuildParams
+from .target import plan
 
-#: The first level drawn (a level-4 surface ADF of a real scan takes tens of milliseconds here).
+#: The first level drawn (its level-4 build after the tree, measured: Suzanne 35 ms, Spot 47 ms, bunny 0.24 s).
 FIRST_LEVEL = 4
 #: Levels between landings: 2 keeps the coarse builds' share near 1/16 of the last (1 would be ~1/3).
 STEP = 2
@@ -55,13 +57,16 @@ def progressive_build(
 ) -> ADF:
     """Build ``mesh`` at each level of :func:`schedule` (``params.max_level`` last); returns the last landed ADF.
 
-    ``params`` must be explicit (plan a ``target_error`` first: :func:`adf_addon.planning.target.plan`).
-    ``progress(phase, fraction)`` covers the whole schedule, weighted by the levels' expected cost.
+    A ``target_error`` is planned into a max level and threshold first (:func:`.target.plan`, as
+    :func:`adf_addon.planning.planned_build` does), and every landed ADF records the plan in
+    ``info["plan"]``. ``progress(phase, fraction)`` covers the whole schedule, weighted by the levels'
+    expected cost.
     """
-    if params.target_error is not None:
-        raise ParameterError("progressive builds take explicit settings: plan the target error first")
     if distance is None:
         distance = SignedDistance(mesh)
+    plan_info = None
+    if params.target_error is not None:
+        params, plan_info = plan(mesh, params, distance)
     levels = schedule(params.max_level)
     weights = [4.0 ** lv for lv in levels]  # a surface ADF's cells grow about 4x per level
     total, done = sum(weights), 0.0
@@ -76,6 +81,8 @@ def progressive_build(
         done += weight
         last = adf
         adf.info["progressive"] = {"levels": levels, "landed": level}
+        if plan_info is not None:
+            adf.info["plan"] = plan_info
         try:
             on_level(level, adf, time.perf_counter() - t0)
         except StopRefining:

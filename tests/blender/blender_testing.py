@@ -28,6 +28,7 @@ tmp dir, so the results do not depend on the order.
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import re
@@ -144,8 +145,12 @@ def require_blender(series: str) -> Blender:
 
 
 # ----------------------------------------------------------------- which cases
+@functools.cache
 def case_functions() -> dict[str, bool]:
-    """``case_*`` function name -> whether it is marked ``@draws``, found without importing (they need bpy)."""
+    """``case_*`` function name -> whether it is marked ``@draws``, found without importing (they need bpy).
+
+    Read once per session (every check of a case's backend asks); do not modify the returned dict.
+    """
     import ast
 
     cases = {}
@@ -157,10 +162,9 @@ def case_functions() -> dict[str, bool]:
     return cases
 
 
-def runs_case(series: str, case: str, cases: dict[str, bool] | None = None) -> bool:
+def runs_case(series: str, case: str) -> bool:
     """Whether the run ``series`` takes ``case`` (a draws-only run takes the ``@draws`` cases)."""
-    cases = case_functions() if cases is None else cases
-    return cases[case] or not BLENDERS[series].draws_only
+    return case_functions()[case] or not BLENDERS[series].draws_only
 
 
 # ----------------------------------------------------------------- one case
@@ -276,7 +280,7 @@ DEPRECATION = re.compile(r"^.*\bdeprecated?\b.*$", re.M | re.I)
 BACKEND_LINE = re.compile(r"^gpu backend (\S+)$", re.M)
 
 
-def backend_problem(run: CaseRun, cases: dict[str, bool] | None = None) -> str | None:
+def backend_problem(run: CaseRun) -> str | None:
     """Why a passed case's GPU backend is wrong for its run (None when it is right or not checked).
 
     A run with a :attr:`Blender.backend` must draw there, never silently on the fallback; a case that
@@ -294,7 +298,7 @@ def backend_problem(run: CaseRun, cases: dict[str, bool] | None = None) -> str |
         return (f"drew on {found[-1]}, not {blender.backend}"
                 + (" (is Mesa's lavapipe installed? scripts/bootstrap.sh installs mesa-vulkan-drivers)"
                    if blender.backend == "VULKAN" else ""))
-    marked = (case_functions() if cases is None else cases).get(run.case, True)
+    marked = case_functions().get(run.case, True)
     split = any(b.draws_only and b.release == blender.release for b in BLENDERS.values())
     if drew and split and not marked:
         return "the case draws but is not marked @draws (case_marks.py), so its OpenGL run would be missed"

@@ -113,7 +113,7 @@ def case_progressive_modal_enter_keeps_the_level(tmp):
     obj = add_shared_mesh("stanford-bunny.obj")
     task = _task_for(obj, 9)
     task.progressive = True
-    task.pack_fn = operators.preview_pack_function(operators.get_prefs())
+    task.pack_fn = operators.gpu_pack_function(operators.get_prefs(), stored=False)
     job = BuildJob([task])
     op, context = _fake_modal_operator(job, Prepared(tasks=job.tasks))
     job.start()

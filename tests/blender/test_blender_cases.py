@@ -24,7 +24,7 @@ CASES = case_functions()
 SERIES = selected_series()
 #: (series, case) of every pooled case, by case then version (so the versions of a case run side by side).
 RUNS = [(series, case) for case in CASES if case != "case_installed_zip" for series in SERIES
-        if runs_case(series, case, CASES)]
+        if runs_case(series, case)]
 #: Where each run's installed-zip case left its overlay mask (series -> .npy path), for the backends' comparison.
 INSTALLED_FRAMES: dict = {}
 #: IoU the installed extension's overlay must reach between Blender 5.3's Vulkan and OpenGL backends.
