@@ -58,6 +58,8 @@ class ADF:
     sheet_leaf: np.ndarray | None = None
     sheet_mask: np.ndarray | None = None
     sheet_half: float = 0.0
+    #: What it was built from, for incremental rebuilds (:class:`.source.BuildSource`); None unless kept.
+    source: object | None = field(default=None, repr=False)
     #: Optional ``(leaf_coord, sample_key, leaf_corner)`` the builder already
     #: computed; seeds the caches of the derived arrays (still validated).
     derived: tuple | None = field(default=None, repr=False)
@@ -182,9 +184,9 @@ class ADF:
         """(S, 3) float64 mesh-space position of every sample."""
         return self.origin + self.sample_lattice * self.finest_cell
 
-    def leaf_corner_values(self) -> np.ndarray:
-        """(N, 8) float32 corner distances of every leaf."""
-        return self.sample_value[self.leaf_corner]
+    def leaf_corner_values(self, leaves: np.ndarray | None = None) -> np.ndarray:
+        """(N, 8) float32 corner distances of every leaf, or (K, 8) of the ``leaves`` (K,) given."""
+        return self.sample_value[self.leaf_corner if leaves is None else self.leaf_corner[leaves]]
 
     def leaves_per_level(self) -> list[int]:
         """Leaf count of each level 0..L."""

@@ -150,9 +150,10 @@ def _exceeds(err, threshold, doubtful, second_look):
 
 
 def _distinct_samples(levels, coords, corner_values, parent_coords, parents27, last_level, L):
-    """The ADF's distinct samples: ``(keys (S,) sorted, corner (N, 8) int32, values (S,) float32)``.
+    """The ADF's distinct samples: ``(keys (S,) sorted, corner (N, 8) int32, values (S,))``.
 
-    ``levels`` (N',), ``coords`` (N', 3) and float32 ``corner_values`` (N', 8) are the leaves above
+    ``levels`` (N',), ``coords`` (N', 3) and ``corner_values`` (N', 8) (float32 as stored, or float64 as
+    computed; ``values`` has their dtype) are the leaves above
     the last level, in emission order; the last level's leaves are the 8 children (corner order)
     of each of the cells ``parent_coords`` (g, 3) with 27-grid values ``parents27`` (g, 27). Rows of
     ``corner`` follow the same order: the N' leaves, then the last level's 8 g.
@@ -167,7 +168,7 @@ def _distinct_samples(levels, coords, corner_values, parent_coords, parents27, l
         inverse[len(head):].reshape(-1, 27)[:, _CHILD_CORNER27].reshape(-1, 8),
     ]).astype(np.int32, copy=False)
     # Every point naming a key holds that key's one sample.
-    values = np.concatenate([corner_values.reshape(-1), parents27.astype(np.float32).reshape(-1)])[first]
+    values = np.concatenate([corner_values.reshape(-1), parents27.astype(corner_values.dtype).reshape(-1)])[first]
     return keys, corner, values
 
 
@@ -228,6 +229,8 @@ def build(
     params: BuildParams | None = None,
     progress: ProgressFn | None = None,
     distance: SignedDistance | None = None,
+    reuse=None,
+    keep_source: bool = False,
 ) -> ADF:
     """Build an ADF of ``mesh``.
 
@@ -240,6 +243,13 @@ def build(
         progress: ``progress(phase, fraction)``; may raise to cancel — the
             exception propagates and nothing is left half-built.
         distance: a prebuilt oracle for ``mesh`` (reused across builds).
+        reuse: an incremental rebuild's record of the previous ADF (:class:`.rebuild.SubtreeReuse`): each
+            level, ``reuse.take(level, coords, morton, corner_values, evaluate, crossing, parent_same)`` names the cells whose
+            subtree is the previous build's (they are neither evaluated nor emitted here), and
+            ``reuse.merge(...)`` joins those subtrees' leaves to the new ones. The budget is the
+            caller's to check then (a budget-limited build depends on every cell's queries).
+        keep_source: keep the mesh and the float64 samples in ``adf.source`` (:mod:`.source`), so the
+            ADF can seed an incremental rebuild (:func:`.rebuild.rebuild`); rebuilds always keep them.
 
     Raises:
         BudgetError: when the budget cannot hold even the root cell.
@@ -275,7 +285,7 @@ def build(
     t_sheets = time.perf_counter()
     field, sheets = sheet_field(distance, thickness, step)  # memoised on `distance`: free when reused
     t_sheets = time.perf_counter() - t_sheets
-    cache = SampleCache(field, origin, step, L)
+    cache = SampleCache(field, origin, step, L, known=None if reuse is None else reuse.known)
     oracle_seconds = dict(distance.seconds)  # the oracle may be reused: count this build's share
 
     if tree_bytes + BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > budget:
@@ -290,7 +300,9 @@ def build(
     # Corner values and sign margins travel with the cells: a cell's corners are its parent's 27-grid points.
     corner_values, corner_margins = cache.corners(lattice.corner_lattice(np.zeros(1, np.int64), coords, L))
     parent_err = np.full(1, np.inf)  # evaluation priority under a tight budget
+    parent_same = np.zeros(1, dtype=bool)  # rebuilds: is the parent's estimate the previous build's?
     leaf_levels, leaf_coords, leaf_starts, leaf_values = [], [], [], []
+    exact = keep_source or reuse is not None
     max_leaf_estimate = 0.0  # largest error estimate among evaluated cells that stayed leaves
     budget_limited = False
     finished_cells = 0  # leaves emitted so far
@@ -321,12 +333,18 @@ def build(
             settled = ~crossing & (parent_err < params.surface_tolerance * absmin)
             evaluate = ~settled
 
+        reused = None
+        if reuse is not None:
+            # Cells whose whole box kept its field: the previous build's subtree, copied at the end.
+            reused = reuse.take(level, coords, morton, corner_values, evaluate, crossing, parent_same)
+            evaluate &= ~reused
+
         # Budget: worst case for this level is every evaluated cell splitting.
         idx = np.flatnonzero(evaluate)
         per_cell = 19 * BYTES_PER_CACHED_SAMPLE + 7 * BYTES_PER_CELL
         used = tree_bytes + BYTES_PER_CACHED_SAMPLE * len(cache) + BYTES_PER_CELL * (finished_cells + n)
         room = max(0, (budget - used) // per_cell)
-        if len(idx) > room:
+        if len(idx) > room and reuse is None:
             budget_limited = True
             priority = np.argsort(-parent_err[idx], kind="stable")[: int(room)]
             keep = np.zeros(n, dtype=bool)
@@ -363,6 +381,7 @@ def build(
                 # Only where the threshold test decides anything: a crossing child or a crossing cell.
                 doubtful = crossing[idx] | (children_absmin <= half_diag / 2.0).any(axis=1)
             exceeds = _exceeds(err, threshold, doubtful, second_look)
+            same = None if reuse is None else reuse.same_values(level, coords[idx], values27)
             if params.kind == "global":
                 split_local = exceeds
             else:
@@ -375,13 +394,14 @@ def build(
             if stayed.any():
                 max_leaf_estimate = max(max_leaf_estimate, float(err[stayed].max()))
 
-        leaf = ~split
-        last = not split.any()  # every cell of this level is a leaf
+        leaf = ~split if reused is None else ~split & ~reused
+        last = not split.any()  # no cell of this level has children here
         leaf_levels.append(np.full(int(np.count_nonzero(leaf)), level, dtype=np.uint8))
         leaf_coords.append(coords[leaf])
         leaf_starts.append(morton[leaf] << (3 * (L - level)))  # first finest-level Morton code
-        if not (last and level):  # the last level's samples are its parents' 27 grids (below)
-            leaf_values.append(corner_values[leaf].astype(np.float32))  # the samples, as stored
+        if not (last and level) or reuse is not None:  # the last level's are its parents' 27 grids (below)
+            # The samples: float32 as stored, float64 (as computed) when they are kept for rebuilds.
+            leaf_values.append(corner_values[leaf] if exact else corner_values[leaf].astype(np.float32))
         finished_cells += len(leaf_levels[-1])
         if last:
             break
@@ -397,6 +417,8 @@ def build(
         corner_values = parents27[:, _CHILD_CORNER27].reshape(-1, 8)
         corner_margins = margins27[:, _CHILD_CORNER27].reshape(-1, 8)
         parent_err = np.repeat(err[split_local], 8)
+        if reuse is not None:
+            parent_same = np.repeat(same[split_local], 8)
         absmin = children_absmin[split_local].reshape(-1)
 
     t_build = time.perf_counter() - t_start
@@ -404,7 +426,11 @@ def build(
     t0 = time.perf_counter()
     levels = np.concatenate(leaf_levels)
     cell_coords = np.concatenate(leaf_coords)
-    if level:
+    if reuse is not None:
+        # New leaves and the previous build's reused subtrees, in Morton order, one sample per point.
+        levels, cell_coords, keys, corner_index, values = reuse.merge(
+            levels, cell_coords, np.concatenate(leaf_values), np.concatenate(leaf_starts))
+    elif level:
         # The last level's cells are all leaves, 8 siblings per parent: their 64 corners are the
         # parent's 27 grid points, so those enter the deduplication 27 (not 64) per parent.
         keys, corner_index, values = _distinct_samples(
@@ -414,11 +440,12 @@ def build(
     else:
         keys, corner_index, first = lattice.distinct_corners(levels, cell_coords, L, return_first=True)
         values = leaf_values[0].reshape(-1)[first]
-    # Leaves are disjoint: their start codes are distinct and each level's run is already sorted.
-    order = lattice.argsort_distinct(np.concatenate(leaf_starts), 3 * L)
-    levels = levels[order]
-    cell_coords = cell_coords[order]
-    corner_index = corner_index[order]
+    if reuse is None:
+        # Leaves are disjoint: their start codes are distinct and each level's run is already sorted.
+        order = lattice.argsort_distinct(np.concatenate(leaf_starts), 3 * L)
+        levels = levels[order]
+        cell_coords = cell_coords[order]
+        corner_index = corner_index[order]
     info = {
         "threshold": threshold,
         "level_reached": int(levels.max()),
@@ -439,6 +466,7 @@ def build(
             "subdivision": t_build - cache.seconds - cache.inherit_seconds - t_sheets,
         },
         "sign_inherited": cache.inherited,
+        "rebuild": reuse.summary() if reuse is not None else None,
         "mesh": {
             "vertices": int(len(mesh.vertices)),
             "faces": int(len(mesh.faces)),
@@ -447,17 +475,22 @@ def build(
             "repairs": mesh.repairs,
         },
     }
+    exact_values = values if values.dtype == np.float64 else None
     adf = ADF(
         origin,
         size,
         L,
         params.kind,
         levels,
-        values,
+        values.astype(np.float32),
         params.to_dict(),
         info,
         derived=(cell_coords, keys, corner_index),
     )
+    if exact_values is not None and not params.crack_free:
+        from .source import BuildSource
+
+        adf.source = BuildSource(mesh, exact_values)
     if params.crack_free:
         report("crack-free", 0.0)
         adf = constrain_t_junctions(adf)  # same octree, C0 field; records info["crack_free"]

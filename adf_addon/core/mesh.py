@@ -44,11 +44,15 @@ class Mesh:
     faces: np.ndarray
     repairs: dict = field(default_factory=dict)
 
-    @property
+    @cached_property
     def bounds(self) -> np.ndarray:
-        """(2, 3) float64: min and max corner of the referenced vertices."""
-        used = self.vertices[np.unique(self.faces)]
-        return np.stack([used.min(axis=0), used.max(axis=0)])
+        """(2, 3) float64, read-only: min and max corner of the referenced vertices (computed once)."""
+        referenced = np.zeros(len(self.vertices), dtype=bool)
+        referenced[self.faces.reshape(-1)] = True
+        used = self.vertices[referenced]
+        out = np.stack([used.min(axis=0), used.max(axis=0)])
+        out.flags.writeable = False
+        return out
 
     @cached_property
     def face_areas(self) -> np.ndarray:

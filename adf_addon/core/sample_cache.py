@@ -59,8 +59,13 @@ class SampleCache:
         origin: (3,) float64 lattice origin; ``step`` the finest cell; ``max_level`` L.
     """
 
-    def __init__(self, distance: SignedDistance, origin: np.ndarray, step: float, max_level: int):
+    def __init__(self, distance: SignedDistance, origin: np.ndarray, step: float, max_level: int, known=None):
         self.distance = distance
+        #: ``known(lattice (Q, 3)) -> (found (Q,) bool, values (Q,) float64)``: test points whose exact value
+        #: is already known (an incremental rebuild's unchanged samples, :mod:`.rebuild`); not queried.
+        self.known = known
+        #: Test points taken from ``known`` instead of the oracle.
+        self.reused = 0
         self.origin = origin
         self.step = step
         self.max_level = max_level
@@ -129,7 +134,16 @@ class SampleCache:
             inherited = self._certificates(coords, span, corner_values, corner_margins, cell, j, TEST_HALF * half)
             self.inherited += int(np.count_nonzero(inherited))
             self.inherit_seconds += time.perf_counter() - t0
-        values, margins = self._query(lat, inherited, progress, in_order=True)
+        if self.known is None:
+            values, margins = self._query(lat, inherited, progress, in_order=True)
+        else:
+            # A known value comes without a sign certificate (margin 0): its neighbours query their own signs.
+            found, values = self.known(lat)
+            margins = np.zeros(len(lat), dtype=np.float32)
+            ask = np.flatnonzero(~found)
+            self.reused += len(lat) - len(ask)
+            values[ask], margins[ask] = self._query(
+                lat[ask], None if inherited is None else inherited[ask], progress, in_order=True)
         return values[slot].reshape(m, 19), margins[slot].reshape(m, 19)
 
     def octant_errors(self, level: int, coords: np.ndarray, corner_values: np.ndarray,

@@ -53,6 +53,10 @@ from .tolerance import tol
 
 #: Parts reported individually in the stats (largest first).
 MAX_REPORTED_PARTS = 8
+#: Sheet triangles listed by index in the summary (``face_list``), so an incremental rebuild
+#: (:mod:`.rebuild`) knows the previous classification without probing every triangle again; a mesh
+#: with more (a Plane of thousands of sheet faces) is re-probed.
+MAX_LISTED_FACES = 4096
 
 
 @dataclass(frozen=True)
@@ -86,6 +90,8 @@ class Sheets:
             "parts": 0,
             "largest_parts": [],
         }
+        if len(idx) <= MAX_LISTED_FACES:
+            out["face_list"] = idx.tolist()
         if not len(idx):
             return out
         labels = _components(mesh.faces[idx])
@@ -274,23 +280,29 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
     half = 0.5 * field.thickness
     span = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level.astype(np.int64))
     slack = 1e-6 * adf.size  # float32 rounding of the samples
-    all_values = adf.leaf_corner_values()
-    cand = np.flatnonzero(all_values.min(axis=1) + half <= np.sqrt(3.0) * span)
     v_s, f_s = field._v, field._sheet_f
+    if not len(f_s):
+        return np.zeros(0, np.int32), np.zeros(0, np.uint8)
     # Only leaves that can hold a sheet-dominated corner: such a corner p has d_sheet(p) = v_p + T, and
     # d_sheet(p) is at least the distance from the leaf's box to the sheet triangles' bounding box. A
     # scan with a few sheet triangles at a hole (the bunny: 2) then checks a few leaves, not every
     # leaf near its surface (1 s and 760 MB before this filter, same masks).
-    if len(cand) and len(f_s):
-        corners_s = v_s[f_s].reshape(-1, 3) + field.center
-        box_lo, box_hi = corners_s.min(axis=0), corners_s.max(axis=0)
-        leaf_lo = adf.origin + adf.leaf_coord[cand] * span[cand, None]
-        gap = np.maximum(np.maximum(box_lo - (leaf_lo + span[cand, None]), leaf_lo - box_hi), 0.0)
-        reach = all_values[cand].max(axis=1).astype(np.float64) + half
-        cand = cand[np.sqrt((gap**2).sum(axis=1)) <= reach + 2.0 * slack + 1e-6 * np.abs(reach)]
+    corners_s = v_s[f_s].reshape(-1, 3) + field.center
+    box_lo, box_hi = corners_s.min(axis=0), corners_s.max(axis=0)
+    leaf_lo = adf.origin + adf.leaf_coord * span[:, None]
+    gap = np.sqrt((np.maximum(np.maximum(box_lo - (leaf_lo + span[:, None]), leaf_lo - box_hi), 0.0) ** 2).sum(axis=1))
+    # A near-surface leaf (smallest corner + T/2 within its diagonal, below) has every corner within two
+    # diagonals (+ T/2) of the surface: the gap test then keeps only leaves that close to the sheets'
+    # box, whose corner values are read (not every leaf's).
+    cand = np.flatnonzero(gap <= 2.0 * np.sqrt(3.0) * span * (1.0 + 1e-6) + 4.0 * slack)
+    all_values = adf.leaf_corner_values(cand)
+    near = all_values.min(axis=1) + half <= np.sqrt(3.0) * span[cand]
+    reach = all_values.max(axis=1).astype(np.float64) + half
+    keep = near & (gap[cand] <= reach + 2.0 * slack + 1e-6 * np.abs(reach))
+    cand, all_values = cand[keep], all_values[keep]
     if not len(cand):
         return np.zeros(0, np.int32), np.zeros(0, np.uint8)
-    values = all_values[cand].astype(np.float64)  # (K, 8)
+    values = all_values.astype(np.float64)  # (K, 8)
     corners = adf.leaf_corner[cand]
     uniq, pos = np.unique(corners, return_inverse=True)
     pos = pos.reshape(-1, 8)

@@ -125,7 +125,7 @@ def summary(adf: ADF) -> dict:
         "surface_stopped_by_max_level": info.get("surface_stopped_by_max_level"),
         "crack_free": info.get("crack_free"),
         # The stored sheet leaves (core/sheets.py) are the authority on how many leaves hold a shell.
-        "sheets": {**info["sheets"], "sheet_leaves": adf.sheet_count} if info.get("sheets") else info.get("sheets"),
+        "sheets": _sheet_stats(info["sheets"], adf.sheet_count) if info.get("sheets") else info.get("sheets"),
         "threshold_unmet": info.get("threshold_unmet"),
         "params": adf.params,
     }
@@ -136,3 +136,10 @@ def resident_bytes(adf: ADF) -> int:
     n, s = adf.leaf_count, adf.sample_count
     # leaf_level 1 + leaf_start 8 + span 8 + leaf_coord 24 + leaf_corner 32; per sample value 4 + key 8
     return 73 * n + 12 * s + 32
+
+
+def _sheet_stats(summary: dict, sheet_leaves: int) -> dict:
+    """The build's sheet summary for the stats: counts and parts, without the rebuild's list of face indices."""
+    out = {k: v for k, v in summary.items() if k != "face_list"}
+    out["sheet_leaves"] = sheet_leaves
+    return out

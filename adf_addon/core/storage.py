@@ -7,7 +7,9 @@ document in a 0-d unicode array::
      "params": {...}, "info": {...}, "sheet_half": 0.0}
 
 plus, for an ADF with sheet leaves, ``sheet_leaf`` (K,) int32 and ``sheet_mask``
-(K,) uint8 (optional: files without them load as "no sheet leaves").
+(K,) uint8 (optional: files without them load as "no sheet leaves"), and for an ADF kept for
+incremental rebuilds ``source_vertices`` (V, 3) float64, ``source_faces`` (F, 3) int64 and
+``source_exact`` (S,) float64 (:mod:`.source`; all three or none).
 
 Loading checks every name, dtype, shape, the version and the octree's
 consistency, and raises :class:`StorageError` with what is wrong. Saving
@@ -39,7 +41,12 @@ SCHEMA = {
 OPTIONAL = {
     "sheet_leaf": (np.dtype(np.int32), 1),
     "sheet_mask": (np.dtype(np.uint8), 1),
+    # What the ADF was built from (core/source.py), only when kept for incremental rebuilds.
+    "source_vertices": (np.dtype(np.float64), 2),
+    "source_faces": (np.dtype(np.int64), 2),
+    "source_exact": (np.dtype(np.float64), 1),
 }
+SOURCE = ("source_vertices", "source_faces", "source_exact")
 
 
 def header_of(adf: ADF) -> dict:
@@ -60,6 +67,8 @@ def save(adf: ADF, path: str | os.PathLike) -> None:
     path = os.fspath(path)
     tmp = f"{path}.tmp-{os.getpid()}"
     arrays = adf.stored_arrays()
+    if adf.source is not None:
+        arrays.update(adf.source.arrays())
     header = np.array(json.dumps(header_of(adf), sort_keys=True))
     try:
         with open(tmp, "wb") as fh:
@@ -124,6 +133,8 @@ def from_arrays(arrays: dict, source: str = "data") -> ADF:
     present = {**SCHEMA, **{k: v for k, v in OPTIONAL.items() if k in arrays}}
     if ("sheet_leaf" in arrays) != ("sheet_mask" in arrays):
         raise StorageError(f"{source}: sheet_leaf and sheet_mask come together; one is missing")
+    if len({name in arrays for name in SOURCE}) > 1:
+        raise StorageError(f"{source}: {', '.join(SOURCE)} come together; some are missing")
     for name, (dtype, ndim) in present.items():
         a = np.asarray(arrays[name])
         if a.dtype != dtype or a.ndim != ndim:
@@ -132,7 +143,7 @@ def from_arrays(arrays: dict, source: str = "data") -> ADF:
     if domain.shape != (4,):
         raise StorageError(f"{source}: domain must hold 4 values (origin xyz, size), got {domain.shape}")
     try:
-        return ADF(
+        adf = ADF(
             origin=domain[:3],
             size=float(domain[3]),
             max_level=header["max_level"],
@@ -145,8 +156,13 @@ def from_arrays(arrays: dict, source: str = "data") -> ADF:
             sheet_mask=arrays.get("sheet_mask"),
             sheet_half=header.get("sheet_half", 0.0),
         )
+        if "source_exact" in arrays:
+            from .source import BuildSource
+
+            adf.source = BuildSource.from_arrays(*(np.asarray(arrays[n]) for n in SOURCE), adf.sample_value)
     except StorageError as exc:
         raise StorageError(f"{source}: {exc}") from None
+    return adf
 
 
 def parse_header(raw, source: str = "data") -> dict:

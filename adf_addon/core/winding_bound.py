@@ -40,6 +40,23 @@ import numpy as np
 UNBOUNDED = np.inf
 
 
+def _weld_ids(vertices: np.ndarray) -> np.ndarray:
+    """(V,) int64: the same id for vertices at the same position (ids ascending in lexicographic order).
+
+    ``np.unique(vertices, axis=0, return_inverse=True)`` without its row-as-bytes sort: one lexsort of
+    the three columns (-0.0 and 0.0 are one position, as they compare equal).
+    """
+    if not len(vertices):
+        return np.zeros(0, dtype=np.int64)
+    order = np.lexsort((vertices[:, 2], vertices[:, 1], vertices[:, 0]))
+    sorted_v = vertices[order]
+    new = np.ones(len(order), dtype=bool)
+    new[1:] = np.any(sorted_v[1:] != sorted_v[:-1], axis=1)
+    weld = np.empty(len(order), dtype=np.int64)
+    weld[order] = np.cumsum(new) - 1
+    return weld
+
+
 class WindingBound:
     """Net boundary ∂S of a triangle mesh and the change bound of its winding number.
 
@@ -56,8 +73,7 @@ class WindingBound:
         self._v = vertices
         # The integrand depends on positions only: coincident vertices (UV seams,
         # split patches) are one point, so their opposite edges cancel too.
-        _, weld = np.unique(vertices, axis=0, return_inverse=True)
-        weld = weld.reshape(-1).astype(np.int64)
+        weld = _weld_ids(vertices)
         welded = weld[faces]
         a = welded.reshape(-1)
         b = welded[:, [1, 2, 0]].reshape(-1)
