@@ -20,13 +20,15 @@ When does a box keep its field? Let R be the triangles the edit removed and A th
 * **Sign** (``w > 1/2``, :mod:`.distance`). The winding number changes by Δw, the winding number of
   A minus R (R reversed). When the edit keeps the mesh's net boundary (moved vertices, a re-triangulated
   patch, an added or removed closed part), A − R is a closed chain: Δw is an integer, 0 outside its
-  convex hull, so boxes outside the bounding ball of R ∪ A keep their sign exactly. When it does not (a
-  deleted face opens a hole), Δw decays instead: integrating the Biot–Savart bound of
-  :mod:`.winding_bound` from infinity, ``|Δw(p)| ≤ LΓ / (4π (|p − o| − ρ))`` outside that ball (LΓ the
-  weighted length of the chain's net boundary), and the old winding number is within
-  ``Lb / (4π (|p − o₀| − ρ₀))`` of an integer outside the ball of the old mesh's own net boundary (jumps
-  across triangles are whole numbers). Where the two together stay below ``0.5 − 2 × allowance``
-  (libigl's reference error on each side), the reference sign cannot change.
+  convex hull, so boxes outside the bounding ball (o, ρ) of R ∪ A keep their sign exactly. When it does
+  not (a deleted face opens a hole), close the chain with a *cap*: the fan from o over its net boundary
+  Γ. The closed chain's winding number is again 0 outside the ball, so there Δw is minus the cap's, and
+  a triangle's solid angle is at most its area over its squared distance:
+  ``|Δw(p)| ≤ A_cap / (4π (|p − o| − ρ)²)``. The old winding number needs the same care then, as it may
+  sit near 1/2 anywhere: capping each connected hole rim of the old mesh the same way (fan from the
+  rim's centre), w_old is an integer minus the caps' winding numbers, so it is within
+  ``Σ A_c / (4π (|p − o_c| − ρ_c)²)`` of an integer outside every rim's ball. Where the two together stay
+  below ``0.5 − 2 × allowance`` (libigl's reference error on each side), the reference sign cannot change.
 
 * **Sheets** (:mod:`.sheets`: the field is ``min(d, d_sheet − T/2)``). A triangle's class depends on
   the winding number at its two probes, so an unchanged triangle whose probes pass the sign test keeps
@@ -75,6 +77,7 @@ class MeshDiff:
         centre: (3,) float64 and ``radius``: a ball holding every changed triangle.
         chain_boundary: weighted length LΓ of the net boundary of A − R (0: the edit keeps the mesh's
             boundary, so the winding number changes only inside the ball).
+        cap_area: the area of the fan from ``centre`` over that boundary (the cap closing A − R).
     """
 
     removed: np.ndarray
@@ -82,6 +85,7 @@ class MeshDiff:
     centre: np.ndarray
     radius: float
     chain_boundary: float
+    cap_area: float = 0.0
 
     @property
     def changed(self) -> int:
@@ -138,18 +142,39 @@ def mesh_diff(old: Mesh, new: Mesh, match: np.ndarray | None = None) -> MeshDiff
     # A − R as one soup, R reversed: its net boundary (welded by position) is what Δw depends on.
     soup = np.concatenate([added, removed[:, ::-1]]).reshape(-1, 3) - centre
     bound = WindingBound(soup, np.arange(len(soup), dtype=np.int64).reshape(-1, 3))
-    return MeshDiff(removed, added, centre, radius, bound.length)
+    cap = float((bound.weights * _fan_areas(np.zeros(3), soup[bound.edges[:, 0]], soup[bound.edges[:, 1]])).sum())
+    return MeshDiff(removed, added, centre, radius, bound.length, cap)
 
 
-def _boundary_ball(mesh: Mesh) -> tuple[np.ndarray, float, float]:
-    """``(centre (3,), radius, Lb)``: a ball holding the mesh's net boundary and its weighted length."""
-    centre = mesh.bounds.mean(axis=0)
-    bound = WindingBound(mesh.vertices - centre, mesh.faces)
+def _fan_areas(apex: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(E,) areas of the triangles (apex, a_i, b_i)."""
+    return 0.5 * np.linalg.norm(np.cross(a - apex, b - apex), axis=1)
+
+
+def hole_caps(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(centres (C, 3), radii (C,), areas (C,))``: one cap per connected rim of the mesh's net boundary.
+
+    The cap of a rim is the fan from the rim's vertex centroid over its edges (weighted by their net
+    multiplicity); the ball (centre, radius) holds the rim. Empty arrays for a closed mesh.
+    """
+    from .components import connected_labels
+
+    bound = WindingBound(mesh.vertices, mesh.faces)
     if bound.length == 0.0:
-        return centre, 0.0, 0.0
-    ends = mesh.vertices[bound.edges.reshape(-1)]
-    middle = (ends.min(axis=0) + ends.max(axis=0)) / 2.0
-    return middle, float(np.sqrt(((ends - middle) ** 2).sum(axis=1).max())), bound.length
+        return np.zeros((0, 3)), np.zeros(0), np.zeros(0)
+    edges = bound.edges
+    label = connected_labels(len(mesh.vertices), edges[:, 0], edges[:, 1])[edges[:, 0]]
+    rims, rim = np.unique(label, return_inverse=True)
+    ends = mesh.vertices[edges]  # (E, 2, 3)
+    count = np.bincount(rim, minlength=len(rims)).astype(np.float64)
+    centres = np.stack([np.bincount(rim, weights=ends[:, :, k].mean(axis=1), minlength=len(rims))
+                        for k in range(3)], axis=1) / count[:, None]
+    reach = np.linalg.norm(ends - centres[rim][:, None, :], axis=2).max(axis=1)
+    radii = np.zeros(len(rims))
+    np.maximum.at(radii, rim, reach)
+    areas = np.bincount(rim, weights=bound.weights * _fan_areas(centres[rim], ends[:, 0], ends[:, 1]),
+                        minlength=len(rims))
+    return centres, radii, areas
 
 
 class _TriangleDistance:
@@ -180,14 +205,13 @@ class SubtreeReuse:
     Args:
         previous: the previous ADF (same domain, settings and kind as the build).
         diff: :func:`mesh_diff` of the previous mesh and the new one.
-        old_boundary: :func:`_boundary_ball` of the previous mesh (used only when ``diff`` changes the
-            net boundary).
+        old_caps: :func:`hole_caps` of the previous mesh (used only when ``diff`` changes the net boundary).
     """
 
-    def __init__(self, previous: ADF, diff: MeshDiff, old_boundary: tuple[np.ndarray, float, float]):
+    def __init__(self, previous: ADF, diff: MeshDiff, old_caps: tuple[np.ndarray, np.ndarray, np.ndarray]):
         self.previous = previous
         self.diff = diff
-        self.old_boundary = old_boundary
+        self.old_caps = old_caps
         self._starts = previous.leaf_start
         self._eps = _EPS_RELATIVE * previous.size
         self._changed = _TriangleDistance(np.concatenate([diff.removed, diff.added]), diff.centre)
@@ -261,12 +285,17 @@ class SubtreeReuse:
         gap = ball - half_diag - self._eps
         keep &= gap > 0.0
         if diff.chain_boundary > 0.0:
-            with np.errstate(divide="ignore"):
-                change = diff.chain_boundary / (4.0 * np.pi * np.maximum(gap, 0.0))
-                o0, r0, lb0 = self.old_boundary
-                if lb0 > 0.0:
-                    gap0 = np.linalg.norm(centre - o0, axis=1) - half_diag - r0 - self._eps
-                    change = change + np.where(gap0 > 0.0, lb0 / (4.0 * np.pi * np.maximum(gap0, 1e-300)), np.inf)
+            # Both caps' bounds (module docstring), where the box is outside the balls they hold for.
+            change = np.full(len(centre), np.inf)
+            out = np.flatnonzero(keep & (gap > 0.0))
+            change[out] = diff.cap_area / (4.0 * np.pi * gap[out] ** 2)
+            centres, radii, areas = self.old_caps
+            for start in range(0, len(centres), 256):  # (m, 256) temporaries at most
+                gap0 = (np.linalg.norm(centre[out, None, :] - centres[None, start:start + 256], axis=2)
+                        - half_diag - radii[None, start:start + 256] - self._eps)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    term = np.where(gap0 > 0.0, areas[None, start:start + 256] / (4.0 * np.pi * gap0**2), np.inf)
+                change[out] += term.sum(axis=1)
             keep &= change < _SIGN_BAR
         return keep
 
@@ -477,8 +506,8 @@ def rebuild(
             distance = SignedDistance(mesh)
         match = match_faces(previous_mesh, mesh)
         diff = mesh_diff(previous_mesh, mesh, match)
-        boundary = _boundary_ball(previous_mesh) if diff.chain_boundary > 0.0 else (np.zeros(3), 0.0, 0.0)
-        reuse = SubtreeReuse(previous, diff, boundary)
+        caps = hole_caps(previous_mesh) if diff.chain_boundary > 0.0 else (np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+        reuse = SubtreeReuse(previous, diff, caps)
         _classify_sheets(previous, previous_mesh, mesh, distance, match, reuse, params)
         adf = build(mesh, params, progress=progress, distance=distance, reuse=reuse)
         # The budget: a full build would have checked it level by level; it cannot have stopped one

@@ -90,7 +90,8 @@ def load(path: str | os.PathLike) -> ADF:
     except StorageError:
         raise
     except Exception as exc:  # a damaged zip/npy can fail in many ways; all mean "unreadable"
-        raise StorageError(f"{path} is not a readable ADF .npz file ({type(exc).__name__}: {exc})") from None
+        reason = " ".join(str(exc).split())  # one line: numpy's own messages may span several
+        raise StorageError(f"{path} is not a readable ADF .npz file ({type(exc).__name__}: {reason})") from None
     return from_arrays(arrays, source=path)
 
 
