@@ -4,12 +4,12 @@ samples and sheet leaves — while only the cells the edit can reach are re-samp
 import numpy as np
 import pytest
 import trimesh
+from conftest import shared_mesh_path
 
 from adf_addon.core import BuildParams, Mesh, build, storage
 from adf_addon.core.errors import ParameterError, StorageError
 from adf_addon.core.rebuild import hole_caps, match_faces, mesh_diff, rebuild
 from benchmarks.rebuild.edits import dent, random_edit, size_of, split_face
-from conftest import shared_mesh_path
 
 
 def assert_same_adf(got, want):
@@ -27,7 +27,8 @@ def sphere_and_torus() -> Mesh:
     a = trimesh.creation.icosphere(subdivisions=3)
     b = trimesh.creation.torus(major_radius=0.5, minor_radius=0.2, major_sections=24, minor_sections=12)
     b.apply_translation((1.2, 0.0, 0.0))
-    return Mesh.from_arrays(np.concatenate([a.vertices, b.vertices]), np.concatenate([a.faces, b.faces + len(a.vertices)]))
+    return Mesh.from_arrays(np.concatenate([a.vertices, b.vertices]),
+                            np.concatenate([a.faces, b.faces + len(a.vertices)]))
 
 
 @pytest.fixture(scope="module")
@@ -194,3 +195,38 @@ def test_the_source_survives_a_file_and_a_damaged_one_is_refused(tmp_path):
     del arrays["source_faces"]
     with pytest.raises(StorageError, match="come together"):
         storage.from_arrays(arrays)
+
+
+def test_cli_build_keep_source_then_rebuild(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    mesh = sphere_and_torus()
+    edited = dent(mesh, mesh.vertices[40], 0.2, 0.03)
+    for name, m in (("before.obj", mesh), ("after.obj", edited)):
+        trimesh.Trimesh(m.vertices, m.faces, process=False).export(tmp_path / name)
+
+    def cli(*argv):
+        return subprocess.run([sys.executable, "-m", "adf_addon", *argv], cwd=ROOT, capture_output=True, text=True,
+                              timeout=300)
+
+    done = cli("build", str(tmp_path / "before.obj"), "-o", str(tmp_path / "before.npz"), "--max-level", "5",
+               "--keep-source", "--error-points", "0", "--json")
+    assert done.returncode == 0, done.stderr
+    done = cli("rebuild", str(tmp_path / "before.npz"), str(tmp_path / "after.obj"), "-o", str(tmp_path / "after.npz"),
+               "--json")
+    assert done.returncode == 0, done.stderr
+    stats = json.loads(done.stdout)
+    assert stats["rebuild"]["incremental"] and stats["seconds"] > 0 and 0 < stats["cells_resampled"]
+    assert stats["cells_resampled"] == stats["rebuild"]["resampled_queries"]
+    after = storage.load(tmp_path / "after.npz")
+    assert after.source is not None
+    assert_same_adf(after, build(Mesh.from_file(tmp_path / "after.obj"), BuildParams(max_level=5)))
+    done = cli("build", str(tmp_path / "before.obj"), "-o", str(tmp_path / "plain.npz"), "--max-level", "4",
+               "--error-points", "0")
+    assert done.returncode == 0, done.stderr
+    done = cli("rebuild", str(tmp_path / "plain.npz"), str(tmp_path / "after.obj"), "-o", str(tmp_path / "x.npz"))
+    assert done.returncode == 2 and "--keep-source" in done.stderr and not (tmp_path / "x.npz").exists()

@@ -44,10 +44,11 @@ def build_command(args) -> dict | None:
     bar = ProgressBar()
     distance = SignedDistance(mesh)
     try:
+        keep = getattr(args, "keep_source", False)
         if getattr(args, "progressive", False):
-            adf = _progressive(mesh, params, distance, bar, args.error_points)
+            adf = _progressive(mesh, params, distance, bar, args.error_points, keep)
         else:
-            adf = planned_build(mesh, params, progress=bar, distance=distance)
+            adf = planned_build(mesh, params, progress=bar, distance=distance, keep_source=keep)
         if args.error_points:
             bar("measure", 0.0)
             adf.info["error"] = measure_error(adf, distance, n_points=args.error_points)
@@ -67,7 +68,7 @@ def build_command(args) -> dict | None:
 PROGRESSIVE_ERROR_POINTS = 20_000
 
 
-def _progressive(mesh, params, distance, bar, error_points: int):
+def _progressive(mesh, params, distance, bar, error_points: int, keep_source: bool = False):
     """``build --progressive``: one JSON line per landed level on stdout, the last level's ADF returned."""
     import json
 
@@ -81,7 +82,41 @@ def _progressive(mesh, params, distance, bar, error_points: int):
                              "points": err["band"]["points"]}
         print(json.dumps(line), flush=True)  # stdout; the progress bar is on stderr
 
-    return progressive_build(mesh, params, landed, progress=bar, distance=distance)
+    return progressive_build(mesh, params, landed, progress=bar, distance=distance, keep_source=keep_source)
+
+
+def rebuild_command(args) -> dict | None:
+    """``rebuild PREVIOUS.npz MESH -o OUT.npz``: the edited mesh's ADF with PREVIOUS's settings (core/rebuild.py)."""
+    from ..core.rebuild import rebuild
+
+    previous = storage.load(args.previous)
+    if previous.source is None:
+        raise ParameterError(
+            f"{args.previous} does not hold the mesh it was built from: build it with --keep-source"
+            " (or rebuild a file written by rebuild, which always keeps it)")
+    mesh = load_mesh(args.mesh)
+    _check_writable(args.output)
+    check_tree_budget(len(mesh.faces), BuildParams(**previous.params))
+    bar = ProgressBar()
+    try:
+        adf = rebuild(previous, mesh, progress=bar)
+        if args.error_points:
+            bar("measure", 0.0)
+            adf.info["error"] = measure_error(adf, SignedDistance(mesh), n_points=args.error_points)
+    finally:
+        bar.close()
+    storage.save(adf, args.output)
+    stats = summary(adf)
+    facts = adf.info["rebuild"]
+    if args.json:
+        # The issue's two figures at the top level: the rebuild's wall time and the exact queries it made
+        # (the builder's phase times stay under "phase_seconds").
+        stats["phase_seconds"] = stats.pop("seconds")
+        return {**stats, "rebuild": facts, "seconds": facts["seconds"], "cells_resampled": facts["resampled_queries"]}
+    print(format_stats(stats))
+    how = "incremental" if facts["incremental"] else f"full ({facts['reason']})"
+    print(f"rebuild: {how}, {facts['resampled_queries']:,} exact queries, {facts['seconds']:.2f} s")
+    return None
 
 
 def sample_command(args) -> None:

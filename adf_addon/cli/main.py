@@ -62,8 +62,20 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--progressive", action="store_true",
                    help="build coarse to fine (level 4, 6, ... up to --max-level, one distance tree) and print one "
                         "JSON line per landed level: level, seconds, leaves, measured error")
+    b.add_argument("--keep-source", action="store_true",
+                   help="also store the mesh and the float64 samples, so 'rebuild' can update the ADF after an edit"
+                        " by re-sampling only what changed")
     b.add_argument("--json", action="store_true", help="print the stats as JSON")
     b.set_defaults(func=commands.build_command)
+
+    r = sub.add_parser("rebuild", help="the ADF of an edited mesh from the previous ADF (built with --keep-source),"
+                                       " re-sampling only the cells the edit can reach; the same ADF as a full build")
+    r.add_argument("previous", help="previous ADF .npz (written by build --keep-source or by rebuild)")
+    r.add_argument("mesh", help="the edited mesh file (or 'demo:NAME')")
+    r.add_argument("-o", "--output", required=True, help="output .npz (keeps its source, so edits chain)")
+    r.add_argument("--error-points", type=int, default=0, help="fresh random points for an error measurement (0: none)")
+    r.add_argument("--json", action="store_true", help="print the stats as JSON, with 'seconds' and 'cells_resampled'")
+    r.set_defaults(func=commands.rebuild_command)
 
     s = sub.add_parser("sample", help="evaluate an ADF at points")
     s.add_argument("adf", help="ADF .npz")

@@ -244,8 +244,8 @@ def build(
             exception propagates and nothing is left half-built.
         distance: a prebuilt oracle for ``mesh`` (reused across builds).
         reuse: an incremental rebuild's record of the previous ADF (:class:`.rebuild.SubtreeReuse`): each
-            level, ``reuse.take(level, coords, morton, corner_values, evaluate, crossing, parent_same)`` names the cells whose
-            subtree is the previous build's (they are neither evaluated nor emitted here), and
+            level, ``reuse.take(level, coords, morton, corner_values, evaluate, crossing, parent_same)``
+            names the cells whose subtree is the previous build's (they are neither evaluated nor emitted here), and
             ``reuse.merge(...)`` joins those subtrees' leaves to the new ones. The budget is the
             caller's to check then (a budget-limited build depends on every cell's queries).
         keep_source: keep the mesh and the float64 samples in ``adf.source`` (:mod:`.source`), so the

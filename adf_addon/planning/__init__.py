@@ -24,6 +24,7 @@ def planned_build(
     params: BuildParams | None = None,
     progress: ProgressFn | None = None,
     distance: SignedDistance | None = None,
+    keep_source: bool = False,
 ) -> ADF:
     """Build ``mesh`` with ``params``, planning a ``target_error`` into settings first.
 
@@ -31,11 +32,12 @@ def planned_build(
     :func:`.target.plan` picks the max level and threshold (two probe builds),
     the build runs with them, and ``info["plan"]`` records the prediction,
     ``info["seconds"]["plan"]`` its time (also counted in ``total``), and a
-    warning is added when the target is predicted out of reach.
+    warning is added when the target is predicted out of reach. ``keep_source`` as for
+    :func:`core.build.build` (the planned settings are recorded, so the ADF can seed a rebuild).
     """
     params = params or BuildParams()
     if params.target_error is None:
-        return build(mesh, params, progress=progress, distance=distance)
+        return build(mesh, params, progress=progress, distance=distance, keep_source=keep_source)
     if distance is None:
         distance = SignedDistance(mesh)
     t0 = time.perf_counter()
@@ -43,7 +45,7 @@ def planned_build(
         progress("plan", 0.0)
     resolved, plan_info = plan(mesh, params, distance)
     t_plan = time.perf_counter() - t0
-    adf = build(mesh, resolved, progress=progress, distance=distance)
+    adf = build(mesh, resolved, progress=progress, distance=distance, keep_source=keep_source)
     info = adf.info
     info["plan"] = plan_info
     info["seconds"]["plan"] = t_plan

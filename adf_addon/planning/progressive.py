@@ -54,13 +54,14 @@ def progressive_build(
     on_level: Callable[[int, ADF, float], None],
     progress: ProgressFn | None = None,
     distance: SignedDistance | None = None,
+    keep_source: bool = False,
 ) -> ADF:
     """Build ``mesh`` at each level of :func:`schedule` (``params.max_level`` last); returns the last landed ADF.
 
     A ``target_error`` is planned into a max level and threshold first (:func:`.target.plan`, as
     :func:`adf_addon.planning.planned_build` does), and every landed ADF records the plan in
     ``info["plan"]``. ``progress(phase, fraction)`` covers the whole schedule, weighted by the levels'
-    expected cost.
+    expected cost. ``keep_source`` as for :func:`.build` (every landed level keeps it).
     """
     if distance is None:
         distance = SignedDistance(mesh)
@@ -77,7 +78,8 @@ def progressive_build(
             if progress is not None:
                 progress(phase, (lo + w * fraction) / total)
 
-        adf = build(mesh, dataclasses.replace(params, max_level=level), progress=part, distance=distance)
+        adf = build(mesh, dataclasses.replace(params, max_level=level), progress=part, distance=distance,
+                    keep_source=keep_source)
         done += weight
         last = adf
         adf.info["progressive"] = {"levels": levels, "landed": level}
