@@ -10,7 +10,12 @@ issue 15's second look at cells above the max level (``core/threshold.py`` ``DEN
 purpose; with it switched off the builder still matched the previous digests bit for bit), and for issue 22's
 honest tree estimate (``BYTES_PER_FACE`` 400 -> 460: less room for cells under a budget, so only the two
 budget-limited cases changed; the L5 one's budget went 0.45 -> 0.5 MiB to stop inside level 5 as before;
-all 13 match on numpy 1.26 and 2.5, ``tests/test_numpy1.py``). Rewrite them only
+all 13 match on numpy 1.26 and 2.5, ``tests/test_numpy1.py``), and for issue 25's exact winding number near 1/2
+(``core/distance.py``: the sign where libigl's Barnes-Hut value is within 0.4 of 1/2 is now the exact one's, the
+nearest integer less the hole caps' exact value, not the reference approximation's, so it cannot depend on the
+tree; 5 of 13 changed, by little: one bunny sample's sign at L7 (exact w 0.50016, reference 0.49941), two teapot
+samples, one sheet triangle of the sphere-with-sheet demo (probe at w just above 1/2: 120 -> 119 sheet faces,
+1270 -> 1272 sheet leaves); leaves and query counts unchanged). Rewrite them only
 for a change that is *meant* to change the ADF (and say so in its commit):
 
     .venv/bin/python tests/test_build_identity.py --write

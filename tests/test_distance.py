@@ -42,16 +42,18 @@ def test_far_from_origin_keeps_precision(sphere_mesh):
     assert np.allclose(d, [-1.0, -0.5, 0.5], atol=tess + 1e-9)
 
 
-def test_two_pass_sign_equals_the_reference_winding_number(real_meshes):
-    """The coarse first pass only decides where it is clearly away from 0.5: the sign is the reference's."""
+def test_two_pass_sign_is_the_exact_winding_numbers(real_meshes):
+    """The coarse first pass only decides where it is clearly away from 0.5; near it the sign is the *exact*
+    winding number's (the hole caps' exact value and the nearest integer), never the approximation's."""
     import trimesh
 
     from adf_addon.core import Mesh
+    from adf_addon.core.libigl import igl_module
     from adf_addon.core.tolerance import tol
 
     sliver = trimesh.creation.cylinder(radius=0.5, height=1.0, sections=64)  # long thin triangles
     meshes = {**real_meshes, "cylinder": Mesh.from_arrays(sliver.vertices, sliver.faces)}
-    rechecked = {}
+    rechecked, disagreed = {}, {}
     for name, mesh in meshes.items():
         oracle = SignedDistance(mesh)
         lo, hi = mesh.bounds
@@ -61,12 +63,23 @@ def test_two_pass_sign_equals_the_reference_winding_number(real_meshes):
         tri = mesh.vertices[mesh.faces[rng.integers(0, len(mesh.faces), 150_000)]].mean(axis=1)
         near = tri + rng.normal(scale=0.002 * (hi - lo).max(), size=tri.shape)
         q = oracle._local(np.concatenate([box, near]))
-        reference = oracle._wn.winding_number(q, tol.winding_reference_accuracy) > tol.winding_inside
+        reference = oracle._wn.winding_number(q, tol.winding_reference_accuracy)
         coarse = oracle._wn.winding_number(q, tol.winding_fast_accuracy)
-        assert np.array_equal(oracle.inside(q), reference), name
+        inside = oracle.inside(q)
+        # Away from 1/2 the approximation and the exact value agree; near it, the exact value decides.
+        far = np.abs(reference - 0.5) >= 0.05
+        assert np.array_equal(inside[far], reference[far] > 0.5), name
+        pick = np.union1d(np.flatnonzero(~far), rng.choice(len(q), 1500, replace=False))
+        # A point on the surface to within 1e-6 of the mesh's size has no meaningful side (its value is ±|d| ≈ 0,
+        # the same float32 either way for the domain; no winding number is well conditioned there): not judged.
+        pick = pick[oracle.unsigned(q[pick] + oracle.center) > 1e-6 * (hi - lo).max()]
+        exact = np.asarray(igl_module().winding_number(oracle._v, oracle._f, q[pick])).reshape(-1)
+        assert np.array_equal(inside[pick], exact > 0.5), name
+        disagreed[name] = int(np.count_nonzero((reference[pick] > 0.5) != (exact > 0.5)))
         rechecked[name] = int(np.count_nonzero(np.abs(coarse - tol.winding_inside) < tol.winding_recheck_margin))
         # The margin is wide against what the coarse pass actually errs by.
-        worst = np.abs(coarse - oracle._wn.winding_number(q, tol.winding_reference_accuracy)).max()
+        worst = np.abs(coarse - reference).max()
         assert worst < tol.winding_recheck_margin / 2, (name, worst)
-    print("points rechecked at reference accuracy:", rechecked)
+    print("reference signs the exact value overturned:", disagreed)
+    print("points given the exact winding number:", rechecked)
     assert rechecked["stanford-bunny.obj"] > 0, "the second pass must be exercised by an open scan"

@@ -82,6 +82,29 @@ class VIEW3D_PT_adf(_ADFPanel, bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("object.adf_build", text="Build" if st.state == status.NONE else "Rebuild", icon="FILE_REFRESH")
         row.operator("object.adf_delete", text="", icon="TRASH")
+        _draw_live(layout, obj.data)
+
+
+def _draw_live(layout, mesh) -> None:
+    """The Live toggle and what live mode is doing (never raises)."""
+    from .live.session import SESSION
+
+    row = layout.row()
+    row.enabled = mesh.library is None
+    row.prop(mesh.adf_build, "live", icon="REC" if mesh.adf_build.live else "RADIOBUT_OFF")
+    if not mesh.adf_build.live:
+        return
+    entry = SESSION.entries.get(mesh.name)
+    if entry is None:
+        return
+    if entry.last_error:
+        row = layout.row()
+        row.alert = True
+        row.label(text=f"Live: {entry.last_error}", icon="ERROR")
+    elif entry.job is not None:
+        layout.label(text=f"Live: updating ({entry.job.phase})…", icon="TIME")
+    elif entry.changed_at is not None:
+        layout.label(text="Live: waiting for the edit to settle", icon="TIME")
 
 
 def _view_mark(context, obj, st):

@@ -30,8 +30,26 @@ def _start_from_defaults(self, context):
         BuildSettings.from_rna(get_prefs(context)).to_rna(self)
 
 
+def _live_changed(self, context):
+    """Live on: build now (once quiet); off: stop the mesh's update and forget its state."""
+    from .live.session import SESSION
+
+    mesh = self.id_data
+    if self.live:
+        SESSION.mark(mesh.name)
+    else:
+        SESSION.forget(mesh.name)
+
+
 class ADFBuildSettings(BuildSettingsProps, bpy.types.PropertyGroup):
     """``Mesh.adf_build``: the settings this mesh's ADF is (re)built with."""
+
+    live: BoolProperty(
+        name="Live", default=False, update=_live_changed,
+        description="Rebuild this mesh's ADF by itself after every edit (edit mode, sculpt, modifiers, drivers, "
+                    "frame changes), in the background, re-sampling only what the edit changed; the overlay "
+                    "shows the previous ADF until the update lands",
+    )
 
     use_mesh_settings: BoolProperty(
         name="Per-Mesh Settings", default=False, update=_start_from_defaults,

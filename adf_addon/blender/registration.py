@@ -1,6 +1,7 @@
 """The one registration list, registered in order and unregistered in reverse.
 
-Everything the add-on adds to Blender is in the five tables below, so
+Everything the add-on adds to Blender is in the five tables below (and the live-mode timer,
+:mod:`.live.handlers`), so
 :func:`unregister` cannot forget anything and calling it after a partial
 :func:`register` (an exception half-way) still removes what was added.
 
@@ -27,6 +28,7 @@ from bpy.app.handlers import persistent
 
 from ..core.errors import StorageError
 from . import export_ops, panel, status, store
+from .live import handlers as live
 from .operators import OBJECT_OT_adf_build, OBJECT_OT_adf_delete, draw_object_menu
 from .overlay import handlers as overlay_handlers
 from .overlay import programs as overlay_programs
@@ -102,6 +104,11 @@ def _handlers():
         (h.redo_post, overlay_handlers.sweep_cache),
         (h.load_pre, overlay_handlers.clear_cache),
         (h.load_post, overlay_handlers.clear_cache),
+        (h.depsgraph_update_post, live.on_depsgraph_update),
+        (h.frame_change_post, live.mark_all_live),
+        (h.undo_post, live.mark_all_live),
+        (h.redo_post, live.mark_all_live),
+        (h.load_pre, live.on_load_pre),
     )
 
 
@@ -134,6 +141,7 @@ def register():
     _remove_draw_handlers()  # a second register() must not draw twice
     for space, fn, region, kind in _draw_handlers():
         _DRAW_HANDLES.append((space, space.draw_handler_add(fn, (), region, kind), region))
+    live.start()  # the live-mode timer
     if getattr(bpy.app, "module", False):
         atexit.unregister(_before_python_exit)  # at most once, however often register() runs
         atexit.register(_before_python_exit)
@@ -141,6 +149,7 @@ def register():
 
 def unregister():
     atexit.unregister(_before_python_exit)
+    live.stop()  # the timer, and every live worker (waited for): nothing is written after this
     _remove_draw_handlers()
     for handlers, fn in reversed(_handlers()):
         _remove_handler(handlers, fn)

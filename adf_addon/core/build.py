@@ -149,14 +149,15 @@ def _exceeds(err, threshold, doubtful, second_look):
     return exceeds
 
 
-def _distinct_samples(levels, coords, corner_values, parent_coords, parents27, last_level, L):
-    """The ADF's distinct samples: ``(keys (S,) sorted, corner (N, 8) int32, values (S,))``.
+def _distinct_samples(levels, coords, parent_coords, last_level, L):
+    """The ADF's distinct samples: ``(keys (S,) sorted, corner (N, 8) int32, first (S,))``.
 
-    ``levels`` (N',), ``coords`` (N', 3) and ``corner_values`` (N', 8) (float32 as stored, or float64 as
-    computed; ``values`` has their dtype) are the leaves above
-    the last level, in emission order; the last level's leaves are the 8 children (corner order)
-    of each of the cells ``parent_coords`` (g, 3) with 27-grid values ``parents27`` (g, 27). Rows of
-    ``corner`` follow the same order: the N' leaves, then the last level's 8 g.
+    ``levels`` (N',) and ``coords`` (N', 3) are the leaves above the last level, in emission order;
+    the last level's leaves are the 8 children (corner order) of each of the cells ``parent_coords``
+    (g, 3). Rows of ``corner`` follow the same order: the N' leaves, then the last level's 8 g.
+    ``first`` indexes the flat concatenation of the N' leaves' 8 corners and the g parents' 27 grids:
+    every point naming a key holds that key's one sample, so any per-point array (values, margins)
+    laid out that way gives the samples' by ``[first]``.
     """
     s = 1 << (L - last_level)  # a last-level cell's span, half its parent's
     head = lattice.corner_keys(levels, coords, L).reshape(-1)
@@ -167,9 +168,7 @@ def _distinct_samples(levels, coords, corner_values, parent_coords, parents27, l
         inverse[: len(head)].reshape(-1, 8),
         inverse[len(head):].reshape(-1, 27)[:, _CHILD_CORNER27].reshape(-1, 8),
     ]).astype(np.int32, copy=False)
-    # Every point naming a key holds that key's one sample.
-    values = np.concatenate([corner_values.reshape(-1), parents27.astype(corner_values.dtype).reshape(-1)])[first]
-    return keys, corner, values
+    return keys, corner, first
 
 
 def _check_max_level(adf: ADF, threshold: float, kind: str, warnings: list, field) -> None:
@@ -303,6 +302,7 @@ def build(
     parent_same = np.zeros(1, dtype=bool)  # rebuilds: is the parent's estimate the previous build's?
     leaf_levels, leaf_coords, leaf_starts, leaf_values = [], [], [], []
     exact = keep_source or reuse is not None
+    leaf_margins = []  # kept with the exact samples: each sample's certified sign margin
     max_leaf_estimate = 0.0  # largest error estimate among evaluated cells that stayed leaves
     budget_limited = False
     finished_cells = 0  # leaves emitted so far
@@ -402,6 +402,8 @@ def build(
         if not (last and level) or reuse is not None:  # the last level's are its parents' 27 grids (below)
             # The samples: float32 as stored, float64 (as computed) when they are kept for rebuilds.
             leaf_values.append(corner_values[leaf] if exact else corner_values[leaf].astype(np.float32))
+            if exact:
+                leaf_margins.append(corner_margins[leaf])
         finished_cells += len(leaf_levels[-1])
         if last:
             break
@@ -426,20 +428,26 @@ def build(
     t0 = time.perf_counter()
     levels = np.concatenate(leaf_levels)
     cell_coords = np.concatenate(leaf_coords)
+    margins = None
     if reuse is not None:
         # New leaves and the previous build's reused subtrees, in Morton order, one sample per point.
-        levels, cell_coords, keys, corner_index, values = reuse.merge(
-            levels, cell_coords, np.concatenate(leaf_values), np.concatenate(leaf_starts))
+        levels, cell_coords, keys, corner_index, values, margins = reuse.merge(
+            levels, cell_coords, np.concatenate(leaf_values), np.concatenate(leaf_margins),
+            np.concatenate(leaf_starts))
     elif level:
         # The last level's cells are all leaves, 8 siblings per parent: their 64 corners are the
         # parent's 27 grid points, so those enter the deduplication 27 (not 64) per parent.
-        keys, corner_index, values = _distinct_samples(
-            levels[: -len(leaf_levels[-1])], cell_coords[: -len(leaf_levels[-1])], np.concatenate(leaf_values),
-            pcoords, parents27, level, L,
-        )
+        keys, corner_index, first = _distinct_samples(
+            levels[: -len(leaf_levels[-1])], cell_coords[: -len(leaf_levels[-1])], pcoords, level, L)
+        head = np.concatenate(leaf_values).reshape(-1)
+        values = np.concatenate([head, parents27.astype(head.dtype).reshape(-1)])[first]
+        if exact:
+            margins = np.concatenate([np.concatenate(leaf_margins).reshape(-1), margins27.reshape(-1)])[first]
     else:
         keys, corner_index, first = lattice.distinct_corners(levels, cell_coords, L, return_first=True)
         values = leaf_values[0].reshape(-1)[first]
+        if exact:
+            margins = leaf_margins[0].reshape(-1)[first]
     if reuse is None:
         # Leaves are disjoint: their start codes are distinct and each level's run is already sorted.
         order = lattice.argsort_distinct(np.concatenate(leaf_starts), 3 * L)
@@ -490,7 +498,7 @@ def build(
     if exact_values is not None and not params.crack_free:
         from .source import BuildSource
 
-        adf.source = BuildSource(mesh, exact_values)
+        adf.source = BuildSource(mesh, exact_values, margins)
     if params.crack_free:
         report("crack-free", 0.0)
         adf = constrain_t_junctions(adf)  # same octree, C0 field; records info["crack_free"]

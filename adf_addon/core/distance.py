@@ -8,11 +8,17 @@ libigl's ``AABB.squared_distance`` (float64, parallel inside libigl, both cores
 busy). Sign: inside where the generalized winding number from
 ``FastWindingNumberBVH`` exceeds 0.5 (Jacobson et al. 2013; Barill et al. 2018).
 Only the sign of ``w - 0.5`` matters, so the winding number is computed in two
-passes: a coarse Barnes-Hut pass (``tol.winding_fast_accuracy``), then the
-reference accuracy for the few points the coarse pass puts within
-``tol.winding_recheck_margin`` of 0.5 — the sign equals the reference's
-wherever the coarse pass errs by less than the margin (6.6x the worst deviation
-measured, on the shared scans and on sliver triangles).
+passes: a coarse Barnes-Hut pass (``tol.winding_fast_accuracy``), then, for the
+few points it puts within ``tol.winding_recheck_margin`` of 0.5, the *exact*
+value — cheaply: the mesh's holes closed by caps make a closed surface, whose
+winding number is an integer, so the exact value is the integer nearest to the
+estimate plus the caps' exact winding number, less the latter; the caps are a
+fan per hole rim, a few triangles (:class:`.winding_bound.Rims`; a closed mesh
+has none and its w is the integer itself). The sign is the exact one's wherever
+the coarse pass errs by less than the margin (6.6x the worst deviation measured,
+on the shared scans and on sliver triangles): it depends on the triangles, not
+on the Barnes-Hut tree they were sorted into, which an incremental rebuild
+(:mod:`.rebuild`) relies on.
 The winding number stays meaningful on open, non-manifold and multi-shell
 meshes — a hole is "filled" by the minimal-ish surface where w crosses 0.5 —
 which is why it is used instead of pseudonormals (wrong on open scans) or
@@ -80,6 +86,8 @@ class SignedDistance:
         self.queries = 0
         #: How many of them needed a winding number (the others inherited a sign).
         self.winding_queries = 0
+        #: How many of those were near enough to 1/2 for the exact winding number.
+        self.exact_windings = 0
         #: Seconds spent in libigl so far: "unsigned" (AABB) and "winding" (both passes).
         self.seconds = {"unsigned": 0.0, "winding": 0.0}
         #: Seconds spent building the two trees.
@@ -104,13 +112,18 @@ class SignedDistance:
         return self._winding_two_pass(local_points) > tol.winding_inside
 
     def _winding_two_pass(self, local_points: np.ndarray) -> np.ndarray:
-        """(N,) float64 winding number: coarse, or the reference where the coarse one is near 0.5."""
+        """(N,) float64 winding number: coarse, or the exact value where the coarse one is near 0.5.
+
+        Mesh and hole caps together are closed (:class:`.winding_bound.Rims`), so the exact winding number is
+        an integer less the caps' exact one: the integer nearest to the coarse estimate plus the caps' value
+        (the estimate errs far less than 1/2: 0.061 at most measured).
+        """
         w = self._wn.winding_number(local_points, tol.winding_fast_accuracy)
         near = np.flatnonzero(np.abs(w - tol.winding_inside) < tol.winding_recheck_margin)
         if len(near):
-            w[near] = self._wn.winding_number(
-                np.ascontiguousarray(local_points[near]), tol.winding_reference_accuracy
-            )
+            caps = self.winding_bound.cap_winding(local_points[near])
+            w[near] = np.rint(w[near] + caps) - caps
+            self.exact_windings += len(near)
         return w
 
     def signed(

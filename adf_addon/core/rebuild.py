@@ -29,6 +29,9 @@ When does a box keep its field? Let R be the triangles the edit removed and A th
   rim's centre), w_old is an integer minus the caps' winding numbers, so it is within
   ``Σ A_c / (4π (|p − o_c| − ρ_c)²)`` of an integer outside every rim's ball. Where the two together stay
   below ``0.5 − 2 × allowance`` (libigl's reference error on each side), the reference sign cannot change.
+  All of this is about the *exact* winding number, and it is the one that decides: the builder takes
+  libigl's Barnes–Hut value only far from 1/2 and the exact one near it (:mod:`.distance`), so a sign
+  depends on the triangles alone and an edit far away cannot flip it.
 
 * **Sheets** (:mod:`.sheets`: the field is ``min(d, d_sheet − T/2)``). A triangle's class depends on
   the winding number at its two probes, so an unchanged triangle whose probes pass the sign test keeps
@@ -151,30 +154,39 @@ def _fan_areas(apex: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(a - apex, b - apex), axis=1)
 
 
-def hole_caps(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(centres (C, 3), radii (C,), areas (C,))``: one cap per connected rim of the mesh's net boundary.
+class HoleCaps:
+    """How far a mesh's winding number can be from a whole number, away from its holes (:class:`.winding_bound.Rims`).
 
-    The cap of a rim is the fan from the rim's vertex centroid over its edges (weighted by their net
-    multiplicity); the ball (centre, radius) holds the rim. Empty arrays for a closed mesh.
+    Args:
+        bound: the mesh's :class:`.winding_bound.WindingBound` (in the mesh's own frame).
     """
-    from .components import connected_labels
 
-    bound = WindingBound(mesh.vertices, mesh.faces)
-    if bound.length == 0.0:
-        return np.zeros((0, 3)), np.zeros(0), np.zeros(0)
-    edges = bound.edges
-    label = connected_labels(len(mesh.vertices), edges[:, 0], edges[:, 1])[edges[:, 0]]
-    rims, rim = np.unique(label, return_inverse=True)
-    ends = mesh.vertices[edges]  # (E, 2, 3)
-    count = np.bincount(rim, minlength=len(rims)).astype(np.float64)
-    centres = np.stack([np.bincount(rim, weights=ends[:, :, k].mean(axis=1), minlength=len(rims))
-                        for k in range(3)], axis=1) / count[:, None]
-    reach = np.linalg.norm(ends - centres[rim][:, None, :], axis=2).max(axis=1)
-    radii = np.zeros(len(rims))
-    np.maximum.at(radii, rim, reach)
-    areas = np.bincount(rim, weights=bound.weights * _fan_areas(centres[rim], ends[:, 0], ends[:, 1]),
-                        minlength=len(rims))
-    return centres, radii, areas
+    def __init__(self, bound: WindingBound):
+        rims = bound.rims
+        self.centres, self.radii, self.areas = rims.centres, rims.radii, rims.areas
+
+    @property
+    def count(self) -> int:
+        return len(self.centres)
+
+    def ball_fraction(self, centre: np.ndarray, half_diag: float, eps: float) -> np.ndarray:
+        """(m,) cheap bound of dist(w, Z) over boxes: Σ area / (4π gap²) outside every rim's ball (inf inside one)."""
+        frac = np.zeros(len(centre))
+        for start in range(0, self.count, 256):  # (m, 256) temporaries at most
+            gap = (np.linalg.norm(centre[:, None, :] - self.centres[None, start:start + 256], axis=2)
+                   - half_diag - self.radii[None, start:start + 256] - eps)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                frac += np.where(gap > 0.0, self.areas[None, start:start + 256] / (4.0 * np.pi * gap**2),
+                                 np.inf).sum(axis=1)
+        return frac
+
+
+def _reduced(margins: np.ndarray, change: np.ndarray) -> np.ndarray:
+    """float32 sign margins (negative inside) lowered by a bound of the winding number's change (0: none left)."""
+    left = np.maximum(np.abs(margins.astype(np.float64)) - change, 0.0)
+    out = (np.sign(margins) * left).astype(np.float32)
+    out[np.abs(out.astype(np.float64)) > left] = 0.0  # float32 rounding must not raise a margin
+    return out
 
 
 class _TriangleDistance:
@@ -205,10 +217,10 @@ class SubtreeReuse:
     Args:
         previous: the previous ADF (same domain, settings and kind as the build).
         diff: :func:`mesh_diff` of the previous mesh and the new one.
-        old_caps: :func:`hole_caps` of the previous mesh (used only when ``diff`` changes the net boundary).
+        old_caps: :class:`HoleCaps` of the previous mesh (read when the edit opens or closes the boundary).
     """
 
-    def __init__(self, previous: ADF, diff: MeshDiff, old_caps: tuple[np.ndarray, np.ndarray, np.ndarray]):
+    def __init__(self, previous: ADF, diff: MeshDiff, old_caps: HoleCaps):
         self.previous = previous
         self.diff = diff
         self.old_caps = old_caps
@@ -269,7 +281,7 @@ class SubtreeReuse:
         self._half_shell = float(half_shell)
 
     def _same_field(self, centre: np.ndarray, half_diag: float, corner_abs_max: np.ndarray) -> np.ndarray:
-        """(m,) bool: do boxes (centres (m, 3), half diagonal) keep their distances and signs (module docstring)?"""
+        """(m,) bool: do boxes (centres (m, 3), half diagonal, largest |corner|) keep their field (module docstring)?"""
         diff = self.diff
         keep = np.ones(len(centre), dtype=bool)
         # |d| <= |f| + T/2 for the sampled field f = min(d, d_sheet - T/2): a sheet triangle is a triangle.
@@ -285,19 +297,21 @@ class SubtreeReuse:
         gap = ball - half_diag - self._eps
         keep &= gap > 0.0
         if diff.chain_boundary > 0.0:
-            # Both caps' bounds (module docstring), where the box is outside the balls they hold for.
-            change = np.full(len(centre), np.inf)
-            out = np.flatnonzero(keep & (gap > 0.0))
-            change[out] = diff.cap_area / (4.0 * np.pi * gap[out] ** 2)
-            centres, radii, areas = self.old_caps
-            for start in range(0, len(centres), 256):  # (m, 256) temporaries at most
-                gap0 = (np.linalg.norm(centre[out, None, :] - centres[None, start:start + 256], axis=2)
-                        - half_diag - radii[None, start:start + 256] - self._eps)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    term = np.where(gap0 > 0.0, areas[None, start:start + 256] / (4.0 * np.pi * gap0**2), np.inf)
-                change[out] += term.sum(axis=1)
-            keep &= change < _SIGN_BAR
+            # An open chain: |Δw| by its cap, and how far the old w may be from an integer by the old caps.
+            out = np.flatnonzero(keep)
+            change = diff.cap_area / (4.0 * np.pi * gap[out] ** 2)
+            if self.old_caps.count:
+                change = change + self.old_caps.ball_fraction(centre[out], half_diag, self._eps)
+            keep[out] = change < _SIGN_BAR
         return keep
+
+    def _chain_change(self, points: np.ndarray) -> np.ndarray:
+        """(m,) upper bound of |Δw| at points outside the changed triangles' ball (0 when the chain is closed)."""
+        diff = self.diff
+        if diff.chain_boundary == 0.0 or not self._changed.count:
+            return np.zeros(len(points))
+        gap = np.maximum(np.linalg.norm(points - diff.centre, axis=1) - diff.radius, 1e-300)
+        return diff.cap_area / (4.0 * np.pi * gap**2)
 
     def same_values(self, level: int, coords: np.ndarray, values27: np.ndarray) -> np.ndarray:
         """(m,) bool: do evaluated cells (``coords`` (m, 3) of ``level``, float64 ``values27`` (m, 27) at their
@@ -319,33 +333,39 @@ class SubtreeReuse:
         self.seconds += time.perf_counter() - t0
         return same.reshape(-1, 27).all(axis=1)
 
-    def known(self, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(found (Q,) bool, values (Q,) float64)`` at (Q, 3) finest-lattice points: the previous float64
-        sample where there is one and the point's own test (a box of size 0 with its previous value) shows
-        the edit cannot have changed it; the builder queries the rest."""
+    def known(self, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(found (Q,) bool, values (Q,) float64, margins (Q,) float32)`` at (Q, 3) finest-lattice points: the
+        previous float64 sample and its sign margin (lowered by the winding number's change, for the
+        neighbours' sign inheritance) where there is one and the point's own test (a box of size 0 with its
+        previous value) shows the edit cannot have changed it; the builder queries the rest."""
         t0 = time.perf_counter()
         values = np.zeros(len(lat))
+        margins = np.zeros(len(lat), dtype=np.float32)
         found = np.zeros(len(lat), dtype=bool)
-        exact = None if self.previous.source is None else self.previous.source.exact_samples
-        if exact is not None and len(lat):
+        source = self.previous.source
+        if source is not None and len(lat):
             prev = self.previous
             keys = lattice.sample_keys(lat, prev.max_level)
             pos = np.minimum(np.searchsorted(prev.sample_key, keys), prev.sample_count - 1)
             hit = np.flatnonzero(prev.sample_key[pos] == keys)
-            old = exact[pos[hit]]
-            same = self._same_field(prev.origin + lat[hit] * prev.finest_cell, 0.0, np.abs(old))
+            old = source.exact_samples[pos[hit]]
+            margin = source.margins[pos[hit]]
+            points = prev.origin + lat[hit] * prev.finest_cell
+            same = self._same_field(points, 0.0, np.abs(old))
             found[hit[same]] = True
             values[hit[same]] = old[same]
+            margins[hit[same]] = _reduced(margin[same], self._chain_change(points[same]))
         self.known_points += int(np.count_nonzero(found))
         self.seconds += time.perf_counter() - t0
-        return found, values
+        return found, values, margins
 
-    def merge(self, levels, coords, values, starts):
-        """The new leaves (``levels`` (n,), ``coords`` (n, 3), float32 corner ``values`` (n, 8), finest Morton
-        ``starts`` (n,)) joined with the reused subtrees' leaves, in Morton order.
+    def merge(self, levels, coords, values, margins, starts):
+        """The new leaves (``levels`` (n,), ``coords`` (n, 3), float64 corner ``values`` and float32 ``margins``
+        (n, 8), finest Morton ``starts`` (n,)) joined with the reused subtrees' leaves, in Morton order.
 
-        Returns ``(levels, coords, keys (S,), corner (N, 8) int32, values (S,) float32)`` as the builder's
-        assembly does. A point named by both keeps the new value (the same point, queried again).
+        Returns ``(levels, coords, keys (S,), corner (N, 8) int32, values (S,), margins (S,) float32)`` as the
+        builder's assembly does (float64 values and margins when the previous ADF keeps its source, else
+        float32 values and no margins). A point named by both keeps the new value (the same point).
         """
         t0 = time.perf_counter()
         prev = self.previous
@@ -371,12 +391,22 @@ class SubtreeReuse:
         sample[to_new[used]] = (prev.sample_value if exact is None else exact)[used]
         at_new = np.searchsorted(keys, new_keys)
         sample[at_new] = values.reshape(-1)[first]
+        margin = None
+        if exact is not None:
+            margin = np.empty(len(keys), dtype=np.float32)
+            kept = np.flatnonzero(used)
+            # A reused sample's margin, less the winding number's change there when the edit opened the boundary.
+            change = np.zeros(len(kept))
+            if self.diff.chain_boundary > 0.0:
+                change = self._chain_change(prev.origin + prev.sample_lattice[kept] * prev.finest_cell)
+            margin[to_new[kept]] = _reduced(prev.source.margins[kept], change)
+            margin[at_new] = margins.reshape(-1)[first]
         corner = np.concatenate([at_new[inverse].reshape(-1, 8), to_new[prev.leaf_corner[old]]])
         all_levels = np.concatenate([levels, prev.leaf_level[old]])
         all_coords = np.concatenate([coords, prev.leaf_coord[old]])
         order = lattice.argsort_distinct(np.concatenate([starts, prev.leaf_start[old]]), 3 * L)
         self.seconds += time.perf_counter() - t0
-        return all_levels[order], all_coords[order], keys, corner[order].astype(np.int32), sample
+        return all_levels[order], all_coords[order], keys, corner[order].astype(np.int32), sample, margin
 
     def summary(self) -> dict:
         """JSON-able facts of the reuse (``info["rebuild"]``), completed by :func:`rebuild`."""
@@ -506,8 +536,7 @@ def rebuild(
             distance = SignedDistance(mesh)
         match = match_faces(previous_mesh, mesh)
         diff = mesh_diff(previous_mesh, mesh, match)
-        caps = hole_caps(previous_mesh) if diff.chain_boundary > 0.0 else (np.zeros((0, 3)), np.zeros(0), np.zeros(0))
-        reuse = SubtreeReuse(previous, diff, caps)
+        reuse = SubtreeReuse(previous, diff, HoleCaps(WindingBound(previous_mesh.vertices, previous_mesh.faces)))
         _classify_sheets(previous, previous_mesh, mesh, distance, match, reuse, params)
         adf = build(mesh, params, progress=progress, distance=distance, reuse=reuse)
         # The budget: a full build would have checked it level by level; it cannot have stopped one

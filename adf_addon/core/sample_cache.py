@@ -61,7 +61,8 @@ class SampleCache:
 
     def __init__(self, distance: SignedDistance, origin: np.ndarray, step: float, max_level: int, known=None):
         self.distance = distance
-        #: ``known(lattice (Q, 3)) -> (found (Q,) bool, values (Q,) float64)``: test points whose exact value
+        #: ``known(lattice (Q, 3)) -> (found (Q,) bool, values (Q,) float64, margins (Q,) float32)``: test
+        #: points whose exact value
         #: is already known (an incremental rebuild's unchanged samples, :mod:`.rebuild`); not queried.
         self.known = known
         #: Test points taken from ``known`` instead of the oracle.
@@ -137,9 +138,8 @@ class SampleCache:
         if self.known is None:
             values, margins = self._query(lat, inherited, progress, in_order=True)
         else:
-            # A known value comes without a sign certificate (margin 0): its neighbours query their own signs.
-            found, values = self.known(lat)
-            margins = np.zeros(len(lat), dtype=np.float32)
+            # A known value comes with its sign certificate (still valid for the new mesh, or lowered).
+            found, values, margins = self.known(lat)
             ask = np.flatnonzero(~found)
             self.reused += len(lat) - len(ask)
             values[ask], margins[ask] = self._query(

@@ -127,6 +127,7 @@ def summary(adf: ADF) -> dict:
         # The stored sheet leaves (core/sheets.py) are the authority on how many leaves hold a shell.
         "sheets": _sheet_stats(info["sheets"], adf.sheet_count) if info.get("sheets") else info.get("sheets"),
         "threshold_unmet": info.get("threshold_unmet"),
+        "rebuild": info.get("rebuild"),  # an incremental rebuild's facts (core/rebuild.py), None for a build
         "params": adf.params,
     }
 

@@ -8,8 +8,8 @@ document in a 0-d unicode array::
 
 plus, for an ADF with sheet leaves, ``sheet_leaf`` (K,) int32 and ``sheet_mask``
 (K,) uint8 (optional: files without them load as "no sheet leaves"), and for an ADF kept for
-incremental rebuilds ``source_vertices`` (V, 3) float64, ``source_faces`` (F, 3) int64 and
-``source_exact`` (S,) float64 (:mod:`.source`; all three or none).
+incremental rebuilds ``source_vertices`` (V, 3) float64, ``source_faces`` (F, 3) int64,
+``source_exact`` (S,) float64 and ``source_margin`` (S,) float32 (:mod:`.source`; all four or none).
 
 Loading checks every name, dtype, shape, the version and the octree's
 consistency, and raises :class:`StorageError` with what is wrong. Saving
@@ -45,8 +45,9 @@ OPTIONAL = {
     "source_vertices": (np.dtype(np.float64), 2),
     "source_faces": (np.dtype(np.int64), 2),
     "source_exact": (np.dtype(np.float64), 1),
+    "source_margin": (np.dtype(np.float32), 1),
 }
-SOURCE = ("source_vertices", "source_faces", "source_exact")
+SOURCE = ("source_vertices", "source_faces", "source_exact", "source_margin")
 
 
 def header_of(adf: ADF) -> dict:

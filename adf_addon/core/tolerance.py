@@ -36,9 +36,9 @@ class Tolerance:
     #: 64-sided cylinder, whose long sliver triangles are the worst case seen.
     winding_fast_accuracy: float = 1.25
     #: Points whose first-pass winding number is within this of
-    #: ``winding_inside`` are recomputed at the reference accuracy: 6.6x the
-    #: largest deviation measured, and about 4% of a bunny build's points
-    #: (0.04 s of 1.2M).
+    #: ``winding_inside`` get the exact one (the nearest integer less the hole
+    #: caps' exact winding number, core/distance.py): 6.6x the largest
+    #: deviation measured, and about 4% of a bunny build's points.
     winding_recheck_margin: float = 0.4
     #: Accuracy of the reference winding number (libigl's default).
     winding_reference_accuracy: float = 2.0

@@ -34,6 +34,9 @@ mesh ``Lb = 0`` and this is the ball argument (``|p − q| < |d(q)|`` ⇒ same s
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import cached_property
+
 import numpy as np
 
 #: Upper bound of |w(p) - w(q)| where the ball argument does not apply (p outside the ball).
@@ -55,6 +58,25 @@ def _weld_ids(vertices: np.ndarray) -> np.ndarray:
     weld = np.empty(len(order), dtype=np.int64)
     weld[order] = np.cumsum(new) - 1
     return weld
+
+
+@dataclass(frozen=True)
+class Rims:
+    """A mesh's holes closed by caps (:attr:`WindingBound.rims`).
+
+    Attributes:
+        centres: (C, 3) float64 each rim's vertex centroid, the apex of its fan; ``radii`` (C,) a ball around
+            it holding the rim; ``areas`` (C,) the fan's area (weighted by the edges' multiplicity).
+        cap_vertices: (3K, 3) float64 and ``cap_faces`` (K, 3) int64: the fans' triangles, oriented so that
+            mesh and caps are closed (outside every rim's ball a cap's winding number is at most
+            area / (4π gap²): the mesh's winding number is that close to an integer there).
+    """
+
+    centres: np.ndarray
+    radii: np.ndarray
+    areas: np.ndarray
+    cap_vertices: np.ndarray
+    cap_faces: np.ndarray
 
 
 class WindingBound:
@@ -89,6 +111,7 @@ class WindingBound:
         #: (E, 2) int64 undirected edges of the net boundary and (E,) float64 their weights |net multiplicity|.
         self.edges = edges
         self.weights = np.abs(net[keep])
+        self._net = net[keep]  # > 0: the mesh runs edges[:, 0] → edges[:, 1] more often than back
         lengths = np.linalg.norm(vertices[edges[:, 0]] - vertices[edges[:, 1]], axis=1)
         #: Weighted length Lb of the net boundary (0 for a closed, consistently oriented mesh).
         self.length = float((self.weights * lengths).sum())
@@ -138,3 +161,44 @@ class WindingBound:
         k = 4.0 * np.pi * a * D
         return np.minimum(radius, k * D / (self.length + k))
 
+    @cached_property
+    def rims(self) -> Rims:
+        """The connected rims of the net boundary, each closed by a fan from its vertex centroid (:class:`Rims`)."""
+        from .components import connected_labels
+
+        if self.length == 0.0:
+            return Rims(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3), np.int64))
+        edges, v = self.edges, self._v
+        label = connected_labels(len(v), edges[:, 0], edges[:, 1])[edges[:, 0]]
+        ids, rim = np.unique(label, return_inverse=True)
+        ends = v[edges]  # (E, 2, 3)
+        count = np.bincount(rim, minlength=len(ids)).astype(np.float64)
+        centres = np.stack([np.bincount(rim, weights=ends[:, :, k].mean(axis=1), minlength=len(ids))
+                            for k in range(3)], axis=1) / count[:, None]
+        radii = np.zeros(len(ids))
+        np.maximum.at(radii, rim, np.linalg.norm(ends - centres[rim][:, None, :], axis=2).max(axis=1))
+        apex = centres[rim]
+        fan_area = 0.5 * np.linalg.norm(np.cross(ends[:, 0] - apex, ends[:, 1] - apex), axis=1)
+        areas = np.bincount(rim, weights=self.weights * fan_area, minlength=len(ids))
+        # The fan triangle of a net edge a → b is (apex, b, a), once per unit of multiplicity: the caps'
+        # boundary is minus the mesh's, so mesh and caps together are closed.
+        times = np.rint(self.weights).astype(np.int64)
+        forward = np.repeat(self._net > 0, times)[:, None]
+        a, b = np.repeat(ends[:, 0], times, axis=0), np.repeat(ends[:, 1], times, axis=0)
+        tri = np.stack([np.repeat(apex, times, axis=0), np.where(forward, b, a), np.where(forward, a, b)], axis=1)
+        return Rims(centres, radii, areas, np.ascontiguousarray(tri.reshape(-1, 3)),
+                    np.arange(3 * len(tri), dtype=np.int64).reshape(-1, 3))
+
+    def cap_winding(self, points: np.ndarray) -> np.ndarray:
+        """(N,) float64 exact winding number of the rims' caps at (N, 3) points (this bound's frame).
+
+        Mesh and caps together are closed, so the mesh's winding number is an integer minus this: with
+        any estimate of it within 1/2, the exact value follows from the few cap triangles alone.
+        """
+        rims = self.rims
+        if not len(rims.cap_faces) or not len(points):
+            return np.zeros(len(points))
+        from .libigl import igl_module
+
+        return np.asarray(igl_module().winding_number(rims.cap_vertices, rims.cap_faces, np.ascontiguousarray(points)),
+                          dtype=np.float64).reshape(-1)

@@ -1,0 +1,5 @@
+"""``python -m benchmarks.rebuild``: see :mod:`.benchmark`."""
+
+from .benchmark import main
+
+main()
