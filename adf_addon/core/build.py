@@ -171,6 +171,26 @@ def _distinct_samples(levels, coords, parent_coords, last_level, L):
     return keys, corner, first
 
 
+def _snapshot(origin, size, L, params, leaf_levels, leaf_coords, leaf_starts, leaf_values, level, coords, morton,
+              corner_values, field, threshold, queries) -> ADF:
+    """The octree built so far as an ADF of max level ``level``: the leaves emitted above it and its cells
+    (``coords`` (n, 3), ``morton`` (n,), ``corner_values`` (n, 8)) as leaves, with sheet leaves. A preview,
+    not the ADF a build at that max level would give (nor meant to be: the last level's settings and field)."""
+    levels = np.concatenate(leaf_levels + [np.full(len(coords), level, dtype=np.uint8)])
+    cell_coords = np.concatenate(leaf_coords + [coords])
+    values = np.concatenate([v.astype(np.float32) for v in leaf_values] + [corner_values.astype(np.float32)])
+    starts = np.concatenate(leaf_starts)[:len(levels) - len(coords)] >> (3 * (L - level))  # on level's lattice
+    order = lattice.argsort_distinct(np.concatenate([starts, morton]), 3 * level)
+    levels, cell_coords, values = levels[order], cell_coords[order], values[order]
+    keys, corner, first = lattice.distinct_corners(levels, cell_coords, level, return_first=True)
+    info = {"threshold": threshold, "level_reached": int(level), "budget_limited": False, "warnings": [],
+            "exact_queries": queries, "preview_of": int(L), "seconds": {}}
+    adf = ADF(origin, size, level, params.kind, levels, values.reshape(-1)[first],
+              {**params.to_dict(), "max_level": int(level)}, info, derived=(cell_coords, keys, corner))
+    attach_side_masks(adf, field)
+    return adf
+
+
 def _check_max_level(adf: ADF, threshold: float, kind: str, warnings: list, field) -> None:
     """Record in ``adf.info["threshold_unmet"]`` the max-level leaves predicted to miss the threshold.
 
@@ -230,6 +250,8 @@ def build(
     distance: SignedDistance | None = None,
     reuse=None,
     keep_source: bool = False,
+    on_snapshot: Callable[[int, ADF], None] | None = None,
+    snapshots: tuple = (),
 ) -> ADF:
     """Build an ADF of ``mesh``.
 
@@ -249,6 +271,10 @@ def build(
             caller's to check then (a budget-limited build depends on every cell's queries).
         keep_source: keep the mesh and the float64 samples in ``adf.source`` (:mod:`.source`), so the
             ADF can seed an incremental rebuild (:func:`.rebuild.rebuild`); rebuilds always keep them.
+        on_snapshot, snapshots: for each level of ``snapshots`` (below the max level), when the build
+            reaches it, ``on_snapshot(level, preview)`` with the octree so far, that level's cells as its
+            leaves (:func:`_snapshot`): a progressive build's preview at no extra query. It may raise (a
+            :class:`StopRefining`-like exception stops the build there).
 
     Raises:
         BudgetError: when the budget cannot hold even the root cell.
@@ -311,6 +337,9 @@ def build(
     for level in range(L + 1):
         n = len(coords)
         report("build", level / (L + 1))
+        if on_snapshot is not None and level in snapshots and level < L:
+            on_snapshot(level, _snapshot(origin, size, L, params, leaf_levels, leaf_coords, leaf_starts, leaf_values,
+                                         level, coords, morton, corner_values, field, threshold, len(cache)))
         half_diag = np.sqrt(3.0) / 2.0 * size / (1 << level)
         if level == 0:
             absmin = _absmin_or_negative(corner_values)  # exact smallest |corner| where the signs agree

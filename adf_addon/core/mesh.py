@@ -100,7 +100,9 @@ class Mesh:
                 f"{int(bad.any(axis=1).sum())} faces index vertices outside [0, {len(v)}); "
                 f"first bad index {int(f[bad][0])}"
             )
-        used = np.unique(f)
+        referenced = np.zeros(len(v), dtype=bool)
+        referenced[f.reshape(-1)] = True
+        used = np.flatnonzero(referenced)
         finite = np.all(np.isfinite(v[used]), axis=1)
         if not finite.all():
             raise MeshError(f"{int((~finite).sum())} vertices used by faces have NaN or infinite coordinates")
@@ -117,8 +119,7 @@ class Mesh:
         # Same-orientation duplicates: rotate each triangle so its smallest index comes first.
         rot = np.argmin(f, axis=1)
         canon = np.stack([f[np.arange(len(f)), (rot + k) % 3] for k in range(3)], axis=1)
-        _, first = np.unique(canon, axis=0, return_index=True)
-        first.sort()
+        first = _first_of_each_row(canon, len(v))
         repairs["duplicate_faces"] = int(len(f) - len(first))
         f = f[first]
         # Inside-out meshes (every face wound clockwise) would make the winding
@@ -161,3 +162,23 @@ def _face_double_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """(F,) float64: twice the area of each triangle."""
     a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     return np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+
+def _first_of_each_row(rows: np.ndarray, bound: int) -> np.ndarray:
+    """(K,) ascending index of the first occurrence of each distinct row of (F, 3) int64 ``rows`` in [0, bound).
+
+    ``np.unique(rows, axis=0, return_index=True)`` without its row-as-bytes sort: rows packed into one int64
+    when three indices fit in 63 bits (meshes under 2^21 vertices), else one lexsort of the columns.
+    """
+    if bound <= 1 << 21:
+        keys = (rows[:, 0] << 42) | (rows[:, 1] << 21) | rows[:, 2]
+        order = np.argsort(keys, kind="stable")
+        sorted_keys = keys[order]
+        new = np.ones(len(order), dtype=bool)
+        new[1:] = sorted_keys[1:] != sorted_keys[:-1]
+    else:
+        order = np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))
+        sorted_rows = rows[order]
+        new = np.ones(len(order), dtype=bool)
+        new[1:] = np.any(sorted_rows[1:] != sorted_rows[:-1], axis=1)
+    return np.sort(order[new])

@@ -1,13 +1,17 @@
 """Progressive builds: a coarse ADF almost at once, then finer ones, each handed over as it lands.
 
-A schedule of ordinary builds at rising max levels (:func:`schedule`: the
-first at ``FIRST_LEVEL``, then every ``STEP`` levels, the last at the
-requested level), all sharing one :class:`~adf_addon.core.distance.SignedDistance`:
-the distance trees are built once, and since a surface ADF has about four
-times the cells per level, the coarse builds add little to the last one
-(measured: 8-11 % of its exact distance queries at level 8 on the bunny,
-Spot and Suzanne; ``tests/test_progressive.py`` bounds it). The final ADF is
-the plain build at the requested settings, bit for bit.
+The levels of :func:`schedule` (the first at ``FIRST_LEVEL``, then every ``STEP`` levels, the last at
+the requested level) land in order, all from one
+:class:`~adf_addon.core.distance.SignedDistance` (the trees are built once):
+
+* the first is a small build of its own at that max level, without sheet shells (their detection
+  costs two winding numbers per triangle, most of the bunny's first picture);
+* the others come from one build at the requested level: the builder hands over its octree as it
+  reaches each level in between (``build(..., on_snapshot=...)``: that level's cells as leaves, no
+  query made twice), and ends with the plain build at the requested settings, bit for bit.
+
+So the previews cost the first level's build and the snapshots' assembly (``tests/test_progressive.py``
+bounds the queries they add).
 
 Each landed level goes to ``on_level(level, adf, seconds)``, which may raise
 :class:`StopRefining` to keep what has landed (the last ADF is returned) or
@@ -28,7 +32,7 @@ from ..core.mesh import Mesh
 from ..core.params import BuildParams
 from .target import plan
 
-#: The first level drawn (its level-4 build after the tree, measured: Suzanne 35 ms, Spot 47 ms, bunny 0.24 s).
+#: The first level drawn (its level-4 build after the tree, sheets skipped: measured below 0.1 s on the bunny).
 FIRST_LEVEL = 4
 #: Levels between landings: 2 keeps the coarse builds' share near 1/16 of the last (1 would be ~1/3).
 STEP = 2
@@ -69,24 +73,35 @@ def progressive_build(
     if params.target_error is not None:
         params, plan_info = plan(mesh, params, distance)
     levels = schedule(params.max_level)
-    weights = [4.0 ** lv for lv in levels]  # a surface ADF's cells grow about 4x per level
-    total, done = sum(weights), 0.0
     t0 = time.perf_counter()
-    last = None
-    for level, weight in zip(levels, weights, strict=True):
-        def part(phase, fraction, lo=done, w=weight):
-            if progress is not None:
-                progress(phase, (lo + w * fraction) / total)
+    landed = {"adf": None}
 
-        adf = build(mesh, dataclasses.replace(params, max_level=level), progress=part, distance=distance,
-                    keep_source=keep_source)
-        done += weight
-        last = adf
+    def land(level, adf):
         adf.info["progressive"] = {"levels": levels, "landed": level}
         if plan_info is not None:
             adf.info["plan"] = plan_info
-        try:
-            on_level(level, adf, time.perf_counter() - t0)
-        except StopRefining:
-            break
-    return last
+        landed["adf"] = adf
+        on_level(level, adf, time.perf_counter() - t0)
+
+    # The first picture: a small build of its own, without sheet shells (2-3 % of the last level's work).
+    first = levels[0] if len(levels) > 1 else None
+    first_share = 0.03 if first is not None else 0.0
+    try:
+        if first is not None:
+            land(first, build(mesh, dataclasses.replace(params, max_level=first, thickness=0.0),
+                              progress=_scaled(progress, 0.0, first_share), distance=distance))
+        # Then the last level's build, handing over its octree as it reaches each level between (no query
+        # twice): it is the plain build, bit for bit.
+        adf = build(mesh, params, progress=_scaled(progress, first_share, 1.0), distance=distance,
+                    keep_source=keep_source, on_snapshot=land, snapshots=tuple(levels[1:-1]))
+        land(levels[-1], adf)
+    except StopRefining:
+        pass
+    return landed["adf"]
+
+
+def _scaled(progress, lo: float, hi: float):
+    """``progress`` with each fraction mapped into [lo, hi] (or None)."""
+    if progress is None:
+        return None
+    return lambda phase, fraction: progress(phase, lo + (hi - lo) * fraction)

@@ -18,8 +18,8 @@ def _print(*parts):
 
 @draws
 def case_progressive_build(tmp):
-    """Suzanne and the bunny at level 8: level 4 drawn first (time printed), then 6, then 8 stored; the result
-    is the plain build's; a cancel at level 6 keeps the previous ADF and draws it again."""
+    """Suzanne, Spot and the bunny at level 8: level 4 drawn first (time printed), then 6, then 8 stored; the result
+    is the plain build's (its time printed too); a cancel at level 6 keeps the previous ADF and draws it again."""
     import time
 
     import bpy
@@ -35,7 +35,7 @@ def case_progressive_build(tmp):
     init_gpu_background()
     fresh_scene()
     cam = add_camera((2.6, -5.6, 2.0))
-    for filename in ("suzanne.obj", "stanford-bunny.obj"):
+    for filename in ("suzanne.obj", "spot.obj", "stanford-bunny.obj"):
         obj = add_shared_mesh(filename)
         lo, hi = np.array(obj.bound_box).min(axis=0), np.array(obj.bound_box).max(axis=0)
         from overlay_scene import aim
@@ -46,10 +46,14 @@ def case_progressive_build(tmp):
         drawn, clock = [], {}
 
         def hook(context, landed, obj=obj, drawn=drawn, clock=clock):
+            t_hook = time.perf_counter()
             assert store.read_header(obj.data) is None, "a landed level must not be stored"
             assert operators.show_landed(context, landed)
             frame = overlay([obj], cam, SIZE)
-            drawn.append((landed.level, time.perf_counter() - clock["t0"], int(frame.drawn.sum())))
+            drawn.append((landed.level, t_hook - clock["t0"], int(frame.drawn.sum())))
+            # The offscreen draw runs inside the build here (background mode); in the viewport the main thread
+            # draws while the worker goes on. Its time is counted apart.
+            clock["hooks"] = clock.get("hooks", 0.0) + time.perf_counter() - t_hook
 
         operators.landed_hooks.append(hook)
         try:
@@ -71,8 +75,12 @@ def case_progressive_build(tmp):
         # The same settings without progressive: the same stored ADF.
         samples = stored.sample_value.copy()
         del obj.data[store.KEY]
+        t0 = time.perf_counter()
         assert bpy.ops.object.adf_build(max_level=8) == {"FINISHED"}
+        plain = time.perf_counter() - t0
         assert np.array_equal(store.load_adf(obj.data).sample_value, samples)
+        _print(f"{obj.name}: plain Build ADF {plain:.2f} s; progressive / plain {total / plain:.2f}, "
+               f"{(total - clock['hooks']) / plain:.2f} without the test's offscreen draws ({clock['hooks']:.2f} s)")
 
     # Cancelled at level 6: nothing changed, the previous ADF is drawn again.
     before = snapshot(obj.data)

@@ -30,8 +30,10 @@ from .session import SESSION, LiveJob
 
 #: Seconds between ticks of the timer.
 INTERVAL = 0.05
-#: Longest main-thread time of recent ticks, for the panel and the tests (seconds).
+#: Wall-clock and main-thread CPU seconds of recent ticks (the tests read them; the wall time also holds
+#: whatever the OS gave other threads and processes meanwhile).
 TICK_SECONDS: list = []
+TICK_CPU_SECONDS: list = []
 
 
 def _is_live(mesh) -> bool:
@@ -138,7 +140,7 @@ def _start_due(synchronous: bool) -> None:
 
 def tick(synchronous: bool = False) -> float:
     """The timer: write finished updates, start a due one. Returns the next interval; never raises."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     try:
         _take_finished()
         _start_due(synchronous)
@@ -147,7 +149,8 @@ def tick(synchronous: bool = False) -> float:
     except Exception:  # noqa: BLE001 - a timer that raises is removed by Blender: report and go on
         traceback.print_exc()
     TICK_SECONDS.append(time.perf_counter() - t0)
-    del TICK_SECONDS[:-256]
+    TICK_CPU_SECONDS.append(time.thread_time() - c0)
+    del TICK_SECONDS[:-256], TICK_CPU_SECONDS[:-256]
     return INTERVAL
 
 

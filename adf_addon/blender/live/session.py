@@ -71,6 +71,8 @@ class LiveJob(ThreadJob):
 
     def run(self, progress=None):
         t0 = time.perf_counter()
+        if self._thread is not None:
+            _lower_priority()
         try:
             mesh = Mesh.from_arrays(self.vertices, self.triangles)
             params = self.settings.params()
@@ -87,6 +89,17 @@ class LiveJob(ThreadJob):
 
     def _drop_result(self) -> None:
         self.result = None
+
+
+def _lower_priority() -> None:
+    """Let the UI thread win the CPU over this worker (Linux: a thread's own nice value; elsewhere nothing)."""
+    import os
+    import threading
+
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 10)
+    except (AttributeError, OSError):
+        pass
 
 
 @dataclass
