@@ -23,3 +23,8 @@ def evaluated_triangles(obj, depsgraph) -> tuple[np.ndarray, np.ndarray]:
     finally:
         obj_eval.to_mesh_clear()
     return vertices.reshape(-1, 3), triangles.reshape(-1, 3)
+
+
+def updated_originals(depsgraph) -> list:
+    """The original IDs (objects, meshes) whose evaluated geometry this depsgraph update changed."""
+    return [update.id.original for update in depsgraph.updates if update.is_updated_geometry]

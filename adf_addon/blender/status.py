@@ -14,7 +14,7 @@ from bpy.app.handlers import persistent
 
 from ..core.errors import StorageError
 from . import store
-from .geometry import evaluated_triangles
+from .geometry import evaluated_triangles, updated_originals
 from .settings import BuildSettings, geometry_hash
 
 #: object pointer -> geometry hash of its evaluated mesh.
@@ -71,10 +71,7 @@ def remember(obj, value: str) -> None:
 def on_depsgraph_update(scene, depsgraph):
     import bpy
 
-    for update in depsgraph.updates:
-        if not update.is_updated_geometry:
-            continue
-        original = update.id.original
+    for original in updated_originals(depsgraph):
         if isinstance(original, bpy.types.Mesh):
             _geometry_cache.clear()
             return

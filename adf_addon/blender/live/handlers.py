@@ -22,7 +22,7 @@ from bpy.app.handlers import persistent
 
 from ...core.errors import StorageError
 from .. import status, store
-from ..geometry import evaluated_triangles
+from ..geometry import evaluated_triangles, updated_originals
 from ..operators import gpu_pack_function
 from ..prefs import get_prefs
 from ..settings import BuildSettings, geometry_hash, source_hash
@@ -43,10 +43,7 @@ def _is_live(mesh) -> bool:
 
 @persistent
 def on_depsgraph_update(scene, depsgraph):
-    for update in depsgraph.updates:
-        if not update.is_updated_geometry:
-            continue
-        original = update.id.original
+    for original in updated_originals(depsgraph):
         mesh = original.data if isinstance(original, bpy.types.Object) and original.type == "MESH" else original
         if isinstance(mesh, bpy.types.Mesh) and _is_live(mesh):
             SESSION.mark(mesh.name)
