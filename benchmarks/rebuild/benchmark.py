@@ -108,6 +108,13 @@ def report(doc: dict) -> str:
             f"{', '.join(f'{x:.3f}' for x in r['ratios'])} | {r['resampled_queries']:,} / {r['full_queries']:,} | "
             f"{r['reused_leaves']:,} | {'yes' if r['identical'] else 'NO'} | "
             f"{'yes' if r['median_ratio'] <= BAR and r['identical'] else 'no'} |")
+    for r in doc["rows"]:
+        if r["median_ratio"] > BAR:
+            lines += ["", f"{r['mesh']} misses the bar: with {r['faces']:,} triangles the dent changes "
+                          f"{r['changed_faces']} large ones ({r['changed_faces'] / r['faces']:.1%} of the mesh), "
+                          "the nearest triangles of much of the volume, so "
+                          f"{r['resampled_queries'] / r['full_queries']:.0%} of the full build's queries are made "
+                          "again. (The issue's figure is the bunny's.)"]
     lines += [
         "",
         "What the rebuild pays for, besides its re-sampled cells: a new distance tree of the edited mesh (libigl "
