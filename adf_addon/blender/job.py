@@ -121,6 +121,8 @@ class BuildResult:
     pack: object | None = None
     error: str | None = None
     seconds: float = 0.0
+    #: The task (mesh name) whose build this result shares: same geometry and settings, built once.
+    copied_from: str | None = None
 
 
 def run_task(task: BuildTask, progress: Callable[[str, float], None],
@@ -188,6 +190,9 @@ class BuildJob(ThreadJob):
     landed: deque = field(default_factory=deque)
     #: Called with each :class:`Landed` in the building thread too (synchronous runs draw it at once).
     on_level: Callable | None = None
+    #: Build each distinct (geometry, settings) source hash once and hand its ADF to the other tasks with it
+    #: (off: every task builds, as before; the batch benchmark compares the two).
+    share_identical: bool = True
     _stop: threading.Event = field(default_factory=threading.Event, init=False, repr=False, compare=False)
 
     def stop_refining(self) -> None:
@@ -217,6 +222,7 @@ class BuildJob(ThreadJob):
         :class:`BuildCancelled` to stop, as :meth:`cancel` does from another thread.
         """
         self.results = []
+        built = {}  # source hash -> the result of the first task with it
         n = max(len(self.tasks), 1)
         try:
             for i, task in enumerate(self.tasks):
@@ -225,8 +231,16 @@ class BuildJob(ThreadJob):
                     if progress is not None:
                         progress(self.phase, self.fraction)
 
-                self.results.append(run_task(task, report, on_level=self._level,
-                                             stop_requested=lambda: self.stop_requested))
+                first = built.get(task.source_hash) if self.share_identical else None
+                if first is not None and first.error is None:
+                    # The same geometry and settings (Shift+D copies, primitives added twice): the same ADF.
+                    report("same as " + first.task.name, 1.0)
+                    self.results.append(BuildResult(task, adf=first.adf, stats=first.stats, pack=first.pack,
+                                                    copied_from=first.task.name))
+                    continue
+                result = run_task(task, report, on_level=self._level, stop_requested=lambda: self.stop_requested)
+                built.setdefault(task.source_hash, result)
+                self.results.append(result)
         except BuildCancelled:
             self.cancelled = True
             self.results = []

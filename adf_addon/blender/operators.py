@@ -240,6 +240,10 @@ class BuildOperatorMixin(ModalJobMixin):
             built.append(r)
         for r in built:
             s = r.stats
+            if r.copied_from is not None:
+                self.report({"INFO"}, f"ADF of '{r.task.name}': the same geometry and settings as "
+                                      f"'{r.copied_from}', built once")
+                continue
             self.report({"INFO"}, f"Built ADF of '{r.task.name}': {_plural(s['leaves'], 'cell')}, "
                                   f"{_plural(s['samples'], 'sample')}, {_mib(s['bytes_total'])}, {r.seconds:.2f} s")
             landed = (r.adf.info.get("progressive") or {})

@@ -286,6 +286,38 @@ def case_linked_duplicates_share(tmp):
     assert build() == {"FINISHED"} and snapshot(obj.data) == before  # one mesh: one (up to date) ADF
 
 
+def case_identical_meshes_built_once(tmp):
+    """Three Suzannes and two UV spheres added one by one (five meshes): one Build ADF builds each geometry once
+    and stores the same ADF in every copy; a copy changed before the build gets its own."""
+    import bpy
+    import numpy as np
+    from bpy_helpers import add_monkey, build, fresh_scene, select_only
+
+    from adf_addon.blender import store
+
+    fresh_scene()
+    monkeys = [add_monkey() for _ in range(3)]
+    spheres = []
+    for _ in range(2):
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        spheres.append(bpy.context.active_object)
+    changed = add_monkey()
+    changed.data.vertices[0].co.x += 0.1
+    objects = monkeys + spheres + [changed]
+    assert len({o.data.name for o in objects}) == 6
+    select_only(*objects)
+    assert build(max_level=4) == {"FINISHED"}
+    headers = [store.read_header(o.data) for o in objects]
+    adfs = [store.load_adf(o.data) for o in objects]
+    assert len({h["source_hash"] for h in headers[:3]}) == 1 and len({h["source_hash"] for h in headers[3:5]}) == 1
+    for group in ((0, 1, 2), (3, 4)):
+        for i in group[1:]:
+            assert np.array_equal(adfs[i].sample_value, adfs[group[0]].sample_value)
+            assert headers[i]["stats"] == headers[group[0]]["stats"]
+    assert headers[5]["source_hash"] != headers[0]["source_hash"]  # its own build
+    assert not np.array_equal(adfs[5].sample_value, adfs[0].sample_value)
+
+
 def case_delete(tmp):
     import bpy
     from bpy_helpers import add_monkey, build, fresh_scene

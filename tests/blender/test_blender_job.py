@@ -131,3 +131,20 @@ def test_worker_bug_is_handed_over(box):
     job.start()
     assert job.join(60)
     assert isinstance(job.exception, ValueError) and job.results == []
+
+
+def test_identical_tasks_are_built_once(box):
+    """Tasks with the same geometry and settings (copies of one primitive) share one build; others build."""
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    other = (sphere.vertices.astype(np.float32), sphere.faces.astype(np.int32))
+    tasks = [_task(box, name="Box"), _task(box, name="Box.001"), _task(other, name="Sphere"),
+             _task(box, name="Box.002"), _task(box, level=3, name="Box coarse")]
+    results = BuildJob(tasks).run()
+    assert [r.copied_from for r in results] == [None, "Box", None, "Box", None]
+    assert results[1].adf is results[0].adf and results[3].stats is results[0].stats
+    assert results[2].adf is not results[0].adf and results[4].adf.max_level == 3
+    alone = BuildJob(tasks[:2], share_identical=False).run()
+    assert [r.copied_from for r in alone] == [None, None]
+    assert np.array_equal(alone[1].adf.sample_value, results[1].adf.sample_value)
