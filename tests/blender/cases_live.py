@@ -63,13 +63,14 @@ def case_live_edits_and_undo(tmp):
     (incremental after the first), no tick's main-thread work over 20 ms; undo twice brings the two earlier ADFs
     back at once."""
     import bpy
-    from bpy_helpers import fresh_scene
+    from bpy_helpers import draw_panels, fresh_scene
 
     from adf_addon.blender import store
     from adf_addon.blender.live.session import SESSION
 
     fresh_scene()
     bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24)
+    assert ("prop", "live") in draw_panels()  # the toggle, under Build
     name = bpy.context.active_object.name
     mesh_name = bpy.context.active_object.data.name
     SESSION.debounce = 0.05
@@ -77,6 +78,7 @@ def case_live_edits_and_undo(tmp):
     settings.use_mesh_settings = True
     settings.max_level = 6
     settings.live = True
+    assert ("label", "Live: waiting for the edit to settle") in draw_panels()
     slowest, busiest = _settle(mesh_name)
     first = store.load_adf(bpy.data.meshes[mesh_name])
     assert first is not None and _same(first, _full_build_of(bpy.data.objects[name]))
