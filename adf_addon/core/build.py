@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -243,6 +244,332 @@ def cubic_domain(mesh: Mesh, padding: float) -> tuple[np.ndarray, float]:
     return center - size / 2.0, size
 
 
+@dataclass
+class _Setup:
+    """What a build samples and where: the cubic domain, its lattice, the threshold, the field and its cache."""
+
+    origin: np.ndarray
+    size: float
+    L: int
+    threshold: float
+    thickness: float
+    field: SignedDistance
+    sheets: object
+    cache: SampleCache
+    tree_bytes: int
+    warnings: list
+    t_tree: float
+    t_start: float
+    t_sheets: float
+    oracle_seconds: dict
+
+
+def _setup(mesh: Mesh, params: BuildParams, distance: SignedDistance, reuse) -> _Setup:
+    """Check the settings against the budget and the float32 samples; find the domain, the field, the cache."""
+    tree_bytes = check_tree_budget(len(mesh.faces), params)
+    t_start = time.perf_counter()
+    warnings = []
+    origin, size = cubic_domain(mesh, params.padding)
+    L = params.level_ceiling
+    threshold = params.threshold(size)
+    # Samples are float32: a threshold below their resolution cannot be met.
+    resolution = float(np.spacing(np.float32(size)))
+    if threshold < resolution:
+        warnings.append(
+            f"error threshold {threshold:.3g} is below the float32 resolution of the samples ({resolution:.3g}):"
+            " every candidate cell is refined to max_level"
+        )
+    step = size / (1 << L)
+    # Sheets get a thin closed shell in the field itself (core/sheets.py), so
+    # every consumer of the samples sees it; `field` is `distance` when none.
+    thickness = resolve_thickness(params.thickness, step)
+    t_sheets = time.perf_counter()
+    field, sheets = sheet_field(distance, thickness, step)  # memoised on `distance`: free when reused
+    t_sheets = time.perf_counter() - t_sheets
+    cache = SampleCache(field, origin, step, L, known=None if reuse is None else reuse.known)
+    if tree_bytes + BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > params.max_memory_bytes:
+        raise BudgetError(f"memory budget of {params.max_memory_mb} MiB cannot hold even one cell")
+    return _Setup(origin, size, L, threshold, thickness, field, sheets, cache, tree_bytes, warnings,
+                  distance.init_seconds, t_start, t_sheets, dict(distance.seconds))
+
+
+@dataclass
+class _Cells:
+    """The cells of one level, in Morton order, with what travels with them from their parents.
+
+    ``coords`` (n, 3) and ``morton`` (n,) int64; ``corner_values`` (n, 8) float64 and ``corner_margins``
+    (n, 8) float32 (the parent's 27 grid); ``parent_err`` (n,) the parent's estimate; ``absmin`` (n,) the
+    smallest |corner| (negative where the signs change); ``parent_same`` (n,) bool (rebuilds: the
+    parent's 27 values are the previous build's).
+    """
+
+    coords: np.ndarray
+    morton: np.ndarray
+    corner_values: np.ndarray
+    corner_margins: np.ndarray
+    parent_err: np.ndarray
+    absmin: np.ndarray
+    parent_same: np.ndarray
+
+
+@dataclass
+class _Leaves:
+    """The leaves emitted so far, level by level (lists of arrays, concatenated at assembly)."""
+
+    levels: list = field(default_factory=list)
+    coords: list = field(default_factory=list)
+    starts: list = field(default_factory=list)  # first finest-level Morton code of each
+    values: list = field(default_factory=list)  # (k, 8) corners: float32 as stored, float64 kept exact
+    margins: list = field(default_factory=list)  # (k, 8) float32 sign margins, kept with exact samples
+    count: int = 0
+
+    def emit(self, level: int, L: int, cells: _Cells, leaf: np.ndarray, with_values: bool, exact: bool) -> None:
+        self.levels.append(np.full(int(np.count_nonzero(leaf)), level, dtype=np.uint8))
+        self.coords.append(cells.coords[leaf])
+        self.starts.append(cells.morton[leaf] << (3 * (L - level)))
+        if with_values:
+            self.values.append(cells.corner_values[leaf] if exact else cells.corner_values[leaf].astype(np.float32))
+            if exact:
+                self.margins.append(cells.corner_margins[leaf])
+        self.count += len(self.levels[-1])
+
+
+@dataclass
+class _Evaluated:
+    """The evaluated cells of one level (``idx`` (m,) into the level): estimates, 27 grids, verdicts."""
+
+    idx: np.ndarray
+    err: np.ndarray
+    values27: np.ndarray
+    margins27: np.ndarray
+    children_absmin: np.ndarray
+    split: np.ndarray
+    same: np.ndarray | None
+
+
+@dataclass
+class _Refined:
+    """The refinement's outcome: the leaves, the last level's parents (their 27 grids are its samples) and facts."""
+
+    leaves: _Leaves
+    last_level: int
+    last_parents: tuple | None  # (coords (g, 3), values27 (g, 27), margins27 (g, 27)) when the last level split
+    max_leaf_estimate: float
+    budget_limited: bool
+    stopped_by_max_level: int
+
+
+def _to_evaluate(level: int, L: int, kind: str, cells: _Cells, crossing: np.ndarray, params: BuildParams):
+    """``(evaluate (n,) bool, stopped)``: which cells of ``level`` query their test points.
+
+    ``stopped``: surface ADFs at the max level, the non-crossing leaves the seed's rule would still split
+    (its relative bound does not hold there: reported, not hidden).
+    """
+    n = len(cells.coords)
+    if level == L:
+        stopped = 0
+        if kind == "surface":
+            wanted = ~crossing & (cells.parent_err >= params.surface_tolerance * cells.absmin)
+            stopped = int(np.count_nonzero(wanted))
+        return np.zeros(n, dtype=bool), stopped
+    if kind == "global":
+        return np.ones(n, dtype=bool), 0
+    if kind == "boundary":
+        return crossing.copy(), 0
+    # The seed's rule read literally: a non-crossing cell whose parent's estimate is already below
+    # tolerance x its smallest |sample| stays a leaf without querying its own test points.
+    settled = ~crossing & (cells.parent_err < params.surface_tolerance * cells.absmin)
+    return ~settled, 0
+
+
+def _within_budget(setup: _Setup, params: BuildParams, cells: _Cells, evaluate: np.ndarray, finished: int):
+    """``(evaluate, limited)``: the worst case of this level is every evaluated cell splitting; when it does not
+    fit, only the cells with the largest parent error are evaluated."""
+    idx = np.flatnonzero(evaluate)
+    n = len(cells.coords)
+    per_cell = 19 * BYTES_PER_CACHED_SAMPLE + 7 * BYTES_PER_CELL
+    used = setup.tree_bytes + BYTES_PER_CACHED_SAMPLE * len(setup.cache) + BYTES_PER_CELL * (finished + n)
+    room = max(0, (params.max_memory_bytes - used) // per_cell)
+    if len(idx) <= room:
+        return evaluate, False
+    priority = np.argsort(-cells.parent_err[idx], kind="stable")[: int(room)]
+    keep = np.zeros(n, dtype=bool)
+    keep[idx[priority]] = True
+    return keep, True
+
+
+def _evaluate(setup: _Setup, params: BuildParams, level: int, cells: _Cells, idx: np.ndarray,
+              crossing: np.ndarray, half_diag: float, report, reuse) -> _Evaluated:
+    """Query the test points of the cells ``idx``, estimate their error and decide which split."""
+    L, cache = setup.L, setup.cache
+    eval_values = cells.corner_values[idx]
+    eval_margins = cells.corner_margins[idx]
+    test_values, test_margins = cache.test_points(
+        level, cells.coords[idx], eval_values, eval_margins,
+        progress=lambda done, total: report("build", (level + done / total) / (L + 1)),
+    )
+    err = np.abs(test_values - eval_values @ _PREDICT.T).max(axis=1)
+    values27 = np.empty((len(idx), 27))
+    values27[:, _CORNER27] = eval_values
+    values27[:, _TEST27] = test_values
+    margins27 = np.empty((len(idx), 27), dtype=np.float32)
+    margins27[:, _CORNER27] = eval_margins
+    margins27[:, _TEST27] = test_margins
+    # The threshold is a promise: split with a calibrated margin below it (core/threshold.py).
+    children_absmin = _children_absmin_or_negative(values27)  # (m, 8): the next level's, if split
+    evaluated_coords = cells.coords[idx]
+
+    def second_look(look):
+        # The children's centres: 8 more exact values where 19 points leave the verdict in doubt.
+        return cache.octant_errors(level, evaluated_coords[look], eval_values[look], eval_margins[look])
+
+    if level < L - threshold_rule.DENSE_LEVELS:
+        doubtful = np.zeros(len(idx), dtype=bool)
+    elif params.kind == "global":
+        doubtful = np.ones(len(idx), dtype=bool)
+    else:
+        # Only where the threshold test decides anything: a crossing child or a crossing cell.
+        doubtful = crossing[idx] | (children_absmin <= half_diag / 2.0).any(axis=1)
+    exceeds = _exceeds(err, setup.threshold, doubtful, second_look)
+    same = None if reuse is None else reuse.same_values(level, evaluated_coords, values27)
+    if params.kind == "global":
+        split = exceeds
+    else:
+        split = _split_by_children(params.kind, children_absmin, err, exceeds, params.surface_tolerance,
+                                   half_diag / 2.0, crossing[idx])
+    return _Evaluated(idx, err, values27, margins27, children_absmin, split, same)
+
+
+def _children(cells: _Cells, split: np.ndarray, ev: _Evaluated, reuse) -> _Cells:
+    """The next level: the children of split cells in corner order (so it stays Morton-ordered), their corners
+    read from the parent's 27 grid."""
+    chosen = ev.split
+    parents = cells.coords[split]
+    return _Cells(
+        coords=(parents[:, None, :] * 2 + lattice.CORNER_OFFSETS[None]).reshape(-1, 3),
+        morton=(cells.morton[split][:, None] * 8 + np.arange(8, dtype=np.int64)[None]).reshape(-1),
+        corner_values=ev.values27[chosen][:, _CHILD_CORNER27].reshape(-1, 8),
+        corner_margins=ev.margins27[chosen][:, _CHILD_CORNER27].reshape(-1, 8),
+        parent_err=np.repeat(ev.err[chosen], 8),
+        absmin=ev.children_absmin[chosen].reshape(-1),
+        parent_same=np.repeat(ev.same[chosen], 8) if reuse is not None else np.zeros(8 * len(parents), bool),
+    )
+
+
+def _refine(setup: _Setup, params: BuildParams, report, reuse, exact: bool, on_snapshot, snapshots) -> _Refined:
+    """Breadth-first refinement from the root to the leaves (the module docstring's steps 1-3)."""
+    L, size, cache = setup.L, setup.size, setup.cache
+    root = np.zeros((1, 3), dtype=np.int64)
+    values, margins = cache.corners(lattice.corner_lattice(np.zeros(1, np.int64), root, L))
+    cells = _Cells(root, np.zeros(1, dtype=np.int64), values, margins, np.full(1, np.inf),
+                   _absmin_or_negative(values), np.zeros(1, dtype=bool))
+    leaves = _Leaves()
+    max_leaf_estimate, budget_limited, stopped, last_parents = 0.0, False, 0, None
+    for level in range(L + 1):
+        n = len(cells.coords)
+        report("build", level / (L + 1))
+        if on_snapshot is not None and level in snapshots and level < L:
+            on_snapshot(level, _snapshot(setup.origin, size, L, params, leaves.levels, leaves.coords, leaves.starts,
+                                         leaves.values, level, cells.coords, cells.morton, cells.corner_values,
+                                         setup.field, setup.threshold, len(cache)))
+        half_diag = np.sqrt(3.0) / 2.0 * size / (1 << level)
+        crossing = cells.absmin <= half_diag
+        evaluate, stopped_here = _to_evaluate(level, L, params.kind, cells, crossing, params)
+        stopped = stopped_here or stopped
+        reused = None
+        if reuse is not None:
+            # Cells whose whole box kept its field: the previous build's subtree, copied at the end.
+            reused = reuse.take(level, cells.coords, cells.morton, cells.corner_values, evaluate, crossing,
+                                cells.parent_same)
+            evaluate &= ~reused
+        else:
+            evaluate, limited = _within_budget(setup, params, cells, evaluate, leaves.count)
+            budget_limited |= limited
+        idx = np.flatnonzero(evaluate)
+        split = np.zeros(n, dtype=bool)
+        ev = None
+        if len(idx):
+            ev = _evaluate(setup, params, level, cells, idx, crossing, half_diag, report, reuse)
+            split[idx] = ev.split
+            if (~ev.split).any():
+                max_leaf_estimate = max(max_leaf_estimate, float(ev.err[~ev.split].max()))
+        leaf = ~split if reused is None else ~split & ~reused
+        last = not split.any()  # no cell of this level has children here
+        # The last level's samples are its parents' 27 grids (assembly), unless a rebuild merges leaves.
+        leaves.emit(level, L, cells, leaf, with_values=not (last and level) or reuse is not None, exact=exact)
+        if last:
+            break
+        last_parents = (cells.coords[split], ev.values27[ev.split], ev.margins27[ev.split])
+        cells = _children(cells, split, ev, reuse)
+    return _Refined(leaves, level, last_parents, max_leaf_estimate, budget_limited, stopped)
+
+
+def _assemble(setup: _Setup, refined: _Refined, reuse, exact: bool):
+    """``(levels, coords, keys, corner, values, margins)``: the leaves in depth-first order and one sample per
+    distinct corner (float64 values and their margins when kept exact, else float32 and None)."""
+    L, leaves, level = setup.L, refined.leaves, refined.last_level
+    levels = np.concatenate(leaves.levels)
+    cell_coords = np.concatenate(leaves.coords)
+    margins = None
+    if reuse is not None:
+        # New leaves and the previous build's reused subtrees, in Morton order, one sample per point.
+        return reuse.merge(levels, cell_coords, np.concatenate(leaves.values), np.concatenate(leaves.margins),
+                           np.concatenate(leaves.starts))
+    if level:
+        # The last level's cells are all leaves, 8 siblings per parent: their 64 corners are the
+        # parent's 27 grid points, so those enter the deduplication 27 (not 64) per parent.
+        pcoords, parents27, margins27 = refined.last_parents
+        keys, corner_index, first = _distinct_samples(
+            levels[: -len(leaves.levels[-1])], cell_coords[: -len(leaves.levels[-1])], pcoords, level, L)
+        head = np.concatenate(leaves.values).reshape(-1)
+        values = np.concatenate([head, parents27.astype(head.dtype).reshape(-1)])[first]
+        if exact:
+            margins = np.concatenate([np.concatenate(leaves.margins).reshape(-1), margins27.reshape(-1)])[first]
+    else:
+        keys, corner_index, first = lattice.distinct_corners(levels, cell_coords, L, return_first=True)
+        values = leaves.values[0].reshape(-1)[first]
+        if exact:
+            margins = leaves.margins[0].reshape(-1)[first]
+    # Leaves are disjoint: their start codes are distinct and each level's run is already sorted.
+    order = lattice.argsort_distinct(np.concatenate(leaves.starts), 3 * L)
+    return levels[order], cell_coords[order], keys, corner_index[order], values, margins
+
+
+def _info(mesh: Mesh, params: BuildParams, setup: _Setup, refined: _Refined, levels: np.ndarray,
+          distance: SignedDistance, reuse, t_build: float) -> dict:
+    """The build's facts (``adf.info``): threshold, queries, estimates, timings, the mesh."""
+    cache, sheets = setup.cache, setup.sheets
+    return {
+        "threshold": setup.threshold,
+        "level_reached": int(levels.max()),
+        "budget_limited": refined.budget_limited,
+        "warnings": setup.warnings,
+        "max_leaf_error_estimate": refined.max_leaf_estimate,
+        "exact_queries": len(cache),
+        "plan": None,
+        "surface_stopped_by_max_level": refined.stopped_by_max_level if params.kind == "surface" else None,
+        "sheets": sheets.summary(mesh, setup.thickness) if sheets is not None else None,
+        "seconds": {
+            "distance_tree": setup.t_tree,
+            "distance_queries": cache.seconds,
+            "distance_unsigned": distance.seconds["unsigned"] - setup.oracle_seconds["unsigned"],
+            "distance_winding": distance.seconds["winding"] - setup.oracle_seconds["winding"],
+            "sign_inheritance": cache.inherit_seconds,
+            "sheets": setup.t_sheets,
+            "subdivision": t_build - cache.seconds - cache.inherit_seconds - setup.t_sheets,
+        },
+        "sign_inherited": cache.inherited,
+        "rebuild": reuse.summary() if reuse is not None else None,
+        "mesh": {
+            "vertices": int(len(mesh.vertices)),
+            "faces": int(len(mesh.faces)),
+            "area": mesh.area,
+            "hash": mesh.content_hash,
+            "repairs": mesh.repairs,
+        },
+    }
+
+
 def build(
     mesh: Mesh,
     params: BuildParams | None = None,
@@ -253,7 +580,8 @@ def build(
     on_snapshot: Callable[[int, ADF], None] | None = None,
     snapshots: tuple = (),
 ) -> ADF:
-    """Build an ADF of ``mesh``.
+    """Build an ADF of ``mesh``: :func:`_setup`, :func:`_refine`, :func:`_assemble`, then the sheet leaves and the
+    threshold report.
 
     Args:
         mesh: a validated :class:`Mesh`.
@@ -266,8 +594,8 @@ def build(
         distance: a prebuilt oracle for ``mesh`` (reused across builds).
         reuse: an incremental rebuild's record of the previous ADF (:class:`.rebuild.SubtreeReuse`): each
             level, ``reuse.take(level, coords, morton, corner_values, evaluate, crossing, parent_same)``
-            names the cells whose subtree is the previous build's (they are neither evaluated nor emitted here), and
-            ``reuse.merge(...)`` joins those subtrees' leaves to the new ones. The budget is the
+            names the cells whose subtree is the previous build's (they are neither evaluated nor emitted
+            here), and ``reuse.merge(...)`` joins those subtrees' leaves to the new ones. The budget is the
             caller's to check then (a budget-limited build depends on every cell's queries).
         keep_source: keep the mesh and the float64 samples in ``adf.source`` (:mod:`.source`), so the
             ADF can seed an incremental rebuild (:func:`.rebuild.rebuild`); rebuilds always keep them.
@@ -286,262 +614,42 @@ def build(
             "build() takes explicit settings: turn target_error into a max level and threshold with"
             " adf_addon.planning.planned_build (or planning.target.plan) first"
         )
-    tree_bytes = check_tree_budget(len(mesh.faces), params)
+    check_tree_budget(len(mesh.faces), params)  # before the trees, so a refused mesh costs nothing
     if distance is None:
         distance = SignedDistance(mesh)
-    t_tree = distance.init_seconds  # counted once, even when the oracle is reused
-    t_start = time.perf_counter()
-    warnings = []
-    origin, size = cubic_domain(mesh, params.padding)
-    L = params.level_ceiling
-    threshold = params.threshold(size)
-    # Samples are float32: a threshold below their resolution cannot be met.
-    resolution = float(np.spacing(np.float32(size)))
-    if threshold < resolution:
-        warnings.append(
-            f"error threshold {threshold:.3g} is below the float32 resolution of the samples ({resolution:.3g}):"
-            " every candidate cell is refined to max_level"
-        )
-    budget = params.max_memory_bytes
-    step = size / (1 << L)
-    # Sheets get a thin closed shell in the field itself (core/sheets.py), so
-    # every consumer of the samples sees it; `field` is `distance` when none.
-    thickness = resolve_thickness(params.thickness, step)
-    t_sheets = time.perf_counter()
-    field, sheets = sheet_field(distance, thickness, step)  # memoised on `distance`: free when reused
-    t_sheets = time.perf_counter() - t_sheets
-    cache = SampleCache(field, origin, step, L, known=None if reuse is None else reuse.known)
-    oracle_seconds = dict(distance.seconds)  # the oracle may be reused: count this build's share
-
-    if tree_bytes + BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > budget:
-        raise BudgetError(f"memory budget of {params.max_memory_mb} MiB cannot hold even one cell")
+    setup = _setup(mesh, params, distance, reuse)
 
     def report(phase: str, fraction: float) -> None:
         if progress is not None:
             progress(phase, min(max(fraction, 0.0), 1.0))
 
-    coords = np.zeros((1, 3), dtype=np.int64)  # cells of the current level, in Morton order
-    morton = np.zeros(1, dtype=np.int64)  # their Morton codes at that level
-    # Corner values and sign margins travel with the cells: a cell's corners are its parent's 27-grid points.
-    corner_values, corner_margins = cache.corners(lattice.corner_lattice(np.zeros(1, np.int64), coords, L))
-    parent_err = np.full(1, np.inf)  # evaluation priority under a tight budget
-    parent_same = np.zeros(1, dtype=bool)  # rebuilds: is the parent's estimate the previous build's?
-    leaf_levels, leaf_coords, leaf_starts, leaf_values = [], [], [], []
     exact = keep_source or reuse is not None
-    leaf_margins = []  # kept with the exact samples: each sample's certified sign margin
-    max_leaf_estimate = 0.0  # largest error estimate among evaluated cells that stayed leaves
-    budget_limited = False
-    finished_cells = 0  # leaves emitted so far
-    stopped_by_max_level = 0  # surface ADFs: non-crossing max-level leaves the rule wanted split
-
-    for level in range(L + 1):
-        n = len(coords)
-        report("build", level / (L + 1))
-        if on_snapshot is not None and level in snapshots and level < L:
-            on_snapshot(level, _snapshot(origin, size, L, params, leaf_levels, leaf_coords, leaf_starts, leaf_values,
-                                         level, coords, morton, corner_values, field, threshold, len(cache)))
-        half_diag = np.sqrt(3.0) / 2.0 * size / (1 << level)
-        if level == 0:
-            absmin = _absmin_or_negative(corner_values)  # exact smallest |corner| where the signs agree
-        crossing = absmin <= half_diag
-        if level == L:
-            evaluate = np.zeros(n, dtype=bool)
-            if params.kind == "surface":
-                # Leaves the seed's rule would split if max_level allowed: its
-                # relative bound does not hold there (reported, not hidden).
-                wanted = ~crossing & (parent_err >= params.surface_tolerance * absmin)
-                stopped_by_max_level = int(np.count_nonzero(wanted))
-        elif params.kind == "global":
-            evaluate = np.ones(n, dtype=bool)
-        elif params.kind == "boundary":
-            evaluate = crossing.copy()
-        else:
-            # The seed's rule read literally: a non-crossing cell whose parent's
-            # estimate is already below tolerance x its smallest |sample| stays a
-            # leaf without querying its own test points.
-            settled = ~crossing & (parent_err < params.surface_tolerance * absmin)
-            evaluate = ~settled
-
-        reused = None
-        if reuse is not None:
-            # Cells whose whole box kept its field: the previous build's subtree, copied at the end.
-            reused = reuse.take(level, coords, morton, corner_values, evaluate, crossing, parent_same)
-            evaluate &= ~reused
-
-        # Budget: worst case for this level is every evaluated cell splitting.
-        idx = np.flatnonzero(evaluate)
-        per_cell = 19 * BYTES_PER_CACHED_SAMPLE + 7 * BYTES_PER_CELL
-        used = tree_bytes + BYTES_PER_CACHED_SAMPLE * len(cache) + BYTES_PER_CELL * (finished_cells + n)
-        room = max(0, (budget - used) // per_cell)
-        if len(idx) > room and reuse is None:
-            budget_limited = True
-            priority = np.argsort(-parent_err[idx], kind="stable")[: int(room)]
-            keep = np.zeros(n, dtype=bool)
-            keep[idx[priority]] = True
-            evaluate = keep
-            idx = np.flatnonzero(evaluate)
-
-        split = np.zeros(n, dtype=bool)
-        split_local = np.zeros(0, dtype=bool)
-        if len(idx):
-            eval_values = corner_values[idx]
-            eval_margins = corner_margins[idx]
-            test_values, test_margins = cache.test_points(
-                level, coords[idx], eval_values, eval_margins,
-                progress=lambda done, total, lv=level: report("build", (lv + done / total) / (L + 1)),
-            )
-            predicted = eval_values @ _PREDICT.T
-            err = np.abs(test_values - predicted).max(axis=1)
-            values27 = np.empty((len(idx), 27))
-            values27[:, _CORNER27] = eval_values
-            values27[:, _TEST27] = test_values
-            # The threshold is a promise: split with a calibrated margin below it (core/threshold.py).
-            children_absmin = _children_absmin_or_negative(values27)  # (m, 8): the next level's, if split
-
-            def second_look(look, lv=level, ev=eval_values, em=eval_margins, cells=coords[idx]):
-                # The children's centres: 8 more exact values where 19 points leave the verdict in doubt.
-                return cache.octant_errors(lv, cells[look], ev[look], em[look])
-
-            if level < L - threshold_rule.DENSE_LEVELS:
-                doubtful = np.zeros(len(idx), dtype=bool)
-            elif params.kind == "global":
-                doubtful = np.ones(len(idx), dtype=bool)
-            else:
-                # Only where the threshold test decides anything: a crossing child or a crossing cell.
-                doubtful = crossing[idx] | (children_absmin <= half_diag / 2.0).any(axis=1)
-            exceeds = _exceeds(err, threshold, doubtful, second_look)
-            same = None if reuse is None else reuse.same_values(level, coords[idx], values27)
-            if params.kind == "global":
-                split_local = exceeds
-            else:
-                split_local = _split_by_children(
-                    params.kind, children_absmin, err, exceeds, params.surface_tolerance,
-                    half_diag / 2.0, crossing[idx],
-                )
-            split[idx] = split_local
-            stayed = ~split_local
-            if stayed.any():
-                max_leaf_estimate = max(max_leaf_estimate, float(err[stayed].max()))
-
-        leaf = ~split if reused is None else ~split & ~reused
-        last = not split.any()  # no cell of this level has children here
-        leaf_levels.append(np.full(int(np.count_nonzero(leaf)), level, dtype=np.uint8))
-        leaf_coords.append(coords[leaf])
-        leaf_starts.append(morton[leaf] << (3 * (L - level)))  # first finest-level Morton code
-        if not (last and level) or reuse is not None:  # the last level's are its parents' 27 grids (below)
-            # The samples: float32 as stored, float64 (as computed) when they are kept for rebuilds.
-            leaf_values.append(corner_values[leaf] if exact else corner_values[leaf].astype(np.float32))
-            if exact:
-                leaf_margins.append(corner_margins[leaf])
-        finished_cells += len(leaf_levels[-1])
-        if last:
-            break
-        # Children of split cells (in corner order, so the next level stays Morton-ordered), their
-        # corners read from the parent's 27 grid.
-        pcoords = coords[split]
-        parents27 = values27[split_local]
-        margins27 = np.empty((len(pcoords), 27), dtype=np.float32)
-        margins27[:, _CORNER27] = eval_margins[split_local]
-        margins27[:, _TEST27] = test_margins[split_local]
-        coords = (pcoords[:, None, :] * 2 + lattice.CORNER_OFFSETS[None]).reshape(-1, 3)
-        morton = (morton[split][:, None] * 8 + np.arange(8, dtype=np.int64)[None]).reshape(-1)
-        corner_values = parents27[:, _CHILD_CORNER27].reshape(-1, 8)
-        corner_margins = margins27[:, _CHILD_CORNER27].reshape(-1, 8)
-        parent_err = np.repeat(err[split_local], 8)
-        if reuse is not None:
-            parent_same = np.repeat(same[split_local], 8)
-        absmin = children_absmin[split_local].reshape(-1)
-
-    t_build = time.perf_counter() - t_start
+    refined = _refine(setup, params, report, reuse, exact, on_snapshot, snapshots)
+    t_build = time.perf_counter() - setup.t_start
     report("assemble", 0.0)
     t0 = time.perf_counter()
-    levels = np.concatenate(leaf_levels)
-    cell_coords = np.concatenate(leaf_coords)
-    margins = None
-    if reuse is not None:
-        # New leaves and the previous build's reused subtrees, in Morton order, one sample per point.
-        levels, cell_coords, keys, corner_index, values, margins = reuse.merge(
-            levels, cell_coords, np.concatenate(leaf_values), np.concatenate(leaf_margins),
-            np.concatenate(leaf_starts))
-    elif level:
-        # The last level's cells are all leaves, 8 siblings per parent: their 64 corners are the
-        # parent's 27 grid points, so those enter the deduplication 27 (not 64) per parent.
-        keys, corner_index, first = _distinct_samples(
-            levels[: -len(leaf_levels[-1])], cell_coords[: -len(leaf_levels[-1])], pcoords, level, L)
-        head = np.concatenate(leaf_values).reshape(-1)
-        values = np.concatenate([head, parents27.astype(head.dtype).reshape(-1)])[first]
-        if exact:
-            margins = np.concatenate([np.concatenate(leaf_margins).reshape(-1), margins27.reshape(-1)])[first]
-    else:
-        keys, corner_index, first = lattice.distinct_corners(levels, cell_coords, L, return_first=True)
-        values = leaf_values[0].reshape(-1)[first]
-        if exact:
-            margins = leaf_margins[0].reshape(-1)[first]
-    if reuse is None:
-        # Leaves are disjoint: their start codes are distinct and each level's run is already sorted.
-        order = lattice.argsort_distinct(np.concatenate(leaf_starts), 3 * L)
-        levels = levels[order]
-        cell_coords = cell_coords[order]
-        corner_index = corner_index[order]
-    info = {
-        "threshold": threshold,
-        "level_reached": int(levels.max()),
-        "budget_limited": budget_limited,
-        "warnings": warnings,
-        "max_leaf_error_estimate": max_leaf_estimate,
-        "exact_queries": len(cache),
-        "plan": None,
-        "surface_stopped_by_max_level": stopped_by_max_level if params.kind == "surface" else None,
-        "sheets": sheets.summary(mesh, thickness) if sheets is not None else None,
-        "seconds": {
-            "distance_tree": t_tree,
-            "distance_queries": cache.seconds,
-            "distance_unsigned": distance.seconds["unsigned"] - oracle_seconds["unsigned"],
-            "distance_winding": distance.seconds["winding"] - oracle_seconds["winding"],
-            "sign_inheritance": cache.inherit_seconds,
-            "sheets": t_sheets,
-            "subdivision": t_build - cache.seconds - cache.inherit_seconds - t_sheets,
-        },
-        "sign_inherited": cache.inherited,
-        "rebuild": reuse.summary() if reuse is not None else None,
-        "mesh": {
-            "vertices": int(len(mesh.vertices)),
-            "faces": int(len(mesh.faces)),
-            "area": mesh.area,
-            "hash": mesh.content_hash,
-            "repairs": mesh.repairs,
-        },
-    }
-    exact_values = values if values.dtype == np.float64 else None
-    adf = ADF(
-        origin,
-        size,
-        L,
-        params.kind,
-        levels,
-        values.astype(np.float32),
-        params.to_dict(),
-        info,
-        derived=(cell_coords, keys, corner_index),
-    )
-    if exact_values is not None and not params.crack_free:
+    levels, cell_coords, keys, corner_index, values, margins = _assemble(setup, refined, reuse, exact)
+    info = _info(mesh, params, setup, refined, levels, distance, reuse, t_build)
+    adf = ADF(setup.origin, setup.size, setup.L, params.kind, levels, values.astype(np.float32), params.to_dict(),
+              info, derived=(cell_coords, keys, corner_index))
+    if values.dtype == np.float64 and not params.crack_free:
         from .source import BuildSource
 
-        adf.source = BuildSource(mesh, exact_values, margins)
+        adf.source = BuildSource(mesh, values, margins)
     if params.crack_free:
         report("crack-free", 0.0)
         adf = constrain_t_junctions(adf)  # same octree, C0 field; records info["crack_free"]
         info = adf.info
     t_sides = time.perf_counter()
-    attach_side_masks(adf, field)  # sheet leaves: the shell holds between lattice planes (core/sheets.py)
+    attach_side_masks(adf, setup.field)  # sheet leaves: the shell holds between lattice planes (core/sheets.py)
     if adf.sheet_count:
         adf.info["sheets"]["sheet_leaves"] = adf.sheet_count
     t_sides = time.perf_counter() - t_sides
     info["seconds"]["sheets"] += t_sides
     info["seconds"]["assemble"] = time.perf_counter() - t0 - t_sides  # the side masks count as sheets, once
     t0 = time.perf_counter()
-    _check_max_level(adf, threshold, params.kind, adf.info.setdefault("warnings", []), field)
+    _check_max_level(adf, setup.threshold, params.kind, adf.info.setdefault("warnings", []), setup.field)
     info["seconds"]["threshold_check"] = time.perf_counter() - t0
-    info["seconds"]["total"] = time.perf_counter() - t_start + t_tree
+    info["seconds"]["total"] = time.perf_counter() - setup.t_start + setup.t_tree
     report("assemble", 1.0)
     return adf
