@@ -36,9 +36,10 @@ When does a box keep its field? Let R be the triangles the edit removed and A th
 * **Sheets** (:mod:`.sheets`: the field is ``min(d, d_sheet − T/2)``). A triangle's class depends on
   the winding number at its two probes, so an unchanged triangle whose probes pass the sign test keeps
   its previous class (recorded in the previous ADF's ``info["sheets"]["face_list"]``) and only the
-  others are probed again. Boxes farther from every sheet triangle, old or new, than ``max|v| + 2h +
-  T/2`` see no shell (there the field is d itself, so the distance test above applies); the others are
-  evaluated again, and the side masks of the sheet leaves are recomputed on the merged ADF.
+  others are probed again. The distance test reads ``|d| ≤ |f| + T/2`` (a sheet triangle is a triangle),
+  and a box must also be farther than ``max|v| + 2h + T/2`` from the sheet triangles that are in one
+  classification and not the other: then the common sheets' shell is unchanged and the others' lies
+  above the field there. The side masks of the sheet leaves are recomputed on the merged ADF.
 
 Where the previous ADF cannot be reused the rebuild is a full build and says why
 (``info["rebuild"]["reason"]``): the edit moved the mesh's bounding box (the cubic domain is the
@@ -416,6 +417,7 @@ class SubtreeReuse:
             "removed_faces": int(len(self.diff.removed)),
             "added_faces": int(len(self.diff.added)),
             "keeps_boundary": self.diff.chain_boundary == 0.0,
+            "tested_subtrees": self.tested_cells,
             "reused_subtrees": self.reused_cells,
             "reused_leaves": int(getattr(self, "reused_leaves", 0)),
             "reused_points": self.known_points,
