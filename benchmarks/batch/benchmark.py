@@ -15,7 +15,6 @@ Writes ``batch[-quick].json`` and ``.md`` into ``--out`` (default ``docs/benchma
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
@@ -25,9 +24,9 @@ from adf_addon.blender.settings import DEFAULT_GPU_LAYOUT, BuildSettings, geomet
 from adf_addon.core import Mesh
 from adf_addon.gpu.pack import pack
 
-from ..common.provenance import git_revision, machine, versions
+from ..common.arguments import provenance, rounds_arguments
 from ..common.report_files import write_report
-from ..tradeoff.shapes import ROOT, SHARED
+from ..tradeoff.shapes import SHARED
 
 #: The issue's bar: after / before.
 BAR = 0.5
@@ -102,13 +101,9 @@ def report(doc: dict) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.batch", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="2 + 2 objects at level 4, one round (run by the tests)")
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for the .json/.md")
-    args = ap.parse_args(argv)
+    args = rounds_arguments("batch", __doc__, "2 + 2 objects at level 4, one round", 3, argv)
     result = run(2, 4, 1) if args.quick else run(20, 7, args.rounds)
-    doc = {"git": git_revision(), "machine": machine(), "versions": versions(), "bar": BAR, "result": result}
+    doc = {**provenance(), "bar": BAR, "result": result}
     write_report(args.out, "batch-quick" if args.quick else "batch", doc, report(doc))
 
 

@@ -18,7 +18,6 @@ Writes ``rebuild[-quick].json`` and ``.md`` into ``--out`` (default ``docs/bench
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
@@ -26,9 +25,9 @@ import numpy as np
 from adf_addon.core import BuildParams, Mesh, build
 from adf_addon.core.rebuild import rebuild
 
-from ..common.provenance import git_revision, machine, versions
+from ..common.arguments import provenance, rounds_arguments
 from ..common.report_files import write_report
-from ..tradeoff.shapes import ROOT, SHARED
+from ..tradeoff.shapes import SHARED
 from .edits import dent, size_of
 
 MESHES = ("stanford-bunny.obj", "spot.obj", "suzanne.obj")
@@ -127,14 +126,10 @@ def report(doc: dict) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.rebuild", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="level 6, the bunny, one round (run by the tests)")
-    ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for the .json/.md")
-    args = ap.parse_args(argv)
+    args = rounds_arguments("rebuild", __doc__, "level 6, the bunny, one round", 5, argv)
     level, rounds, meshes = (6, 1, MESHES[:1]) if args.quick else (8, args.rounds, MESHES)
     rows = [run_mesh(name, level, rounds) for name in meshes]
-    doc = {"git": git_revision(), "machine": machine(), "versions": versions(), "level": level, "rounds": rounds,
+    doc = {**provenance(), "level": level, "rounds": rounds,
            "bar": BAR, "rows": rows}
     write_report(args.out, "rebuild-quick" if args.quick else "rebuild", doc, report(doc))
 

@@ -15,7 +15,6 @@ Writes ``scaling[-quick].json`` and ``.md`` into ``--out`` (default ``docs/bench
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -23,7 +22,7 @@ import sys
 
 import numpy as np
 
-from ..common.provenance import git_revision, machine, versions
+from ..common.arguments import provenance, rounds_arguments
 from ..common.report_files import write_report
 from ..core.benchmark import RELATIVE_ERROR
 from ..core.inputs import mesh_extent
@@ -98,13 +97,9 @@ def report(doc: dict) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.scaling", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="Suzanne at level 5, one round (run by the tests)")
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for the .json/.md")
-    args = ap.parse_args(argv)
+    args = rounds_arguments("scaling", __doc__, "Suzanne at level 5, one round", 3, argv)
     level, rounds, meshes = (5, 1, ("suzanne.obj",)) if args.quick else (8, args.rounds, MESHES)
-    doc = {"git": git_revision(), "machine": machine(), "versions": versions(), "level": level, "rounds": rounds,
+    doc = {**provenance(), "level": level, "rounds": rounds,
            "rows": [run_mesh(name, level, rounds) for name in meshes]}
     write_report(args.out, "scaling-quick" if args.quick else "scaling", doc, report(doc))
 
