@@ -148,3 +148,23 @@ def test_identical_tasks_are_built_once(box):
     alone = BuildJob(tasks[:2], share_identical=False).run()
     assert [r.copied_from for r in alone] == [None, None]
     assert np.array_equal(alone[1].adf.sample_value, results[1].adf.sample_value)
+
+
+def test_live_history_is_bounded_by_count_and_bytes(box):
+    """The live session remembers recent results for undo: the newest two always, older ones while they fit."""
+    from adf_addon.blender.live import session as live
+
+    job = BuildJob([_task(box)])
+    (result,) = job.run()
+    s = live.LiveSession()
+    for i in range(12):
+        s.landed("Box", live.Built(result.adf, result.stats, None, f"g{i}", f"h{i}", {}, 0.0))
+    assert list(s.entries["Box"].history) == [f"h{i}" for i in range(4, 12)]  # at most HISTORY
+    assert s.remembered("Box", "h11").adf is result.adf and s.remembered("Box", "h0") is None
+    small = live.HISTORY_BYTES
+    try:
+        live.HISTORY_BYTES = 1  # nothing fits: the newest two stay
+        s.landed("Box", live.Built(result.adf, result.stats, None, "g", "h-new", {}, 0.0))
+        assert list(s.entries["Box"].history) == ["h11", "h-new"]
+    finally:
+        live.HISTORY_BYTES = small

@@ -29,8 +29,10 @@ from ..thread_job import ThreadJob
 
 #: Seconds without a new change before a live mesh is rebuilt (a sculpt stroke is many depsgraph updates).
 DEBOUNCE = 0.3
-#: Results remembered per mesh for undo and redo.
+#: Results remembered per mesh for undo and redo: at most this many, and beyond the newest two only while
+#: they fit in HISTORY_BYTES (a level-8 bunny with its source and pack holds about 42 MB).
 HISTORY = 8
+HISTORY_BYTES = 256 * 2**20
 
 
 class LiveCancelled(Exception):
@@ -48,6 +50,7 @@ class Built:
     source_hash: str
     settings: dict
     seconds: float
+    bytes: int | None = None  # memory held, once estimated (:func:`_bytes`)
 
 
 @dataclass(kw_only=True)
@@ -115,6 +118,18 @@ class Entry:
     updates: int = 0
 
 
+def _bytes(built: Built) -> int:
+    """Memory a remembered result holds: the ADF as queried, its source and its GPU pack (estimated once)."""
+    if built.bytes is None:
+        from ...core.stats import resident_bytes
+
+        source = built.adf.source
+        held = resident_bytes(built.adf) + (sum(a.nbytes for a in source.arrays().values()) if source else 0)
+        textures = getattr(built.pack, "textures", None) or {}
+        built.bytes = held + sum(getattr(t, "nbytes", 0) for t in textures.values())
+    return built.bytes
+
+
 class LiveSession:
     """Every live mesh's :class:`Entry`, by mesh name."""
 
@@ -168,7 +183,8 @@ class LiveSession:
         entry.previous, entry.previous_settings = built.adf, built.settings
         entry.history[built.source_hash] = built
         entry.history.move_to_end(built.source_hash)
-        while len(entry.history) > HISTORY:
+        while len(entry.history) > HISTORY or (
+                len(entry.history) > 2 and sum(_bytes(b) for b in entry.history.values()) > HISTORY_BYTES):
             entry.history.popitem(last=False)
         entry.updates += 1
         entry.last_error = None
