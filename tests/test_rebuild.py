@@ -8,7 +8,7 @@ from conftest import shared_mesh_path
 
 from adf_addon.core import BuildParams, Mesh, build, storage
 from adf_addon.core.errors import ParameterError, StorageError
-from adf_addon.core.rebuild import HoleCaps, match_faces, mesh_diff, rebuild
+from adf_addon.core.rebuild import match_faces, mesh_diff, rebuild
 from adf_addon.core.winding_bound import WindingBound
 from benchmarks.rebuild.edits import dent, random_edit, size_of, split_face
 
@@ -92,9 +92,9 @@ def test_open_mesh_edits_that_change_the_boundary_stay_exact_and_local():
     sphere = trimesh.creation.icosphere(subdivisions=3)
     keep = sphere.triangles_center[:, 2] > -0.3
     mesh = Mesh.from_arrays(sphere.vertices, sphere.faces[keep])
-    caps = HoleCaps(WindingBound(mesh.vertices, mesh.faces))
-    assert caps.count == 1 and caps.areas[0] > 0 and caps.radii[0] > 0.5
-    assert caps.ball_fraction(np.array([[0.0, 0.0, 40.0]]), 0.0, 0.0)[0] < 1e-3  # far away: w is nearly whole
+    rims = WindingBound(mesh.vertices, mesh.faces).rims
+    assert rims.count == 1 and rims.areas[0] > 0 and rims.radii[0] > 0.5
+    assert rims.integer_distance_bound(np.array([[0.0, 0.0, 40.0]]), 0.0, 0.0)[0] < 1e-3  # far: w nearly whole
     params = BuildParams(kind="surface", max_level=5)
     previous = build(mesh, params, keep_source=True)
     rng = np.random.default_rng(7)

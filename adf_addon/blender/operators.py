@@ -69,6 +69,14 @@ def show_landed(context, landed) -> bool:
     return entry is not None
 
 
+def write_result(mesh, adf, stats: dict, pack, geometry_hash: str, settings: dict, source_hash: str, prefs) -> None:
+    """Store a built ADF in ``mesh`` (main thread), with its pack when the preferences store packs: the one
+    place Build ADF, Build for View and live mode write what they built."""
+    store.write_adf(mesh, adf, geometry_hash=geometry_hash, settings=settings, source_hash=source_hash, stats=stats,
+                    keep_samples=bool(getattr(prefs, "store_gpu_samples", False)),
+                    pack=pack if prefs.store_gpu_pack else None)
+
+
 def _safe_pack(pack_fn):
     """Wrap the packer so that its failure costs the stored pack, not the ADF.
 
@@ -222,7 +230,6 @@ class BuildOperatorMixin(ModalJobMixin):
         CACHE.end_previews()  # the stored ADFs (new, or the previous ones) are drawn again
         built = []
         prefs = get_prefs()
-        keep_samples = bool(getattr(prefs, "store_gpu_samples", False))
         errors = list(prepared.errors) + [f"{r.task.name}: {r.error}" for r in results if r.error]
         for r in results:
             if r.error:
@@ -231,11 +238,9 @@ class BuildOperatorMixin(ModalJobMixin):
             if mesh is None:
                 self.report({"WARNING"}, f"mesh '{r.task.name}' disappeared during the build; result discarded")
                 continue
-            store.write_adf(
-                mesh, r.adf, geometry_hash=r.task.geometry_hash, settings=r.task.settings.canonical(),
-                source_hash=r.task.source_hash, stats=r.stats, keep_samples=keep_samples,
-                pack=r.pack if prefs.store_gpu_pack else None,  # a progressive build packs to draw its levels
-            )
+            # (A progressive build packs to draw its levels: the preferences decide whether that pack is stored.)
+            write_result(mesh, r.adf, r.stats, r.pack, r.task.geometry_hash, r.task.settings.canonical(),
+                         r.task.source_hash, prefs)
             mesh.adf_build.apply(r.task.settings)
             built.append(r)
         for r in built:

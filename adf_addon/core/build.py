@@ -172,23 +172,23 @@ def _distinct_samples(levels, coords, parent_coords, last_level, L):
     return keys, corner, first
 
 
-def _snapshot(origin, size, L, params, leaf_levels, leaf_coords, leaf_starts, leaf_values, level, coords, morton,
-              corner_values, field, threshold, queries) -> ADF:
-    """The octree built so far as an ADF of max level ``level``: the leaves emitted above it and its cells
-    (``coords`` (n, 3), ``morton`` (n,), ``corner_values`` (n, 8)) as leaves, with sheet leaves. A preview,
-    not the ADF a build at that max level would give (nor meant to be: the last level's settings and field)."""
-    levels = np.concatenate(leaf_levels + [np.full(len(coords), level, dtype=np.uint8)])
-    cell_coords = np.concatenate(leaf_coords + [coords])
-    values = np.concatenate([v.astype(np.float32) for v in leaf_values] + [corner_values.astype(np.float32)])
-    starts = np.concatenate(leaf_starts)[:len(levels) - len(coords)] >> (3 * (L - level))  # on level's lattice
-    order = lattice.argsort_distinct(np.concatenate([starts, morton]), 3 * level)
+def _snapshot(setup: _Setup, params: BuildParams, leaves: _Leaves, level: int, cells: _Cells) -> ADF:
+    """The octree built so far as an ADF of max level ``level``: the leaves emitted above it and the level's
+    ``cells`` as leaves, with sheet leaves. A preview, not the ADF a build at that max level would give (nor
+    meant to be: the last level's settings and field)."""
+    L = setup.L
+    levels = np.concatenate(leaves.levels + [np.full(len(cells.coords), level, dtype=np.uint8)])
+    cell_coords = np.concatenate(leaves.coords + [cells.coords])
+    values = np.concatenate([v.astype(np.float32) for v in leaves.values] + [cells.corner_values.astype(np.float32)])
+    starts = np.concatenate(leaves.starts) >> (3 * (L - level))  # on the level's lattice
+    order = lattice.argsort_distinct(np.concatenate([starts, cells.morton]), 3 * level)
     levels, cell_coords, values = levels[order], cell_coords[order], values[order]
     keys, corner, first = lattice.distinct_corners(levels, cell_coords, level, return_first=True)
-    info = {"threshold": threshold, "level_reached": int(level), "budget_limited": False, "warnings": [],
-            "exact_queries": queries, "preview_of": int(L), "seconds": {}}
-    adf = ADF(origin, size, level, params.kind, levels, values.reshape(-1)[first],
+    info = {"threshold": setup.threshold, "level_reached": int(level), "budget_limited": False, "warnings": [],
+            "exact_queries": len(setup.cache), "preview_of": int(L), "seconds": {}}
+    adf = ADF(setup.origin, setup.size, level, params.kind, levels, values.reshape(-1)[first],
               {**params.to_dict(), "max_level": int(level)}, info, derived=(cell_coords, keys, corner))
-    attach_side_masks(adf, field)
+    attach_side_masks(adf, setup.field)
     return adf
 
 
@@ -469,9 +469,7 @@ def _refine(setup: _Setup, params: BuildParams, report, reuse, exact: bool, on_s
         n = len(cells.coords)
         report("build", level / (L + 1))
         if on_snapshot is not None and level in snapshots and level < L:
-            on_snapshot(level, _snapshot(setup.origin, size, L, params, leaves.levels, leaves.coords, leaves.starts,
-                                         leaves.values, level, cells.coords, cells.morton, cells.corner_values,
-                                         setup.field, setup.threshold, len(cache)))
+            on_snapshot(level, _snapshot(setup, params, leaves, level, cells))
         half_diag = np.sqrt(3.0) / 2.0 * size / (1 << level)
         crossing = cells.absmin <= half_diag
         evaluate, stopped_here = _to_evaluate(level, L, params.kind, cells, crossing, params)

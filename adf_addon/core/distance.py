@@ -86,8 +86,6 @@ class SignedDistance:
         self.queries = 0
         #: How many of them needed a winding number (the others inherited a sign).
         self.winding_queries = 0
-        #: How many of those were near enough to 1/2 for the exact winding number.
-        self.exact_windings = 0
         #: Seconds spent in libigl so far: "unsigned" (AABB) and "winding" (both passes).
         self.seconds = {"unsigned": 0.0, "winding": 0.0}
         #: Seconds spent building the two trees.
@@ -123,7 +121,6 @@ class SignedDistance:
         if len(near):
             caps = self.winding_bound.cap_winding(local_points[near])
             w[near] = np.rint(w[near] + caps) - caps
-            self.exact_windings += len(near)
         return w
 
     def signed(

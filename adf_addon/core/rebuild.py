@@ -63,7 +63,7 @@ from .mesh import Mesh
 from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BYTES_PER_FACE, BuildParams
 from .sheets import SheetField, Sheets, detect, probe_offset, resolve_thickness
 from .tolerance import tol
-from .winding_bound import WindingBound
+from .winding_bound import Rims, WindingBound, fan_areas
 
 #: Slack (domain units) on the geometric tests, far above float64 rounding of the distances compared.
 _EPS_RELATIVE = 1e-9
@@ -146,40 +146,8 @@ def mesh_diff(old: Mesh, new: Mesh, match: np.ndarray | None = None) -> MeshDiff
     # A − R as one soup, R reversed: its net boundary (welded by position) is what Δw depends on.
     soup = np.concatenate([added, removed[:, ::-1]]).reshape(-1, 3) - centre
     bound = WindingBound(soup, np.arange(len(soup), dtype=np.int64).reshape(-1, 3))
-    cap = float((bound.weights * _fan_areas(np.zeros(3), soup[bound.edges[:, 0]], soup[bound.edges[:, 1]])).sum())
+    cap = float((bound.weights * fan_areas(np.zeros(3), soup[bound.edges[:, 0]], soup[bound.edges[:, 1]])).sum())
     return MeshDiff(removed, added, centre, radius, bound.length, cap)
-
-
-def _fan_areas(apex: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(E,) areas of the triangles (apex, a_i, b_i)."""
-    return 0.5 * np.linalg.norm(np.cross(a - apex, b - apex), axis=1)
-
-
-class HoleCaps:
-    """How far a mesh's winding number can be from a whole number, away from its holes (:class:`.winding_bound.Rims`).
-
-    Args:
-        bound: the mesh's :class:`.winding_bound.WindingBound` (in the mesh's own frame).
-    """
-
-    def __init__(self, bound: WindingBound):
-        rims = bound.rims
-        self.centres, self.radii, self.areas = rims.centres, rims.radii, rims.areas
-
-    @property
-    def count(self) -> int:
-        return len(self.centres)
-
-    def ball_fraction(self, centre: np.ndarray, half_diag: float, eps: float) -> np.ndarray:
-        """(m,) cheap bound of dist(w, Z) over boxes: Σ area / (4π gap²) outside every rim's ball (inf inside one)."""
-        frac = np.zeros(len(centre))
-        for start in range(0, self.count, 256):  # (m, 256) temporaries at most
-            gap = (np.linalg.norm(centre[:, None, :] - self.centres[None, start:start + 256], axis=2)
-                   - half_diag - self.radii[None, start:start + 256] - eps)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                frac += np.where(gap > 0.0, self.areas[None, start:start + 256] / (4.0 * np.pi * gap**2),
-                                 np.inf).sum(axis=1)
-        return frac
 
 
 def _reduced(margins: np.ndarray, change: np.ndarray) -> np.ndarray:
@@ -218,13 +186,14 @@ class SubtreeReuse:
     Args:
         previous: the previous ADF (same domain, settings and kind as the build).
         diff: :func:`mesh_diff` of the previous mesh and the new one.
-        old_caps: :class:`HoleCaps` of the previous mesh (read when the edit opens or closes the boundary).
+        old_rims: the previous mesh's :class:`.winding_bound.Rims` (read only when the edit opens or closes
+            the boundary; None otherwise).
     """
 
-    def __init__(self, previous: ADF, diff: MeshDiff, old_caps: HoleCaps):
+    def __init__(self, previous: ADF, diff: MeshDiff, old_rims: Rims | None):
         self.previous = previous
         self.diff = diff
-        self.old_caps = old_caps
+        self.old_rims = old_rims
         self._starts = previous.leaf_start
         self._eps = _EPS_RELATIVE * previous.size
         self._changed = _TriangleDistance(np.concatenate([diff.removed, diff.added]), diff.centre)
@@ -301,8 +270,8 @@ class SubtreeReuse:
             # An open chain: |Δw| by its cap, and how far the old w may be from an integer by the old caps.
             out = np.flatnonzero(keep)
             change = diff.cap_area / (4.0 * np.pi * gap[out] ** 2)
-            if self.old_caps.count:
-                change = change + self.old_caps.ball_fraction(centre[out], half_diag, self._eps)
+            if self.old_rims.count:
+                change = change + self.old_rims.integer_distance_bound(centre[out], half_diag, self._eps)
             keep[out] = change < _SIGN_BAR
         return keep
 
@@ -458,18 +427,17 @@ def _previous_sheets(previous: ADF, previous_mesh: Mesh, offset: float) -> np.nd
     return detect(previous_mesh, SignedDistance(previous_mesh), offset).faces
 
 
-def _classify_sheets(previous, previous_mesh, mesh, distance, match, reuse, params) -> bool:
+def _classify_sheets(previous, previous_mesh, mesh, distance, match, reuse, params) -> None:
     """Seed the build's sheet classification of ``mesh`` (memoised on ``distance``) from the previous one.
 
     A triangle's class depends on w at its two probes: an unchanged triangle whose probes pass the sign
     test (a box of half diagonal ``offset`` around its centroid) keeps its previous class, the others are
-    probed with the new oracle. Tells ``reuse`` the sheet triangles of both meshes. Returns whether the
-    new mesh has sheets.
+    probed with the new oracle. Tells ``reuse`` the sheet triangles in one classification and not the other.
     """
     step = previous.finest_cell
     thickness = resolve_thickness(params.thickness, step)
     if thickness <= 0:
-        return False
+        return
     offset = probe_offset(thickness, step)
     old_faces = _previous_sheets(previous, previous_mesh, offset)
     v, f = mesh.vertices, mesh.faces
@@ -494,7 +462,6 @@ def _classify_sheets(previous, previous_mesh, mesh, distance, match, reuse, para
     changed = np.concatenate([previous_mesh.vertices[previous_mesh.faces[old_faces & ~old_common]],
                               v[f[faces & ~common]]])
     reuse.set_sheets(changed, 0.5 * thickness)
-    return bool(sheets.count)
 
 
 def rebuild(
@@ -538,7 +505,9 @@ def rebuild(
             distance = SignedDistance(mesh)
         match = match_faces(previous_mesh, mesh)
         diff = mesh_diff(previous_mesh, mesh, match)
-        reuse = SubtreeReuse(previous, diff, HoleCaps(WindingBound(previous_mesh.vertices, previous_mesh.faces)))
+        # The old mesh's hole rims matter only when the edit opens or closes the boundary (module docstring).
+        rims = WindingBound(previous_mesh.vertices, previous_mesh.faces).rims if diff.chain_boundary > 0.0 else None
+        reuse = SubtreeReuse(previous, diff, rims)
         _classify_sheets(previous, previous_mesh, mesh, distance, match, reuse, params)
         adf = build(mesh, params, progress=progress, distance=distance, reuse=reuse)
         # The budget: a full build would have checked it level by level; it cannot have stopped one

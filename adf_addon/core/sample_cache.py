@@ -62,11 +62,9 @@ class SampleCache:
     def __init__(self, distance: SignedDistance, origin: np.ndarray, step: float, max_level: int, known=None):
         self.distance = distance
         #: ``known(lattice (Q, 3)) -> (found (Q,) bool, values (Q,) float64, margins (Q,) float32)``: test
-        #: points whose exact value
-        #: is already known (an incremental rebuild's unchanged samples, :mod:`.rebuild`); not queried.
+        #: points whose exact value is already known (an incremental rebuild's unchanged samples,
+        #: :mod:`.rebuild`, which counts them); not queried.
         self.known = known
-        #: Test points taken from ``known`` instead of the oracle.
-        self.reused = 0
         self.origin = origin
         self.step = step
         self.max_level = max_level
@@ -141,7 +139,6 @@ class SampleCache:
             # A known value comes with its sign certificate (still valid for the new mesh, or lowered).
             found, values, margins = self.known(lat)
             ask = np.flatnonzero(~found)
-            self.reused += len(lat) - len(ask)
             values[ask], margins[ask] = self._query(
                 lat[ask], None if inherited is None else inherited[ask], progress, in_order=True)
         return values[slot].reshape(m, 19), margins[slot].reshape(m, 19)

@@ -78,6 +78,27 @@ class Rims:
     cap_vertices: np.ndarray
     cap_faces: np.ndarray
 
+    @property
+    def count(self) -> int:
+        return len(self.centres)
+
+    def integer_distance_bound(self, centre: np.ndarray, half_diag: float, eps: float) -> np.ndarray:
+        """(m,) bound of how far the mesh's winding number is from an integer in boxes (centres (m, 3), half
+        diagonal): Σ area / (4π gap²), gap from the box to each rim's ball (inf where a box reaches one)."""
+        bound = np.zeros(len(centre))
+        for start in range(0, self.count, 256):  # (m, 256) temporaries at most
+            gap = (np.linalg.norm(centre[:, None, :] - self.centres[None, start:start + 256], axis=2)
+                   - half_diag - self.radii[None, start:start + 256] - eps)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                bound += np.where(gap > 0.0, self.areas[None, start:start + 256] / (4.0 * np.pi * gap**2),
+                                  np.inf).sum(axis=1)
+        return bound
+
+
+def fan_areas(apex: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(E,) areas of the triangles (apex, a_i, b_i); ``apex`` (3,) or (E, 3), ``a`` and ``b`` (E, 3)."""
+    return 0.5 * np.linalg.norm(np.cross(a - apex, b - apex), axis=1)
+
 
 class WindingBound:
     """Net boundary ∂S of a triangle mesh and the change bound of its winding number.
@@ -178,8 +199,7 @@ class WindingBound:
         radii = np.zeros(len(ids))
         np.maximum.at(radii, rim, np.linalg.norm(ends - centres[rim][:, None, :], axis=2).max(axis=1))
         apex = centres[rim]
-        fan_area = 0.5 * np.linalg.norm(np.cross(ends[:, 0] - apex, ends[:, 1] - apex), axis=1)
-        areas = np.bincount(rim, weights=self.weights * fan_area, minlength=len(ids))
+        areas = np.bincount(rim, weights=self.weights * fan_areas(apex, ends[:, 0], ends[:, 1]), minlength=len(ids))
         # The fan triangle of a net edge a → b is (apex, b, a), once per unit of multiplicity: the caps'
         # boundary is minus the mesh's, so mesh and caps together are closed.
         times = np.rint(self.weights).astype(np.int64)

@@ -23,9 +23,9 @@ from bpy.app.handlers import persistent
 from ...core.errors import StorageError
 from .. import status, store
 from ..geometry import evaluated_triangles, updated_originals
-from ..operators import gpu_pack_function
+from ..operators import gpu_pack_function, write_result
 from ..prefs import get_prefs
-from ..settings import BuildSettings, geometry_hash, source_hash
+from ..settings import geometry_hash, source_hash
 from .session import SESSION, LiveJob
 
 #: Seconds between ticks of the timer.
@@ -72,11 +72,8 @@ def _object_of(mesh):
 
 
 def _write(mesh, built) -> None:
-    prefs = get_prefs()
-    store.write_adf(mesh, built.adf, geometry_hash=built.geometry_hash, settings=built.settings,
-                    source_hash=built.source_hash, stats=built.stats,
-                    keep_samples=bool(getattr(prefs, "store_gpu_samples", False)),
-                    pack=built.pack if prefs.store_gpu_pack else None)
+    write_result(mesh, built.adf, built.stats, built.pack, built.geometry_hash, built.settings, built.source_hash,
+                 get_prefs())
     SESSION.landed(mesh.name, built)
     for window in getattr(bpy.context.window_manager, "windows", ()):
         for area in window.screen.areas:
@@ -107,8 +104,7 @@ def _start_due(synchronous: bool) -> None:
             SESSION.forget(name)
             continue
         prefs = get_prefs()
-        owner = mesh.adf_build if mesh.adf_build.use_mesh_settings else prefs
-        settings = BuildSettings.from_rna(owner)
+        settings = status.resolved_settings(mesh, prefs)
         vertices, triangles = evaluated_triangles(obj, bpy.context.evaluated_depsgraph_get())
         geometry = geometry_hash(vertices, triangles)
         status.remember(obj, geometry)
