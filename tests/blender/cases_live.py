@@ -164,3 +164,40 @@ def case_live_frame_change_and_stop(tmp):
             assert not bpy.app.timers.is_registered(live.tick) and not SESSION.entries
             adf_addon.register()
     assert not [t for t in threading.enumerate() if t.name == "adf-live" and t.is_alive()]
+
+
+def case_live_edit_mode(tmp):
+    """In edit mode, moved vertices (bmesh, as the editing tools do) update the live ADF to the edited mesh; it
+    survives leaving edit mode."""
+    import importlib
+
+    import bpy
+    from bpy_helpers import fresh_scene
+
+    from adf_addon.blender import store
+    from adf_addon.blender.live.session import SESSION
+
+    bmesh = importlib.import_module("bmesh")  # only after bpy: the bpy module provides it
+    fresh_scene()
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
+    obj = bpy.context.active_object
+    name, mesh_name = obj.name, obj.data.name
+    SESSION.debounce = 0.05
+    obj.data.adf_build.use_mesh_settings = True
+    obj.data.adf_build.max_level = 5
+    obj.data.adf_build.live = True
+    _settle(mesh_name)
+    before = store.read_header(bpy.data.meshes[mesh_name])["source_hash"]
+    bpy.ops.object.mode_set(mode="EDIT")
+    bm = bmesh.from_edit_mesh(obj.data)
+    for v in bm.verts:
+        if v.co.z > 0.6:
+            v.co *= 0.9
+    bmesh.update_edit_mesh(obj.data)
+    _settle(mesh_name)
+    header = store.read_header(bpy.data.meshes[mesh_name])
+    assert header["source_hash"] != before
+    assert _same(store.load_adf(bpy.data.meshes[mesh_name]), _full_build_of(bpy.data.objects[name]))
+    bpy.ops.object.mode_set(mode="OBJECT")
+    _settle(mesh_name)
+    assert store.read_header(bpy.data.meshes[mesh_name])["source_hash"] == header["source_hash"]
