@@ -60,6 +60,9 @@ class ADF:
     sheet_half: float = 0.0
     #: What it was built from, for incremental rebuilds (:class:`.source.BuildSource`); None unless kept.
     source: object | None = field(default=None, repr=False)
+    #: The level ceiling it was built with (:class:`.ceiling.LevelCeiling`), when it varies with position;
+    #: None: ``max_level`` everywhere.
+    ceiling: object | None = field(default=None, repr=False)
     #: Optional ``(leaf_coord, sample_key, leaf_corner)`` the builder already
     #: computed; seeds the caches of the derived arrays (still validated).
     derived: tuple | None = field(default=None, repr=False)
@@ -216,7 +219,8 @@ class ADF:
         return out
 
     def stored_arrays(self) -> dict[str, np.ndarray]:
-        """The arrays a saved ADF holds (name → array); the sheet table only when there are sheet leaves."""
+        """The arrays a saved ADF holds (name → array); the sheet table only when there are sheet leaves, the
+        level ceiling only when it varies with position."""
         out = {
             "domain": np.concatenate([self.origin, [self.size]]).astype(np.float64),
             "leaf_level": self.leaf_level,
@@ -225,6 +229,8 @@ class ADF:
         if self.sheet_count:
             out["sheet_leaf"] = self.sheet_leaf
             out["sheet_mask"] = self.sheet_mask
+        if self.ceiling is not None:
+            out["level_ceiling"] = self.ceiling.levels
         return out
 
     def bytes_stored(self) -> dict[str, int]:

@@ -39,6 +39,7 @@ import numpy as np
 from . import lattice
 from . import threshold as threshold_rule
 from .adf import ADF
+from .ceiling import LevelCeiling
 from .crack_free import constrain_t_junctions
 from .distance import SignedDistance
 from .errors import BudgetError, ParameterError
@@ -262,15 +263,19 @@ class _Setup:
     t_start: float
     t_sheets: float
     oracle_seconds: dict
+    ceiling: LevelCeiling | None
 
 
-def _setup(mesh: Mesh, params: BuildParams, distance: SignedDistance, reuse) -> _Setup:
+def _setup(mesh: Mesh, params: BuildParams, distance: SignedDistance, reuse, ceiling) -> _Setup:
     """Check the settings against the budget and the float32 samples; find the domain, the field, the cache."""
     tree_bytes = check_tree_budget(len(mesh.faces), params)
     t_start = time.perf_counter()
     warnings = []
     origin, size = cubic_domain(mesh, params.padding)
     L = params.level_ceiling
+    if ceiling is not None and ceiling.max_level != L:
+        raise ParameterError(f"a level ceiling's deepest level ({ceiling.max_level}) must be the build's max level"
+                             f" ({L}): the lattice is that deep")
     threshold = params.threshold(size)
     # Samples are float32: a threshold below their resolution cannot be met.
     resolution = float(np.spacing(np.float32(size)))
@@ -290,7 +295,7 @@ def _setup(mesh: Mesh, params: BuildParams, distance: SignedDistance, reuse) -> 
     if tree_bytes + BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > params.max_memory_bytes:
         raise BudgetError(f"memory budget of {params.max_memory_mb} MiB cannot hold even one cell")
     return _Setup(origin, size, L, threshold, thickness, field, sheets, cache, tree_bytes, warnings,
-                  distance.init_seconds, t_start, t_sheets, dict(distance.seconds))
+                  distance.init_seconds, t_start, t_sheets, dict(distance.seconds), ceiling)
 
 
 @dataclass
@@ -359,27 +364,25 @@ class _Refined:
     stopped_by_max_level: int
 
 
-def _to_evaluate(level: int, L: int, kind: str, cells: _Cells, crossing: np.ndarray, params: BuildParams):
-    """``(evaluate (n,) bool, stopped)``: which cells of ``level`` query their test points.
+def _to_evaluate(kind: str, cells: _Cells, crossing: np.ndarray, capped: np.ndarray, params: BuildParams):
+    """``(evaluate (n,) bool, stopped)``: which cells of a level query their test points.
 
-    ``stopped``: surface ADFs at the max level, the non-crossing leaves the seed's rule would still split
-    (its relative bound does not hold there: reported, not hidden).
+    ``capped`` (n,) bool: the cells at their level ceiling (the max level, or the position's own), which
+    cannot split. ``stopped``: of those in surface ADFs, the non-crossing leaves the seed's rule would
+    still split (its relative bound does not hold there: reported, not hidden).
     """
-    n = len(cells.coords)
-    if level == L:
-        stopped = 0
-        if kind == "surface":
-            wanted = ~crossing & (cells.parent_err >= params.surface_tolerance * cells.absmin)
-            stopped = int(np.count_nonzero(wanted))
-        return np.zeros(n, dtype=bool), stopped
+    stopped = 0
+    if kind == "surface" and capped.any():
+        wanted = capped & ~crossing & (cells.parent_err >= params.surface_tolerance * cells.absmin)
+        stopped = int(np.count_nonzero(wanted))
     if kind == "global":
-        return np.ones(n, dtype=bool), 0
+        return ~capped, stopped
     if kind == "boundary":
-        return crossing.copy(), 0
+        return crossing & ~capped, stopped
     # The seed's rule read literally: a non-crossing cell whose parent's estimate is already below
     # tolerance x its smallest |sample| stays a leaf without querying its own test points.
     settled = ~crossing & (cells.parent_err < params.surface_tolerance * cells.absmin)
-    return ~settled, 0
+    return ~settled & ~capped, stopped
 
 
 def _within_budget(setup: _Setup, params: BuildParams, cells: _Cells, evaluate: np.ndarray, finished: int):
@@ -399,8 +402,11 @@ def _within_budget(setup: _Setup, params: BuildParams, cells: _Cells, evaluate: 
 
 
 def _evaluate(setup: _Setup, params: BuildParams, level: int, cells: _Cells, idx: np.ndarray,
-              crossing: np.ndarray, half_diag: float, report, reuse) -> _Evaluated:
-    """Query the test points of the cells ``idx``, estimate their error and decide which split."""
+              crossing: np.ndarray, half_diag: float, report, reuse, local_ceiling) -> _Evaluated:
+    """Query the test points of the cells ``idx``, estimate their error and decide which split.
+
+    ``local_ceiling`` (n,) int: each cell's level ceiling (the max level, or its position's own).
+    """
     L, cache = setup.L, setup.cache
     eval_values = cells.corner_values[idx]
     eval_margins = cells.corner_margins[idx]
@@ -423,13 +429,11 @@ def _evaluate(setup: _Setup, params: BuildParams, level: int, cells: _Cells, idx
         # The children's centres: 8 more exact values where 19 points leave the verdict in doubt.
         return cache.octant_errors(level, evaluated_coords[look], eval_values[look], eval_margins[look])
 
-    if level < L - threshold_rule.DENSE_LEVELS:
-        doubtful = np.zeros(len(idx), dtype=bool)
-    elif params.kind == "global":
-        doubtful = np.ones(len(idx), dtype=bool)
-    else:
-        # Only where the threshold test decides anything: a crossing child or a crossing cell.
-        doubtful = crossing[idx] | (children_absmin <= half_diag / 2.0).any(axis=1)
+    # The second look is taken just above each cell's own ceiling (core/threshold.py).
+    doubtful = level >= local_ceiling[idx] - threshold_rule.DENSE_LEVELS
+    if params.kind != "global" and doubtful.any():
+        # Only where the threshold test decides anything: a crossing cell or a crossing child.
+        doubtful &= crossing[idx] | (children_absmin <= half_diag / 2.0).any(axis=1)
     exceeds = _exceeds(err, setup.threshold, doubtful, second_look)
     same = None if reuse is None else reuse.same_values(level, evaluated_coords, values27)
     if params.kind == "global":
@@ -472,7 +476,8 @@ def _refine(setup: _Setup, params: BuildParams, report, reuse, exact: bool, on_s
             on_snapshot(level, _snapshot(setup, params, leaves, level, cells))
         half_diag = np.sqrt(3.0) / 2.0 * size / (1 << level)
         crossing = cells.absmin <= half_diag
-        evaluate, stopped_here = _to_evaluate(level, L, params.kind, cells, crossing, params)
+        local = np.full(n, L) if setup.ceiling is None else setup.ceiling.at(level, cells.coords)
+        evaluate, stopped_here = _to_evaluate(params.kind, cells, crossing, level >= local, params)
         stopped = stopped_here or stopped
         reused = None
         if reuse is not None:
@@ -487,7 +492,7 @@ def _refine(setup: _Setup, params: BuildParams, report, reuse, exact: bool, on_s
         split = np.zeros(n, dtype=bool)
         ev = None
         if len(idx):
-            ev = _evaluate(setup, params, level, cells, idx, crossing, half_diag, report, reuse)
+            ev = _evaluate(setup, params, level, cells, idx, crossing, half_diag, report, reuse, local)
             split[idx] = ev.split
             if (~ev.split).any():
                 max_leaf_estimate = max(max_leaf_estimate, float(ev.err[~ev.split].max()))
@@ -558,6 +563,7 @@ def _info(mesh: Mesh, params: BuildParams, setup: _Setup, refined: _Refined, lev
         },
         "sign_inherited": cache.inherited,
         "rebuild": reuse.summary() if reuse is not None else None,
+        "level_ceiling": setup.ceiling.summary() if setup.ceiling is not None else None,
         "mesh": {
             "vertices": int(len(mesh.vertices)),
             "faces": int(len(mesh.faces)),
@@ -577,6 +583,7 @@ def build(
     keep_source: bool = False,
     on_snapshot: Callable[[int, ADF], None] | None = None,
     snapshots: tuple = (),
+    ceiling: LevelCeiling | None = None,
 ) -> ADF:
     """Build an ADF of ``mesh``: :func:`_setup`, :func:`_refine`, :func:`_assemble`, then the sheet leaves and the
     threshold report.
@@ -601,10 +608,14 @@ def build(
             reaches it, ``on_snapshot(level, preview)`` with the octree so far, that level's cells as its
             leaves (:func:`_snapshot`): a progressive build's preview at no extra query. It may raise (a
             :class:`StopRefining`-like exception stops the build there).
+        ceiling: a :class:`.ceiling.LevelCeiling` whose deepest level is ``params.max_level``: each cell
+            splits only below the ceiling at its position (Build ADFs for View's refinement near the
+            camera); kept on the ADF (``adf.ceiling``). None: ``max_level`` everywhere.
 
     Raises:
         BudgetError: when the budget cannot hold even the root cell.
-        ParameterError: when ``params`` has a ``target_error`` (plan it first).
+        ParameterError: when ``params`` has a ``target_error`` (plan it first), or a ceiling's deepest level
+            is not the max level.
     """
     params = params or BuildParams()
     if params.target_error is not None:
@@ -615,7 +626,7 @@ def build(
     check_tree_budget(len(mesh.faces), params)  # before the trees, so a refused mesh costs nothing
     if distance is None:
         distance = SignedDistance(mesh)
-    setup = _setup(mesh, params, distance, reuse)
+    setup = _setup(mesh, params, distance, reuse, ceiling)
 
     def report(phase: str, fraction: float) -> None:
         if progress is not None:
@@ -630,6 +641,7 @@ def build(
     info = _info(mesh, params, setup, refined, levels, distance, reuse, t_build)
     adf = ADF(setup.origin, setup.size, setup.L, params.kind, levels, values.astype(np.float32), params.to_dict(),
               info, derived=(cell_coords, keys, corner_index))
+    adf.ceiling = ceiling
     if values.dtype == np.float64 and not params.crack_free:
         from .source import BuildSource
 

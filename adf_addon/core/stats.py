@@ -16,6 +16,7 @@ from .crossing import leaf_crossing
 from .distance import SignedDistance
 from .sampling import locate, sample
 from .sheets import field_of
+from .threshold import capped_leaves
 from .tolerance import tol
 
 
@@ -78,7 +79,7 @@ def measure_error(adf: ADF, distance: SignedDistance, n_points: int = tol.error_
         rel = np.abs(err_box) / np.maximum(np.abs(exact_box), 1e-300)
         # The seed's rule bounds the error where it decides; leaves of max_level
         # that the rule wanted split could not be, so they are reported apart.
-        deepest = adf.leaf_level[leaf] == adf.max_level
+        deepest = capped_leaves(adf)[leaf]  # the max level, or the position's own ceiling
         ruled, stopped = rel[off_surface & ~deepest], rel[off_surface & deepest]
         out["relative_max"] = float(ruled.max()) if len(ruled) else None
         out["relative_max_at_max_level"] = float(stopped.max()) if len(stopped) else None

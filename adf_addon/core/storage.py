@@ -9,7 +9,8 @@ document in a 0-d unicode array::
 plus, for an ADF with sheet leaves, ``sheet_leaf`` (K,) int32 and ``sheet_mask``
 (K,) uint8 (optional: files without them load as "no sheet leaves"), and for an ADF kept for
 incremental rebuilds ``source_vertices`` (V, 3) float64, ``source_faces`` (F, 3) int64,
-``source_exact`` (S,) float64 and ``source_margin`` (S,) float32 (:mod:`.source`; all four or none).
+``source_exact`` (S,) float64 and ``source_margin`` (S,) float32 (:mod:`.source`; all four or none),
+and for an ADF whose level ceiling varies with position ``level_ceiling`` (n, n, n) uint8 (:mod:`.ceiling`).
 
 Loading checks every name, dtype, shape, the version and the octree's
 consistency, and raises :class:`StorageError` with what is wrong. Saving
@@ -26,7 +27,8 @@ import zipfile
 import numpy as np
 
 from .adf import ADF
-from .errors import StorageError
+from .ceiling import LevelCeiling
+from .errors import ParameterError, StorageError
 
 FORMAT = "adf-npz"
 VERSION = 1
@@ -46,6 +48,8 @@ OPTIONAL = {
     "source_faces": (np.dtype(np.int64), 2),
     "source_exact": (np.dtype(np.float64), 1),
     "source_margin": (np.dtype(np.float32), 1),
+    # A level ceiling that varies with position (core/ceiling.py: Build ADFs for View).
+    "level_ceiling": (np.dtype(np.uint8), 3),
 }
 SOURCE = ("source_vertices", "source_faces", "source_exact", "source_margin")
 
@@ -162,9 +166,21 @@ def from_arrays(arrays: dict, source: str = "data") -> ADF:
             from .source import BuildSource
 
             adf.source = BuildSource.from_arrays(*(np.asarray(arrays[n]) for n in SOURCE), adf.sample_value)
+        if "level_ceiling" in arrays:
+            adf.ceiling = _ceiling(np.asarray(arrays["level_ceiling"]), adf.max_level)
     except StorageError as exc:
         raise StorageError(f"{source}: {exc}") from None
     return adf
+
+
+def _ceiling(levels: np.ndarray, max_level: int) -> LevelCeiling:
+    try:
+        ceiling = LevelCeiling(levels)
+    except ParameterError as exc:
+        raise StorageError(f"level_ceiling: {exc}") from None
+    if ceiling.max_level != max_level:
+        raise StorageError(f"level_ceiling reaches level {ceiling.max_level}, the ADF's max level is {max_level}")
+    return ceiling
 
 
 def parse_header(raw, source: str = "data") -> dict:

@@ -29,7 +29,9 @@ exceeds :data:`MAX_LEVEL_MARGIN` of the threshold (a prediction is less sure
 than an estimate: 1/8, calibrated by ``benchmarks.threshold``, see ``tol``). The build
 records them (``info["threshold_unmet"]``) and warns; the promise is the
 threshold everywhere else (global ADFs) or within two finest cells of the
-surface (boundary and surface ADFs: their crossing leaves).
+surface (boundary and surface ADFs: their crossing leaves). With a level ceiling
+that varies across the cube (:mod:`.ceiling`) "the max level" is each region's own:
+the leaves checked are those at their ceiling (:func:`capped_leaves`).
 """
 
 from __future__ import annotations
@@ -57,6 +59,9 @@ PROMISE_NEAR_SURFACE = True
 #: (27, 3) the 3x3x3 half-cell grid, index a + 3b + 9c; corners where no coordinate is 1.
 _GRID27 = lattice.GRID27
 _IS_CORNER = np.all(_GRID27 != 1, axis=1)
+#: (19, 8) trilinear weights of a cell's corners (in grid order) at its 19 test points.
+_TEST_WEIGHTS = np.prod(np.where((_GRID27[_IS_CORNER] // 2)[None, :, :] == 1, (_GRID27[~_IS_CORNER] / 2.0)[:, None, :],
+                                 1.0 - (_GRID27[~_IS_CORNER] / 2.0)[:, None, :]), axis=2)
 
 
 def split_threshold(threshold: float) -> float:
@@ -64,38 +69,47 @@ def split_threshold(threshold: float) -> float:
     return MARGIN * threshold
 
 
+def capped_leaves(adf) -> np.ndarray:
+    """(N,) bool: leaves at their level ceiling — ``max_level``, or where an ADF built with a
+    :class:`.ceiling.LevelCeiling` stops (the leaves a finer level could have split)."""
+    ceiling = getattr(adf, "ceiling", None)
+    if ceiling is None:
+        return adf.leaf_level == adf.max_level
+    return ceiling.capped(adf.leaf_level, adf.leaf_coord)
+
+
 def ancestor_estimates(adf, candidates: np.ndarray, generations: int = 1) -> np.ndarray:
-    """(N,) float64: the 19-point error estimate of each max-level candidate leaf's ancestor.
+    """(N,) float64: the 19-point error estimate of each capped candidate leaf's ancestor.
 
     ``generations`` 1 is the parent, 2 the grandparent. Read from the ADF's own
     samples (see the module docstring): an ancestor's 27 half-cell points are
     corners of its children, which are leaves or split cells, so they are all
-    samples. 0 where a point is missing (cannot happen in a plain build) and
-    outside the candidates.
+    samples. 0 where a point is missing (cannot happen in a plain build), for
+    leaves above ``generations`` and outside the candidates.
     """
     out = np.zeros(len(adf.leaf_level))
     L = adf.max_level
-    idx = np.flatnonzero(candidates & (adf.leaf_level == L))
-    if not len(idx) or L < generations:
-        return out
-    span = 1 << (generations - 1)  # the ancestor's half cell in finest cells
-    # A max-level leaf's start is its own Morton code, so its ancestor's is a shift of it; the leaves
-    # are in Morton order, so equal ancestors are adjacent (no sort).
-    code = adf.leaf_start[idx] >> (3 * generations)
-    new = np.empty(len(code), dtype=bool)
-    new[0] = True
-    np.not_equal(code[1:], code[:-1], out=new[1:])
-    inverse = np.cumsum(new) - 1
-    anc = lattice.morton_decode(code[new])
-    keys = lattice.sample_keys(anc * (2 * span), L)[:, None] + span * lattice.sample_keys(_GRID27, L)[None, :]
-    pos = np.minimum(np.searchsorted(adf.sample_key, keys), len(adf.sample_key) - 1)
-    present = (adf.sample_key[pos] == keys).all(axis=1)
-    values = adf.sample_value.astype(np.float64)[pos]
-    t = _GRID27[~_IS_CORNER] / 2.0  # (19, 3)
-    cg = _GRID27[_IS_CORNER] // 2  # (8, 3) corner offsets in grid order
-    w = np.prod(np.where(cg[None, :, :] == 1, t[:, None, :], 1.0 - t[:, None, :]), axis=2)  # (19, 8)
-    err = np.abs(values[:, ~_IS_CORNER] - values[:, _IS_CORNER] @ w.T).max(axis=1)
-    out[idx] = np.where(present, err, 0.0)[inverse.ravel()]
+    capped = candidates & capped_leaves(adf)
+    for level in np.unique(adf.leaf_level[capped]):
+        level = int(level)
+        idx = np.flatnonzero(capped & (adf.leaf_level == level))
+        if level < generations:
+            continue
+        span = 1 << (L - level + generations - 1)  # the ancestor's half cell in finest cells
+        # A leaf's own Morton code is its start shifted to its level, so its ancestor's is a further shift;
+        # the leaves are in Morton order, so equal ancestors are adjacent (no sort).
+        code = adf.leaf_start[idx] >> (3 * (L - level + generations))
+        new = np.empty(len(code), dtype=bool)
+        new[0] = True
+        np.not_equal(code[1:], code[:-1], out=new[1:])
+        inverse = np.cumsum(new) - 1
+        anc = lattice.morton_decode(code[new])
+        keys = lattice.sample_keys(anc * (2 * span), L)[:, None] + span * lattice.sample_keys(_GRID27, L)[None, :]
+        pos = np.minimum(np.searchsorted(adf.sample_key, keys), len(adf.sample_key) - 1)
+        present = (adf.sample_key[pos] == keys).all(axis=1)
+        values = adf.sample_value.astype(np.float64)[pos]
+        err = np.abs(values[:, ~_IS_CORNER] - values[:, _IS_CORNER] @ _TEST_WEIGHTS.T).max(axis=1)
+        out[idx] = np.where(present, err, 0.0)[inverse.ravel()]
     return out
 
 
@@ -141,7 +155,7 @@ def report(adf, threshold: float, kind: str, near_sheet=None) -> dict:
     threshold: those are counted as ``likely_missed_at_sheets`` instead.
     """
 
-    candidates = adf.leaf_level == adf.max_level
+    candidates = capped_leaves(adf)
     if kind != "global":
         candidates &= leaf_crossing(adf)
     unmet, predicted = unmet_leaves(adf, threshold, candidates)
