@@ -13,6 +13,17 @@ from ..core.errors import ParameterError
 from ..planning import view as view_plan
 
 
+def camera_key(camera: view_plan.ViewCamera | None) -> str | None:
+    """A short fingerprint of a view (matrices and size): "built for this very view" in the status."""
+    if camera is None:
+        return None
+    import hashlib
+
+    h = hashlib.sha256(np.round(camera.view, 9).tobytes() + np.round(camera.projection, 9).tobytes())
+    h.update(f"{camera.width}x{camera.height}".encode())
+    return h.hexdigest()[:16]
+
+
 def as_matrix(m) -> np.ndarray:
     return np.array([list(row) for row in m], dtype=np.float64)
 

@@ -25,8 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core import Mesh, SignedDistance
-from ..core.build import check_tree_budget
+from ..core.build import build, check_tree_budget
 from ..core.errors import ADFError
+from ..core.rebuild import refine
 from ..core.stats import measure_error, summary
 from ..planning import planned_build
 from ..planning.progressive import StopRefining, progressive_build
@@ -88,6 +89,10 @@ class BuildTask:
         pack_fn: ``pack_fn(adf, normals=bool)`` -> GPU pack, or None.
         progressive: build coarse to fine (:mod:`adf_addon.planning.progressive`), handing each
             landed level (packed) to the job's ``on_level`` so the overlay can draw it at once.
+        ceiling: a level ceiling that varies with position (:mod:`adf_addon.core.ceiling`: Build ADFs
+            for View); the ADF keeps its source then, so a later view can refine it.
+        previous: an ADF of this very mesh and settings holding its source, built for another view:
+            refined for ``ceiling`` (:func:`adf_addon.core.rebuild.refine`) instead of built.
     """
 
     name: str
@@ -99,6 +104,8 @@ class BuildTask:
     error_points: int = 0
     pack_fn: Callable | None = None
     progressive: bool = False
+    ceiling: object | None = None
+    previous: object | None = None
 
 
 @dataclass
@@ -143,6 +150,8 @@ def run_task(task: BuildTask, progress: Callable[[str, float], None],
         pack = None
         if task.progressive:
             adf, pack = _progressive(task, mesh, params, distance, progress, on_level, stop_requested, t0)
+        elif task.ceiling is not None:
+            adf = _for_view(task, mesh, params, distance, _core_progress(progress))
         else:
             adf = planned_build(mesh, params, progress=_core_progress(progress), distance=distance)
         if task.error_points:
@@ -156,6 +165,13 @@ def run_task(task: BuildTask, progress: Callable[[str, float], None],
     except ADFError as exc:
         return BuildResult(task, error=str(exc), seconds=time.perf_counter() - t0)
     return BuildResult(task, adf=adf, stats=stats, pack=pack, seconds=time.perf_counter() - t0)
+
+
+def _for_view(task, mesh, params, distance, progress):
+    """A view-varying ADF: the previous view's refined where it can be (same mesh, lattice, threshold), else built."""
+    if task.previous is not None:
+        return refine(task.previous, task.ceiling, progress=progress, distance=distance, error=params.error)
+    return build(mesh, params, progress=progress, distance=distance, ceiling=task.ceiling, keep_source=True)
 
 
 def _progressive(task, mesh, params, distance, progress, on_level, stop_requested, t0):

@@ -159,7 +159,7 @@ class BuildOperatorMixin(ModalJobMixin):
     Build ADF and Build ADFs for View (``view_ops.py``) use it.
     """
 
-    def _task(self, obj, depsgraph, prefs, overrides, pack_fn) -> BuildTask | None:
+    def _task(self, obj, depsgraph, prefs, overrides, pack_fn, ceiling=None, previous=None) -> BuildTask | None:
         mesh = obj.data
         if mesh.library is not None or mesh.override_library is not None:
             raise StorageError(f"mesh '{mesh.name}' is linked from a library; make it local to build its ADF")
@@ -171,7 +171,7 @@ class BuildOperatorMixin(ModalJobMixin):
             raise StorageError(f"'{obj.name}' has no faces to build an ADF of")
         geometry = geometry_hash(vertices, triangles)
         status.remember(obj, geometry)
-        digest = source_hash(geometry, settings)
+        digest = source_hash(geometry, settings, ceiling)
         if self._up_to_date(mesh, digest):
             return None
         progressive = self._progressive()
@@ -181,6 +181,7 @@ class BuildOperatorMixin(ModalJobMixin):
             name=mesh.name, vertices=vertices, triangles=triangles, settings=settings,
             geometry_hash=geometry, source_hash=digest, error_points=int(prefs.error_points),
             pack_fn=_safe_pack(pack_fn) if pack_fn is not None else None, progressive=progressive,
+            ceiling=ceiling, previous=previous,
         )
 
     def _progressive(self) -> bool:
@@ -192,10 +193,11 @@ class BuildOperatorMixin(ModalJobMixin):
             return False
         return bool(self.progressive)
 
-    def _add_task(self, prepared: Prepared, name: str, obj, depsgraph, prefs, overrides, pack_fn) -> None:
+    def _add_task(self, prepared: Prepared, name: str, obj, depsgraph, prefs, overrides, pack_fn,
+                  ceiling=None, previous=None) -> None:
         """:meth:`_task` of ``obj`` into ``prepared``: a task, ``name`` as up to date, or ``name: error``."""
         try:
-            task = self._task(obj, depsgraph, prefs, overrides, pack_fn)
+            task = self._task(obj, depsgraph, prefs, overrides, pack_fn, ceiling, previous)
         except ADFError as exc:
             prepared.errors.append(f"{name}: {exc}")
             return

@@ -150,9 +150,13 @@ def geometry_hash(vertices: np.ndarray, triangles: np.ndarray) -> str:
     return h.hexdigest()
 
 
-def source_hash(geometry: str, settings: BuildSettings) -> str:
-    """Hash of everything that determines a stored ADF: geometry hash plus settings."""
+def source_hash(geometry: str, settings: BuildSettings, ceiling=None) -> str:
+    """Hash of everything that determines a stored ADF: geometry hash plus settings (plus a level ceiling that
+    varies with position, :mod:`adf_addon.core.ceiling`, when Build for View plans one)."""
     h = hashlib.sha256(HASH_VERSION)
     h.update(geometry.encode())
     h.update(json.dumps(settings.canonical(), sort_keys=True).encode())
+    if ceiling is not None:
+        h.update(b"ceiling")
+        h.update(ceiling.levels.tobytes())
     return h.hexdigest()

@@ -109,7 +109,7 @@ def view_mark(obj, context, header: dict) -> tuple[str, str] | None:
 
     from ..core.mesh import Mesh
     from ..planning import view as view_plan
-    from .cameras import as_matrix, scene_camera, viewport_camera
+    from .cameras import as_matrix, camera_key, scene_camera, viewport_camera
 
     built = ((header or {}).get("stats") or {}).get("view")
     if not isinstance(built, dict):
@@ -123,6 +123,11 @@ def view_mark(obj, context, header: dict) -> tuple[str, str] | None:
     except Exception as exc:  # noqa: BLE001 - no camera: say so, the panel goes on
         return ("INFO", f"Cannot compare with the view: {exc}")
     world = as_matrix(obj.matrix_world)
+    if built.get("varying"):
+        # Its level varies across it for one view: the same view fits, another one is refined by Build for View.
+        if built.get("camera") == camera_key(camera):
+            return ("CHECKMARK", "Built for this view (its level varies across it)")
+        return ("INFO", "Built for another view: Build for View refines the regions whose level changes")
     geometry = cached_geometry_hash(obj, depsgraph)
     key = (obj.as_pointer(), geometry, camera.view.tobytes(), camera.projection.tobytes(), camera.width,
            camera.height, world.tobytes())

@@ -24,6 +24,12 @@ per new mesh) runs in a thread first (:class:`.job.CallJob`).
   compares with the current view (``status.view_mark``).
 * View-built ADFs that still fit the new view are kept (:func:`still_fits`),
   so a slightly moved camera does not rebuild the scene.
+* *Vary Across Objects* (on by default): each ADF also gets a level ceiling that varies across it
+  (:mod:`adf_addon.planning.view_ceiling`): fine near the camera, coarse far away and out of view.
+  Such an ADF is built keeping its source, held here in memory (:data:`_SOURCES`), so the next
+  Build for View from another camera *refines* it (:func:`adf_addon.core.rebuild.refine`: only the
+  regions whose level changed are evaluated again, no sample is queried twice) when the mesh, the max
+  level and the threshold are the same; otherwise it is built again.
 """
 
 from __future__ import annotations
@@ -41,7 +47,7 @@ from ..core.errors import ADFError, ParameterError
 from ..core.mesh import Mesh
 from ..planning import view as view_plan
 from . import store
-from .cameras import as_matrix, scene_camera, viewport_camera
+from .cameras import as_matrix, camera_key, scene_camera, viewport_camera
 from .geometry import evaluated_triangles
 from .job import CallJob
 from .operators import BuildOperatorMixin, Prepared, _in_object_mode, gpu_pack_function
@@ -57,6 +63,10 @@ VIEW_KIND_ITEMS = [
     ("SURFACE", "Surface", "Error bounded near the surface, relative to the distance elsewhere"),
 ]
 DEFAULT_VIEW_MAX_LEVEL = 10
+#: View-varying ADFs with their sources by mesh name: ``(source hash, ADF)``, the newest few (each
+#: holds its mesh and float64 samples: about 2.5x the stored ADF).
+_SOURCES: dict = {}
+_MAX_SOURCES = 8
 
 
 @dataclass
@@ -120,6 +130,7 @@ class PlanInputs:
     max_memory_mb: float
     source: str
     keep_fitting: bool = True
+    vary: bool = True
 
 
 @dataclass
@@ -128,6 +139,9 @@ class ViewPrepared(Prepared):
     source: str = "camera"
     #: Keys whose stored view-built ADF still fits this view (also in ``up_to_date``).
     kept: list = field(default_factory=list)
+    #: Keys refined from the previous view's ADF rather than built.
+    refined: list = field(default_factory=list)
+    camera: view_plan.ViewCamera | None = None
 
 
 def still_fits(obj, depsgraph, planned: view_plan.PlannedADF) -> float | None:
@@ -137,10 +151,13 @@ def still_fits(obj, depsgraph, planned: view_plan.PlannedADF) -> float | None:
     measured near-surface error seen from the new view is within what the plan
     allows (the pixel error, or the relaxed one), it is no deeper than planned
     (the scene budget counts on that), and the view does not ask for half its
-    accuracy or less (``status.FINER_FACTOR``: then memory could be saved).
+    accuracy or less (``status.FINER_FACTOR``: then memory could be saved). A view-varying plan is never
+    "kept": its ceiling says exactly what the view needs, and a different one is refined (cheap).
     """
     from .status import FINER_FACTOR, cached_geometry_hash
 
+    if planned.ceiling is not None:
+        return None
     mesh = obj.data
     try:
         header = store.read_header(mesh)
@@ -192,6 +209,10 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
             description="Keep view-built ADFs that already meet this view (measured error within Pixel Error, "
                         "no deeper than planned, not twice as fine as needed) instead of rebuilding them for a "
                         "slightly different camera"),
+        "vary": BoolProperty(
+            name="Vary Across Objects", default=True, options={"SKIP_SAVE"},
+            description="Refine each object where the camera sees it closely and keep it coarse far away and out "
+                        "of view (a level ceiling that varies across the object); a new view then refines it"),
         "use_viewport": BoolProperty(
             name="From Viewport", default=False, options={"SKIP_SAVE"},
             description="Plan for the 3D viewport's view and size instead of the scene camera and render size"),
@@ -224,7 +245,7 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
             scene=scene_placements(context, depsgraph), camera=camera, pixel_error=pixel_error,
             kind=self.kind.lower(), max_level=int(self.max_level), gpu_budget_mb=self._budget(prefs),
             max_memory_mb=float(prefs.max_memory_mb), source="viewport" if self.use_viewport else "camera",
-            keep_fitting=bool(self.keep_fitting))
+            keep_fitting=bool(self.keep_fitting), vary=bool(self.vary))
 
     @staticmethod
     def _plan(inputs: PlanInputs, progress=None) -> view_plan.ViewPlan:
@@ -234,13 +255,14 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
         return view_plan.plan_view(
             inputs.scene.objects, inputs.camera, inputs.pixel_error, kind=inputs.kind, max_level=inputs.max_level,
             gpu_budget_mb=inputs.gpu_budget_mb, max_memory_mb=inputs.max_memory_mb, probes=_PROBES,
-            progress=progress)
+            progress=progress, vary=inputs.vary)
 
     def _tasks_for(self, context, inputs: PlanInputs, plan: view_plan.ViewPlan) -> ViewPrepared | None:
         """Build tasks of the planned ADFs (main thread: reads the evaluated meshes); None when none."""
         prefs = get_prefs(context)
         depsgraph = context.evaluated_depsgraph_get()
-        prepared = ViewPrepared(errors=list(inputs.scene.errors), plan=plan, source=inputs.source)
+        prepared = ViewPrepared(errors=list(inputs.scene.errors), plan=plan, source=inputs.source,
+                                camera=inputs.camera)
         pack_fn = gpu_pack_function(prefs)
         for key, adf in plan.adfs.items():
             owner = inputs.scene.owner[key]
@@ -253,7 +275,10 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
                 continue
             overrides = {"kind": adf.params.kind, "error_mode": "error", "error": adf.threshold,
                          "max_level": adf.level}
-            self._add_task(prepared, key, owner, depsgraph, prefs, overrides, pack_fn)
+            previous = _previous_view(owner, depsgraph, adf)
+            self._add_task(prepared, key, owner, depsgraph, prefs, overrides, pack_fn, adf.ceiling, previous)
+            if previous is not None and prepared.tasks and prepared.tasks[-1].previous is previous:
+                prepared.refined.append(key)
         for p in plan.skipped:
             self.report({"INFO"}, f"Skipped '{p.name}': {p.reason} (its ADF, if any, is left as it is)")
         for adf in plan.adfs.values():
@@ -343,7 +368,14 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
                 continue
             adf = plan.adfs.get(r.task.name)
             if adf is not None:
-                r.stats["view"] = _view_stats(adf, prepared.source, _band_max(r.stats))
+                r.stats["view"] = _view_stats(adf, prepared.source, _band_max(r.stats), prepared.camera)
+            if r.task.ceiling is not None and getattr(r.adf, "source", None) is not None:
+                _SOURCES.pop(r.task.name, None)
+                _SOURCES[r.task.name] = (r.task.source_hash, r.adf)
+                while len(_SOURCES) > _MAX_SOURCES:
+                    _SOURCES.pop(next(iter(_SOURCES)))
+        if prepared.refined:
+            self.report({"INFO"}, f"Refined for this view (not rebuilt): {', '.join(prepared.refined)}")
         outcome = BuildOperatorMixin._finish(self, context, prepared, results)
         self._write_plan(context, prepared, results)
         for adf in plan.relaxed:
@@ -378,9 +410,32 @@ def _band_max(stats) -> float | None:
     return float(value) if isinstance(value, (int, float)) else None
 
 
-def _view_stats(adf: view_plan.PlannedADF, source: str, band_max: float | None) -> dict:
+def _previous_view(obj, depsgraph, planned: view_plan.PlannedADF):
+    """The ADF (with its source) of ``obj``'s mesh that the last view built and is still stored, when the new
+    plan can refine it: same geometry, kind and max level (the threshold :func:`.job.run_task` checks)."""
+    from .status import cached_geometry_hash
+
+    entry = _SOURCES.get(obj.data.name)
+    if planned.ceiling is None or entry is None:
+        return None
+    digest, adf = entry
+    try:
+        header = store.read_header(obj.data)
+    except ADFError:
+        return None
+    if header is None or header.get("source_hash") != digest or \
+            header.get("geometry_hash") != cached_geometry_hash(obj, depsgraph):
+        return None
+    if adf.max_level != planned.level or adf.kind != planned.params.kind or adf.source is None:
+        return None
+    return adf
+
+
+def _view_stats(adf: view_plan.PlannedADF, source: str, band_max: float | None, camera=None) -> dict:
     """What the status later compares with the current view (JSON-able)."""
     return {
+        "varying": adf.ceiling_facts,
+        "camera": camera_key(camera),
         "source": source,
         "pixel_error": adf.pixel_error,
         "planned_pixel_error": max(adf.pixel_error, adf.predicted_pixel_error),

@@ -134,7 +134,7 @@ def _split_by_children(kind, children_absmin, err, exceeds, surface_tolerance, c
 
 
 def _exceeds(err, threshold, doubtful, second_look):
-    """(m,) bool: the threshold test of cells with 19-point estimates ``err`` (m,).
+    """(m,) bool: the threshold test of cells with 19-point estimates ``err`` (m,) (``threshold``: one, or (m,)).
 
     Above ``threshold`` a cell fails; at or below :func:`.threshold.split_threshold` it passes. In between
     (the kinks a 19-point estimate may miss, core/threshold.py) the cells marked ``doubtful`` (m,) get a
@@ -142,12 +142,13 @@ def _exceeds(err, threshold, doubtful, second_look):
     larger of the two estimates exceeds :data:`.threshold.DENSE_MARGIN` of the threshold.
     """
     exceeds = err > split_threshold(threshold)
-    if threshold_rule.DENSE_MARGIN is None or threshold <= 0:
+    threshold = np.broadcast_to(threshold, err.shape)  # one per cell where a level ceiling scales it
+    if threshold_rule.DENSE_MARGIN is None or not (threshold > 0).any():
         return exceeds
     look = np.flatnonzero(exceeds & (err <= threshold) & doubtful)
     if len(look):
         dense = np.maximum(err[look], second_look(look))
-        exceeds[look] = dense > threshold_rule.DENSE_MARGIN * threshold
+        exceeds[look] = dense > threshold_rule.DENSE_MARGIN * threshold[look]
     return exceeds
 
 
@@ -434,7 +435,10 @@ def _evaluate(setup: _Setup, params: BuildParams, level: int, cells: _Cells, idx
     if params.kind != "global" and doubtful.any():
         # Only where the threshold test decides anything: a crossing cell or a crossing child.
         doubtful &= crossing[idx] | (children_absmin <= half_diag / 2.0).any(axis=1)
-    exceeds = _exceeds(err, setup.threshold, doubtful, second_look)
+    threshold = setup.threshold
+    if setup.ceiling is not None and threshold > 0:
+        threshold = threshold * setup.ceiling.threshold_scale(local_ceiling[idx])  # coarser regions: larger
+    exceeds = _exceeds(err, threshold, doubtful, second_look)
     same = None if reuse is None else reuse.same_values(level, evaluated_coords, values27)
     if params.kind == "global":
         split = exceeds

@@ -5,12 +5,15 @@ one end needs fine cells near the camera and coarse ones far away or out of view
 is a coarse grid of levels over the build's cubic domain, chosen by the planning layer
 (:mod:`adf_addon.planning.view_ceiling`); the builder lets a cell split only while its level is below the
 largest ceiling among the grid cells its box overlaps (so a cell straddling a fine and a coarse region
-refines as the fine one: the ceiling is never lowered by a neighbour).
+refines as the fine one: the ceiling is never lowered by a neighbour). A region k levels below the
+deepest also splits at ``THRESHOLD_GROWTH**k`` times the build's threshold (:meth:`LevelCeiling.threshold_scale`):
+it is planned to allow that much more error, and without it the far regions would refine to their ceiling
+everywhere for a threshold meant for the nearest one. The threshold report follows (``threshold.leaf_thresholds``).
 
 Cells and grid cells are both dyadic: a cell of level ``l >= g`` (``g`` the grid's level) lies in one grid
 cell, a coarser one covers a ``2**(g - l)`` block of them, whose maximum a max-pyramid gives in one lookup.
 No bpy, no GL; the ceiling is saved with the ADF (``level_ceiling``, :meth:`.adf.ADF.stored_arrays`), so a
-new view can *refine* it (:meth:`LevelCeiling.refined_with`, :func:`.rebuild.refine`) rather than rebuild.
+new view can *refine* it (:func:`.rebuild.refine`) rather than rebuild it.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ from .tolerance import tol
 
 #: The finest grid a ceiling may have (64**3 bytes: 256 KiB).
 MAX_GRID_LEVEL = 6
+#: A region whose ceiling is k levels below the deepest splits at this**k times the build's threshold.
+THRESHOLD_GROWTH = 2.0
 
 
 class LevelCeiling:
@@ -82,6 +87,13 @@ class LevelCeiling:
         """(m,) bool: may cells of ``level`` at ``coords`` (m, 3) still split?"""
         return int(level) < self.at(level, coords)
 
+    def threshold_scale(self, local_ceiling) -> np.ndarray:
+        """The factor on the build's threshold of cells whose ceiling is ``local_ceiling`` (array of levels):
+        :data:`THRESHOLD_GROWTH` per level below the deepest. The error a level can reach grows that fast
+        per coarser level at kinks and open rims (the trade-off model's rate), and a region planned k levels
+        coarser is allowed that much more error, so its threshold keeps the ratio the deepest region has."""
+        return THRESHOLD_GROWTH ** (self.max_level - np.asarray(local_ceiling, dtype=np.float64))
+
     def capped(self, leaf_level: np.ndarray, leaf_coord: np.ndarray) -> np.ndarray:
         """(N,) bool: leaves (levels (N,), coords (N, 3)) at their ceiling (where a plain build's max level
         would be): the ones the threshold report checks."""
@@ -90,11 +102,6 @@ class LevelCeiling:
             idx = np.flatnonzero(leaf_level == level)
             out[idx] = ~self.may_split(int(level), leaf_coord[idx])
         return out
-
-    def refined_with(self, other: LevelCeiling) -> LevelCeiling:
-        """The finer of two ceilings everywhere (a new view refines a region, never coarsens one), on the finer grid."""
-        a, b = _common_grid(self, other)
-        return LevelCeiling(np.maximum(a, b))
 
     def same_in(self, other: LevelCeiling, level: int, coords: np.ndarray) -> np.ndarray:
         """(m,) bool: do both ceilings agree on every grid cell the boxes of ``coords`` (m, 3) at ``level`` overlap?"""
@@ -112,8 +119,9 @@ class LevelCeiling:
     def summary(self) -> dict:
         """JSON-able facts (``info["level_ceiling"]``): grid level, the levels used and their volume shares."""
         values, counts = np.unique(self.levels, return_counts=True)
+        shares = {str(int(v)): float(c / self.levels.size) for v, c in zip(values, counts, strict=True)}
         return {"grid_level": self.grid_level, "max_level": self.max_level, "min_level": int(values.min()),
-                "volume_by_level": {str(int(v)): float(c / self.levels.size) for v, c in zip(values, counts)}}
+                "volume_by_level": shares}
 
 
 def _common_grid(a: LevelCeiling, b: LevelCeiling) -> tuple[np.ndarray, np.ndarray]:

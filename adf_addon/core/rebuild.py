@@ -41,22 +41,30 @@ When does a box keep its field? Let R be the triangles the edit removed and A th
   classification and not the other: then the common sheets' shell is unchanged and the others' lies
   above the field there. The side masks of the sheet leaves are recomputed on the merged ADF.
 
+* **A new level ceiling** (:mod:`.ceiling`: Build ADFs for View after the camera moved). A cell's
+  verdict also depends on the ceiling over its box, so a subtree is reused only where the old and new
+  ceilings agree on every grid cell the box overlaps; elsewhere the cells are evaluated again, and with
+  the mesh unchanged every previous sample is known (none is queried twice): only the new, finer cells'
+  points are. :func:`refine` is that rebuild with the mesh kept.
+
 Where the previous ADF cannot be reused the rebuild is a full build and says why
 (``info["rebuild"]["reason"]``): the edit moved the mesh's bounding box (the cubic domain is the
 mesh's, so every sample would move), the previous ADF is crack-free (its samples are constrained, not
-the field's), it was stopped by its memory budget, or it was not built from the mesh given as previous.
+the field's), it was stopped by its memory budget, it was not built from the mesh given as previous,
+or a new ceiling is deeper than its lattice.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from . import lattice
 from .adf import ADF
 from .build import ProgressFn, build, cubic_domain
+from .ceiling import LevelCeiling
 from .distance import SignedDistance
 from .errors import ParameterError
 from .mesh import Mesh
@@ -190,8 +198,11 @@ class SubtreeReuse:
             the boundary; None otherwise).
     """
 
-    def __init__(self, previous: ADF, diff: MeshDiff, old_rims: Rims | None):
+    def __init__(self, previous: ADF, diff: MeshDiff, old_rims: Rims | None, ceiling: LevelCeiling | None = None):
         self.previous = previous
+        # Only where the old and the new level ceilings agree can a subtree be the previous one.
+        old = previous.ceiling or LevelCeiling.uniform(previous.max_level)
+        self._ceilings = None if (ceiling or old) == old else (old, ceiling or LevelCeiling.uniform(previous.max_level))
         self.diff = diff
         self.old_rims = old_rims
         self._starts = previous.leaf_start
@@ -228,6 +239,9 @@ class SubtreeReuse:
         if prev.kind != "global":
             leaf_here &= crossing | parent_same
         candidate = np.flatnonzero(evaluate & (split | leaf_here))
+        if self._ceilings is not None and len(candidate):
+            old, new = self._ceilings
+            candidate = candidate[new.same_in(old, level, coords[candidate])]
         keep = np.zeros(len(coords), dtype=bool)
         self.tested_cells += len(candidate)
         if len(candidate):
@@ -411,7 +425,7 @@ def _refusal(previous: ADF, previous_mesh: Mesh, mesh: Mesh, params: BuildParams
             not np.array_equal(mesh.bounds, previous_mesh.bounds):
         return "the edit moved the mesh's bounding box, so the domain and every sample move"
     if previous.max_level != params.level_ceiling or previous.kind != params.kind:
-        return "the previous ADF's settings do not match its recorded parameters"
+        return "the new level ceiling is deeper than the previous ADF's lattice"
     return None
 
 
@@ -470,6 +484,8 @@ def rebuild(
     progress: ProgressFn | None = None,
     distance: SignedDistance | None = None,
     previous_mesh: Mesh | None = None,
+    ceiling: LevelCeiling | None = None,
+    error: float | None = None,
 ) -> ADF:
     """The ADF of the edited ``mesh`` with ``previous``'s settings, re-sampling only the cells the edit can reach.
 
@@ -481,6 +497,9 @@ def rebuild(
         distance: a prebuilt oracle for ``mesh``.
         previous_mesh: the mesh ``previous`` was built from, when it holds no source (its unchanged
             samples are then queried again: only its tree is reused).
+        ceiling: a new level ceiling (:mod:`.ceiling`); default the previous ADF's (None there: its max
+            level everywhere). Its deepest level becomes the max level.
+        error: a new error threshold (default the previous one's): a different one makes it a full build.
 
     Returns:
         The new ADF, with its own source (so edits chain). ``info["rebuild"]`` says whether it was
@@ -497,8 +516,14 @@ def rebuild(
                 " (the CLI's --keep-source) or pass previous_mesh")
         previous_mesh = previous.source.mesh
     params = BuildParams(**previous.params)
+    ceiling = ceiling or previous.ceiling
+    if ceiling is not None:
+        params = replace(params, max_level=ceiling.max_level)
     t0 = time.perf_counter()
     reason = _refusal(previous, previous_mesh, mesh, params)
+    if error is not None and float(error) != params.error:
+        params = replace(params, error=float(error))
+        reason = reason or "the error threshold changed, and with it every cell's verdict"
     reuse = None
     if reason is None:
         if distance is None:
@@ -507,9 +532,9 @@ def rebuild(
         diff = mesh_diff(previous_mesh, mesh, match)
         # The old mesh's hole rims matter only when the edit opens or closes the boundary (module docstring).
         rims = WindingBound(previous_mesh.vertices, previous_mesh.faces).rims if diff.chain_boundary > 0.0 else None
-        reuse = SubtreeReuse(previous, diff, rims)
+        reuse = SubtreeReuse(previous, diff, rims, ceiling)
         _classify_sheets(previous, previous_mesh, mesh, distance, match, reuse, params)
-        adf = build(mesh, params, progress=progress, distance=distance, reuse=reuse)
+        adf = build(mesh, params, progress=progress, distance=distance, reuse=reuse, ceiling=ceiling)
         # The budget: a full build would have checked it level by level; it cannot have stopped one
         # whose every cell (at most 8/7 of the leaves, each evaluated at most at 27 points) fits at once.
         cells = adf.leaf_count * 8 // 7 + 1
@@ -517,7 +542,7 @@ def rebuild(
         if worst > params.max_memory_bytes:
             reason, reuse = "the memory budget could have stopped a full build", None
     if reuse is None:
-        adf = build(mesh, params, progress=progress, distance=distance, keep_source=True)
+        adf = build(mesh, params, progress=progress, distance=distance, keep_source=True, ceiling=ceiling)
         adf.info["rebuild"] = {"incremental": False, "reason": reason}
     else:
         adf.info["rebuild"] = reuse.summary()
@@ -527,3 +552,22 @@ def rebuild(
     adf.info["rebuild"]["resampled_queries"] = adf.info["exact_queries"]
     adf.info["rebuild"]["seconds"] = time.perf_counter() - t0
     return adf
+
+
+def refine(previous: ADF, ceiling: LevelCeiling, progress: ProgressFn | None = None,
+           distance: SignedDistance | None = None, error: float | None = None) -> ADF:
+    """``previous``'s mesh under a new level ceiling (a new view): subtrees where the ceiling is unchanged are
+    kept, the rest is evaluated again from the previous samples, and only new points are queried.
+
+    Args:
+        previous: an ADF holding its source (built with ``keep_source``, or a rebuild's result).
+        ceiling: the new ceiling (its deepest level the max level).
+        error: the new view's threshold, when it has one (a different one: a full build, with the reason).
+
+    Raises:
+        ParameterError: ``previous`` holds no source.
+    """
+    if previous.source is None:
+        raise ParameterError("refining needs the mesh the ADF was built from: build it with keep_source")
+    return rebuild(previous, previous.source.mesh, progress=progress, distance=distance, ceiling=ceiling,
+                   error=error)

@@ -126,12 +126,25 @@ def predicted_errors(adf, candidates: np.ndarray) -> np.ndarray:
     return parent * np.clip(decay, 0.25, 1.0)
 
 
+def leaf_thresholds(adf, threshold: float):
+    """The threshold each leaf was built to: ``threshold`` itself, or per leaf (N,) where a level ceiling scales
+    it by region (:meth:`.ceiling.LevelCeiling.threshold_scale`)."""
+    ceiling = getattr(adf, "ceiling", None)
+    if ceiling is None or threshold <= 0:
+        return threshold
+    out = np.empty(len(adf.leaf_level))
+    for level in np.unique(adf.leaf_level):
+        idx = np.flatnonzero(adf.leaf_level == level)
+        out[idx] = ceiling.threshold_scale(ceiling.at(int(level), adf.leaf_coord[idx]))
+    return threshold * out
+
+
 def unmet_leaves(adf, threshold: float, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(unmet (N,) bool, predicted (N,) float64)``: max-level leaves predicted to miss the threshold."""
+    """``(unmet (N,) bool, predicted (N,) float64)``: capped leaves predicted to miss their threshold."""
     predicted = predicted_errors(adf, candidates)
     if threshold <= 0:
         return np.zeros(len(predicted), dtype=bool), predicted
-    return predicted > MAX_LEVEL_MARGIN * threshold, predicted
+    return predicted > MAX_LEVEL_MARGIN * leaf_thresholds(adf, threshold), predicted
 
 
 def promised_leaves(adf) -> np.ndarray:
@@ -163,7 +176,8 @@ def report(adf, threshold: float, kind: str, near_sheet=None) -> dict:
     out = {"checked_leaves": int(candidates.sum()), "leaves": int(len(idx)), "volume_fraction": 0.0,
            "max_predicted_error": float(predicted.max()) if len(predicted) else 0.0, "bounds": None,
            "likely_missed_leaves": 0, "likely_missed_at_sheets": 0}
-    likely = np.flatnonzero(predicted > threshold) if threshold > 0 else np.empty(0, dtype=np.int64)
+    likely = np.flatnonzero(predicted > leaf_thresholds(adf, threshold)) if threshold > 0 else \
+        np.empty(0, dtype=np.int64)
     if len(likely) and near_sheet is not None:
         centre = adf.origin + (adf.leaf_coord[likely] + 0.5) * adf.finest_cell
         at_sheet = near_sheet(centre)

@@ -35,6 +35,10 @@ explicit build settings. No bpy, no GL: the Blender operator
   to need are then given back, largest on screen first, never leaving a smaller
   ADF relaxed less than a larger one. Each relaxed ADF
   keeps the pixel error it ends with (``predicted_pixel_error``).
+* **Varying** (``vary=True``): each ADF also gets a level ceiling that varies across its cube
+  (:mod:`.view_ceiling`): fine near the camera, coarse far away and outside the frustum, each region at
+  the level its own demand needs, with the max level above as the deepest. Predicted bytes stay the
+  one-level plan's (an upper bound: the model predicts uniform ADFs).
 * **Skipped** (no settings, their stored ADFs untouched): objects wholly
   behind the camera, beyond its clip range or outside its field of view (the
   bounding box first, then surface samples), objects whose world matrix is
@@ -47,10 +51,11 @@ explicit build settings. No bpy, no GL: the Blender operator
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..core.ceiling import LevelCeiling
 from ..core.errors import ParameterError
 from ..core.mesh import Mesh
 from ..core.params import DEFAULT_MAX_MEMORY_MB, BuildParams
@@ -58,6 +63,7 @@ from ..core.tolerance import tol
 from . import tradeoff_model as tm
 from .target import plan
 from .view_camera import ViewCamera, look_at
+from .view_ceiling import view_ceiling, view_thresholds
 
 #: Surface points sampled per object (area-weighted, besides its vertices and the point nearest the eye).
 SAMPLE_POINTS = 2048
@@ -295,7 +301,21 @@ class PlannedADF:
     params: BuildParams
     info: dict
     relaxed: bool = False
+    #: With ``plan_view(vary=True)``: the level ceiling across the ADF's cube (its deepest level is
+    #: ``params.max_level``) and its facts; None: ``max_level`` everywhere.
+    ceiling: LevelCeiling | None = None
+    ceiling_facts: dict | None = None
+    #: ``(world (4, 4), stretch)`` of each placement sharing it (what its ceiling is computed from).
+    placements: list = field(default_factory=list)
+    #: With a ceiling: thresholds in ``(low, high]`` serve this view as well as ``params.error`` does.
+    threshold_range: tuple | None = None
 
+    def accepts_threshold(self, threshold: float) -> bool:
+        """Would an ADF built with ``threshold`` (and this plan's ceiling) serve this view? Refining keeps it then."""
+        if self.threshold_range is None:
+            return float(threshold) == float(self.params.error)
+        low, high = self.threshold_range
+        return low < float(threshold) <= high
     @property
     def level(self) -> int:
         return int(self.params.max_level)
@@ -363,6 +383,7 @@ class ViewPlan:
                     predicted_pixel_error=a.predicted_pixel_error,
                     predicted_gpu_bytes=a.predicted_gpu_bytes, relaxed=a.relaxed,
                     meets_target=bool(a.info.get("meets_target")),
+                    ceiling=a.ceiling_facts,
                 )
             out.append(row)
         return out
@@ -390,7 +411,7 @@ def plan_view(objects, camera: ViewCamera, pixel_error: float = 1.0, *, kind: st
               max_level: int | None = None, gpu_budget_mb: float | None = None,
               max_memory_mb: float = DEFAULT_MAX_MEMORY_MB, min_level: int = MIN_LEVEL,
               samples: int = SAMPLE_POINTS, probes: dict | None = None, seed: int = 0,
-              progress=None) -> ViewPlan:
+              progress=None, vary: bool = False) -> ViewPlan:
     """Per-object build settings for what ``camera`` sees (see the module docstring).
 
     Args:
@@ -407,6 +428,7 @@ def plan_view(objects, camera: ViewCamera, pixel_error: float = 1.0, *, kind: st
             so re-planning (a moved camera) probes nothing again.
         progress: ``progress(phase, fraction)`` before each object and each probe; it may raise to
             cancel (the exception propagates, nothing is returned).
+        vary: give each ADF a level ceiling that varies across its cube (:mod:`.view_ceiling`).
 
     Raises:
         ParameterError: a non-positive pixel error or budget, an unmodelled kind, a bad level.
@@ -453,10 +475,22 @@ def plan_view(objects, camera: ViewCamera, pixel_error: float = 1.0, *, kind: st
             screen_area=sum(p.screen_area for _, p in members), pixel_error=pixel_error,
             target_error=target, params=params, info=info,
         )
+        if vary:
+            _vary(result.adfs[key], [(o.world, p.stretch) for o, p in members], camera, probes[digest], min_level)
     result.unconstrained_gpu_bytes = result.predicted_gpu_bytes
     if result.gpu_budget_bytes is not None:
-        _fit_budget(result, kind, max_memory_mb, min_level, probes)
+        _fit_budget(result, kind, max_memory_mb, min_level, probes, camera if vary else None)
     return result
+
+
+def _vary(a: PlannedADF, placements, camera: ViewCamera, probe, min_level: int) -> None:
+    """Give ``a`` the level ceiling its view needs up to its planned level, and that level's view threshold."""
+    a.ceiling, a.ceiling_facts = view_ceiling(a.mesh, placements, camera, a.pixel_error, probe, a.level,
+                                              min_level, a.params.padding, a.px_per_local)
+    threshold, low, high = view_thresholds(probe, a.level, float(a.params.error))
+    a.params = replace(a.params, error=threshold)
+    a.threshold_range = (low, high)
+    a.placements = placements  # for a budget re-plan
 
 
 def _plan_one(mesh, kind, target, ceiling, max_memory_mb, probe_result):
@@ -464,7 +498,8 @@ def _plan_one(mesh, kind, target, ceiling, max_memory_mb, probe_result):
     return plan(mesh, params, probe_result=probe_result)
 
 
-def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: int, probes: dict) -> None:
+def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: int, probes: dict,
+                camera: ViewCamera | None = None) -> None:
     """Coarsen ADFs a level at a time until the plan fits: in rounds over the ADFs, least screen area first.
 
     Rounds rather than one object at a time: relaxing one far object to
@@ -487,6 +522,8 @@ def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: in
             a.params, a.info = _plan_one(a.mesh, kind, a.target_error, level, max_memory_mb,
                                          probes[a.mesh.content_hash])
             a.relaxed = True
+        if camera is not None:  # a varying plan: its ceiling follows the level
+            _vary(a, a.placements, camera, probes[a.mesh.content_hash], min_level)
 
     while not result.fits:
         movable = [a for a in order if a.level > min_level]
@@ -504,10 +541,10 @@ def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: in
     floor = 0
     for a in reversed(order):
         while a.relaxed and drop(a) > floor:
-            before = (a.params, a.info)
+            before = (a.params, a.info, a.ceiling, a.ceiling_facts)
             replan(a, a.level + 1)
             if not result.fits:
-                a.params, a.info = before
+                a.params, a.info, a.ceiling, a.ceiling_facts = before
                 a.relaxed = True
                 break
         floor = max(floor, drop(a))
