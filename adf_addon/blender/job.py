@@ -31,6 +31,7 @@ from ..core.rebuild import refine
 from ..core.stats import measure_error, summary
 from ..planning import planned_build
 from ..planning.progressive import StopRefining, progressive_build
+from ..planning.view_ceiling import projected_error
 from .settings import BuildSettings
 from .thread_job import ThreadJob
 
@@ -93,6 +94,9 @@ class BuildTask:
             for View); the ADF keeps its source then, so a later view can refine it.
         previous: an ADF of this very mesh and settings holding its source, built for another view:
             refined for ``ceiling`` (:func:`adf_addon.core.rebuild.refine`) instead of built.
+        view: ``(camera, placements)`` of a view-varying ADF: its error is also measured as that camera
+            sees it, point by point (``info["projected_error"]``: a band maximum times the nearest point's
+            demand says nothing of an ADF whose far regions are meant to be coarser).
     """
 
     name: str
@@ -106,6 +110,7 @@ class BuildTask:
     progressive: bool = False
     ceiling: object | None = None
     previous: object | None = None
+    view: tuple | None = None
 
 
 @dataclass
@@ -157,6 +162,10 @@ def run_task(task: BuildTask, progress: Callable[[str, float], None],
         if task.error_points:
             progress("measure error", _MEASURE_AT)
             adf.info["error"] = measure_error(adf, distance, n_points=task.error_points)
+            if task.view is not None:
+                camera, placements = task.view
+                adf.info["projected_error"] = projected_error(adf, distance, camera, placements,
+                                                              n_points=task.error_points)
         if task.pack_fn is not None and pack is None:
             progress("GPU pack", _PACK_AT)
             pack = task.pack_fn(adf, normals=task.settings.normals)

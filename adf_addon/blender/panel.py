@@ -316,6 +316,11 @@ class VIEW3D_PT_adf_view(_ADFPanel, bpy.types.Panel):
             if row.get("kept"):
                 box.label(text=f"{row.get('name')}: kept, level {row.get('measured_level')} still fits this view",
                           icon="CHECKMARK")
+            elif row.get("ceiling"):
+                c = row["ceiling"]
+                box.label(text=f"{row.get('name')}: levels {c.get('min_level')}-{c.get('max_level')} across it"
+                               + (", refined for this view" if row.get("refined") else "") + ", threshold "
+                               f"{_length(context, row.get('threshold'))}", icon=icon)
             else:
                 box.label(text=f"{row.get('name')}: level {row.get('level')}, threshold "
                                f"{_length(context, row.get('threshold'))}", icon=icon)

@@ -273,11 +273,17 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
                 prepared.up_to_date.append(key)
                 prepared.kept.append(key)
                 continue
-            overrides = {"kind": adf.params.kind, "error_mode": "error", "error": adf.threshold,
-                         "max_level": adf.level}
             previous = _previous_view(owner, depsgraph, adf)
+            # The stored ADF's threshold serves this view too (within a step below the wanted one): keep it,
+            # so the ADF is refined rather than rebuilt.
+            threshold = float(previous.params["error"]) if previous is not None else adf.threshold
+            overrides = {"kind": adf.params.kind, "error_mode": "error", "error": threshold,
+                         "max_level": adf.level}
             self._add_task(prepared, key, owner, depsgraph, prefs, overrides, pack_fn, adf.ceiling, previous)
-            if previous is not None and prepared.tasks and prepared.tasks[-1].previous is previous:
+            task = prepared.tasks[-1] if prepared.tasks and prepared.tasks[-1].name == key else None
+            if task is not None and adf.ceiling is not None:
+                task.view = (inputs.camera, adf.placements)
+            if previous is not None and task is not None and task.previous is previous:
                 prepared.refined.append(key)
         for p in plan.skipped:
             self.report({"INFO"}, f"Skipped '{p.name}': {p.reason} (its ADF, if any, is left as it is)")
@@ -368,7 +374,9 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
                 continue
             adf = plan.adfs.get(r.task.name)
             if adf is not None:
-                r.stats["view"] = _view_stats(adf, prepared.source, _band_max(r.stats), prepared.camera)
+                projected = (getattr(r.adf, "info", None) or {}).get("projected_error") or {}
+                r.stats["view"] = _view_stats(adf, prepared.source, _band_max(r.stats), prepared.camera,
+                                              projected.get("max"))
             if r.task.ceiling is not None and getattr(r.adf, "source", None) is not None:
                 _SOURCES.pop(r.task.name, None)
                 _SOURCES[r.task.name] = (r.task.source_hash, r.adf)
@@ -393,11 +401,14 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
         for row in rows:
             if row["built"]:
                 row["kept"] = row["key"] in prepared.kept
+                row["refined"] = row["key"] in prepared.refined
             m = measured.get(row["key"]) if row["built"] else None
             if m:
                 row["measured_gpu_bytes"] = m.get("gpu_bytes")
                 band = m.get("band_max")
                 row["measured_pixel_error"] = None if band is None else band * plan.adfs[row["key"]].px_per_local
+                if row.get("ceiling") and isinstance(m.get("view_pixel_error"), (int, float)):
+                    row["measured_pixel_error"] = m["view_pixel_error"]  # point by point (see _view_stats)
                 row["measured_level"] = m.get("level")
         doc = {**plan.summary(), "rows": rows, "source": prepared.source,
                "measured_gpu_bytes": sum(m.get("gpu_bytes") or 0 for m in measured.values())}
@@ -412,7 +423,7 @@ def _band_max(stats) -> float | None:
 
 def _previous_view(obj, depsgraph, planned: view_plan.PlannedADF):
     """The ADF (with its source) of ``obj``'s mesh that the last view built and is still stored, when the new
-    plan can refine it: same geometry, kind and max level (the threshold :func:`.job.run_task` checks)."""
+    plan can refine it: same geometry, kind and max level, and a threshold that serves the new view."""
     from .status import cached_geometry_hash
 
     entry = _SOURCES.get(obj.data.name)
@@ -426,13 +437,17 @@ def _previous_view(obj, depsgraph, planned: view_plan.PlannedADF):
     if header is None or header.get("source_hash") != digest or \
             header.get("geometry_hash") != cached_geometry_hash(obj, depsgraph):
         return None
-    if adf.max_level != planned.level or adf.kind != planned.params.kind or adf.source is None:
+    if adf.max_level != planned.level or adf.kind != planned.params.kind or adf.source is None or \
+            not planned.accepts_threshold(float(adf.params.get("error") or 0.0)):
         return None
     return adf
 
 
-def _view_stats(adf: view_plan.PlannedADF, source: str, band_max: float | None, camera=None) -> dict:
-    """What the status later compares with the current view (JSON-able)."""
+def _view_stats(adf: view_plan.PlannedADF, source: str, band_max: float | None, camera=None,
+                projected: float | None = None) -> dict:
+    """What the status later compares with the current view (JSON-able). ``projected``: a varying ADF's error
+    measured point by point from the camera (its band maximum is in the regions meant to be coarse)."""
+    measured = projected if projected is not None else None if band_max is None else band_max * adf.px_per_local
     return {
         "varying": adf.ceiling_facts,
         "camera": camera_key(camera),
@@ -446,7 +461,7 @@ def _view_stats(adf: view_plan.PlannedADF, source: str, band_max: float | None, 
         "relaxed": adf.relaxed,
         "predicted_gpu_bytes": adf.predicted_gpu_bytes,
         "predicted_pixel_error": adf.predicted_pixel_error,
-        "measured_pixel_error": None if band_max is None else band_max * adf.px_per_local,
+        "measured_pixel_error": measured,
     }
 
 
@@ -459,7 +474,8 @@ def _measured(mesh) -> dict:
     if header is None:
         return {}
     stats = header.get("stats") or {}
-    return {"level": stats.get("level_reached"), "band_max": _band_max(stats), "gpu_bytes": stored_gpu_bytes(mesh)}
+    return {"level": stats.get("level_reached"), "band_max": _band_max(stats), "gpu_bytes": stored_gpu_bytes(mesh),
+            "view_pixel_error": (stats.get("view") or {}).get("measured_pixel_error")}
 
 
 def stored_gpu_bytes(mesh) -> int | None:

@@ -484,13 +484,18 @@ def plan_view(objects, camera: ViewCamera, pixel_error: float = 1.0, *, kind: st
 
 
 def _vary(a: PlannedADF, placements, camera: ViewCamera, probe, min_level: int) -> None:
-    """Give ``a`` the level ceiling its view needs up to its planned level, and that level's view threshold."""
-    a.ceiling, a.ceiling_facts = view_ceiling(a.mesh, placements, camera, a.pixel_error, probe, a.level,
-                                              min_level, a.params.padding, a.px_per_local)
+    """Give ``a`` the level ceiling its view needs up to its planned level, and that level's view threshold; a
+    ceiling that is the max level everywhere (a small object: every region needs the same) is no ceiling."""
+    a.placements = placements  # for a budget re-plan
+    ceiling, facts = view_ceiling(a.mesh, placements, camera, a.pixel_error, probe, a.level, min_level,
+                                  a.params.padding, a.px_per_local)
+    if facts["min_level"] == facts["max_level"]:
+        a.ceiling = a.ceiling_facts = a.threshold_range = None
+        return
+    a.ceiling, a.ceiling_facts = ceiling, facts
     threshold, low, high = view_thresholds(probe, a.level, float(a.params.error))
     a.params = replace(a.params, error=threshold)
     a.threshold_range = (low, high)
-    a.placements = placements  # for a budget re-plan
 
 
 def _plan_one(mesh, kind, target, ceiling, max_memory_mb, probe_result):

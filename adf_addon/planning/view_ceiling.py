@@ -13,7 +13,8 @@ cube is cut into a ``2**GRID_LEVEL`` grid, and each grid cell gets the level its
 * **Level of a box.** The shallowest level whose predicted error floor (:func:`.tradeoff_model.error_floor`,
   the same model the one-level plan reads) is within ``pixel_error / MARGIN / demand``, clamped to
   ``[min_level, max_level]``: the one-level plan's max level is the deepest, so no region is finer than
-  the one-level plan, and the box holding the most demanding point gets it. When even the max level
+  the one-level plan, and the box holding the most demanding point gets it; no seen box goes below the
+  coarsest probe level (level 5), as the one-level plan never does. When even the max level
   misses the pixel error (the Max Level setting caps it), every region is planned to the error on screen
   the max level predicts at the most demanding point: the far regions keep the near region's promise.
 * **Out of view.** Boxes wholly outside the frustum (every corner beyond one clip plane) get
@@ -127,6 +128,9 @@ def view_ceiling(mesh, placements, camera: ViewCamera, pixel_error: float, probe
     # The shallowest level whose floor is within each box's allowance (max_level if none is).
     ok = floors[None, :] <= allowed[:, None]
     level = np.where(ok.any(axis=1), ok.argmax(axis=1), max_level)
+    # Seen boxes never go below the coarsest probe level, as the one-level plan never does (coarser levels
+    # are not measured, only extrapolated).
+    level = np.maximum(level, min(tm.PROBE_LEVELS[0], max_level))
     level = np.clip(np.where(seen, level, min_level), min(min_level, max_level), max_level)
     n = 1 << g
     grid = level.reshape(n, n, n).astype(np.uint8)

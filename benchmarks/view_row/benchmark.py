@@ -13,7 +13,7 @@ Measured, same run: stored bytes (the ADF's arrays) and GPU bytes (the pack Buil
 build seconds; the projected error point by point (:func:`view_ceiling.projected_error`: |ADF - exact| at
 50,000 fresh points within two finest cells of the surface, times the camera's pixels per unit there);
 silhouette IoU of the traced ADF (``adf_addon.gl``) against the exact mesh rasterised by the same camera.
-Then the camera turns (its target 0.6 unit to the side) and the varying ADF is *refined*
+Then the camera turns (its target 0.6 unit further to the side) and the varying ADF is *refined*
 for the new view (:func:`core.rebuild.refine`), against a fresh build for that view: the same ADF, and
 the queries and seconds it took.
 
@@ -51,7 +51,7 @@ QUICK = {"size": (160, 90), "max_level": 9}
 PIXEL_ERROR = 1.0
 ERROR_POINTS = 50_000
 #: The second view: the eye this far along the row, and the target this far to the side.
-MOVE, TURN = 0.0, 0.6
+MOVE, TURN = 0.0, -0.6
 
 
 def row_mesh(copies: int = COPIES, scale: float = SCALE, spacing: float = SPACING):

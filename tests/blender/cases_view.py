@@ -68,6 +68,8 @@ def _plan():
 
 
 def case_view_five_suzannes(tmp):
+    """The one-level plan (Vary Across Objects off): separate objects, each at its own level, kept while they fit.
+    The varying plan has its own case (case_view_varying_row)."""
     import bpy
     from bpy_helpers import build, select_only, snapshot
 
@@ -80,7 +82,7 @@ def case_view_five_suzannes(tmp):
     assert build(max_level=4) == {"FINISHED"}
     before = {o.name: snapshot(o.data) for o in (behind, outside)}
 
-    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
+    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
     plan = _plan()
     rows = {r["name"]: r for r in plan["rows"]}
     for obj in (behind, outside):
@@ -122,18 +124,18 @@ def case_view_five_suzannes(tmp):
 
     # A second run changes nothing: every ADF is up to date.
     snap = {o.name: snapshot(o.data) for o in suzannes}
-    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
+    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
     assert {o.name: snapshot(o.data) for o in suzannes} == snap
 
     # The camera moves a little: the ADFs still fit this view and are kept (no rebuild churn) ...
     cam.location = (0.0, 0.05, 0.0)
     bpy.context.view_layer.update()
-    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
+    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
     assert {o.name: snapshot(o.data) for o in suzannes} == snap
     moved = {r["name"]: r for r in _plan()["rows"]}
     assert all(moved[o.name]["kept"] for o in suzannes), moved
     # ... unless asked to rebuild them for the exact view.
-    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0, keep_fitting=False) == {"FINISHED"}
+    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=0.0, keep_fitting=False) == {"FINISHED"}
     assert not any(r.get("kept") for r in _plan()["rows"])
     # Much closer: the nearest needs more and is rebuilt finer, the far ones are kept. How close that is
     # depends on how far below 1 px the stored ADF measured (the threshold is a promise, so often well
@@ -141,7 +143,7 @@ def case_view_five_suzannes(tmp):
     for y in (1.5, 2.0, 2.3, 2.5, 2.6):
         cam.location = (0.0, y, 0.0)
         bpy.context.view_layer.update()
-        assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
+        assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=0.0) == {"FINISHED"}
         closer = {r["name"]: r for r in _plan()["rows"]}
         if not closer[suzannes[0].name].get("kept"):
             break
@@ -154,7 +156,7 @@ def case_view_five_suzannes(tmp):
 
     # Half of the unconstrained plan's predicted GPU bytes: the plan fits and says what it relaxed.
     half = plan["predicted_gpu_bytes"] / 2 / 2**20
-    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=half) == {"FINISHED"}
+    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=half) == {"FINISHED"}
     relaxed = _plan()
     _print("budget", f"{half:.2f} MiB", "relaxed", relaxed["relaxed"], "fits", relaxed["fits"])
     assert relaxed["fits"] and relaxed["predicted_gpu_bytes"] <= half * 2**20
@@ -165,7 +167,7 @@ def case_view_five_suzannes(tmp):
     assert sum(stored_gpu_bytes(o.data) for o in suzannes) <= sum(gpu)
 
     # A Max Level too shallow for the nearest: built at the ceiling, and the plan says it misses the pixel error.
-    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0, gpu_budget_mb=0.0, max_level=5) == {"FINISHED"}
+    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=0.0, max_level=5) == {"FINISHED"}
     row = {r["name"]: r for r in _plan()["rows"]}[suzannes[0].name]
     assert row["level"] == 5 and row["meets_target"] is False and row["predicted_pixel_error"] > 1.0, row
     assert _stats(suzannes[0])["max_level"] == 5
@@ -285,7 +287,7 @@ def case_view_bad_input(tmp):
 
 
 def case_view_status_marks(tmp):
-    """After the camera moves closer the ADF is coarser than the view needs; farther, finer."""
+    """After the camera moves closer a one-level ADF is coarser than the view needs; farther, finer."""
     import bpy
     from bpy_helpers import draw_panels, select_only, state_of
 
@@ -295,7 +297,7 @@ def case_view_status_marks(tmp):
     obj = suzannes[1]  # 6 units
     for other in (*suzannes[:1], *suzannes[2:], behind, outside):
         bpy.data.objects.remove(other)
-    assert bpy.ops.object.adf_build_for_view(pixel_error=1.0) == {"FINISHED"}
+    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0) == {"FINISHED"}
     select_only(obj)
     header = state_of(obj).header
     marks = {}
@@ -340,7 +342,7 @@ def _fake_view_operator(**props):
                                        "_write_plan", "_task", "_add_task", "_up_to_date", "_start_build",
                                        "_begin_modal", "_progressive", "_running_text"))
     values = {"pixel_error": 1.0, "gpu_budget_mb": 0.0, "max_level": 10, "kind": "BOUNDARY", "use_viewport": False,
-              "keep_fitting": True}
+              "keep_fitting": True, "vary": True}
     values.update(props)
     for k, v in values.items():
         setattr(op, k, v)
@@ -437,3 +439,105 @@ def case_view_camera_matches_blender(tmp):
             & (theirs[:, 2] >= near) & (theirs[:, 2] <= far)
         assert (vc.in_view(pts) == inside).mean() > 0.99, setup
         _print("camera", setup, f"{pct}%", "in view", int(inside.sum()), "of", len(pts))
+
+
+def _row_scene(copies=12, size=(200, 112)):
+    """One mesh object of ``copies`` Suzannes in a row (an Array modifier) receding from the scene camera."""
+    import bpy
+    from bpy_helpers import add_monkey, fresh_scene
+
+    fresh_scene()
+    data = bpy.data.cameras.new("row-camera")
+    data.sensor_fit, data.angle = "AUTO", math.radians(40.0)
+    data.clip_start, data.clip_end = 0.05, 200.0
+    cam = bpy.data.objects.new("row-camera", data)
+    bpy.context.scene.collection.objects.link(cam)
+    scene = bpy.context.scene
+    scene.camera = cam
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = *size, 100
+    obj = add_monkey()
+    obj.name = obj.data.name = "row"
+    obj.rotation_euler = (0.0, 0.0, math.pi)  # facing the camera (-Y)
+    obj.scale = (0.2,) * 3
+    array = obj.modifiers.new("row", "ARRAY")
+    array.count, array.use_relative_offset, array.use_constant_offset = copies, False, True
+    array.constant_offset_displace = (0.0, -5.0, 0.0)  # local -Y is world +Y (turned): 1 unit apart
+    _aim(cam, (0.45, -1.5, 0.25), (-0.3, 5.5, 0.0))
+    return cam, obj
+
+
+def _aim(cam, eye, target):
+    import bpy
+    from mathutils import Vector
+
+    cam.location = eye
+    cam.rotation_euler = (Vector(target) - Vector(eye)).to_track_quat("-Z", "Y").to_euler()
+    bpy.context.view_layer.update()
+
+
+def case_view_varying_row(tmp):
+    """Build for View varies the level across one object (12 Suzannes in a row), and a new view refines it."""
+    import bpy
+    import numpy as np
+    from bpy_helpers import select_only, snapshot, state_of
+
+    from adf_addon.blender import status, store
+    from adf_addon.blender.view_ops import stored_gpu_bytes
+
+    cam, obj = _row_scene()
+    kw = {"pixel_error": 1.0, "gpu_budget_mb": 0.0, "max_level": 9}
+    assert bpy.ops.object.adf_build_for_view(vary=False, **kw) == {"FINISHED"}
+    one = store.load_adf(obj.data)
+    one_bytes, one_gpu = one.bytes_stored()["total"], stored_gpu_bytes(obj.data)
+    assert one.ceiling is None
+
+    assert bpy.ops.object.adf_build_for_view(**kw) == {"FINISHED"}  # Vary Across Objects is the default
+    adf = store.load_adf(obj.data)
+    view = _stats(obj)["view"]
+    row = _plan()["rows"][0]
+    _print("varying", row["ceiling"], "bytes", adf.bytes_stored()["total"], "of", one_bytes, "GPU",
+           stored_gpu_bytes(obj.data), "of", one_gpu, "px", view["measured_pixel_error"])
+    assert adf.ceiling is not None and adf.ceiling.max_level == adf.max_level == row["level"]
+    assert row["ceiling"]["min_level"] < row["ceiling"]["max_level"] and view["varying"] == row["ceiling"]
+    assert adf.bytes_stored()["total"] < 0.6 * one_bytes and stored_gpu_bytes(obj.data) < one_gpu
+    # The error measured point by point from the camera, not the band maximum times the nearest demand.
+    assert view["measured_pixel_error"] == row["measured_pixel_error"] > 0
+    assert adf.info["projected_error"]["points"] > 1000
+    select_only(obj)
+    assert status.view_mark(obj, bpy.context, state_of(obj).header)[0] == "CHECKMARK"
+
+    # The same view again: up to date, nothing written.
+    snap = snapshot(obj.data)
+    assert bpy.ops.object.adf_build_for_view(**kw) == {"FINISHED"}
+    assert snapshot(obj.data) == snap
+
+    # The camera turns towards the nearest copy: refined (the stored threshold serves this view), not rebuilt.
+    _aim(cam, (0.45, -1.5, 0.25), (-0.9, 5.5, 0.0))
+    mark = status.view_mark(obj, bpy.context, state_of(obj).header)
+    assert mark[0] == "INFO" and "another view" in mark[1], mark
+    assert bpy.ops.object.adf_build_for_view(**kw) == {"FINISHED"}
+    row = _plan()["rows"][0]
+    refined = store.load_adf(obj.data)
+    _print("turned", row.get("refined"), row["ceiling"], refined.info.get("rebuild"))
+    assert row["refined"] and refined.info["rebuild"]["incremental"]
+    assert refined.info["rebuild"]["resampled_queries"] < 0.5 * adf.info["exact_queries"]
+    assert not np.array_equal(refined.ceiling.levels, adf.ceiling.levels)
+    # What a fresh build for this view gives, bit for bit.
+    from adf_addon.blender.geometry import evaluated_triangles
+    from adf_addon.core import Mesh
+    from adf_addon.core import build as core_build
+    from adf_addon.core.params import BuildParams
+
+    vertices, triangles = evaluated_triangles(obj, bpy.context.evaluated_depsgraph_get())
+    fresh = core_build(Mesh.from_arrays(vertices.astype(np.float64), triangles), BuildParams(**refined.params),
+                       ceiling=refined.ceiling)
+    assert np.array_equal(fresh.leaf_level, refined.leaf_level)
+    assert np.array_equal(fresh.sample_value, refined.sample_value)
+    assert status.view_mark(obj, bpy.context, state_of(obj).header)[0] == "CHECKMARK"
+
+    # Saved and reopened: the ceiling is kept with the ADF.
+    path = tmp / "row.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    back = store.load_adf(bpy.data.meshes["row"])
+    assert back.ceiling == refined.ceiling and np.array_equal(back.leaf_level, refined.leaf_level)
