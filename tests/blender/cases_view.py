@@ -135,7 +135,8 @@ def case_view_five_suzannes(tmp):
     moved = {r["name"]: r for r in _plan()["rows"]}
     assert all(moved[o.name]["kept"] for o in suzannes), moved
     # ... unless asked to rebuild them for the exact view.
-    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=0.0, keep_fitting=False) == {"FINISHED"}
+    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=0.0,
+                                             keep_fitting=False) == {"FINISHED"}
     assert not any(r.get("kept") for r in _plan()["rows"])
     # Much closer: the nearest needs more and is rebuilt finer, the far ones are kept. How close that is
     # depends on how far below 1 px the stored ADF measured (the threshold is a promise, so often well
@@ -167,7 +168,8 @@ def case_view_five_suzannes(tmp):
     assert sum(stored_gpu_bytes(o.data) for o in suzannes) <= sum(gpu)
 
     # A Max Level too shallow for the nearest: built at the ceiling, and the plan says it misses the pixel error.
-    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=0.0, max_level=5) == {"FINISHED"}
+    assert bpy.ops.object.adf_build_for_view(vary=False, pixel_error=1.0, gpu_budget_mb=0.0,
+                                             max_level=5) == {"FINISHED"}
     row = {r["name"]: r for r in _plan()["rows"]}[suzannes[0].name]
     assert row["level"] == 5 and row["meets_target"] is False and row["predicted_pixel_error"] > 1.0, row
     assert _stats(suzannes[0])["max_level"] == 5
