@@ -69,6 +69,16 @@ def test_peers_and_model_check(quick_run):
     assert all(0.9 < p["area_ratio"] < 1.1 for p in sphere)  # closed: OpenVDB meshes it fully
     for m in data["model"].values():
         assert m["rows"] and set(m["suggestions"]) == {"preview", "0.1% of size", "0.01% of size"}
+    # Both field peers at every level, their grids measured against the exact field like our rows.
+    peers = data["field_peers"]
+    assert {(p["name"], p["peer"], p["level"]) for p in peers} == {
+        (n, peer, lv) for n in ("suzanne", "sphere") for peer in ("mesh_to_sdf_grid", "openvdb") for lv in (5, 6)}
+    for p in peers:
+        band = p["error"]["band"]
+        assert p["seconds"] > 0 and band["points"] > 1000 and 0 < band["rms"] <= band["max"]
+        # A grid at the voxel size of level L is accurate to about a voxel on the closed sphere.
+        if p["name"] == "sphere":
+            assert band["max"] < 2 * p["voxel_size"]
 
 
 def test_plots_and_report_exist(quick_run):
@@ -81,7 +91,7 @@ def test_plots_and_report_exist(quick_run):
             assert im.size[0] > 300 and im.size[1] > 200
     report = (out / "tradeoff-quick.md").read_text()
     for section in ("Which settings should I pick?", "seed's two claims", "dense float32 grid",
-                    "Mesh to SDF Grid", "Model check", "All configurations"):
+                    "Mesh to SDF Grid", "Who is faster at the same accuracy", "Model check", "All configurations"):
         assert section in report, section
     for metric in ("memory", "build", "frame"):
         assert f"tradeoff-quick-{metric}.png" in report

@@ -138,8 +138,12 @@ def _evaluate(bpy, obj, repeats):
     return best, geo
 
 
-def mesh_to_sdf_grid(vertices, faces, voxel_size, band_width=3, repeats=1) -> dict:
-    """Run Blender's Mesh to SDF Grid + Grid to Mesh on (vertices, faces); see module docstring."""
+def mesh_to_sdf_grid(vertices, faces, voxel_size, band_width=3, repeats=1, on_grid=None) -> dict:
+    """Run Blender's Mesh to SDF Grid + Grid to Mesh on (vertices, faces); see module docstring.
+
+    ``on_grid(vdb_path)``: called with the saved SDF grid's ``.vdb`` file (outside timing) before it is
+    removed; what it returns is the result's ``on_grid``.
+    """
     import bpy
 
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
@@ -153,7 +157,7 @@ def mesh_to_sdf_grid(vertices, faces, voxel_size, band_width=3, repeats=1) -> di
     ng.links.new(sdf.outputs["SDF Grid"], store.inputs["Grid"])
     obj.modifiers.new("sdf_peer_mod", "NODES").node_group = ng
 
-    vdb_path = None
+    vdb_path, extra = None, None
     try:
         # SDF only: output the stored grid as a volume.
         ng.links.new(store.outputs["Volume"], n_out.inputs["Geometry"])
@@ -164,6 +168,7 @@ def mesh_to_sdf_grid(vertices, faces, voxel_size, band_width=3, repeats=1) -> di
             fd, vdb_path = tempfile.mkstemp(suffix=".vdb")
             os.close(fd)
             active = _vdb_voxel_count(vdb_path) if geo.volume.grids.save(vdb_path) else None
+            extra = on_grid(vdb_path) if on_grid is not None and active is not None else None
 
         # Full pipeline: SDF grid meshed at its zero level.
         ng.links.new(to_mesh.outputs["Mesh"], n_out.inputs["Geometry"])
@@ -198,6 +203,7 @@ def mesh_to_sdf_grid(vertices, faces, voxel_size, band_width=3, repeats=1) -> di
         "hausdorff_in_to_out": h_io,
         "active_voxels": active,
         "blender_version": bpy.app.version_string,
+        "on_grid": extra,
     }
 
 

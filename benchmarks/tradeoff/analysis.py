@@ -17,6 +17,20 @@ TARGETS = {"preview": 5e-3, "0.1% of size": 1e-3, "0.01% of size": 1e-4}
 MiB = 1024.0 * 1024.0
 
 
+def build_seconds(row: dict) -> float:
+    """A row's build from the mesh: the build's wall time plus its distance trees' (the peers' times include
+    theirs)."""
+    return row["build_wall_seconds"] + float((row.get("seconds") or {}).get("distance_tree") or 0.0)
+
+
+def fastest_meeting(rows: list[dict], name: str, error_abs: float) -> dict | None:
+    """Our fastest build (:func:`build_seconds`) of mesh ``name`` whose band max error (mesh units) is at most
+    ``error_abs``."""
+    ok = [r for r in measured(rows) if r["name"] == name and r["error"]["band"]["max"] is not None
+          and r["error"]["band"]["max"] <= error_abs]
+    return min(ok, key=build_seconds) if ok else None
+
+
 def band_max(row: dict) -> float | None:
     """Band max error relative to the mesh size."""
     e = (row.get("error") or {}).get("band", {}).get("max")
@@ -52,7 +66,7 @@ def frame_seconds(row: dict, key: str = "trace") -> float | None:
 
 METRICS = {
     "memory": ("GPU memory (MiB)", lambda r: gpu_bytes(r) / MiB),
-    "build": ("build time (s)", lambda r: r["build_wall_seconds"]),
+    "build": ("build time incl. distance trees (s)", lambda r: build_seconds(r)),
     "frame": ("frame time (ms, llvmpipe)", lambda r: 1e3 * frame_seconds(r) if frame_seconds(r) else None),
 }
 

@@ -63,6 +63,7 @@ def _document(plan: Plan, quick: bool, sweep: Sweep | None, complete: bool) -> d
         "rows": sweep.rows if sweep else [],
         "dense": sweep.dense if sweep else [],
         "blender": sweep.blender if sweep else [],
+        "field_peers": sweep.field_peers if sweep else [],
         "skipped": sweep.skipped if sweep else [],
     }
 

@@ -48,6 +48,8 @@ def _panel(ax, data: dict, name: str, metric: str) -> None:
                 label="dense grid")
     if metric == "memory":
         _vdb(ax, data, name)
+    if metric == "build":
+        _field_peers(ax, data, name)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_title(name, fontsize=10)
@@ -66,6 +68,20 @@ def _vdb(ax, data: dict, name: str) -> None:
             ys.append(err / _extent(data, name))
     if xs:
         ax.scatter(xs, ys, marker="^", s=25, color="purple", label="OpenVDB band (Blender)")
+
+
+PEER_STYLE = {"mesh_to_sdf_grid": ("^", "purple", "Mesh to SDF Grid (Blender)"),
+              "openvdb": ("D", "saddlebrown", "OpenVDB mesh-to-level-set")}
+
+
+def _field_peers(ax, data: dict, name: str) -> None:
+    """The peers' build time against their band max error, measured like ours (``field_peers``)."""
+    for peer, (marker, color, label) in PEER_STYLE.items():
+        rows = [p for p in data.get("field_peers", []) if p["name"] == name and p["peer"] == peer
+                and (p["error"]["band"] or {}).get("max") is not None]
+        if rows:
+            ax.plot([p["seconds"] for p in rows], [p["error"]["band"]["max"] / _extent(data, name) for p in rows],
+                    marker=marker, ms=5, ls=":", color=color, label=label)
 
 
 def _extent(data: dict, name: str) -> float:

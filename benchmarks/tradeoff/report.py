@@ -357,6 +357,44 @@ def _blender(data: dict) -> list[str]:
     return lines + [""]
 
 
+def _field_peers(data: dict) -> list[str]:
+    """Who is faster at the same accuracy: the peers' grids measured like our rows, and our fastest match."""
+    rows = data.get("field_peers") or []
+    if not rows:
+        return []
+    lines = [
+        "## Who is faster at the same accuracy: Mesh to SDF Grid and OpenVDB's mesh-to-level-set",
+        "",
+        "Each peer's narrow-band grid (3 voxels each side) at the voxel size of level L, sampled trilinearly"
+        " at fresh points within two voxels of the surface and compared with the exact signed distance, as our"
+        " rows' band error is (`benchmarks/peers/field_error.py`; same generator and seed). Their errors include"
+        " their distances (the node's are approximate) and their signs: both decide inside by OpenVDB's flood"
+        " fill, and on open scans a flipped sign near a hole is an error of up to twice the band (the *max*"
+        " column; *rms* shows the typical error). *Ours*: the fastest of this sweep's ADFs of the mesh whose band"
+        " max error is at most the peer's, timed from the mesh (build wall time plus its distance trees, as"
+        " the peers' times include everything). The node's time is its SDF-only evaluation in Blender; OpenVDB's"
+        " the `createLevelSetFromPolygons` call. The build-time plot shows the same points.",
+        "",
+        "| mesh | L | peer | s | band max / size | band rms / size | grid MiB | ours (kind L e) | ours s |"
+        " ours band max / size | ours / peer, time |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for p in rows:
+        extent = next(r["extent"] for r in data["rows"] if r["name"] == p["name"])
+        band = p["error"]["band"] or {}
+        ours = ta.fastest_meeting(data["rows"], p["name"], band["max"]) if band.get("max") is not None else None
+        mem = p.get("grid_mem_bytes")
+        name = "Mesh to SDF Grid" if p["peer"] == "mesh_to_sdf_grid" else "OpenVDB"
+        lines.append(
+            f"| {p['name']} | {p['level']} | {name} | {_g(p['seconds'])} | {_g((band.get('max') or 0) / extent)} |"
+            f" {_g((band.get('rms') or 0) / extent)} | {_g(mem / ta.MiB) if mem else '–'} |"
+            + (f" {ours['kind']} L{ours['max_level']} e={ours['relative_error']:g} | {ta.build_seconds(ours):.2f} |"
+               f" {_g(ta.band_max(ours))} | {ta.build_seconds(ours) / p['seconds']:.2f} |"
+               if ours else " none as accurate | – | – | – |")
+        )
+    return lines + [""]
+
+
 def _model(data: dict) -> list[str]:
     model = data.get("model")
     if not model:
@@ -552,7 +590,7 @@ def _threshold_section() -> list[str]:
 def report(data: dict, plot_names: dict) -> str:
     """The markdown report; ``plot_names``: metric -> PNG file name (relative to the report)."""
     sections = (_header(data), _findings(data), _which_settings(data), _plots(plot_names), _seed_claims(data),
-                _costs(data), _dense(data), _blender(data), _model(data), _threshold_section(), _all_rows(data),
-                _skipped(data), _notes())
+                _costs(data), _dense(data), _blender(data), _field_peers(data), _model(data), _threshold_section(),
+                _all_rows(data), _skipped(data), _notes())
     lines = [line for section in sections for line in section]
     return "\n".join(lines)

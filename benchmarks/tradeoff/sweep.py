@@ -122,6 +122,7 @@ class Sweep:
         self.rows: list[dict] = []
         self.dense: list[dict] = []
         self.blender: list[dict] = []
+        self.field_peers: list[dict] = []
         self.skipped: list[dict] = []
         self.start = time.perf_counter()
 
@@ -222,16 +223,20 @@ class Sweep:
             self._skip(name=name, kind="blender", reason="sweep budget spent")
             return
         args = [sys.executable, "-m", "benchmarks.tradeoff.blender", self.paths[name],
-                "--levels", ",".join(map(str, plan.blender_levels)), "--repeats", str(plan.blender_repeats)]
+                "--levels", ",".join(map(str, plan.blender_levels)), "--repeats", str(plan.blender_repeats),
+                "--points", str(plan.points)]
         try:
             peers = _run_json(args, 20 * plan.run_timeout_s)
         except (subprocess.TimeoutExpired, RuntimeError) as exc:
             self._skip(name=name, kind="blender", reason=str(exc)[-300:])
             return
-        for p in peers:
+        for p in peers["blender"]:
             p["name"] = name
             self.blender.append(p)
-        print(f"{name:9s} Mesh to SDF Grid levels {plan.blender_levels} done", file=self.log)
+        for p in peers["field_peers"]:
+            p["name"] = name
+            self.field_peers.append(p)
+        print(f"{name:9s} Mesh to SDF Grid and OpenVDB levels {plan.blender_levels} done", file=self.log)
 
 
 def _predict_leaves(history: list[dict]) -> float | None:
