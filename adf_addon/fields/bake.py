@@ -67,12 +67,13 @@ def box_mesh(lo: np.ndarray, hi: np.ndarray) -> Mesh:
     return Mesh.from_arrays(v, f)
 
 
-def error_vs_field(adf, field: Field, n_points: int = ERROR_POINTS, seed: int = 0) -> dict:
-    """Max and p99 of |ADF - field| at fresh random points within two finest cells of the ADF's surface.
+def band_samples(adf, field: Field, n_points: int = ERROR_POINTS, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``(points (k, 3), field values (k,))``: fresh random points within two finest cells of the ADF's surface.
 
     Points are drawn uniformly inside random leaves that can hold the surface (crossing leaves: the
     surface lies in them), kept where the field's |value| is within two finest cells; up to a few
-    rounds until ``n_points`` are found.
+    rounds until ``n_points`` are found. :func:`error_vs_field` measures the ADF there; a peer's grid can
+    be measured at the very same points.
     """
     from ..core.crossing import crossing_boxes
 
@@ -80,7 +81,7 @@ def error_vs_field(adf, field: Field, n_points: int = ERROR_POINTS, seed: int = 
     width = 2.0 * adf.finest_cell
     lo, edge = crossing_boxes(adf)
     if not len(edge):
-        return {"points": 0, "max": None, "p99": None, "rms": None}
+        return np.zeros((0, 3)), np.zeros(0)
     found, values = [], []
     for _ in range(8):
         pick = rng.integers(0, len(edge), size=2 * n_points)
@@ -91,7 +92,15 @@ def error_vs_field(adf, field: Field, n_points: int = ERROR_POINTS, seed: int = 
         values.append(f[keep])
         if sum(len(x) for x in found) >= n_points:
             break
-    p, f = np.concatenate(found)[:n_points], np.concatenate(values)[:n_points]
+    return np.concatenate(found)[:n_points], np.concatenate(values)[:n_points]
+
+
+def error_vs_field(adf, field: Field, n_points: int = ERROR_POINTS, seed: int = 0) -> dict:
+    """Max, p99 and rms of |ADF - field| at :func:`band_samples` (two finest cells of the ADF's surface)."""
+    width = 2.0 * adf.finest_cell
+    p, f = band_samples(adf, field, n_points, seed)
+    if not len(p):
+        return {"points": 0, "max": None, "p99": None, "rms": None}
     err = np.abs(sample(adf, p) - f)
     return {"points": int(len(p)), "max": float(err.max()) if len(err) else None,
             "p99": float(np.percentile(err, 99)) if len(err) else None,

@@ -22,18 +22,22 @@ Writes ``operations[-quick].json`` and ``.md`` into ``--out`` (default ``docs/be
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from adf_addon.core import BuildParams, Mesh, SignedDistance, build
-from adf_addon.fields import Operand, bake, combine
-from adf_addon.fields.bake import error_vs_field
+from adf_addon.core.stats import summary
+from adf_addon.fields import Operand, bake, combine, offset, shell
+from adf_addon.fields.bake import band_samples, error_vs_field
 from adf_addon.fields.field import Field
 
 from ..common.provenance import git_revision, machine, versions
 from ..common.report_files import write_report
 from ..tradeoff.shapes import ROOT, SHARED
+from . import peers
 
 LEVEL = 8
 
@@ -58,8 +62,18 @@ def _mesh(tm) -> Mesh:
     return Mesh.from_arrays(np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64))
 
 
+def _size(mesh) -> float:
+    lo, hi = mesh.bounds
+    return float((hi - lo).max())
+
+
 def scenes() -> dict:
-    """name -> (operation, blend, [Mesh, ...]): generated operands placed against the real meshes."""
+    """name -> (operation, options, [Mesh, ...], figures): generated operands placed against the real meshes.
+
+    ``options``: ``blend`` (booleans), ``distance`` (offset), ``thickness`` (shell, inward); ``figures``:
+    ``exact_boolean`` (closed operands: the silhouette against Blender's Exact boolean), ``wall`` (the shell's
+    thickness on its exported mesh).
+    """
     import trimesh
 
     def real(name):
@@ -86,34 +100,106 @@ def scenes() -> dict:
     torus_b = torus_a.copy()
     torus_b.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
     torus_b.apply_translation((0.6, 0.0, 0.0))
+    # Closed generated operands for the Exact boolean: a sphere and a torus, a cube and a cylinder.
+    ball = trimesh.creation.icosphere(subdivisions=5, radius=0.5)
+    ring = trimesh.creation.torus(major_radius=0.55, minor_radius=0.18, major_sections=96, minor_sections=48)
+    ring.apply_translation((0.35, 0.0, 0.1))
+    cube = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    drill = trimesh.creation.cylinder(radius=0.3, height=1.6, sections=96)
+    drill.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+    drill.apply_translation((0.0, 0.1, 0.15))
+    ring_closed = _mesh(torus_a)
     return {
-        "bunny ∪ sphere": ("union", 0.0, [bunny, _mesh(sphere)]),
-        "Suzanne − cylinder": ("difference", 0.0, [suzanne, _mesh(cylinder)]),
-        "Spot ∩ box": ("intersection", 0.0, [spot, _mesh(box)]),
-        "smooth union of two tori (blend 0.15)": ("union", 0.15, [_mesh(torus_a), _mesh(torus_b)]),
+        "bunny ∪ sphere": ("union", {}, [bunny, _mesh(sphere)], ()),
+        "Suzanne − cylinder": ("difference", {}, [suzanne, _mesh(cylinder)], ()),
+        "Spot ∩ box": ("intersection", {}, [spot, _mesh(box)], ()),
+        "smooth union of two tori (blend 0.15)": ("union", {"blend": 0.15}, [_mesh(torus_a), _mesh(torus_b)], ()),
+        "Spot offset by +2 %": ("offset", {"distance": 0.02 * _size(spot)}, [spot], ()),
+        "torus shell, 2 % inward": ("shell", {"thickness": 0.02 * _size(ring_closed)}, [ring_closed], ("wall",)),
+        "sphere ∪ torus (closed)": ("union", {}, [_mesh(ball), _mesh(ring)], ("exact_boolean",)),
+        "cube − cylinder (closed)": ("difference", {}, [_mesh(cube), _mesh(drill)], ("exact_boolean",)),
     }
 
 
-def run_scene(name: str, operation: str, blend: float, meshes: list, level: int) -> dict:
+def _fields(operation: str, options: dict, operands: list):
+    """The field of ``operation`` on ``operands`` (ADF operands or exact fields)."""
+    if operation == "offset":
+        return offset(operands[0], options["distance"])
+    if operation == "shell":
+        return shell(operands[0], options["thickness"], "inward")
+    return combine(operation, operands, blend=options.get("blend", 0.0))
+
+
+def run_scene(name: str, operation: str, options: dict, meshes: list, figures: tuple, level: int,
+              folder: Path, pictures: Path, with_peers: bool) -> dict:
     distances = [SignedDistance(m) for m in meshes]
     t0 = time.perf_counter()
     adfs = [build(m, BuildParams(kind="surface", max_level=level), distance=d) for m, d in zip(meshes, distances,
                                                                                              strict=True)]
     operand_seconds = time.perf_counter() - t0
     own = [error_vs_field(a, Exact(d))["max"] for a, d in zip(adfs, distances, strict=True)]
-    field = combine(operation, [Operand(a, name=f"operand {i}") for i, a in enumerate(adfs)], blend=blend)
+    field = _fields(operation, options, [Operand(a, name=f"operand {i}") for i, a in enumerate(adfs)])
     t0 = time.perf_counter()
     baked = bake(field, max_level=level, error=None, kind="surface")
     seconds = time.perf_counter() - t0
-    reference = combine(operation, [Exact(d) for d in distances], blend=blend)
+    reference = _fields(operation, options, [Exact(d) for d in distances])
     vs_ref = error_vs_field(baked, reference)
     bound = baked.info["threshold"] + max(own)
-    return {"scene": name, "operation": operation, "blend": blend, "level": level, "leaves": baked.leaf_count,
-            "threshold": baked.info["threshold"], "finest_cell": baked.finest_cell,
-            "operands_own_error": own, "error_vs_reference": vs_ref["max"], "p99_vs_reference": vs_ref["p99"],
-            "error_vs_field": baked.info["error_vs_field"]["max"], "bound": bound,
-            "met": bool(vs_ref["max"] <= bound), "bake_seconds": seconds, "operand_build_seconds": operand_seconds,
-            "threshold_unmet_leaves": (baked.info.get("threshold_unmet") or {}).get("leaves")}
+    row = {"scene": name, "operation": operation, "options": options, "level": level, "leaves": baked.leaf_count,
+           "threshold": baked.info["threshold"], "finest_cell": baked.finest_cell,
+           "operands_own_error": own, "error_vs_reference": vs_ref["max"], "p99_vs_reference": vs_ref["p99"],
+           "rms_vs_reference": vs_ref["rms"], "error_vs_field": baked.info["error_vs_field"]["max"], "bound": bound,
+           "met": bool(vs_ref["max"] <= bound), "bake_seconds": seconds, "operand_build_seconds": operand_seconds,
+           "stored_bytes": int(baked.bytes_stored()["total"]), "resident_bytes": int(summary(baked)["bytes_resident"]),
+           "threshold_unmet_leaves": (baked.info.get("threshold_unmet") or {}).get("leaves")}
+    if "wall" in figures:
+        row["wall"] = peers.shell_thickness(baked, distances[0], options["thickness"])
+    scene_dir = folder / f"scene{abs(hash(name)) % 10**8}"
+    scene_dir.mkdir(parents=True, exist_ok=True)
+    jobs = peers.sdf_jobs(operation, meshes, baked.finest_cell, scene_dir, options) if with_peers else []
+    if "exact_boolean" in figures and with_peers:
+        exact_out = scene_dir / "exact.npz"
+        jobs.append({"kind": "exact_boolean", "operation": operation, "operands": jobs[0]["operands"],
+                     "out": str(exact_out)})
+    results = peers.run_blender(jobs) if jobs else []
+    points, ref_values = band_samples(baked, reference)
+    node = []
+    for job, res in zip(jobs, results, strict=True):
+        if job["kind"] == "sdf" and "error" not in res:
+            node.append({"operation": job["operation"], "iterations": job.get("iterations"),
+                         "seconds": res["seconds"], "grid_mem_bytes": res.get("grid_mem_bytes"),
+                         "active_voxels": res.get("active_voxels"),
+                         "error": peers.grid_error(job["out"], points, ref_values)})
+        elif job["kind"] == "exact_boolean":
+            with np.load(job["out"]) as a:
+                box = Mesh.from_arrays(a["vertices"], a["faces"]).bounds
+                row["exact_boolean"] = {"triangles": res["triangles"], "views": peers.silhouettes(
+                    baked, a["vertices"], a["faces"], peers.views(*box))}
+    if node:
+        row["node"] = min(node, key=lambda r: r["error"]["rms"])  # a fillet: the iteration count closest
+        row["node_tried"] = node
+    lo = np.min([m.bounds[0] for m in meshes], axis=0)
+    hi = np.max([m.bounds[1] for m in meshes], axis=0)
+    row["picture"] = _picture(baked, name, pictures, lo, hi)
+    return row
+
+
+def _picture(adf, name: str, folder: Path, lo: np.ndarray, hi: np.ndarray) -> str:
+    """One traced view of the bake (``operations-<name>.png``), framing the operands' box ``[lo, hi]``."""
+    from adf_addon.shading.png import write_png
+
+    from ..scene import scene as sc
+
+    cam = peers.views(lo, hi, size=(320, 320))[0]
+    img = sc.render_adfs([(adf, None, np.eye(4))], cam, (320, 320))
+    rgba = img.color.copy()
+    rgba[~img.mask] = (255, 255, 255, 255)
+    slug = "".join(ch if ch.isalnum() else "-" for ch in name.lower()).strip("-")
+    while "--" in slug:
+        slug = slug.replace("--", "-")
+    path = folder / f"operations-{slug}.png"
+    write_png(str(path), rgba)
+    return path.name
 
 
 def bunny_build_seconds(level: int) -> float:
@@ -127,15 +213,18 @@ def report(doc: dict) -> str:
     def g(x):
         return "—" if x is None else f"{x:.3g}"
 
+    def mib(x):
+        return "—" if x is None else f"{x / 2**20:.2f}"
+
     lines = [
-        "# Field operations: bakes against the reference field",
+        "# Field operations: bakes against the reference field, and Blender's SDF grid nodes",
         "",
         f"Generated by `python -m benchmarks.operations` (git {doc['git']}, {doc['machine'].get('cpus', '?')} cores). "
         f"Level-{doc['level']} surface ADFs at the default threshold; operands built from their meshes at the same "
         "level; errors are max |ADF − field| at 20,000 fresh points within two finest cells of the new surface. "
         "*Reference*: the same formula on the operands' exact signed distances. *Bound*: the bake's threshold plus "
-        "the operands' own largest error (the issue's figure). Not measured yet: Blender's SDF Grid Boolean / "
-        "Offset / Fillet as peers, memory, pictures (issue 23 stays open for them and the live stack).",
+        "the operands' own largest error (the issue's figure). The live operation stack in the viewport is not "
+        "built yet (issue 23 stays open for it).",
         "",
         "| scene | leaves | threshold | finest cell | operands' own error | vs reference | p99 | vs field | bound "
         "| met | bake s | leaves the threshold missed at max level |",
@@ -149,21 +238,77 @@ def report(doc: dict) -> str:
     slowest = max(r["bake_seconds"] for r in doc["rows"])
     lines += ["", f"Building the bunny from its mesh at level {doc['level']}, same run: "
               f"{doc['bunny_build_seconds']:.2f} s; the slowest bake: {slowest:.2f} s."]
+    with_node = [r for r in doc["rows"] if r.get("node")]
+    if with_node:
+        lines += [
+            "", "## Peers: Blender's SDF Grid Boolean, SDF Grid Offset and SDF Grid Fillet",
+            "",
+            f"Blender {doc.get('blender') or ''}: *Mesh to SDF Grid* of each operand at the bake's finest voxel size"
+            " (band 3 voxels, more for offsets), then *SDF Grid Boolean*; *SDF Grid Offset* for the offset; the grid"
+            " minus its offset for the inward shell; a union then *SDF Grid Fillet* for the smooth union (it smooths"
+            " concave seams by iterations, not by a blend radius: of 1, 3, 10 and 30 iterations the one closest to"
+            " the reference is shown, and its error is mostly that difference in shape). Each grid is sampled"
+            " trilinearly at the very points our error is measured at, against the same reference"
+            " (`benchmarks/operations/peers.py`). Time: the node tree's evaluation with the operands' grids; ours:"
+            " the operands' builds plus the bake. Memory: OpenVDB's in-memory size; ours: the stored arrays and the"
+            " resident size (`stats.bytes_resident`).",
+            "",
+            "| scene | node | node s | node max error | node rms | node MiB | ours s (operands + bake) |"
+            " ours max error | ours rms | ours stored MiB | ours resident MiB |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in with_node:
+            n = r["node"]
+            label = n["operation"] + (f" ({n['iterations']} iterations)" if n.get("iterations") else "")
+            lines.append(f"| {r['scene']} | {label} | {n['seconds']:.2f} | {g(n['error']['max'])} |"
+                         f" {g(n['error']['rms'])} | {mib(n['error']['mem_bytes'])} |"
+                         f" {r['operand_build_seconds'] + r['bake_seconds']:.2f} | {g(r['error_vs_reference'])} |"
+                         f" {g(r['rms_vs_reference'])} | {mib(r['stored_bytes'])} | {mib(r['resident_bytes'])} |")
+    exact = [r for r in doc["rows"] if r.get("exact_boolean")]
+    if exact:
+        lines += ["", "## Closed operands, baked, against Blender's Exact mesh boolean (bar: IoU >= 0.99)", "",
+                  "The bake traced (`adf_addon.gl`) and the Exact solver's mesh rasterised by the same three cameras.",
+                  "", "| scene | Exact triangles | IoU per view | worst | met |", "|---|---|---|---|---|"]
+        for r in exact:
+            ious = [v["iou"] for v in r["exact_boolean"]["views"]]
+            lines.append(f"| {r['scene']} | {r['exact_boolean']['triangles']:,} | {', '.join(f'{x:.4f}' for x in ious)}"
+                         f" | {min(ious):.4f} | {'yes' if min(ious) >= 0.99 else 'no'} |")
+    walls = [r for r in doc["rows"] if r.get("wall")]
+    if walls:
+        lines += ["", "## Shell wall thickness on the exported mesh (bar: within one finest cell)", "",
+                  "*ADF to Mesh* of the bake (adaptivity 0); at each outer-skin vertex, the distance to the inner"
+                  " skin's triangles against the thickness.", "",
+                  "| scene | thickness | finest cell | outer / inner vertices | wall min–max | max deviation from t |"
+                  " p99 | met |", "|---|---|---|---|---|---|---|---|"]
+        for r in walls:
+            w = r["wall"]
+            lines.append(f"| {r['scene']} | {g(w['thickness'])} | {g(w['finest_cell'])} | {w['outer_vertices']:,} /"
+                         f" {w['inner_vertices']:,} | {g(w['wall_min'])}–{g(w['wall_max'])} |"
+                         f" {w['max_cells']:.2f} cells | {w['p99_cells']:.2f} cells |"
+                         f" {'yes' if w['max_cells'] <= 1.0 else 'no'} |")
+    pics = [r for r in doc["rows"] if r.get("picture")]
+    if pics:
+        lines += ["", "## Pictures (the bakes, traced)", ""]
+        lines += [f"{r['scene']}: ![{r['scene']}]({r['picture']})" for r in pics]
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.operations", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="level 5, the tori only (run by the tests)")
-    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for the .json/.md")
+    ap.add_argument("--quick", action="store_true", help="level 5, the tori and the closed scenes (run by the tests)")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for the .json/.md/.png")
+    ap.add_argument("--no-peers", action="store_true", help="skip Blender's nodes and Exact boolean")
     args = ap.parse_args(argv)
     level = 5 if args.quick else LEVEL
     chosen = scenes()
     if args.quick:
-        chosen = {k: v for k, v in chosen.items() if "tori" in k}
-    rows = [run_scene(name, *spec, level) for name, spec in chosen.items()]
+        chosen = {k: v for k, v in chosen.items() if "tori" in k or "closed" in k or "shell" in k}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="adf-ops-") as tmp:
+        rows = [run_scene(name, *spec, level, Path(tmp), out, not args.no_peers) for name, spec in chosen.items()]
     doc = {"git": git_revision(), "machine": machine(), "versions": versions(), "level": level, "rows": rows,
-           "bunny_build_seconds": bunny_build_seconds(level)}
+           "bunny_build_seconds": bunny_build_seconds(level), "blender": versions().get("bpy")}
     write_report(args.out, "operations-quick" if args.quick else "operations", doc, report(doc))
 
 
