@@ -23,11 +23,11 @@ def build_seconds(row: dict) -> float:
     return row["build_wall_seconds"] + float((row.get("seconds") or {}).get("distance_tree") or 0.0)
 
 
-def fastest_meeting(rows: list[dict], name: str, error_abs: float) -> dict | None:
-    """Our fastest build (:func:`build_seconds`) of mesh ``name`` whose band max error (mesh units) is at most
-    ``error_abs``."""
-    ok = [r for r in measured(rows) if r["name"] == name and r["error"]["band"]["max"] is not None
-          and r["error"]["band"]["max"] <= error_abs]
+def fastest_meeting(rows: list[dict], name: str, error_abs: float, measure: str = "max") -> dict | None:
+    """Our fastest build (:func:`build_seconds`) of mesh ``name`` whose band error ``measure`` (``max`` or ``rms``,
+    mesh units) is at most ``error_abs``."""
+    ok = [r for r in measured(rows) if r["name"] == name and r["error"]["band"].get(measure) is not None
+          and r["error"]["band"][measure] <= error_abs]
     return min(ok, key=build_seconds) if ok else None
 
 

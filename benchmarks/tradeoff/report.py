@@ -372,17 +372,19 @@ def _field_peers(data: dict) -> list[str]:
         " fill, and on open scans a flipped sign near a hole is an error of up to twice the band (the *max*"
         " column; *rms* shows the typical error). *Ours*: the fastest of this sweep's ADFs of the mesh whose band"
         " max error is at most the peer's, timed from the mesh (build wall time plus its distance trees, as"
-        " the peers' times include everything). The node's time is its SDF-only evaluation in Blender; OpenVDB's"
+        " the peers' times include everything); *at equal rms*: the same with the band rms error, which the"
+        " peers' few flipped signs weigh less. The node's time is its SDF-only evaluation in Blender; OpenVDB's"
         " the `createLevelSetFromPolygons` call. The build-time plot shows the same points.",
         "",
         "| mesh | L | peer | s | band max / size | band rms / size | grid MiB | ours (kind L e) | ours s |"
-        " ours band max / size | ours / peer, time |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        " ours band max / size | ours / peer, time | at equal rms: ours | s | ours / peer, time |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for p in rows:
         extent = next(r["extent"] for r in data["rows"] if r["name"] == p["name"])
         band = p["error"]["band"] or {}
         ours = ta.fastest_meeting(data["rows"], p["name"], band["max"]) if band.get("max") is not None else None
+        rms = ta.fastest_meeting(data["rows"], p["name"], band["rms"], "rms") if band.get("rms") is not None else None
         mem = p.get("grid_mem_bytes")
         name = "Mesh to SDF Grid" if p["peer"] == "mesh_to_sdf_grid" else "OpenVDB"
         lines.append(
@@ -391,6 +393,8 @@ def _field_peers(data: dict) -> list[str]:
             + (f" {ours['kind']} L{ours['max_level']} e={ours['relative_error']:g} | {ta.build_seconds(ours):.2f} |"
                f" {_g(ta.band_max(ours))} | {ta.build_seconds(ours) / p['seconds']:.2f} |"
                if ours else " none as accurate | – | – | – |")
+            + (f" {rms['kind']} L{rms['max_level']} e={rms['relative_error']:g} | {ta.build_seconds(rms):.2f} |"
+               f" {ta.build_seconds(rms) / p['seconds']:.2f} |" if rms else " none as accurate | – | – |")
         )
     return lines + [""]
 
