@@ -40,6 +40,8 @@ from ..tradeoff.shapes import ROOT, SHARED
 from . import peers
 
 LEVEL = 8
+#: The bakes the issue's first figure names.
+FIGURE_SCENES = ("bunny ∪ sphere", "Suzanne − cylinder", "Spot ∩ box", "smooth union of two tori (blend 0.15)")
 
 
 class Exact(Field):
@@ -238,6 +240,17 @@ def report(doc: dict) -> str:
     slowest = max(r["bake_seconds"] for r in doc["rows"])
     lines += ["", f"Building the bunny from its mesh at level {doc['level']}, same run: "
               f"{doc['bunny_build_seconds']:.2f} s; the slowest bake: {slowest:.2f} s."]
+    figure = [r for r in doc["rows"] if r["scene"] in FIGURE_SCENES]
+    missed = [r for r in doc["rows"] if not r["met"]]
+    if figure:
+        lines += ["", f"The issue's figure names the first four bakes: {sum(r['met'] for r in figure)} of"
+                  f" {len(figure)} within the bound. The others are measured the same way."]
+    if missed:
+        lines += ["Over the bound: " + "; ".join(
+            f"{r['scene']} at {r['error_vs_reference'] / r['bound']:.2f}x the bound (its bake's error against"
+            f" its own field {g(r['error_vs_field'])} for a threshold of {g(r['threshold'])}:"
+            f" {r['threshold_unmet_leaves']} leaves are reported where level {r['level']} cannot reach the"
+            " threshold, at creases)" for r in missed) + "."]
     with_node = [r for r in doc["rows"] if r.get("node")]
     if with_node:
         lines += [
@@ -298,7 +311,15 @@ def main(argv=None) -> None:
     ap.add_argument("--quick", action="store_true", help="level 5, the tori and the closed scenes (run by the tests)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for the .json/.md/.png")
     ap.add_argument("--no-peers", action="store_true", help="skip Blender's nodes and Exact boolean")
+    ap.add_argument("--report-only", action="store_true", help="rewrite the report from the committed JSON")
     args = ap.parse_args(argv)
+    if args.report_only:
+        import json
+
+        stem = "operations-quick" if args.quick else "operations"
+        doc = json.loads((Path(args.out) / f"{stem}.json").read_text())
+        write_report(args.out, stem, doc, report(doc))
+        return
     level = 5 if args.quick else LEVEL
     chosen = scenes()
     if args.quick:
