@@ -1,18 +1,12 @@
 """The view-row benchmark's quick mode runs end to end (so the committed script never rots)."""
 
 import json
-import subprocess
-import sys
 
-from conftest import ROOT
+from conftest import run_benchmark
 
 
 def test_view_row_benchmark_quick(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "benchmarks.view_row", "--quick", "--out", str(tmp_path)],
-        cwd=ROOT, capture_output=True, text=True, timeout=900,
-    )
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    run_benchmark("benchmarks.view_row", "--quick", "--out", str(tmp_path), timeout=900)
     data = json.loads((tmp_path / "view-row-quick.json").read_text())
     ceiling = data["plans"]["varying"]["ceiling"]
     assert ceiling["min_level"] < ceiling["max_level"] == data["plans"]["one_level"]["level"]

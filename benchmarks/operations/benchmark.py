@@ -251,59 +251,70 @@ def report(doc: dict) -> str:
             f" its own field {g(r['error_vs_field'])} for a threshold of {g(r['threshold'])}:"
             f" {r['threshold_unmet_leaves']} leaves are reported where level {r['level']} cannot reach the"
             " threshold, at creases)" for r in missed) + "."]
-    with_node = [r for r in doc["rows"] if r.get("node")]
-    if with_node:
-        lines += [
-            "", "## Peers: Blender's SDF Grid Boolean, SDF Grid Offset and SDF Grid Fillet",
-            "",
-            f"Blender {doc.get('blender') or ''}: *Mesh to SDF Grid* of each operand at the bake's finest voxel size"
-            " (band 3 voxels, more for offsets), then *SDF Grid Boolean*; *SDF Grid Offset* for the offset; the grid"
-            " minus its offset for the inward shell; a union then *SDF Grid Fillet* for the smooth union (it smooths"
-            " concave seams by iterations, not by a blend radius: of 1, 3, 10 and 30 iterations the one closest to"
-            " the reference is shown, and its error is mostly that difference in shape). Each grid is sampled"
-            " trilinearly at the very points our error is measured at, against the same reference"
-            " (`benchmarks/operations/peers.py`). Time: the node tree's evaluation with the operands' grids; ours:"
-            " the operands' builds plus the bake. Memory: OpenVDB's in-memory size; ours: the stored arrays and the"
-            " resident size (`stats.bytes_resident`).",
-            "",
-            "| scene | node | node s | node max error | node rms | node MiB | ours s (operands + bake) |"
-            " ours max error | ours rms | ours stored MiB | ours resident MiB |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
-        ]
-        for r in with_node:
-            n = r["node"]
-            label = n["operation"] + (f" ({n['iterations']} iterations)" if n.get("iterations") else "")
-            lines.append(f"| {r['scene']} | {label} | {n['seconds']:.2f} | {g(n['error']['max'])} |"
-                         f" {g(n['error']['rms'])} | {mib(n['error']['mem_bytes'])} |"
-                         f" {r['operand_build_seconds'] + r['bake_seconds']:.2f} | {g(r['error_vs_reference'])} |"
-                         f" {g(r['rms_vs_reference'])} | {mib(r['stored_bytes'])} | {mib(r['resident_bytes'])} |")
-    exact = [r for r in doc["rows"] if r.get("exact_boolean")]
-    if exact:
-        lines += ["", "## Closed operands, baked, against Blender's Exact mesh boolean (bar: IoU >= 0.99)", "",
-                  "The bake traced (`adf_addon.gl`) and the Exact solver's mesh rasterised by the same three cameras.",
-                  "", "| scene | Exact triangles | IoU per view | worst | met |", "|---|---|---|---|---|"]
-        for r in exact:
-            ious = [v["iou"] for v in r["exact_boolean"]["views"]]
-            lines.append(f"| {r['scene']} | {r['exact_boolean']['triangles']:,} | {', '.join(f'{x:.4f}' for x in ious)}"
-                         f" | {min(ious):.4f} | {'yes' if min(ious) >= 0.99 else 'no'} |")
-    walls = [r for r in doc["rows"] if r.get("wall")]
-    if walls:
-        lines += ["", "## Shell wall thickness on the exported mesh (bar: within one finest cell)", "",
-                  "*ADF to Mesh* of the bake (adaptivity 0); at each outer-skin vertex, the distance to the inner"
-                  " skin's triangles against the thickness.", "",
-                  "| scene | thickness | finest cell | outer / inner vertices | wall min–max | max deviation from t |"
-                  " p99 | met |", "|---|---|---|---|---|---|---|---|"]
-        for r in walls:
-            w = r["wall"]
-            lines.append(f"| {r['scene']} | {g(w['thickness'])} | {g(w['finest_cell'])} | {w['outer_vertices']:,} /"
-                         f" {w['inner_vertices']:,} | {g(w['wall_min'])}–{g(w['wall_max'])} |"
-                         f" {w['max_cells']:.2f} cells | {w['p99_cells']:.2f} cells |"
-                         f" {'yes' if w['max_cells'] <= 1.0 else 'no'} |")
+    lines += _peers_section(doc, g, mib) + _exact_section(doc) + _wall_section(doc, g)
     pics = [r for r in doc["rows"] if r.get("picture")]
     if pics:
         lines += ["", "## Pictures (the bakes, traced)", ""]
         lines += [f"{r['scene']}: ![{r['scene']}]({r['picture']})" for r in pics]
     return "\n".join(lines) + "\n"
+
+
+def _table(title: str, intro: list, header: str, rows: list) -> list:
+    """A report section: its title, intro lines, a table with ``header`` (cells joined by ``|``) and ``rows``."""
+    if not rows:
+        return []
+    cells = header.count("|") + 1
+    return ["", f"## {title}", "", *intro, "", f"| {header} |", "|" + "---|" * cells, *rows]
+
+
+def _peers_section(doc: dict, g, mib) -> list:
+    rows = []
+    for r in (r for r in doc["rows"] if r.get("node")):
+        n, e = r["node"], r["node"]["error"]
+        label = n["operation"] + (f" ({n['iterations']} iterations)" if n.get("iterations") else "")
+        rows.append(f"| {r['scene']} | {label} | {n['seconds']:.2f} | {g(e['max'])} | {g(e['rms'])} |"
+                    f" {mib(e['mem_bytes'])} | {r['operand_build_seconds'] + r['bake_seconds']:.2f} |"
+                    f" {g(r['error_vs_reference'])} | {g(r['rms_vs_reference'])} | {mib(r['stored_bytes'])} |"
+                    f" {mib(r['resident_bytes'])} |")
+    intro = [
+        f"Blender {doc.get('blender') or ''}: *Mesh to SDF Grid* of each operand at the bake's finest voxel size"
+        " (band 3 voxels, more for offsets), then *SDF Grid Boolean*; *SDF Grid Offset* for the offset; the grid"
+        " minus its offset for the inward shell; a union then *SDF Grid Fillet* for the smooth union (it smooths"
+        " concave seams by iterations, not by a blend radius: of 1, 3, 10 and 30 iterations the one closest to"
+        " the reference is shown, and its error is mostly that difference in shape). Each grid is sampled"
+        " trilinearly at the very points our error is measured at, against the same reference"
+        " (`benchmarks/operations/peers.py`). Time: the node tree's evaluation with the operands' grids; ours:"
+        " the operands' builds plus the bake. Memory: OpenVDB's in-memory size; ours: the stored arrays and the"
+        " resident size (`stats.bytes_resident`)."]
+    return _table("Peers: Blender's SDF Grid Boolean, SDF Grid Offset and SDF Grid Fillet", intro,
+                  "scene | node | node s | node max error | node rms | node MiB | ours s (operands + bake) |"
+                  " ours max error | ours rms | ours stored MiB | ours resident MiB", rows)
+
+
+def _exact_section(doc: dict) -> list:
+    rows = []
+    for r in (r for r in doc["rows"] if r.get("exact_boolean")):
+        ious = [v["iou"] for v in r["exact_boolean"]["views"]]
+        rows.append(f"| {r['scene']} | {r['exact_boolean']['triangles']:,} | {', '.join(f'{x:.4f}' for x in ious)}"
+                    f" | {min(ious):.4f} | {'yes' if min(ious) >= 0.99 else 'no'} |")
+    return _table("Closed operands, baked, against Blender's Exact mesh boolean (bar: IoU >= 0.99)",
+                  ["The bake traced (`adf_addon.gl`) and the Exact solver's mesh rasterised by the same three"
+                   " cameras."],
+                  "scene | Exact triangles | IoU per view | worst | met", rows)
+
+
+def _wall_section(doc: dict, g) -> list:
+    rows = []
+    for r in (r for r in doc["rows"] if r.get("wall")):
+        w = r["wall"]
+        rows.append(f"| {r['scene']} | {g(w['thickness'])} | {g(w['finest_cell'])} | {w['outer_vertices']:,} /"
+                    f" {w['inner_vertices']:,} | {g(w['wall_min'])}–{g(w['wall_max'])} | {w['max_cells']:.2f} cells |"
+                    f" {w['p99_cells']:.2f} cells | {'yes' if w['max_cells'] <= 1.0 else 'no'} |")
+    return _table("Shell wall thickness on the exported mesh (bar: within one finest cell)",
+                  ["*ADF to Mesh* of the bake (adaptivity 0); at each outer-skin vertex, the distance to the inner"
+                   " skin's triangles against the thickness."],
+                  "scene | thickness | finest cell | outer / inner vertices | wall min–max | max deviation from t |"
+                  " p99 | met", rows)
 
 
 def main(argv=None) -> None:
