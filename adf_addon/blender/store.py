@@ -397,10 +397,12 @@ def _samples_again(idp, metas: dict, stored: dict, extra: dict, source: str) -> 
         raise StorageError(f"{source}: the stored GPU pack names sample textures {sorted(metas)} "
                            "it cannot make again; rebuild the ADF")
     stats = extra.get("stats") or {}
+    if not isinstance(stats, dict):
+        raise StorageError(f"{source}: the stored GPU pack's stats are damaged; rebuild the ADF")
     try:
         made = sample_textures(load_adf(idp, copy=False), stats.get("brick_values", "u16"),
                                stats.get("brick_grid_bits"))
-    except (ValueError, TextureLimitError) as exc:
+    except (ValueError, TypeError, KeyError, TextureLimitError) as exc:  # damaged options: as damaged data
         raise StorageError(f"{source}: the stored GPU pack's samples cannot be made again ({exc}); "
                            "rebuild the ADF") from None
     # The stored index textures place the samples: they must be what the packer makes of this ADF now.

@@ -399,3 +399,20 @@ def test_fuzz_findings_give_clear_errors(small_adf, label):
     assert fragment in message and message.startswith("mesh 'Fuzz'"), message
     assert store.pack_info(idp) is None or isinstance(store.pack_info(idp), dict)
     assert check_readers(idp) == "error"
+
+
+@pytest.mark.parametrize("stats", ["x", [1], {"brick_values": 7}, {"brick_grid_bits": "many"}])
+def test_damaged_brick_pack_stats_give_a_clear_error(small_adf, stats):
+    """Found by the bpy fuzz (mutation 1451): a brick pack whose samples are made again on load read its
+    stats without checking them (AttributeError on a string)."""
+    from adf_addon.gpu import pack
+
+    group = base_group(small_adf, pack(small_adf, layout="brick"))
+    _edit_header(group, lambda h: h["extra"].update(stats=stats), key=store.PACK_KEY)
+    idp = FakeMesh({store.KEY: group})
+    assert store.load_adf(idp) is not None
+    with pytest.raises(StorageError) as info:
+        store.load_pack(idp)
+    message = _one_line(info.value)
+    assert message.startswith("mesh 'Fuzz'") and "rebuild the ADF" in message, message
+    assert check_readers(idp) == "error"
