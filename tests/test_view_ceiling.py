@@ -107,5 +107,8 @@ def test_a_budget_relaxes_the_ceiling_with_the_level(row, plans):
     tight = vp.plan_view(objects, row_camera(), 1.0, max_level=10, probes=probes, vary=True,
                          gpu_budget_mb=budget).adfs["row"]
     assert tight.relaxed and tight.level < var.level
-    if tight.ceiling is not None:
-        assert tight.ceiling.max_level == tight.level
+    # The relaxed plan keeps a ceiling, cut at its new level, with that level's threshold range.
+    assert tight.ceiling is not None and tight.ceiling.max_level == tight.level
+    assert np.all(tight.ceiling.levels <= var.ceiling.levels)
+    low, high = tight.threshold_range
+    assert low < tight.params.error <= high
