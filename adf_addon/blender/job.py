@@ -20,13 +20,14 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..core import Mesh, SignedDistance
 from ..core.build import build, check_tree_budget
 from ..core.errors import ADFError
+from ..core.params import BuildParams
 from ..core.rebuild import refine
 from ..core.stats import measure_error, summary
 from ..planning import planned_build
@@ -177,9 +178,14 @@ def run_task(task: BuildTask, progress: Callable[[str, float], None],
 
 
 def _for_view(task, mesh, params, distance, progress):
-    """A view-varying ADF: the previous view's refined where it can be (same mesh, lattice, threshold), else built."""
-    if task.previous is not None:
-        return refine(task.previous, task.ceiling, progress=progress, distance=distance, error=params.error)
+    """A view-varying ADF: the previous view's refined where it can be (same mesh, lattice, threshold), else built.
+
+    Any other setting changed since (kind, padding, sheet thickness, budget…) makes it a build: a refinement
+    keeps the previous ADF's settings.
+    """
+    previous = task.previous
+    if previous is not None and replace(BuildParams(**previous.params), max_level=params.max_level) == params:
+        return refine(previous, task.ceiling, progress=progress, distance=distance, error=params.error)
     return build(mesh, params, progress=progress, distance=distance, ceiling=task.ceiling, keep_source=True)
 
 

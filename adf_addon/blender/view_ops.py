@@ -139,7 +139,7 @@ class ViewPrepared(Prepared):
     source: str = "camera"
     #: Keys whose stored view-built ADF still fits this view (also in ``up_to_date``).
     kept: list = field(default_factory=list)
-    #: Keys refined from the previous view's ADF rather than built.
+    #: Keys refined from the previous view's ADF rather than built (filled from the results).
     refined: list = field(default_factory=list)
     camera: view_plan.ViewCamera | None = None
 
@@ -283,8 +283,6 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
             task = prepared.tasks[-1] if prepared.tasks and prepared.tasks[-1].name == key else None
             if task is not None and adf.ceiling is not None:
                 task.view = (inputs.camera, adf.placements)
-            if previous is not None and task is not None and task.previous is previous:
-                prepared.refined.append(key)
         for p in plan.skipped:
             self.report({"INFO"}, f"Skipped '{p.name}': {p.reason} (its ADF, if any, is left as it is)")
         for adf in plan.adfs.values():
@@ -382,6 +380,9 @@ class OBJECT_OT_adf_build_for_view(BuildOperatorMixin, bpy.types.Operator):
                 _SOURCES[r.task.name] = (r.task.source_hash, r.adf)
                 while len(_SOURCES) > _MAX_SOURCES:
                     _SOURCES.pop(next(iter(_SOURCES)))
+        # What the job did, not what it was offered: a changed setting makes a refinement a build.
+        prepared.refined = [r.task.name for r in results if r.adf is not None and r.task.ceiling is not None
+                            and ((r.adf.info or {}).get("rebuild") or {}).get("incremental")]
         if prepared.refined:
             self.report({"INFO"}, f"Refined for this view (not rebuilt): {', '.join(prepared.refined)}")
         outcome = BuildOperatorMixin._finish(self, context, prepared, results)

@@ -537,6 +537,19 @@ def case_view_varying_row(tmp):
     assert np.array_equal(fresh.sample_value, refined.sample_value)
     assert status.view_mark(obj, bpy.context, state_of(obj).header)[0] == "CHECKMARK"
 
+    # Another setting changed since (the memory budget): the same view builds again, it does not refine
+    # with the old settings.
+    from adf_addon.blender.prefs import get_prefs
+
+    owner = obj.data.adf_build if obj.data.adf_build.use_mesh_settings else get_prefs(bpy.context)
+    owner.max_memory_mb = 3000.0
+    assert bpy.ops.object.adf_build_for_view(**kw) == {"FINISHED"}
+    rebuilt = store.load_adf(obj.data)
+    assert not _plan()["rows"][0]["refined"] and rebuilt.info.get("rebuild") is None
+    assert rebuilt.params["max_memory_mb"] == 3000.0 and rebuilt.ceiling == refined.ceiling
+    assert np.array_equal(rebuilt.leaf_level, refined.leaf_level)  # the budget never bound: the same octree
+    refined = rebuilt
+
     # Saved and reopened: the ceiling is kept with the ADF.
     path = tmp / "row.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path))
