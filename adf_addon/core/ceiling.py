@@ -94,19 +94,24 @@ class LevelCeiling:
         coarser is allowed that much more error, so its threshold keeps the ratio the deepest region has."""
         return THRESHOLD_GROWTH ** (self.max_level - np.asarray(local_ceiling, dtype=np.float64))
 
+    def at_leaves(self, leaf_level: np.ndarray, leaf_coord: np.ndarray) -> np.ndarray:
+        """(N,) int64: :meth:`at` for leaves of mixed levels (levels (N,), coords (N, 3)), one lookup per level."""
+        out = np.empty(len(leaf_level), dtype=np.int64)
+        for level in np.unique(leaf_level):
+            idx = np.flatnonzero(leaf_level == level)
+            out[idx] = self.at(int(level), leaf_coord[idx])
+        return out
+
     def capped(self, leaf_level: np.ndarray, leaf_coord: np.ndarray) -> np.ndarray:
         """(N,) bool: leaves (levels (N,), coords (N, 3)) at their ceiling (where a plain build's max level
         would be): the ones the threshold report checks."""
-        out = np.zeros(len(leaf_level), dtype=bool)
-        for level in np.unique(leaf_level):
-            idx = np.flatnonzero(leaf_level == level)
-            out[idx] = ~self.may_split(int(level), leaf_coord[idx])
-        return out
+        return leaf_level >= self.at_leaves(leaf_level, leaf_coord)
 
-    def same_in(self, other: LevelCeiling, level: int, coords: np.ndarray) -> np.ndarray:
-        """(m,) bool: do both ceilings agree on every grid cell the boxes of ``coords`` (m, 3) at ``level`` overlap?"""
+    def changes_from(self, other: LevelCeiling) -> LevelCeiling:
+        """1 on the grid cells (of the finer grid) where the two ceilings differ, 0 elsewhere: its :meth:`at` is 0
+        exactly for the boxes over which they agree."""
         a, b = _common_grid(self, other)
-        return LevelCeiling((a != b).astype(np.uint8)).at(level, coords) == 0
+        return LevelCeiling((a != b).astype(np.uint8))
 
     def __eq__(self, other) -> bool:
         if not isinstance(other, LevelCeiling):

@@ -200,9 +200,11 @@ class SubtreeReuse:
 
     def __init__(self, previous: ADF, diff: MeshDiff, old_rims: Rims | None, ceiling: LevelCeiling | None = None):
         self.previous = previous
-        # Only where the old and the new level ceilings agree can a subtree be the previous one.
+        # Only where the old and the new level ceilings agree can a subtree be the previous one: the grid of
+        # their differences, computed once (None: the same ceiling everywhere).
         old = previous.ceiling or LevelCeiling.uniform(previous.max_level)
-        self._ceilings = None if (ceiling or old) == old else (old, ceiling or LevelCeiling.uniform(previous.max_level))
+        new = ceiling or old
+        self._ceiling_change = None if new == old else new.changes_from(old)
         self.diff = diff
         self.old_rims = old_rims
         self._starts = previous.leaf_start
@@ -239,9 +241,8 @@ class SubtreeReuse:
         if prev.kind != "global":
             leaf_here &= crossing | parent_same
         candidate = np.flatnonzero(evaluate & (split | leaf_here))
-        if self._ceilings is not None and len(candidate):
-            old, new = self._ceilings
-            candidate = candidate[new.same_in(old, level, coords[candidate])]
+        if self._ceiling_change is not None and len(candidate):
+            candidate = candidate[self._ceiling_change.at(level, coords[candidate]) == 0]
         keep = np.zeros(len(coords), dtype=bool)
         self.tested_cells += len(candidate)
         if len(candidate):

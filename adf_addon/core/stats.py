@@ -49,6 +49,19 @@ def band_points(distance: SignedDistance, width: float, n: int, rng: np.random.G
     return pts
 
 
+def near_surface_samples(field, width: float, n: int, rng: np.random.Generator, origin=None,
+                         size: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(points (k, 3), exact (k,))``: :func:`band_points` of ``n`` draws kept inside the cube ``origin``,
+    ``size`` (when given) and where ``field``'s exact |value| is within ``width``: the band every error of the
+    project is measured in (this module's ``band``, a view's projected error, the peers' grids)."""
+    pts = band_points(field, width, n, rng)
+    if origin is not None:
+        pts = pts[np.all((pts >= origin) & (pts <= origin + size), axis=1)]
+    exact = field.signed(pts)
+    keep = np.abs(exact) <= width
+    return pts[keep], exact[keep]
+
+
 def measure_error(adf: ADF, distance: SignedDistance, n_points: int = tol.error_points, seed: int = 0) -> dict:
     """Reconstruction error at fresh random points.
 
@@ -67,11 +80,8 @@ def measure_error(adf: ADF, distance: SignedDistance, n_points: int = tol.error_
     exact_box = distance.signed(box)
     err_box = sample(adf, box) - exact_box
     width = 2.0 * adf.finest_cell
-    band = band_points(distance, width, n_points, rng)
-    band = band[np.all((band >= adf.origin) & (band <= adf.origin + adf.size), axis=1)]
-    exact_band = distance.signed(band)
-    inside_band = np.abs(exact_band) <= width
-    err_band = sample(adf, band[inside_band]) - exact_band[inside_band]
+    band, exact_band = near_surface_samples(distance, width, n_points, rng, adf.origin, adf.size)
+    err_band = sample(adf, band) - exact_band
     out = {"box": _errors(err_box), "band": _errors(err_band), "seed": seed}
     if adf.kind == "surface":
         leaf, _, _ = locate(adf, box)

@@ -92,9 +92,9 @@ def ancestor_estimates(adf, candidates: np.ndarray, generations: int = 1) -> np.
     capped = candidates & capped_leaves(adf)
     for level in np.unique(adf.leaf_level[capped]):
         level = int(level)
-        idx = np.flatnonzero(capped & (adf.leaf_level == level))
         if level < generations:
             continue
+        idx = np.flatnonzero(capped & (adf.leaf_level == level))
         span = 1 << (L - level + generations - 1)  # the ancestor's half cell in finest cells
         # A leaf's own Morton code is its start shifted to its level, so its ancestor's is a further shift;
         # the leaves are in Morton order, so equal ancestors are adjacent (no sort).
@@ -132,11 +132,7 @@ def leaf_thresholds(adf, threshold: float):
     ceiling = getattr(adf, "ceiling", None)
     if ceiling is None or threshold <= 0:
         return threshold
-    out = np.empty(len(adf.leaf_level))
-    for level in np.unique(adf.leaf_level):
-        idx = np.flatnonzero(adf.leaf_level == level)
-        out[idx] = ceiling.threshold_scale(ceiling.at(int(level), adf.leaf_coord[idx]))
-    return threshold * out
+    return threshold * ceiling.threshold_scale(ceiling.at_leaves(adf.leaf_level, adf.leaf_coord))
 
 
 def unmet_leaves(adf, threshold: float, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -316,6 +316,7 @@ class PlannedADF:
             return float(threshold) == float(self.params.error)
         low, high = self.threshold_range
         return low < float(threshold) <= high
+
     @property
     def level(self) -> int:
         return int(self.params.max_level)
@@ -546,10 +547,10 @@ def _fit_budget(result: ViewPlan, kind: str, max_memory_mb: float, min_level: in
     floor = 0
     for a in reversed(order):
         while a.relaxed and drop(a) > floor:
-            before = (a.params, a.info, a.ceiling, a.ceiling_facts)
+            before = (a.params, a.info, a.ceiling, a.ceiling_facts, a.threshold_range)
             replan(a, a.level + 1)
             if not result.fits:
-                a.params, a.info, a.ceiling, a.ceiling_facts = before
+                a.params, a.info, a.ceiling, a.ceiling_facts, a.threshold_range = before
                 a.relaxed = True
                 break
         floor = max(floor, drop(a))

@@ -29,7 +29,7 @@ cube is cut into a ``2**GRID_LEVEL`` grid, and each grid cell gets the level its
   (:meth:`adf_addon.core.ceiling.LevelCeiling.threshold_scale`).
 
 The projected-error promise stays the one-level plan's: each region's error, predicted by the same model,
-times its own demand, is within the pixel error. ``benchmarks/scene`` measures it (``--row``).
+times its own demand, is within the pixel error. ``benchmarks/view_row`` measures it (:func:`projected_error`).
 """
 
 from __future__ import annotations
@@ -146,21 +146,17 @@ def view_ceiling(mesh, placements, camera: ViewCamera, pixel_error: float, probe
 def projected_error(adf, distance, camera: ViewCamera, placements, n_points: int = 50_000, seed: int = 0) -> dict:
     """The near-surface error of ``adf`` as each placement's camera sees it, point by point.
 
-    ``n_points`` fresh area-weighted points within two finest cells of the surface (:func:`.stats.band_points`);
-    at each one in view, ``|adf - exact| * pixels per local unit there`` (the camera's own measure times the
-    placement's stretch). Returns ``{"points", "max", "p99", "worst_at"}`` (``worst_at``: the local point).
+    ``n_points`` fresh area-weighted points within two finest cells of the surface
+    (:func:`adf_addon.core.stats.near_surface_samples`); at each one in view, ``|adf - exact| * pixels per
+    local unit there`` (the camera's own measure times the placement's stretch). Returns
+    ``{"points", "max", "p99", "worst_at"}`` (``worst_at``: the local point).
     """
     from ..core.sampling import sample
     from ..core.sheets import field_of
-    from ..core.stats import band_points
+    from ..core.stats import near_surface_samples
 
-    field = field_of(adf, distance)
-    rng = np.random.default_rng(seed)
-    width = 2.0 * adf.finest_cell
-    pts = band_points(distance, width, n_points, rng)
-    pts = pts[np.all((pts >= adf.origin) & (pts <= adf.origin + adf.size), axis=1)]
-    exact = field.signed(pts)
-    pts, exact = pts[np.abs(exact) <= width], exact[np.abs(exact) <= width]
+    pts, exact = near_surface_samples(field_of(adf, distance), 2.0 * adf.finest_cell, n_points,
+                                      np.random.default_rng(seed), adf.origin, adf.size)
     err = np.abs(sample(adf, pts) - exact)
     px = np.zeros(len(pts))
     for world, stretch in placements:

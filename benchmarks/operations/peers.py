@@ -55,9 +55,7 @@ def run_blender(jobs: list[dict], timeout: float = 1800.0) -> list[dict]:
 
 def grid_error(vdb_path: str, points: np.ndarray, reference: np.ndarray) -> dict:
     """|grid - reference| at ``points`` (the grid sampled trilinearly): max, p99, rms."""
-    vdb = fe.openvdb_module()
-    grids, _ = vdb.readAll(vdb_path)
-    grid = next(g for g in grids if isinstance(g, vdb.FloatGrid))
+    grid = fe.read_float_grid(vdb_path)
     err = np.abs(fe.sample_grid(grid, points) - reference)
     return {"max": float(err.max()), "p99": float(np.percentile(err, 99)), "rms": float(np.sqrt(np.mean(err**2))),
             "mem_bytes": int(grid.memUsage())}

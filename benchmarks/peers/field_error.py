@@ -84,19 +84,23 @@ def sample_grid(grid, points: np.ndarray) -> np.ndarray:
     return out
 
 
+def read_float_grid(path: str):
+    """The first float grid of a ``.vdb`` file (the SDF grid a peer saved)."""
+    vdb = openvdb_module()
+    grids, _ = vdb.readAll(path)
+    return next(g for g in grids if isinstance(g, vdb.FloatGrid))
+
+
 def band_error(sample, distance, width: float, n: int, seed: int = 0) -> dict:
     """``{"points", "max", "rms", "p99"}`` of |sample - exact| at fresh points within ``width`` of the surface.
 
-    ``sample(points (k, 3)) -> (k,)``; the points are ``core.stats.band_points`` of ``n`` draws from
-    ``default_rng(seed)`` kept where the exact |d| <= width, as ``core.stats.measure_error``'s band.
+    ``sample(points (k, 3)) -> (k,)``; the points are ``core.stats.near_surface_samples`` of ``n`` draws from
+    ``default_rng(seed)``, as ``core.stats.measure_error``'s band.
     """
-    from adf_addon.core.stats import band_points
+    from adf_addon.core.stats import near_surface_samples
 
-    rng = np.random.default_rng(seed)
-    pts = band_points(distance, width, n, rng)
-    exact = distance.signed(pts)
-    keep = np.abs(exact) <= width
-    err = np.abs(sample(pts[keep]) - exact[keep])
+    pts, exact = near_surface_samples(distance, width, n, np.random.default_rng(seed))
+    err = np.abs(sample(pts) - exact)
     if not len(err):
         return {"points": 0, "max": None, "rms": None, "p99": None}
     return {"points": int(len(err)), "max": float(err.max()), "rms": float(np.sqrt(np.mean(err * err))),

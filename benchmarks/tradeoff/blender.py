@@ -34,9 +34,7 @@ def _node_grid_error(distance, width: float, points: int):
     from ..peers import field_error as fe
 
     def read(path):
-        vdb = fe.openvdb_module()
-        grids, _ = vdb.readAll(path)
-        grid = next(g for g in grids if isinstance(g, vdb.FloatGrid))
+        grid = fe.read_float_grid(path)
         return fe.band_error(lambda p: fe.sample_grid(grid, p), distance, width, points)
 
     return read
