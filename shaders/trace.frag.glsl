@@ -37,7 +37,10 @@
  *
  * A sheet leaf (corners on both sides of a sheet, lib/adf_query.glsl) is never skipped by the
  * corner bound: its field min(plain, |x| - T) dips between its corners; its first root is the
- * earlier of the two terms' (lib/adf_leaf.glsl).
+ * earlier of the two terms' (lib/adf_leaf.glsl). A rim leaf (it holds a sheet's end, core/rims.py) likewise:
+ * min(plain, sqrt(x^2 + max(e, 0)^2) - T) with e = max(e1, e2) (min at a concave vertex); where a closed part
+ * reaches it, its surface is found in the slab |x| <= T + threshold cut at e <= threshold, and elsewhere the
+ * tracer draws the sheet itself (below).
  *
  * Optional over-relaxation (params.relax, Keinert et al. 2014): the step from
  * the exit is multiplied by params.omega; when the next leaf's entry lies
@@ -135,13 +138,22 @@ void main()
     vec4 lo, hi;
     int leaf = adf_leaf_at(p, level, probes, lo, hi);
     leaf_level = level;
-    int sheet = 0; /* a sheet leaf: its field is min(plain, |x| - T) (lib/adf_query.glsl) */
-    vec4 sheet_lo = lo;
+    int sheet = 0; /* a sheet leaf: its field is min(plain, |x| - T); a rim leaf (>= ADF_RIM_CODE): lib/adf_query.glsl */
+    vec4 sheet_lo = lo; /* a sheet leaf's x; a rim leaf's x ... */
     vec4 sheet_hi = hi;
-#if ADF_SHEETS /* compiled in only for an ADF with sheet leaves (shading.interface.sheets_variant) */
+    vec4 rim_lo = lo; /* ... its e1 ... */
+    vec4 rim_hi = hi;
+    vec4 rim2_lo = lo; /* ... and its e2 */
+    vec4 rim2_hi = hi;
+#if ADF_SHEETS /* compiled in only for an ADF with sheet or rim leaves (shading.interface.sheets_variant) */
     if (adf_sheet_split >= 0) {
       sheet = adf_sheet_mask(leaf);
-      adf_sheet_corners(sheet, sheet_lo, sheet_hi);
+      if (sheet >= ADF_RIM_CODE) {
+        adf_rim_corners(sheet, sheet_lo, sheet_hi, rim_lo, rim_hi, rim2_lo, rim2_hi);
+      }
+      else {
+        adf_sheet_corners(sheet, sheet_lo, sheet_hi);
+      }
     }
 #endif
     float cells = float(1 << level);
@@ -153,8 +165,23 @@ void main()
     vec3 ta = (ro + a * rd) * cells - cell;
     vec3 tb = (ro + b * rd) * cells - cell;
     bool jumped = span.x > t_clear; /* leaves between t_clear and this one were jumped over */
+    /* A rim leaf's surface is solved for, not marched to. Where only its sheet is (not mixed), the tracer
+     * draws the sheet itself, offset by iso: the slab |x| <= max(iso, 0) cut at e <= iso, to 1% of eps. The
+     * shell's half thickness T and the hit tolerance eps exist for a marched zero-thickness sheet; here they
+     * would widen the outline by T + eps, which a grazing view of a thin strip shows (core/rims.py). */
+    bool rim_pure = sheet >= ADF_RIM_CODE && !adf_rim_mixed(sheet);
+    float th = rim_pure ? params.iso + 0.01 * eps_u * adf_size : threshold;
+    float slab = rim_pure ? max(params.iso, 0.0) + 0.01 * eps_u * adf_size : adf_sheet_half + threshold;
     float g_a = trilinear(lo, hi, ta) - threshold;
-    if (sheet != 0) {
+    if (rim_pure) { /* within the solve's tolerance of the sheet at the entry: a hit */
+      g_a = adf_rim_box(trilinear(sheet_lo, sheet_hi, ta),
+                        adf_rim_outline(trilinear(rim_lo, rim_hi, ta), trilinear(rim2_lo, rim2_hi, ta), sheet), slab, th)
+            - 0.01 * eps_u * adf_size;
+    }
+    else if (sheet >= ADF_RIM_CODE) {
+      g_a = adf_rim_value(lo, hi, sheet_lo, sheet_hi, rim_lo, rim_hi, rim2_lo, rim2_hi, sheet, ta) - threshold;
+    }
+    else if (sheet != 0) {
       g_a = adf_sheet_value(lo, hi, sheet_lo, sheet_hi, ta) - threshold;
     }
     if (jumped && omega > 1.0 && g_a > 0.0
@@ -182,7 +209,20 @@ void main()
     float g_b;
     vec4 corner_min = min(lo, hi);
     if (sheet != 0) {
-      float s = adf_sheet_first_root(lo, hi, sheet_lo, sheet_hi, ta, tb, threshold, 0.01 * eps_u * adf_size, g_b);
+      float s = sheet >= ADF_RIM_CODE
+        ? adf_rim_first_root(lo, hi, sheet_lo, sheet_hi, rim_lo, rim_hi, rim2_lo, rim2_hi, sheet, ta, tb, th, slab,
+                             0.01 * eps_u * adf_size, g_b)
+        : adf_sheet_first_root(lo, hi, sheet_lo, sheet_hi, ta, tb, threshold, 0.01 * eps_u * adf_size, g_b);
+      if (rim_pure) {
+        /* The step from b: the box is a distance bound to the drawn sheet (x and e are distances), which lies
+         * inside the shell: the shell's own value is negative all around the sheet and would stall the ray.
+         * Within the solve's tolerance of the sheet where the leaf ends, that is the hit (a smaller step
+         * could not leave the leaf's face). */
+        float e_b = adf_rim_outline(trilinear(rim_lo, rim_hi, tb), trilinear(rim2_lo, rim2_hi, tb), sheet);
+        float box_b = adf_rim_box(trilinear(sheet_lo, sheet_hi, tb), e_b, slab, th);
+        s = s < 0.0 && box_b <= 0.01 * eps_u * adf_size ? 1.0 : s;
+        g_b = box_b - eps_u * adf_size;
+      }
       if (s >= 0.0) {
         t = a + s * (b - a);
         status = STATUS_HIT;

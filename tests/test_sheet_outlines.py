@@ -38,8 +38,9 @@ def test_rim_pixels_of_a_square():
     hit[2:7, 2:7] = True
     rim = outlines.rim_pixels(hit)
     assert rim.sum() == 16 and not rim[3:6, 3:6].any() and rim[2, 2] and rim[6, 4]
-    full = np.ones((4, 4), bool)  # the image border counts as "not a hit"
-    assert outlines.rim_pixels(full).sum() == 12
+    full = np.ones((4, 4), bool)  # where a shape leaves the frame the border is no outline ...
+    assert outlines.rim_pixels(full).sum() == 0
+    assert outlines.rim_pixels(full, border=True).sum() == 12  # ... unless asked to count it
 
 
 @pytest.mark.gl
@@ -51,7 +52,11 @@ def test_outlines_quick(tmp_path):
     (row,) = doc["rows"]
     # At z = 0 the star lies on the domain's centre plane, a lattice plane of every level: no sheet leaves.
     assert row["mesh"] == "5-pointed star" and row["leaves"] > 0 and row["sheet_leaves"] == 0
-    assert row["iou"] > 0.9 and row["rim_pixels"] > 50 and row["hole_pixels"] >= 0
-    # The rim's hit points lie on the star's plane near its outline: within a few finest cells (level 6).
-    assert 0.0 <= row["rim_median_cells"] <= row["rim_max_cells"] < 6.0, row
+    # Rim leaves hold the outline (core/rims.py): the traced star is the rasterised one, no holes, and looked at
+    # closely its outline lies where the mesh's does, to the quarter cell (measured: 0.02).
+    assert row["rim_leaves"] > 0 and row["iou"] >= row["iou_bar"] == 0.99 and row["hole_pixels"] == 0, row
+    assert row["zoom_rim_pixels"] > 500 and row["zoom_rim_max_cells"] <= 0.25, row
+    assert row["zoom_outline_max_cells"] <= 0.25, row
+    # The full frame's rim pixels lie within about a pixel of the outline (a pixel is most of a cell at level 8).
+    assert 0.0 <= row["rim_median_cells"] <= row["rim_max_cells"] < 1.0, row
     assert "| 5-pointed star |" in (tmp_path / "sheet-outlines-quick.md").read_text()

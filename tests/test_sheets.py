@@ -291,6 +291,7 @@ def test_sheet_leaves_straddle_the_sheet_and_their_orientation_does_not_matter()
     assert adf.sheet_count > 100 and np.all(agree | disagree)
     assert np.all((height.min(axis=1) < 0) & (height.max(axis=1) > 0))
     flipped = ADF(adf.origin, adf.size, adf.max_level, adf.kind, adf.leaf_level, adf.sample_value,
-                  sheet_leaf=adf.sheet_leaf, sheet_mask=~adf.sheet_mask, sheet_half=adf.sheet_half)
+                  sheet_leaf=adf.sheet_leaf, sheet_mask=~adf.sheet_mask, sheet_half=adf.sheet_half,
+                  rim_leaf=adf.rim_leaf, rim_value=adf.rim_value, rim_code=adf.rim_code)
     p = np.random.default_rng(4).uniform(*mesh.bounds, size=(5000, 3))
     np.testing.assert_allclose(sample(flipped, p), sample(adf, p), atol=1e-12)

@@ -58,6 +58,15 @@ class ADF:
     sheet_leaf: np.ndarray | None = None
     sheet_mask: np.ndarray | None = None
     sheet_half: float = 0.0
+    #: Rim leaves (:mod:`.rims`): (R,) int32 ascending leaf indices, none of them a sheet leaf, and (R, 24)
+    #: float32 per-corner channels: ``x`` (signed distance to the sheet's plane) at corners 0..7, then ``e1``
+    #: and ``e2`` (in-plane signed distances to the outline's lines). Empty without rims (and for files
+    #: written before them).
+    rim_leaf: np.ndarray | None = None
+    rim_value: np.ndarray | None = None
+    #: (R,) uint8 bits (:data:`.rims.MIXED`: a closed part reaches the leaf, its field keeps the plain term;
+    #: :data:`.rims.CONCAVE`: its outline is ``min(e1, e2)``, else ``max``).
+    rim_code: np.ndarray | None = None
     #: What it was built from, for incremental rebuilds (:class:`.source.BuildSource`); None unless kept.
     source: object | None = field(default=None, repr=False)
     #: The level ceiling it was built with (:class:`.ceiling.LevelCeiling`), when it varies with position;
@@ -78,6 +87,12 @@ class ADF:
         self.sheet_mask = np.ascontiguousarray(np.zeros(0) if self.sheet_mask is None else self.sheet_mask,
                                                dtype=np.uint8).reshape(-1)
         self.sheet_half = float(self.sheet_half)
+        self.rim_leaf = np.ascontiguousarray(np.zeros(0) if self.rim_leaf is None else self.rim_leaf,
+                                             dtype=np.int32).reshape(-1)
+        self.rim_value = np.ascontiguousarray(np.zeros((0, 24)) if self.rim_value is None else self.rim_value,
+                                              dtype=np.float32)
+        self.rim_code = np.ascontiguousarray(np.zeros(0) if self.rim_code is None else self.rim_code,
+                                              dtype=np.uint8).reshape(-1)
         if self.derived is not None:
             coord, keys, corner = self.derived
             self.__dict__["leaf_coord"] = coord
@@ -117,6 +132,7 @@ class ADF:
         if not np.all(np.isfinite(self.sample_value)):
             raise StorageError("sample_value contains NaN or infinite distances")
         self._validate_sheets()
+        self._validate_rims()
 
     def _validate_sheets(self) -> None:
         k = len(self.sheet_leaf)
@@ -131,6 +147,22 @@ class ADF:
             raise StorageError("sheet_leaf must be ascending leaf indices within the octree")
         if np.any((self.sheet_mask == 0) | (self.sheet_mask == 255)):
             raise StorageError("a sheet leaf's side mask must mix both sides (not 0 or 255)")
+
+    def _validate_rims(self) -> None:
+        r = len(self.rim_leaf)
+        if self.rim_value.shape != (r, 24):
+            raise StorageError(f"rim_value must be ({r}, 24) for {r} rim leaves, got {self.rim_value.shape}")
+        if self.rim_code.shape != (r,) or np.any(self.rim_code > 3):
+            raise StorageError(f"rim_code must hold one code 0..3 per rim leaf ({r}), got {self.rim_code.shape}")
+        if not r:
+            return
+        leaf = self.rim_leaf
+        if leaf[0] < 0 or leaf[-1] >= self.leaf_count or np.any(np.diff(leaf) <= 0):
+            raise StorageError("rim_leaf must be ascending leaf indices within the octree")
+        if not np.all(np.isfinite(self.rim_value)):
+            raise StorageError("rim_value contains NaN or infinite distances")
+        if np.intersect1d(leaf, self.sheet_leaf).size:
+            raise StorageError("a leaf cannot be both a rim leaf and a sheet leaf")
 
     # ----------------------------------------------------------- derived data
     @property
@@ -211,6 +243,18 @@ class ADF:
         """Number of sheet leaves (:mod:`.sheets`)."""
         return int(len(self.sheet_leaf))
 
+    @property
+    def rim_count(self) -> int:
+        """Number of rim leaves (:mod:`.rims`)."""
+        return int(len(self.rim_leaf))
+
+    @cached_property
+    def leaf_rim_index(self) -> np.ndarray:
+        """(N,) int32 row of every leaf in ``rim_value``: -1 for a leaf without a rim (dense copy)."""
+        out = np.full(self.leaf_count, -1, dtype=np.int32)
+        out[self.rim_leaf] = np.arange(self.rim_count, dtype=np.int32)
+        return out
+
     @cached_property
     def leaf_sheet_mask(self) -> np.ndarray:
         """(N,) uint8 side mask of every leaf: 0 for a plain leaf (dense copy of the sparse table)."""
@@ -229,6 +273,10 @@ class ADF:
         if self.sheet_count:
             out["sheet_leaf"] = self.sheet_leaf
             out["sheet_mask"] = self.sheet_mask
+        if self.rim_count:
+            out["rim_leaf"] = self.rim_leaf
+            out["rim_value"] = self.rim_value
+            out["rim_code"] = self.rim_code
         if self.ceiling is not None:
             out["level_ceiling"] = self.ceiling.levels
         return out

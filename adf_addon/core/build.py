@@ -45,6 +45,7 @@ from .distance import SignedDistance
 from .errors import BudgetError, ParameterError
 from .mesh import Mesh
 from .params import BYTES_PER_CACHED_SAMPLE, BYTES_PER_CELL, BYTES_PER_FACE, BuildParams
+from .rims import RimReach, rim_reach
 from .sample_cache import CORNER27 as _CORNER27
 from .sample_cache import GRID27 as _GRID27
 from .sample_cache import TEST27 as _TEST27
@@ -265,6 +266,8 @@ class _Setup:
     t_sheets: float
     oracle_seconds: dict
     ceiling: LevelCeiling | None
+    #: The sheets' boundary edges (core/rims.py), None without sheets or rims: cells holding one split.
+    rims: RimReach | None = None
 
 
 def _setup(mesh: Mesh, params: BuildParams, distance: SignedDistance, reuse, ceiling) -> _Setup:
@@ -296,7 +299,7 @@ def _setup(mesh: Mesh, params: BuildParams, distance: SignedDistance, reuse, cei
     if tree_bytes + BYTES_PER_CELL + 8 * BYTES_PER_CACHED_SAMPLE > params.max_memory_bytes:
         raise BudgetError(f"memory budget of {params.max_memory_mb} MiB cannot hold even one cell")
     return _Setup(origin, size, L, threshold, thickness, field, sheets, cache, tree_bytes, warnings,
-                  distance.init_seconds, t_start, t_sheets, dict(distance.seconds), ceiling)
+                  distance.init_seconds, t_start, t_sheets, dict(distance.seconds), ceiling, rim_reach(field))
 
 
 @dataclass
@@ -445,6 +448,12 @@ def _evaluate(setup: _Setup, params: BuildParams, level: int, cells: _Cells, idx
     else:
         split = _split_by_children(params.kind, children_absmin, err, exceeds, params.surface_tolerance,
                                    half_diag / 2.0, crossing[idx])
+    if setup.rims is not None:
+        # A cell holding a sheet's rim splits to its ceiling: the outline is a curve that 19 test points can
+        # miss (a narrow arm, a notch), and only a rim leaf places its end (core/rims.py).
+        span = setup.size / (1 << level)
+        split |= setup.rims.near_boxes(setup.origin + evaluated_coords * span, np.full(len(idx), span),
+                                       0.5 * setup.thickness)
     return _Evaluated(idx, err, values27, margins27, children_absmin, split, same)
 
 
@@ -656,8 +665,9 @@ def build(
         info = adf.info
     t_sides = time.perf_counter()
     attach_side_masks(adf, setup.field)  # sheet leaves: the shell holds between lattice planes (core/sheets.py)
-    if adf.sheet_count:
+    if adf.sheet_count or adf.rim_count:
         adf.info["sheets"]["sheet_leaves"] = adf.sheet_count
+        adf.info["sheets"]["rim_leaves"] = adf.rim_count
     t_sides = time.perf_counter() - t_sides
     info["seconds"]["sheets"] += t_sides
     info["seconds"]["assemble"] = time.perf_counter() - t0 - t_sides  # the side masks count as sheets, once

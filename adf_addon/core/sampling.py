@@ -16,6 +16,15 @@ the shell term is the smaller inside the leaf, by convexity of ``|.|``; the
 min keeps a corner inside a closed part — the solid a sheet is attached to —
 inside.)
 
+A *rim leaf* (:mod:`.rims`: it holds the end of a sheet) interpolates three
+more per-corner channels, ``x`` (signed distance to its sheet's plane) and
+``e1``, ``e2`` (in-plane signed distances to the outline's lines), and returns
+``min(plain, sqrt(x^2 + max(e, 0)^2) - T)`` with ``e = max(e1, e2)`` (``min``
+at a concave vertex): beside a straight rim the exact distance to the shell of
+a half-plane, a lower bound of it beyond a convex vertex, so the shell ends
+where the mesh's outline does (and the tracer draws the sheet itself there,
+``shaders/trace.frag.glsl``).
+
 Points outside the cube are clamped onto it and the distance to the cube is
 added: a value that stays a conservative step for a sphere tracer (it never
 exceeds the true distance to the surface by more than the field's own error)
@@ -78,6 +87,34 @@ def sheet_corners(adf: ADF, leaf: np.ndarray, values: np.ndarray):
     return sel, side_signs(mask[sel]) * (values[sel] + adf.sheet_half)
 
 
+def rim_corners(adf: ADF, leaf: np.ndarray):
+    """``(sel, x, e1, e2, code)``: which of the (N,) ``leaf`` are rim leaves, their (K, 8) ``x``, ``e1``, ``e2``
+    corners and (K,) codes (:data:`.rims.MIXED`, :data:`.rims.CONCAVE`)."""
+    if not adf.rim_count:
+        z = np.zeros((0, 8))
+        return np.zeros(len(leaf), dtype=bool), z, z, z, np.zeros(0, dtype=np.int64)
+    row = adf.leaf_rim_index[leaf]
+    sel = row >= 0
+    v = adf.rim_value[row[sel]].astype(np.float64)
+    return sel, v[:, :8], v[:, 8:16], v[:, 16:], adf.rim_code[row[sel]].astype(np.int64)
+
+
+def rim_outline(e1: np.ndarray, e2: np.ndarray, code: np.ndarray) -> np.ndarray:
+    """A rim leaf's interpolated outline channel: ``max(e1, e2)``, ``min`` where ``code`` says concave."""
+    return np.where(code & 2, np.minimum(e1, e2), np.maximum(e1, e2))
+
+
+def rim_shell(x: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """A rim leaf's distance to its sheet from interpolated ``x`` and ``e``: ``sqrt(x^2 + max(e, 0)^2)``."""
+    return np.sqrt(x * x + np.maximum(e, 0.0) ** 2)
+
+
+def rim_field(x: np.ndarray, e: np.ndarray, half: float) -> np.ndarray:
+    """A rim leaf's shell term: ``sqrt(x^2 + max(e, 0)^2) - T``, the distance to the sheet's shell beside its
+    outline's lines."""
+    return rim_shell(x, e) - half
+
+
 def sample(adf: ADF, points: np.ndarray) -> np.ndarray:
     """(N,) float64 reconstructed signed distance at (N, 3) mesh-space ``points``."""
     leaf, t, outside = locate(adf, points)
@@ -87,6 +124,11 @@ def sample(adf: ADF, points: np.ndarray) -> np.ndarray:
     sel, x = sheet_corners(adf, leaf, values)
     if sel.any():
         d[sel] = np.minimum(d[sel], np.abs(np.einsum("nc,nc->n", w[sel], x)) - adf.sheet_half)
+    sel, x, e1, e2, code = rim_corners(adf, leaf)
+    if sel.any():
+        xs = np.einsum("nc,nc->n", w[sel], x)
+        es = rim_outline(np.einsum("nc,nc->n", w[sel], e1), np.einsum("nc,nc->n", w[sel], e2), code)
+        d[sel] = np.minimum(d[sel], rim_field(xs, es, adf.sheet_half))
     return d + outside
 
 
@@ -106,6 +148,30 @@ def gradient(adf: ADF, points: np.ndarray) -> np.ndarray:
         shell = np.abs(xs) - adf.sheet_half < np.einsum("nc,nc->n", w, v[sel])
         side = np.where(xs < 0, -1.0, 1.0)
         v[np.flatnonzero(sel)[shell]] = (x * side[:, None])[shell]
+    g = trilinear_gradient(v, t)
+    sel, x, e1, e2, code = rim_corners(adf, leaf)
+    if sel.any():
+        # Where the shell term is the smaller: (x grad x + e+ grad e) / length, e being e1 or e2, whichever
+        # the max / min takes.
+        idx = np.flatnonzero(sel)
+        w = trilinear_weights(t[idx])
+        xs = np.einsum("nc,nc->n", w, x)
+        a, b = np.einsum("nc,nc->n", w, e1), np.einsum("nc,nc->n", w, e2)
+        e_raw = rim_outline(a, b, code)
+        second = e_raw != a
+        es = np.maximum(e_raw, 0.0)
+        length = rim_shell(xs, es)
+        shell = rim_field(xs, e_raw, adf.sheet_half) < np.einsum("nc,nc->n", w, v[idx])
+        gx = trilinear_gradient(x, t[idx])
+        ge = np.where(second[:, None], trilinear_gradient(e2, t[idx]), trilinear_gradient(e1, t[idx]))
+        g_shell = (xs[:, None] * gx + es[:, None] * ge) / np.maximum(length, 1e-300)[:, None]
+        g[idx[shell]] = g_shell[shell]
+    cell = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[leaf].astype(np.int64))
+    return g / cell[:, None]
+
+
+def trilinear_gradient(v: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(N, 3) d/dt of the trilinear interpolant of (N, 8) corner values ``v`` at local ``t`` (N, 3)."""
     g = np.zeros((len(t), 3))
     for axis in range(3):
         others = [a for a in range(3) if a != axis]
@@ -115,8 +181,7 @@ def gradient(adf: ADF, points: np.ndarray) -> np.ndarray:
             for a in others:
                 w = w * (t[:, a] if bits[a] else 1.0 - t[:, a])
             g[:, axis] += w * v[:, c]
-    cell = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[leaf].astype(np.int64))
-    return g / cell[:, None]
+    return g
 
 
 def leaf_level_at(adf: ADF, points: np.ndarray) -> np.ndarray:

@@ -350,10 +350,18 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
 
 
 def attach_side_masks(adf, field) -> None:
-    """Give ``adf`` its sheet leaves (in place) when ``field`` is a :class:`SheetField`; a no-op otherwise."""
+    """Give ``adf`` its rim leaves and sheet leaves (in place) when ``field`` is a :class:`SheetField`; a no-op
+    otherwise. A leaf that holds a rim (:mod:`.rims`) is a rim leaf, never also a sheet leaf."""
     if not isinstance(field, SheetField):
         return
+    from .rims import rim_channels
+
+    rim_leaf, rim_value, rim_code = rim_channels(adf, field)
     leaf, mask = side_masks(adf, field)
-    adf.sheet_leaf, adf.sheet_mask, adf.sheet_half = leaf, mask, 0.5 * field.thickness
-    adf.__dict__.pop("leaf_sheet_mask", None)
+    plain = ~np.isin(leaf, rim_leaf)
+    adf.sheet_leaf, adf.sheet_mask, adf.sheet_half = leaf[plain], mask[plain], 0.5 * field.thickness
+    adf.rim_leaf, adf.rim_value, adf.rim_code = rim_leaf, rim_value, rim_code
+    for cached in ("leaf_sheet_mask", "leaf_rim_index"):
+        adf.__dict__.pop(cached, None)
     adf._validate_sheets()
+    adf._validate_rims()

@@ -136,7 +136,8 @@ def summary(adf: ADF) -> dict:
         "surface_stopped_by_max_level": info.get("surface_stopped_by_max_level"),
         "crack_free": info.get("crack_free"),
         # The stored sheet leaves (core/sheets.py) are the authority on how many leaves hold a shell.
-        "sheets": _sheet_stats(info["sheets"], adf.sheet_count) if info.get("sheets") else info.get("sheets"),
+        "sheets": (_sheet_stats(info["sheets"], adf.sheet_count, adf.rim_count) if info.get("sheets")
+                   else info.get("sheets")),
         "threshold_unmet": info.get("threshold_unmet"),
         "rebuild": info.get("rebuild"),  # an incremental rebuild's facts (core/rebuild.py), None for a build
         "params": adf.params,
@@ -150,8 +151,9 @@ def resident_bytes(adf: ADF) -> int:
     return 73 * n + 12 * s + 32
 
 
-def _sheet_stats(summary: dict, sheet_leaves: int) -> dict:
+def _sheet_stats(summary: dict, sheet_leaves: int, rim_leaves: int) -> dict:
     """The build's sheet summary for the stats: counts and parts, without the rebuild's list of face indices."""
     out = {k: v for k, v in summary.items() if k != "face_list"}
     out["sheet_leaves"] = sheet_leaves
+    out["rim_leaves"] = rim_leaves
     return out

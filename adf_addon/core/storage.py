@@ -7,7 +7,9 @@ document in a 0-d unicode array::
      "params": {...}, "info": {...}, "sheet_half": 0.0}
 
 plus, for an ADF with sheet leaves, ``sheet_leaf`` (K,) int32 and ``sheet_mask``
-(K,) uint8 (optional: files without them load as "no sheet leaves"), and for an ADF kept for
+(K,) uint8 (optional: files without them load as "no sheet leaves"), for an ADF with rim leaves
+``rim_leaf`` (R,) int32, ``rim_value`` (R, 24) float32 and ``rim_code`` (R,) uint8 (:mod:`.rims`; optional
+the same way, all three or none), and for an ADF kept for
 incremental rebuilds ``source_vertices`` (V, 3) float64, ``source_faces`` (F, 3) int64,
 ``source_exact`` (S,) float64 and ``source_margin`` (S,) float32 (:mod:`.source`; all four or none),
 and for an ADF whose level ceiling varies with position ``level_ceiling`` (n, n, n) uint8 (:mod:`.ceiling`).
@@ -43,6 +45,10 @@ SCHEMA = {
 OPTIONAL = {
     "sheet_leaf": (np.dtype(np.int32), 1),
     "sheet_mask": (np.dtype(np.uint8), 1),
+    # Rim leaves (core/rims.py): their indices and per-corner plane / outline distances.
+    "rim_leaf": (np.dtype(np.int32), 1),
+    "rim_value": (np.dtype(np.float32), 2),
+    "rim_code": (np.dtype(np.uint8), 1),
     # What the ADF was built from (core/source.py), only when kept for incremental rebuilds.
     "source_vertices": (np.dtype(np.float64), 2),
     "source_faces": (np.dtype(np.int64), 2),
@@ -51,6 +57,7 @@ OPTIONAL = {
     # A level ceiling that varies with position (core/ceiling.py: Build ADFs for View).
     "level_ceiling": (np.dtype(np.uint8), 3),
 }
+RIMS = ("rim_leaf", "rim_value", "rim_code")
 SOURCE = ("source_vertices", "source_faces", "source_exact", "source_margin")
 
 
@@ -139,6 +146,8 @@ def from_arrays(arrays: dict, source: str = "data") -> ADF:
     present = {**SCHEMA, **{k: v for k, v in OPTIONAL.items() if k in arrays}}
     if ("sheet_leaf" in arrays) != ("sheet_mask" in arrays):
         raise StorageError(f"{source}: sheet_leaf and sheet_mask come together; one is missing")
+    if len({name in arrays for name in RIMS}) > 1:
+        raise StorageError(f"{source}: {', '.join(RIMS)} come together; some are missing")
     if len({name in arrays for name in SOURCE}) > 1:
         raise StorageError(f"{source}: {', '.join(SOURCE)} come together; some are missing")
     for name, (dtype, ndim) in present.items():
@@ -161,6 +170,9 @@ def from_arrays(arrays: dict, source: str = "data") -> ADF:
             sheet_leaf=arrays.get("sheet_leaf"),
             sheet_mask=arrays.get("sheet_mask"),
             sheet_half=header.get("sheet_half", 0.0),
+            rim_leaf=arrays.get("rim_leaf"),
+            rim_value=arrays.get("rim_value"),
+            rim_code=arrays.get("rim_code"),
         )
         if "source_exact" in arrays:
             from .source import BuildSource

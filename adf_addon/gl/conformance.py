@@ -47,4 +47,5 @@ def dyadic_twin(adf: ADF) -> ADF:
     """
     return ADF(origin=np.zeros(3), size=1.0, max_level=adf.max_level, kind=adf.kind,
                leaf_level=adf.leaf_level, sample_value=adf.sample_value,
-               sheet_leaf=adf.sheet_leaf, sheet_mask=adf.sheet_mask, sheet_half=adf.sheet_half)
+               sheet_leaf=adf.sheet_leaf, sheet_mask=adf.sheet_mask, sheet_half=adf.sheet_half,
+               rim_leaf=adf.rim_leaf, rim_value=adf.rim_value, rim_code=adf.rim_code)

@@ -87,7 +87,7 @@ TEXTURE_NAMES = ("adf_hash", "adf_leaves", "adf_normals", "adf_grid", "adf_brick
 UNIFORM_NAMES = (
     "adf_max_level", "adf_hash_size", "adf_hash_width", "adf_hash_max_probes", "adf_leaves_width",
     "adf_grid_level", "adf_normal_mode", "adf_normals_width", "adf_brick_level", "adf_brick_shifts",
-    "adf_sheet_split", "adf_sheet_table", "adf_sheet_half", "adf_coarse_count", "adf_coarse_ends_lo",
+    "adf_sheet_split", "adf_sheet_table", "adf_sheet_half", "adf_rim_base", "adf_coarse_count", "adf_coarse_ends_lo",
     "adf_coarse_ends_hi",
 )
 #: The coarse ends of a pack without a 16-bit brick grid (hash and grid layouts, 32-bit grids).
@@ -106,7 +106,7 @@ def placeholder_textures() -> dict:
 PLACEHOLDER_UNIFORMS = {
     "adf_max_level": 0, "adf_hash_size": 1, "adf_hash_width": 1, "adf_hash_max_probes": 0, "adf_leaves_width": 1,
     "adf_grid_level": -1, "adf_normal_mode": 0, "adf_normals_width": 1, "adf_brick_level": -1, "adf_brick_shifts": 0,
-    "adf_sheet_split": -1, "adf_sheet_table": 0, "adf_sheet_half": 0.0, **NO_COARSE_ENDS,
+    "adf_sheet_split": -1, "adf_sheet_table": 0, "adf_sheet_half": 0.0, "adf_rim_base": 0, **NO_COARSE_ENDS,
 }
 
 
@@ -301,15 +301,18 @@ def _pack_bricks(adf: ADF, normals: bool, values: str, grid_bits: int | None = N
 
 
 def _brick_sheet_masks(adf: ADF, bt, textures: dict):
-    """``adf_sheet_masks`` of the brick layout: each sheet leaf's handle found as the shader finds it."""
-    if not adf.sheet_count:
+    """``adf_sheet_masks`` of the brick layout: each sheet or rim leaf's handle found as the shader finds it."""
+    if not adf.sheet_count and not adf.rim_count:
         return sheet_mask_texture(adf)
     from types import SimpleNamespace
 
     from .query_model import brick_query
 
-    leaf = adf.sheet_leaf.astype(np.int64)
-    span = np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[leaf].astype(np.int64))
-    centre = (adf.leaf_coord[leaf] * span[:, None] + 0.5 * span[:, None]) / float(1 << adf.max_level)
     probe = SimpleNamespace(textures=textures, uniforms={"adf_max_level": adf.max_level, **bt.uniforms()})
-    return sheet_mask_texture(adf, brick_query(probe, centre).leaf, split=bt.coarse, handles=bt.coarse + 64 * bt.count)
+
+    def handle_of(leaf):
+        span = np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[leaf].astype(np.int64))
+        centre = (adf.leaf_coord[leaf] * span[:, None] + 0.5 * span[:, None]) / float(1 << adf.max_level)
+        return brick_query(probe, centre).leaf
+
+    return sheet_mask_texture(adf, handle_of, split=bt.coarse, handles=bt.coarse + 64 * bt.count)

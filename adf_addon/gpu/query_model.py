@@ -20,9 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.sampling import side_signs
+from ..core.sampling import rim_field, rim_outline, side_signs
 from .bricks import GRID16_BIT, coarse_ends
 from .hash_table import cell_hash, key_pair
+from .sheet_masks import RIM_CODE
 from .texture_layout import fetch
 
 #: Lookup result of an absent cell; a leaf gives its index (>= 0), an interior cell ``-next`` (-1..-L).
@@ -294,10 +295,18 @@ def distance(pack, u: np.ndarray, level, size: float) -> tuple[np.ndarray, Query
     v = corner_values(pack, res.leaf).astype(np.float64)
     d = np.einsum("nc,nc->n", w, v)
     mask = sheet_masks(pack, res.leaf)
-    sel = mask != 0
+    half = float(pack.uniforms.get("adf_sheet_half", 0.0))
+    sel = (mask != 0) & (mask < RIM_CODE)
     if sel.any():  # a sheet leaf: min(plain, |trilinear(sigma (v + T))| - T)
         x = np.einsum("nc,nc->n", w[sel], _sheet_corners(pack, mask[sel], v[sel]))
-        d[sel] = np.minimum(d[sel], np.abs(x) - float(pack.uniforms["adf_sheet_half"]))
+        d[sel] = np.minimum(d[sel], np.abs(x) - half)
+    rim = mask >= RIM_CODE
+    if rim.any():  # a rim leaf: min(plain, sqrt(x^2 + max(e, 0)^2) - T) (adf_rim_field)
+        xe = _rim_corners(pack, mask[rim])
+        bits = (mask[rim] - RIM_CODE) & 3
+        x = np.einsum("nc,nc->n", w[rim], xe[:, :8])
+        e = rim_outline(np.einsum("nc,nc->n", w[rim], xe[:, 8:16]), np.einsum("nc,nc->n", w[rim], xe[:, 16:]), bits)
+        d[rim] = np.minimum(d[rim], rim_field(x, e, half))
     outside = np.linalg.norm(u - np.clip(u, 0, 1), axis=1) * size
     return d + outside, res
 
@@ -309,21 +318,49 @@ def gradient(pack, u: np.ndarray, level, size: float) -> tuple[np.ndarray, Query
     t = local_coords(u, res, int(pack.uniforms["adf_max_level"]))
     v = corner_values(pack, res.leaf).astype(np.float64)
     mask = sheet_masks(pack, res.leaf)
-    sel = np.flatnonzero(mask != 0)
+    half = float(pack.uniforms.get("adf_sheet_half", 0.0))
+    sel = np.flatnonzero((mask != 0) & (mask < RIM_CODE))
     if len(sel):  # a sheet leaf where the shell is the min: sign(x) times x's gradient
         w = trilinear_weights(t[sel])
         xc = _sheet_corners(pack, mask[sel], v[sel])
         x = np.einsum("nc,nc->n", w, xc)
-        shell = np.abs(x) - float(pack.uniforms["adf_sheet_half"]) < np.einsum("nc,nc->n", w, v[sel])
+        shell = np.abs(x) - half < np.einsum("nc,nc->n", w, v[sel])
         v[sel[shell]] = (xc * np.where(x < 0, -1.0, 1.0)[:, None])[shell]
+    g = _corner_gradient(v, t)
+    rim = np.flatnonzero(mask >= RIM_CODE)
+    if len(rim):  # a rim leaf where the shell is the field: (x grad x + e+ grad e) / length (adf_rim_gradient)
+        w = trilinear_weights(t[rim])
+        xe = _rim_corners(pack, mask[rim])
+        bits = (mask[rim] - RIM_CODE) & 3
+        x = np.einsum("nc,nc->n", w, xe[:, :8])
+        a, b = np.einsum("nc,nc->n", w, xe[:, 8:16]), np.einsum("nc,nc->n", w, xe[:, 16:])
+        e_raw = rim_outline(a, b, bits)
+        e = np.maximum(e_raw, 0.0)
+        length = np.sqrt(x * x + e * e)
+        shell = rim_field(x, e_raw, half) < np.einsum("nc,nc->n", w, v[rim])
+        g1, g2 = _corner_gradient(xe[:, 8:16], t[rim]), _corner_gradient(xe[:, 16:], t[rim])
+        ge = np.where((e_raw != a)[:, None], g2, g1)
+        gs = (x[:, None] * _corner_gradient(xe[:, :8], t[rim]) + e[:, None] * ge) / np.maximum(length, 1e-300)[:, None]
+        g[rim[shell]] = gs[shell]
+    cell = size / np.left_shift(1, res.level).astype(np.float64)
+    return g / cell[:, None], res
+
+
+def _corner_gradient(v: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(N, 3) d/dt (per unit of the cell's edge) of the trilinear interpolant of (N, 8) corners at (N, 3) ``t``."""
     v = v.reshape(-1, 2, 2, 2)  # [dz, dy, dx]
-    g = np.stack([
+    return np.stack([
         _lerp2(v[:, :, :, 1] - v[:, :, :, 0], t[:, 1], t[:, 2]),
         _lerp2(v[:, :, 1, :] - v[:, :, 0, :], t[:, 0], t[:, 2]),
         _lerp2(v[:, 1, :, :] - v[:, 0, :, :], t[:, 0], t[:, 1]),
     ], axis=1)
-    cell = size / np.left_shift(1, res.level).astype(np.float64)
-    return g / cell[:, None], res
+
+
+def _rim_corners(pack, code: np.ndarray) -> np.ndarray:
+    """(K, 24) ``x``, ``e1``, ``e2`` corners of rim leaves by code (``adf_rim_corners``)."""
+    from .sheet_masks import rim_records
+
+    return rim_records(pack.textures["adf_sheet_masks"], pack.uniforms, code)
 
 
 def _lerp2(face: np.ndarray, s: np.ndarray, r: np.ndarray) -> np.ndarray:

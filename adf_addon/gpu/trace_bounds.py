@@ -133,9 +133,10 @@ def adf_table(adf, slack: float = 0.0) -> list[list[float]]:
     span = adf.finest_cell * np.left_shift(1, adf.max_level - adf.leaf_level.astype(np.int64)).astype(np.float64)
     cell_lo = adf.leaf_coord.astype(np.float64) * span[:, None]  # coordinates at each leaf's own level
     always = None
-    if getattr(adf, "sheet_count", 0):
+    if getattr(adf, "sheet_count", 0) or getattr(adf, "rim_count", 0):
         always = np.zeros(adf.leaf_count, dtype=bool)
         always[adf.sheet_leaf.astype(np.int64)] = True
+        always[adf.rim_leaf.astype(np.int64)] = True
     return table(cell_lo, span, adf.leaf_corner_values(), adf.finest_cell, adf.size, always, slack)
 
 

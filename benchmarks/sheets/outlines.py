@@ -38,6 +38,10 @@ from ..tradeoff.shapes import ROOT
 from . import scenes
 
 LEVEL = 8
+#: The zoomed frames of the rim distance: this many finest cells wide, this many pixels (1/50 cell each; seen
+#: from 12° above the plane a pixel spans 0.1 cell along the view there).
+ZOOM_CELLS = 4.0
+ZOOM_SIZE = (200, 200)
 #: The views of every outline: elevation above its plane in degrees (90: straight down) and azimuth offset.
 VIEWS = ((90.0, 0.0), (35.0, 20.0), (12.0, -40.0))
 
@@ -114,13 +118,14 @@ def distance_to_segments(points: np.ndarray, segments: np.ndarray, chunk: int = 
     return out
 
 
-def rim_pixels(hit: np.ndarray, outside: np.ndarray | None = None) -> np.ndarray:
+def rim_pixels(hit: np.ndarray, outside: np.ndarray | None = None, border: bool = False) -> np.ndarray:
     """(H, W) bool: hit pixels with a 4-neighbour in ``outside`` (default: any pixel that is not a hit).
 
-    The image border counts as outside.
+    ``border``: does the image border count as outside? (Not by default: where a shape leaves the frame
+    the border is no outline.)
     """
     outside = ~hit if outside is None else outside
-    padded = np.pad(outside, 1, constant_values=True)
+    padded = np.pad(outside, 1, constant_values=border)
     touches = padded[:-2, 1:-1] | padded[2:, 1:-1] | padded[1:-1, :-2] | padded[1:-1, 2:]
     return hit & touches
 
@@ -149,6 +154,61 @@ def outline_camera(mesh: Mesh, elevation_deg: float, azimuth_deg: float, distanc
     return cam.Camera(cam.look_at(eye, centre, up), cam.perspective(35.0, 1.0, 0.5, 10.0))
 
 
+def outline_spots(mesh: Mesh, count: int = 24) -> np.ndarray:
+    """(k, 3) points of the outline to look at closely: its vertices (where the interpolated outline bends,
+    so where it is worst) and its edges' midpoints, ``count`` of each at most, evenly spread."""
+    edges = boundary_edges(mesh)
+    vertices = np.unique(edges.reshape(-1, 3), axis=0)
+    midpoints = edges.mean(axis=1)
+    pick = [a[np.linspace(0, len(a) - 1, min(count, len(a))).round().astype(int)] for a in (vertices, midpoints)]
+    return np.concatenate(pick)
+
+
+def zoomed_rim(tracer, adf, mesh: Mesh, camera: cam.Camera, spots: np.ndarray, size=ZOOM_SIZE,
+               max_iter: int = 512) -> dict:
+    """Where the drawn outline lies, to a small fraction of a cell: each spot traced from ``camera``'s eye
+    direction in a frame :data:`ZOOM_CELLS` finest cells wide, the distance from every rim pixel's hit point
+    to the mesh's boundary edges (finest cells). At 384² a pixel is most of a cell (more along the view at a
+    grazing angle), so the full frame's rim distance measures the pixels, not the outline."""
+    from adf_addon.shading.trace_settings import TraceSettings
+
+    view = camera.view
+    eye = -view[:3, :3].T @ view[:3, 3]
+    up = view[1, :3]
+    centre, normal, _ = scenes.plane_frame(mesh)
+    h = adf.finest_cell
+    half_fov = math.radians(17.5)
+    distance = 0.5 * ZOOM_CELLS * h / math.tan(half_fov)
+    edges = boundary_edges(mesh)
+    at_hit, on_plane = [], []
+    for spot in spots:
+        d = eye - spot
+        d /= np.linalg.norm(d)
+        origin = spot + distance * d
+        zoom = cam.Camera(cam.look_at(origin, spot, up), cam.perspective(35.0, 1.0, 0.02 * distance, 200.0 * distance))
+        img = tracer.render(zoom, size, TraceSettings(max_iter=max_iter))
+        rim = rim_pixels(img.hit_mask)
+        if rim.any():
+            points = adf.origin + img.hit[rim][:, :3].astype(np.float64) * adf.size
+            # Only the outline near the spot: a grazing frame also sees far parts of the sheet, where a pixel
+            # spans many cells along the view.
+            points = points[np.linalg.norm(points - spot, axis=1) <= ZOOM_CELLS * h]
+            at_hit.append(distance_to_segments(points, edges) / h)
+            # The same ray where it meets the sheet's plane: the outline on screen. The drawn surface (the shell's
+            # top, T + eps above the sheet) meets a grazing ray up to (T + eps) / tan(elevation) before it.
+            ray = points - origin
+            ray /= np.linalg.norm(ray, axis=1, keepdims=True)
+            along = ((centre - points) @ normal) / np.where(np.abs(ray @ normal) > 1e-12, ray @ normal, 1e-12)
+            on_plane.append(distance_to_segments(points + along[:, None] * ray, edges) / h)
+    c = np.concatenate(at_hit) if at_hit else np.zeros(0)
+    q = np.concatenate(on_plane) if on_plane else np.zeros(0)
+    return {"zoom_spots": int(len(spots)), "zoom_rim_pixels": int(len(c)),
+            "zoom_rim_max_cells": float(c.max()) if len(c) else None,
+            "zoom_rim_p99_cells": float(np.percentile(c, 99)) if len(c) else None,
+            "zoom_outline_max_cells": float(q.max()) if len(q) else None,
+            "zoom_outline_p99_cells": float(np.percentile(q, 99)) if len(q) else None}
+
+
 def measure(adf, mesh: Mesh, camera: cam.Camera, size=scenes.SIZE, max_iter: int = 512) -> dict:
     """IoU against the raster and the rim distance (finest cells) of ``adf`` traced from ``camera``."""
     from adf_addon.gl.metrics import iou
@@ -168,7 +228,22 @@ def measure(adf, mesh: Mesh, camera: cam.Camera, size=scenes.SIZE, max_iter: int
             "rim_median_cells": float(np.median(cells)) if len(cells) else None}
 
 
+#: Extra views of one outline: the issue's grazing figure for the Plane (3° above its plane).
+EXTRA_VIEWS = {"Blender Plane, rotation (0.4, 0.2, 0) applied": ((3.0, 0.0),)}
+#: Issue 26's bars: IoU against the raster (the Plane's own, and at 3°), and the drawn outline's distance.
+BAR_IOU, BAR_IOU_PLANE, BAR_IOU_GRAZING, BAR_OUTLINE_CELLS = 0.99, 0.995, 0.98, 0.25
+
+
+def bar_of(row: dict) -> float:
+    """The IoU bar of a row (see :data:`BAR_IOU`)."""
+    if row["mesh"].startswith("Blender Plane"):
+        return BAR_IOU_GRAZING if row["elevation"] < 10 else BAR_IOU_PLANE
+    return BAR_IOU
+
+
 def rows(level: int, quick: bool) -> list[dict]:
+    from adf_addon.gl.renderer import TraceRenderer
+
     out = []
     names = list(OUTLINES)[:1] if quick else list(OUTLINES)
     for name in names:
@@ -176,10 +251,21 @@ def rows(level: int, quick: bool) -> list[dict]:
         t0 = time.perf_counter()
         adf = build(mesh, BuildParams(kind="surface", max_level=level), distance=SignedDistance(mesh))
         seconds = time.perf_counter() - t0
-        for elevation, azimuth in (VIEWS[:1] if quick else VIEWS):
-            r = measure(adf, mesh, outline_camera(mesh, elevation, azimuth))
-            out.append({"mesh": name, "view": f"{elevation:g}° above, azimuth {azimuth:g}°", "level": level,
-                        "leaves": adf.leaf_count, "sheet_leaves": adf.sheet_count, "build_seconds": seconds, **r})
+        spots = outline_spots(mesh, 8 if quick else 24)
+        tracer = TraceRenderer(adf)
+        try:
+            views = VIEWS[:1] if quick else VIEWS + EXTRA_VIEWS.get(name, ())
+            for elevation, azimuth in views:
+                camera = outline_camera(mesh, elevation, azimuth)
+                r = measure(adf, mesh, camera)
+                r.update(zoomed_rim(tracer, adf, mesh, camera, spots))
+                row = {"mesh": name, "view": f"{elevation:g}° above, azimuth {azimuth:g}°", "elevation": elevation,
+                       "level": level, "leaves": adf.leaf_count, "sheet_leaves": adf.sheet_count,
+                       "rim_leaves": adf.rim_count, "build_seconds": seconds, **r}
+                row["iou_bar"] = bar_of(row)
+                out.append(row)
+        finally:
+            tracer.release()
     return out
 
 
@@ -193,28 +279,36 @@ def report(doc: dict) -> str:
         f"Generated by `python -m benchmarks.sheets.outlines` (git {doc['git']}, {doc['machine'].get('cpus', '?')} "
         "cores; Mesa llvmpipe). "
         f"Level-{doc['level']} surface ADFs at the default settings, 384² frames, 512 iterations; IoU of the traced "
-        "ADF against the rasterised mesh from the same camera; *holes*: pixels inside the drawn shape left "
-        "undrawn (beyond the mesh's own); *rim*: the traced picture's pixels beside its exterior, and the "
-        "distance from their hit points to the mesh's boundary edges in finest cells (0: the outline is drawn "
-        "where it is; about 1: eroded by a cell). Issue 26 asks for IoU ≥ 0.99 (Plane: ≥ 0.995 from the iso-like "
-        "views, ≥ 0.98 at 3°) and a rim within 0.25 finest cell.",
+        "ADF against the rasterised mesh from the same camera (bar: issue 26's); *holes*: pixels inside the drawn "
+        "shape left undrawn (beyond the mesh's own).",
         "",
-        "| mesh | view | leaves | sheet leaves | IoU | mesh px | ADF px | missing px | extra px | holes px | rim px "
-        "| rim max (cells) | rim p99 | rim median |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "*Outline*: where the drawn outline lies, in finest cells. At 384² a pixel is most of a cell (and several "
+        "cells along the view from a grazing angle), so the outline is looked at closely: "
+        f"{ZOOM_SIZE[0]}² frames {ZOOM_CELLS:g} cells wide ({ZOOM_CELLS / ZOOM_SIZE[0]:.2g} cell a pixel), centred "
+        "on the outline's vertices and edge midpoints, from each view's eye. *Hit*: the largest distance from a rim "
+        "pixel's hit point (a hit pixel beside a miss) to the mesh's boundary edges; *on screen*: the same ray where "
+        "it meets the sheet's plane (the drawn surface can lie up to T + eps above the sheet, which a grazing ray "
+        f"meets before the plane). Bar: {BAR_OUTLINE_CELLS} cell. The 384² columns *rim* give the same distance "
+        "for the full frame's rim pixels, which measures its pixels.",
+        "",
+        "| mesh | view | leaves | sheet leaves | rim leaves | IoU | bar | mesh px | ADF px | missing px "
+        "| extra px | holes px | outline max, hit (cells) | outline max, on screen | outline p99 | 384² rim max "
+        "| 384² rim median |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in doc["rows"]:
-        lines.append(f"| {r['mesh']} | {r['view']} | {r['leaves']} | {r['sheet_leaves']} | {r['iou']:.4f} | "
-                     f"{r['mesh_pixels']} | {r['adf_pixels']} | {r['missing_pixels']} | {r['extra_pixels']} | "
-                     f"{r['hole_pixels']} | "
-                     f"{r['rim_pixels']} | {g(r['rim_max_cells'])} | {g(r['rim_p99_cells'])} | "
-                     f"{g(r['rim_median_cells'])} |")
+        lines.append(f"| {r['mesh']} | {r['view']} | {r['leaves']} | {r['sheet_leaves']} | {r['rim_leaves']} | "
+                     f"{r['iou']:.4f} | ≥ {r['iou_bar']} | {r['mesh_pixels']} | {r['adf_pixels']} | "
+                     f"{r['missing_pixels']} | {r['extra_pixels']} | {r['hole_pixels']} | "
+                     f"{g(r['zoom_rim_max_cells'])} | {g(r['zoom_outline_max_cells'])} | "
+                     f"{g(r['zoom_outline_p99_cells'])} | {g(r['rim_max_cells'])} | {g(r['rim_median_cells'])} |")
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.sheets.outlines", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="level 6, the star from one view (run by the tests)")
+    ap.add_argument("--quick", action="store_true", help="level 6, the star from one view, 8 + 8 close looks "
+                    "(run by the tests)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for the .json/.md")
     args = ap.parse_args(argv)
     level = 6 if args.quick else LEVEL

@@ -176,3 +176,119 @@ float adf_sheet_first_root(vec4 lo, vec4 hi, vec4 x_lo, vec4 x_hi, vec3 ta, vec3
     }
     return s;
 }
+
+/* The cubic c over [s0, 1] reparametrised to u in [0, 1] (s = s0 + u (1 - s0)). */
+vec4 adf_cubic_shift(vec4 c, float s0)
+{
+    float k = 1.0 - s0;
+    return vec4(adf_cubic_value(c, s0),
+                k * (c.y + s0 * (2.0 * c.z + 3.0 * c.w * s0)),
+                k * k * (c.z + 3.0 * c.w * s0),
+                k * k * k * c.w);
+}
+
+/* A rim leaf's field at t: min(trilinear(v), sqrt(x^2 + max(e, 0)^2) - T), with
+ * (x_lo, x_hi) its corners' signed distances to the sheet's plane and e = max(e1, e2) (min if concave) of
+ * (e_lo, e_hi), (f_lo, f_hi), their in-plane distances to the outline's lines (adf_rim_corners, lib/adf_query.glsl). */
+float adf_rim_value(vec4 lo, vec4 hi, vec4 x_lo, vec4 x_hi, vec4 e_lo, vec4 e_hi, vec4 f_lo, vec4 f_hi, int code, vec3 t)
+{
+    float e = adf_rim_outline(trilinear(e_lo, e_hi, t), trilinear(f_lo, f_hi, t), code);
+    return min(trilinear(lo, hi, t), adf_rim_field(trilinear(x_lo, x_hi, t), e));
+}
+
+/* The first s >= at where the cubic c reaches `level` from above (c(at) > level), -1 if it does not by s = 1. */
+float adf_cubic_first_below(vec4 c, float at, float level, float tol)
+{
+    vec4 a = adf_cubic_shift(c, at);
+    a.x -= level;
+    float u = adf_cubic_first_root(a, tol);
+    return u < 0.0 ? -1.0 : at + u * (1.0 - at);
+}
+
+/* The first s >= at where the outline channel max(e1, e2) (min if concave) is at or below `level`; -1 if none. */
+float adf_outline_first_below(vec4 ce, vec4 cf, bool concave, float at, float level, float tol)
+{
+    float a = adf_cubic_value(ce, at) - level;
+    float b = adf_cubic_value(cf, at) - level;
+    if (concave) {
+        if (a <= 0.0 || b <= 0.0) {
+            return at;
+        }
+        float sa = adf_cubic_first_below(ce, at, level, tol);
+        float sb = adf_cubic_first_below(cf, at, level, tol);
+        return sa < 0.0 ? sb : (sb < 0.0 ? sa : min(sa, sb));
+    }
+    for (int k = 0; k < 4; ++k) { /* both at or below at once */
+        if (a > 0.0) {
+            at = adf_cubic_first_below(ce, at, level, tol);
+        }
+        else if (b > 0.0) {
+            at = adf_cubic_first_below(cf, at, level, tol);
+        }
+        else {
+            return at;
+        }
+        if (at < 0.0) {
+            return -1.0;
+        }
+        a = adf_cubic_value(ce, at) - level - tol;
+        b = adf_cubic_value(cf, at) - level - tol;
+    }
+    return (a <= 0.0 && b <= 0.0) ? at : -1.0;
+}
+
+/* The first s in [0, 1] where a ray along ta -> tb reaches a rim leaf's surface (-1 if it does not), given
+ * that it is outside at s = 0: the slab |x| <= `slab` cut at e <= `threshold` (the tracer's choice of slab,
+ * trace.frag.glsl: T + threshold, the shell term's level set but for its round edge beyond the outline,
+ * where a closed part reaches the leaf; the sheet itself offset by iso where none does). The ray enters the
+ * slab (x keeps its sign until it does), is a hit there if e <= threshold, else a hit where e falls to it
+ * while still in the slab, else it looks for the slab again from there. Where mixed, the plain term as
+ * adf_sheet_first_root. `g_b`: the field minus threshold at s = 1. */
+float adf_rim_box(float x, float e, float slab, float threshold)
+{
+    return max(abs(x) - slab, e - threshold);
+}
+
+float adf_rim_first_root(vec4 lo, vec4 hi, vec4 x_lo, vec4 x_hi, vec4 e_lo, vec4 e_hi, vec4 f_lo, vec4 f_hi, int code,
+                         vec3 ta, vec3 tb, float threshold, float slab, float tol, out float g_b)
+{
+    vec4 cx = adf_leaf_cubic(x_lo, x_hi, ta, tb);
+    vec4 ce = adf_leaf_cubic(e_lo, e_hi, ta, tb);
+    vec4 cf = adf_leaf_cubic(f_lo, f_hi, ta, tb);
+    vec4 p = adf_leaf_cubic(lo, hi, ta, tb);
+    bool mixed = adf_rim_mixed(code);
+    bool concave = ((code - ADF_RIM_CODE) & 2) != 0;
+    float e_b = adf_rim_outline(adf_cubic_value(ce, 1.0), adf_cubic_value(cf, 1.0), code);
+    g_b = min(adf_cubic_value(p, 1.0), adf_rim_field(adf_cubic_value(cx, 1.0), e_b)) - threshold;
+    float reach = slab;
+    float s = -1.0;
+    float at = 0.0;
+    for (int k = 0; k < 4 && reach >= 0.0; ++k) {
+        vec4 a = adf_cubic_shift(cx, at);
+        if (abs(a.x) > reach) {
+            a *= a.x < 0.0 ? -1.0 : 1.0;
+            a.x -= reach;
+            float u = adf_cubic_first_root(a, tol);
+            if (u < 0.0) {
+                break; /* never in the slab again */
+            }
+            at += u * (1.0 - at);
+        }
+        float s_e = adf_outline_first_below(ce, cf, concave, at, threshold, tol);
+        if (s_e < 0.0) {
+            break; /* beyond the outline for the rest of the leaf */
+        }
+        if (s_e == at || abs(adf_cubic_value(cx, s_e)) <= reach + tol) {
+            s = s_e; /* in the slab within the outline, or reaching the outline inside the slab: the rim's end */
+            break;
+        }
+        at = s_e; /* within the outline outside the slab: look for the slab from there */
+    }
+    vec4 m = min(lo, hi);
+    if (mixed && min(min(m.x, m.y), min(m.z, m.w)) <= threshold) {
+        p.x -= threshold;
+        float s_plain = adf_cubic_first_root(p, tol);
+        s = s_plain >= 0.0 && (s < 0.0 || s_plain < s) ? s_plain : s;
+    }
+    return s;
+}

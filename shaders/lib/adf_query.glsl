@@ -8,7 +8,8 @@
 // adf_normal_mode, adf_normals_width, adf_brick_level, adf_brick_shifts (three 5-bit shifts and
 // bit 15: a 16-bit index grid), adf_coarse_count and ivec4 adf_coarse_ends_lo/_hi
 // (that grid's coarse-leaf ends),
-// adf_sheet_split, adf_sheet_table, plus float adf_size and adf_sheet_half; sampler2D adf_sheet_masks.
+// adf_sheet_split, adf_sheet_table, adf_rim_base, plus float adf_size and adf_sheet_half; sampler2D
+// adf_sheet_masks.
 //
 // Leaf handles: >= 0 is a leaf (hash/grid layouts) or a coarse leaf (brick
 // layout) whose 8 corners are 2 texels of adf_leaves; < 0 is a leaf
@@ -358,6 +359,70 @@ void adf_sheet_corners(int mask, inout vec4 lo, inout vec4 hi)
     hi = s_hi * (hi + adf_sheet_half);
 }
 
+// Rim leaves (core/rims.py, adf_addon/gpu/sheet_masks.py): a leaf holding a sheet's rim has the code
+// ADF_RIM_CODE + 4 r + bits in adf_sheet_masks (bit 0: mixed, a closed part reaches the leaf; bit 1: concave),
+// and 24 texels from adf_rim_base + 24 r: x (signed distance to its sheet's plane), e1 and e2 (in-plane signed
+// distances to the outline's lines) at corners 0..7. Its outline channel is e = max(e1, e2) (min where
+// concave), its field min(trilinear(v), sqrt(x^2 + max(e, 0)^2) - T): beside a straight rim the distance to the
+// shell of a half-plane, a lower bound of it beyond a convex vertex (core/sampling.py rim_field). The tracer
+// draws a rim leaf's sheet itself where no closed part reaches it (trace.frag.glsl).
+const int ADF_RIM_CODE = 256;
+
+bool adf_rim_mixed(int code)
+{
+    return ((code - ADF_RIM_CODE) & 1) != 0;
+}
+
+float adf_rim_outline(float e1, float e2, int code)
+{
+    return ((code - ADF_RIM_CODE) & 2) != 0 ? min(e1, e2) : max(e1, e2);
+}
+
+float adf_rim_texel(int k)
+{
+    return texelFetch(adf_sheet_masks, ivec2(k & ((1 << ADF_SHEET_SHIFT) - 1), k >> ADF_SHEET_SHIFT), 0).r;
+}
+
+void adf_rim_quad(int k, out vec4 lo, out vec4 hi)
+{
+    lo = vec4(adf_rim_texel(k), adf_rim_texel(k + 1), adf_rim_texel(k + 2), adf_rim_texel(k + 3));
+    hi = vec4(adf_rim_texel(k + 4), adf_rim_texel(k + 5), adf_rim_texel(k + 6), adf_rim_texel(k + 7));
+}
+
+void adf_rim_corners(int code, out vec4 x_lo, out vec4 x_hi, out vec4 e_lo, out vec4 e_hi,
+                     out vec4 f_lo, out vec4 f_hi)
+{
+    int k = adf_rim_base + 24 * ((code - ADF_RIM_CODE) >> 2);
+    adf_rim_quad(k, x_lo, x_hi);
+    adf_rim_quad(k + 8, e_lo, e_hi);
+    adf_rim_quad(k + 16, f_lo, f_hi);
+}
+
+// A rim leaf's shell term from the interpolated x and outline channel e: sqrt(x^2 + max(e, 0)^2) - T.
+float adf_rim_field(float x, float e)
+{
+    float ep = max(e, 0.0);
+    return sqrt(x * x + ep * ep) - adf_sheet_half;
+}
+
+// d/dt of a rim leaf's field: the plain gradient, or where the shell term is the smaller
+// (x grad x + e+ grad e) / length (e: e1 or e2, the one the max / min takes).
+vec3 adf_rim_gradient(int code, vec4 lo, vec4 hi, vec3 t)
+{
+    vec4 x_lo, x_hi, e_lo, e_hi, f_lo, f_hi;
+    adf_rim_corners(code, x_lo, x_hi, e_lo, e_hi, f_lo, f_hi);
+    float x = trilinear(x_lo, x_hi, t);
+    float e1 = trilinear(e_lo, e_hi, t);
+    float e_raw = adf_rim_outline(e1, trilinear(f_lo, f_hi, t), code);
+    float e = max(e_raw, 0.0);
+    float len = sqrt(x * x + e * e);
+    if (adf_rim_field(x, e_raw) < trilinear(lo, hi, t)) {
+        vec3 ge = e_raw != e1 ? trilinear_gradient(f_lo, f_hi, t) : trilinear_gradient(e_lo, e_hi, t);
+        return (x * trilinear_gradient(x_lo, x_hi, t) + e * ge) / max(len, 1e-30);
+    }
+    return trilinear_gradient(lo, hi, t);
+}
+
 float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes)
 {
     int leaf = adf_query(u, level, probes);
@@ -366,10 +431,16 @@ float adf_distance(vec3 u, inout int level, out int leaf_level, inout int probes
     vec4 lo, hi;
     adf_corners(leaf, lo, hi);
     float d = trilinear(lo, hi, t);
-#if ADF_SHEETS  // compiled in only for an ADF with sheet leaves (shading.interface.sheets_variant)
+#if ADF_SHEETS  // compiled in only for an ADF with sheet or rim leaves (shading.interface.sheets_variant)
     if (adf_sheet_split >= 0) {  // uniform: an ADF without sheet leaves skips all sheet work
         int sheet = adf_sheet_mask(leaf);
-        if (sheet != 0) {
+        if (sheet >= ADF_RIM_CODE) {
+            vec4 x_lo, x_hi, e_lo, e_hi, f_lo, f_hi;
+            adf_rim_corners(sheet, x_lo, x_hi, e_lo, e_hi, f_lo, f_hi);
+            float e = adf_rim_outline(trilinear(e_lo, e_hi, t), trilinear(f_lo, f_hi, t), sheet);
+            d = min(d, adf_rim_field(trilinear(x_lo, x_hi, t), e));
+        }
+        else if (sheet != 0) {
             adf_sheet_corners(sheet, lo, hi);
             d = min(d, abs(trilinear(lo, hi, t)) - adf_sheet_half);
         }
@@ -404,7 +475,7 @@ vec3 adf_gradient(vec3 u, inout int level, inout int probes)
     if (adf_sheet_split >= 0) {  // uniform: an ADF without sheet leaves skips all sheet work
         int sheet = adf_sheet_mask(leaf);
         if (sheet != 0) {
-            g = adf_sheet_gradient(sheet, lo, hi, t);
+            g = sheet >= ADF_RIM_CODE ? adf_rim_gradient(sheet, lo, hi, t) : adf_sheet_gradient(sheet, lo, hi, t);
         }
     }
 #endif
@@ -509,7 +580,7 @@ vec3 adf_smooth_normal(vec3 u, inout int level, inout int probes)
             // The corner normals of a sheet leaf point away from the sheet on both sides and cancel.
             vec4 lo, hi;
             adf_corners(leaf, lo, hi);
-            vec3 g = adf_sheet_gradient(sheet, lo, hi, t);
+            vec3 g = sheet >= ADF_RIM_CODE ? adf_rim_gradient(sheet, lo, hi, t) : adf_sheet_gradient(sheet, lo, hi, t);
             return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
         }
     }
@@ -533,7 +604,7 @@ vec3 adf_normal(vec3 u, bool smooth_normal, inout int level, inout int probes)
     if (adf_sheet_split >= 0) {
         int sheet = adf_sheet_mask(leaf);
         if (sheet != 0) {
-            g = adf_sheet_gradient(sheet, lo, hi, t);
+            g = sheet >= ADF_RIM_CODE ? adf_rim_gradient(sheet, lo, hi, t) : adf_sheet_gradient(sheet, lo, hi, t);
             if (smooth_normal) {  // a sheet leaf's corner normals cancel: its field's gradient
                 return dot(g, g) > 0.0 ? normalize(g) : vec3(0.0, 0.0, 1.0);
             }
