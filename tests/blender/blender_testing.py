@@ -62,7 +62,7 @@ class Blender:
     Blender it is (``"5.3"``). ``backend`` is the GPU backend every case that draws must report
     (None: not checked, Blenders before 5.2 have no ``gpu.init`` to ask without drawing); ``env``
     is added to the case's environment; a ``draws_only`` run takes only the cases marked
-    ``@draws`` (:mod:`case_marks`).
+    ``@draws`` (:mod:`case_marks`); a ``skips_heavy`` run leaves out the cases marked ``@heavy``.
     """
 
     series: str  # "4.5", "5.3-opengl"
@@ -72,6 +72,7 @@ class Blender:
     backend: str | None = None
     env: tuple = ()
     draws_only: bool = False
+    skips_heavy: bool = False
 
     @property
     def python(self) -> Path:
@@ -102,11 +103,13 @@ NO_VULKAN = (("VK_ICD_FILENAMES", "/none"), ("VK_DRIVER_FILES", "/none"))
 
 #: Every Blender run the suite knows, oldest first: the newest 4.5 LTS, 5.2 LTS and 5.3 on PyPI, 5.3 once
 #: on Vulkan (what it starts on; Mesa's lavapipe here) and once more on OpenGL for the cases that draw.
-#: ``.venv`` is the project's own environment (bpy 5.3.1, what everything else uses); 5.0 (Python 3.11,
-#: like 4.5) stays in the matrix since the suite's time allows it (about 2.4 min of ~17 here).
+#: ``.venv`` is the project's own environment (bpy 5.3.1, what everything else uses). 5.0 (Python 3.11 and
+#: the zip of 4.5, the 5.x API of 5.2) runs every case but the ``@heavy`` ones: those spend their time in the
+#: core, which is the same on every Blender, and run on 4.5, 5.2 and 5.3 (about 2.3 min of the suite's 25).
 BLENDERS = {
     "4.5": Blender("4.5", "4.5", ROOT / ".venv-blender-4.5", ROOT / "requirements-blender-4.5.txt"),
-    "5.0": Blender("5.0", "5.0", ROOT / ".venv-blender-5.0", ROOT / "requirements-blender-5.0.txt"),
+    "5.0": Blender("5.0", "5.0", ROOT / ".venv-blender-5.0", ROOT / "requirements-blender-5.0.txt",
+                   skips_heavy=True),
     "5.2": Blender("5.2", "5.2", ROOT / ".venv-blender-5.2", ROOT / "requirements-blender-5.2.txt",
                    backend="OPENGL"),
     "5.3": Blender("5.3", "5.3", ROOT / ".venv", ROOT / "requirements.txt", backend="VULKAN"),
@@ -162,9 +165,27 @@ def case_functions() -> dict[str, bool]:
     return cases
 
 
+@functools.cache
+def heavy_cases() -> frozenset:
+    """The ``case_*`` functions marked ``@heavy`` (:mod:`case_marks`), found without importing."""
+    import ast
+
+    heavy = set()
+    for path in sorted(HERE.glob("cases_*.py")):
+        for n in ast.parse(path.read_text()).body:
+            if isinstance(n, ast.FunctionDef) and any(isinstance(d, ast.Name) and d.id == "heavy"
+                                                      for d in n.decorator_list):
+                heavy.add(n.name)
+    return frozenset(heavy)
+
+
 def runs_case(series: str, case: str) -> bool:
-    """Whether the run ``series`` takes ``case`` (a draws-only run takes the ``@draws`` cases)."""
-    return case_functions()[case] or not BLENDERS[series].draws_only
+    """Whether the run ``series`` takes ``case`` (a draws-only run takes the ``@draws`` cases; a run that skips
+    heavy cases leaves out the ``@heavy`` ones)."""
+    blender = BLENDERS[series]
+    if blender.skips_heavy and case in heavy_cases():
+        return False
+    return case_functions()[case] or not blender.draws_only
 
 
 # ----------------------------------------------------------------- one case

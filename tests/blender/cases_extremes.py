@@ -10,6 +10,8 @@ import os
 import tempfile
 import time
 
+from case_marks import heavy
+
 #: The transforms of case_transforms_do_not_touch_the_adf: (label, scale) on the object itself.
 SCALES = (
     ("non-uniform", (3.0, 1.0, 0.2)),
@@ -222,6 +224,7 @@ def _progress_lines(text: str, name: str) -> list:
 BIG_BUDGET_MB = 700
 
 
+@heavy
 def case_million_triangles_progress_and_budget(tmp):
     """1,310,720 triangles at level 5: progress reported, budget respected, refusals clear and harmless.
 
@@ -439,6 +442,7 @@ def case_stored_data_damage_real_id_properties(tmp):
         assert store.load_pack(obj.data) is not None, label
 
 
+@heavy
 def case_fuzz_real_id_properties(tmp):
     """1,500+ seeded mutations written to a real mesh["adf"]: only StorageErrors, never a crash.
 

@@ -4,6 +4,8 @@ Background mode runs no timers, so the cases call the timer's function (``live.h
 Blender would, every 20 ms, and read its own measure of each tick's main-thread time.
 """
 
+from case_marks import heavy
+
 
 def _settle(mesh_name, timeout=60.0):
     """Tick until the mesh's live state is idle; returns ``(longest tick, longest main-thread CPU time of one)``."""
@@ -58,6 +60,7 @@ def _dent(mesh, index, depth):
     mesh.update()
 
 
+@heavy
 def case_live_edits_and_undo(tmp):
     """20 edits in a row on a live mesh: after each settles the stored ADF is the full build of the edited mesh
     (incremental after the first), no tick's main-thread work over 20 ms; undo twice brings the two earlier ADFs

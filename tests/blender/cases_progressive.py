@@ -7,7 +7,7 @@ uses), the way the modal build shows it in the viewport. Prints
 drawn level (``python tests/blender/run_case.py progressive_build``).
 """
 
-from case_marks import draws
+from case_marks import draws, heavy
 
 SIZE = (128, 128)
 
@@ -17,9 +17,13 @@ def _print(*parts):
 
 
 @draws
+@heavy
 def case_progressive_build(tmp):
-    """Suzanne, Spot and the bunny at level 8: level 4 drawn first (time printed), then 6, then 8 stored; the result
-    is the plain build's (its time printed too); a cancel at level 6 keeps the previous ADF and draws it again."""
+    """Suzanne, Spot and the bunny at level 8 (on today's Blender, 5.3 on Vulkan; Suzanne alone on the other runs:
+    the builds are the core's, the same everywhere, and took most of the suite's time): level 4 drawn first (time
+    printed), then 6, then 8 stored; the result is the plain build's (its time printed too); a cancel at level 6
+    keeps the previous ADF and draws it again."""
+    import os
     import time
 
     import bpy
@@ -35,7 +39,8 @@ def case_progressive_build(tmp):
     init_gpu_background()
     fresh_scene()
     cam = add_camera((2.6, -5.6, 2.0))
-    for filename in ("suzanne.obj", "spot.obj", "stanford-bunny.obj"):
+    today = bpy.app.version[:2] >= (5, 3) and os.environ.get("VK_ICD_FILENAMES") != "/none"
+    for filename in ("suzanne.obj", "spot.obj", "stanford-bunny.obj") if today else ("suzanne.obj",):
         obj = add_shared_mesh(filename)
         lo, hi = np.array(obj.bound_box).min(axis=0), np.array(obj.bound_box).max(axis=0)
         from overlay_scene import aim

@@ -10,6 +10,8 @@ issue's.
 
 import math
 
+from case_marks import heavy
+
 SCALE = 0.06
 DISTANCES = (3.0, 6.0, 12.0, 24.0, 48.0)
 
@@ -67,6 +69,7 @@ def _plan():
     return last_plan(bpy.context.scene)
 
 
+@heavy
 def case_view_five_suzannes(tmp):
     """The one-level plan (Vary Across Objects off): separate objects, each at its own level, kept while they fit.
     The varying plan has its own case (case_view_varying_row)."""

@@ -2,8 +2,11 @@
 
 Test ids name the Blender run first: ``test_case[4.5-case_delete]``,
 ``test_case[5.3-opengl-case_overlay_depth_composite]``; ``-k 4.5`` or
-``ADF_BLENDER=4.5`` runs one version's cases only.
+``ADF_BLENDER=4.5`` runs one version's cases only; ``ADF_CASE_TIMES=FILE`` appends every case's seconds to
+FILE.
 """
+
+import os
 
 import numpy as np
 import pytest
@@ -13,6 +16,7 @@ from blender_testing import (  # noqa: F401 (the extension_zips fixture)
     case_functions,
     check,
     extension_zips_fixture,
+    heavy_cases,
     run_case,
     runs_case,
     selected_series,
@@ -48,11 +52,21 @@ def test_cases_found():
     drawing = [c for c, d in CASES.items() if d]
     assert "case_installed_zip" in drawing and "case_overlay_depth_composite" in drawing, drawing
     assert "case_version_specific_paths" not in drawing
+    # Heavy cases: left out of 5.0 only; 4.5, 5.2 and 5.3 run them.
+    heavy = heavy_cases()
+    assert {"case_progressive_build", "case_million_triangles_progress_and_budget"} <= heavy <= set(CASES)
+    assert not any(runs_case("5.0", c) for c in heavy)
+    assert all(runs_case(s, c) for c in heavy for s in ("4.5", "5.2", "5.3"))
+    assert runs_case("5.0", "case_register_cycle_50")
 
 
 @pytest.mark.parametrize(("series", "case"), RUNS, ids=[f"{s}-{c}" for s, c in RUNS])
 def test_case(series, case, case_pool):
-    check(case_pool.result(case, series))
+    run = case_pool.result(case, series)
+    if os.environ.get("ADF_CASE_TIMES"):  # a file to append each case's seconds to (to see where the suite's time goes)
+        with open(os.environ["ADF_CASE_TIMES"], "a") as f:
+            f.write(f"{run.seconds:8.1f} {series} {case}\n")
+    check(run)
 
 
 @pytest.mark.parametrize("series", SERIES)
