@@ -216,6 +216,8 @@ class VIEW3D_PT_adf_stats(_MeshSubPanel, bpy.types.Panel):
             line("Shell thickness", _length(context, sheets.get("thickness")))
             if sheets.get("sheet_leaves"):
                 line("Sheet leaves", f"{sheets['sheet_leaves']:,}")
+            if sheets.get("rim_leaves"):  # leaves that hold the outline where it is (core/rims.py)
+                line("Rim leaves", f"{sheets['rim_leaves']:,}")
             for part in (sheets.get("largest_parts") or [])[:2]:
                 lo, hi = part.get("bounds") or ([0, 0, 0], [0, 0, 0])
                 col.label(text="  in " + " .. ".join("(" + ", ".join(f"{x:.3g}" for x in v) + ")" for v in (lo, hi)),

@@ -8,10 +8,17 @@ Everything lives under one custom property, ``mesh["adf"]``, a group::
     adf/sample_value  float32 (S,)
     adf/sheet_leaf    int32 (K,)     only for an ADF with sheet leaves (core/sheets.py) ...
     adf/sheet_mask    uint8 (K,)     ... bytes packed into int32; absent: no sheet leaves
+    adf/rim_leaf      int32 (R,)     only for an ADF with rim leaves (core/rims.py) ...
+    adf/rim_value     float32 (R, 24)  ... x, e1, e2 at the 8 corners ...
+    adf/rim_code      uint8 (R,)     ... bytes packed into int32; absent: no rim leaves
     adf/pack/header   JSON string: the GPU pack's texture shapes and uniforms
     adf/pack/<name>   one array per packed texture
 
-Pack versions. 4 (this add-on): 3, but a ``brick`` pack leaves out the textures that hold
+Pack versions. 5 (this add-on): 4, and ``adf_sheet_masks`` also holds the rim leaves' codes and
+records (``core/rims.py``, ``gpu/sheet_masks.py``), located by the uniform ``adf_rim_base``; an older
+add-on, which would read a rim code as a side mask, sees an unknown version and packs at draw time;
+a version-4 pack is read with ``adf_rim_base`` 0 (its ADF has no rim leaves).
+4: 3, but a ``brick`` pack leaves out the textures that hold
 nothing but the ADF's samples (``gpu.pack.SAMPLE_TEXTURES``: the 16-bit cubes and coarse-leaf
 corners, 2-3 copies of every sample). The pack header lists them under ``from_samples`` with
 their dtype and shape, and :func:`load_pack` makes them again from the stored ADF with the
@@ -82,10 +89,10 @@ HEADER_KEY = "header"
 FORMAT = "adf-blender"
 VERSION = 1
 PACK_FORMAT = "adf-blender-pack"
-PACK_VERSION = 4
+PACK_VERSION = 5
 #: Pack versions :func:`load_pack` reads (2: before sheet leaves, completed with :data:`SHEETLESS`;
-#: 3: every texture stored).
-READABLE_PACK_VERSIONS = (2, 3, 4)
+#: 3: every texture stored; 4: before rim leaves, completed with ``adf_rim_base`` 0).
+READABLE_PACK_VERSIONS = (2, 3, 4, 5)
 #: What a version-2 pack lacks: the sampler and uniforms of an ADF without sheet leaves.
 SHEETLESS = {"textures": {"adf_sheet_masks": ((1, 1, 1), np.float32)},
              "uniforms": {"adf_sheet_split": -1, "adf_sheet_table": 0, "adf_sheet_half": 0.0}}
@@ -257,10 +264,11 @@ def read_header(idp) -> dict | None:
     arrays = header.get("arrays")
     schema = {**core_storage.SCHEMA, **core_storage.OPTIONAL}  # the sheet table only where there are sheet leaves
     if (not isinstance(arrays, dict) or not set(core_storage.SCHEMA) <= set(arrays) <= set(schema)
-            or ("sheet_leaf" in arrays) != ("sheet_mask" in arrays)):
+            or ("sheet_leaf" in arrays) != ("sheet_mask" in arrays)
+            or len({name in arrays for name in core_storage.RIMS}) > 1):
         listed = sorted(arrays) if isinstance(arrays, dict) else repr(arrays)[:60]
         raise StorageError(f"{source}: ADF header lists arrays {listed}, expected {sorted(core_storage.SCHEMA)}"
-                           " (and optionally sheet_leaf with sheet_mask)")
+                           " (and optionally sheet_leaf with sheet_mask, rim_leaf with rim_value and rim_code)")
     # What the operator, the status and the panel read without further checks.
     for name, kind in _HEADER_FIELDS.items():
         if not isinstance(header.get(name), kind):
@@ -383,6 +391,8 @@ def load_pack(idp, copy: bool = False, samples: bool = True) -> StoredPack | Non
         uniforms = {**SHEETLESS["uniforms"], **uniforms}
     if version <= 3:  # before the 16-bit brick grid: a 32-bit one, whose shader path reads no coarse ends
         uniforms = {**NO_COARSE_ENDS, **uniforms}
+    if version <= 4:  # before rim leaves: its ADF has none, so no code in its masks points past them
+        uniforms = {"adf_rim_base": 0, **uniforms}
     from_samples = pack_header.get("from_samples") or {}
     if not isinstance(from_samples, dict):
         raise StorageError(f"{source}: the stored GPU pack's sample list is damaged; rebuild the ADF")

@@ -419,8 +419,8 @@ def _store_as_version(store, obj, pack, version):
 def case_overlay_draws_packs_of_the_previous_format(tmp):
     """A .blend saved before pack version 2 (the hash layout, no brick samplers) still draws: the overlay
     packs the ADF at draw time, says a rebuild stores the compact pack, and a rebuild does. Version-2
-    (before sheet leaves) and version-3 packs (every texture stored) draw as stored; version 4 stores
-    no sample textures and makes them again from the ADF, bit for bit."""
+    (before sheet leaves) and version-3 packs (every texture stored) draw as stored; versions 4 and 5 (rim
+    leaves) store no sample textures and make them again from the ADF, bit for bit."""
     import bpy
     import numpy as np
     from overlay_scene import add_camera, overlay, start_with_monkey
@@ -435,7 +435,7 @@ def case_overlay_draws_packs_of_the_previous_format(tmp):
     size = (120, 120)
     new = overlay([obj], cam, size)
     stored = store.load_pack(obj.data, copy=True)
-    assert stored.extra["layout"] == "brick" and stored.header["version"] == store.PACK_VERSION == 4
+    assert stored.extra["layout"] == "brick" and stored.header["version"] == store.PACK_VERSION == 5
     assert stored.textures["adf_bricks"].dtype == np.uint16
     assert "adf_bricks" not in obj.data["adf"]["pack"].keys() and "adf_bricks" in stored.header["from_samples"]
 

@@ -32,7 +32,9 @@ def _rotated_plane():
 
 @draws
 def case_sheets_rotated_plane(tmp):
-    """Level 8, rotation applied: IoU >= 0.98 against Workbench with the default shell; stats and panel say so."""
+    """Level 8, rotation applied: against Workbench with the default shell IoU >= 0.995 (issue 26), and >= 0.98
+    from 3° above its plane; the rim leaves hold its outline (before them: 0.993, and 0.987 at 3° through
+    moderngl); stats and panel say so."""
     import bpy
     import numpy as np
     from bpy_helpers import draw_panels, fresh_scene
@@ -50,6 +52,9 @@ def case_sheets_rotated_plane(tmp):
     bpy.context.view_layer.update()
     reference_mask = workbench_mask(cam, SIZE, tmp / "workbench-plane.png")
     assert np.count_nonzero(reference_mask) > 10_000
+    grazing = add_camera(_above_plane(obj, 3.0))
+    grazing_mask = workbench_mask(grazing, SIZE, tmp / "workbench-plane-3deg.png")
+    assert np.count_nonzero(grazing_mask) > 2_000
 
     scores = {}
     for label, kwargs in (("off", {"sheets": False}), ("default", {"sheets": True, "thickness": 0.0}),
@@ -74,14 +79,37 @@ def case_sheets_rotated_plane(tmp):
         if label == "default":
             labels = " ".join(str(c) for c in draw_panels())
             assert "Sheets" in labels and "Shell thickness" in labels and "Sheet leaves" in labels, labels
+            assert "Rim leaves" in labels and sheets["rim_leaves"] > 0, labels
+            low = overlay([obj], grazing, SIZE)
+            save_png(tmp / "overlay-plane-3deg.png", low.color)
+            scores["default, 3° above"] = reference.iou(grazing_mask, low.drawn)
+            _print(f"rotated Plane, level 8, default shell, 3° above its plane: IoU {scores['default, 3° above']:.4f}"
+                   f" ({np.count_nonzero(grazing_mask)} px); {sheets['rim_leaves']} rim leaves")
             scores["without sheet leaves"] = _without_sheet_leaves(obj, cam, reference_mask)
     assert scores["off"] < 0.05, scores  # what issue 14 saw: (nearly) nothing drawn
-    assert scores["default"] >= 0.98, scores
+    assert scores["default"] >= 0.995 and scores["default, 3° above"] >= 0.98, scores
     # The default shell (0.05 cell) exists only through the sheet leaves: the overlay must read their masks.
     assert scores["without sheet leaves"] < 0.9 * scores["default"], scores
     # A thicker shell is still the plane, seen obliquely (0.02 is 2.4 level-8 cells here).
     assert scores["thickness 0.02"] >= 0.95, scores
     _save_reload_keeps_sheet_leaves(obj, cam, tmp)
+
+
+def _above_plane(obj, degrees: float):
+    """A camera position ``degrees`` above the (flat) mesh's plane, 4 units from its centre."""
+    import math
+
+    import numpy as np
+
+    verts = np.array([v.co[:] for v in obj.data.vertices])
+    centre = verts.mean(axis=0)
+    n = np.cross(verts[1] - verts[0], verts[2] - verts[0])
+    n /= np.linalg.norm(n)
+    n *= 1.0 if n[2] >= 0 else -1.0
+    t = np.cross(n, [1.0, 0.0, 0.0])
+    t /= np.linalg.norm(t)
+    e = math.radians(degrees)
+    return tuple(centre + 4.0 * (math.cos(e) * t + math.sin(e) * n))
 
 
 def _save_reload_keeps_sheet_leaves(obj, cam, tmp):
@@ -103,14 +131,18 @@ def _save_reload_keeps_sheet_leaves(obj, cam, tmp):
     assert after_adf.sheet_count == before_adf.sheet_count > 0 and after_adf.sheet_half == before_adf.sheet_half
     assert np.array_equal(after_adf.sheet_leaf, before_adf.sheet_leaf)
     assert np.array_equal(after_adf.sheet_mask, before_adf.sheet_mask)
+    assert after_adf.rim_count == before_adf.rim_count > 0
+    for name in ("rim_leaf", "rim_value", "rim_code"):
+        assert np.array_equal(getattr(after_adf, name), getattr(before_adf, name)), name
     after = overlay([obj], cam, SIZE)
     assert np.array_equal(before.drawn, after.drawn)
-    _print(f"save and reload: {after_adf.sheet_count} sheet leaves kept, same pixels")
+    _print(f"save and reload: {after_adf.sheet_count} sheet leaves and {after_adf.rim_count} rim leaves kept,"
+           " same pixels")
 
 
 def _without_sheet_leaves(obj, cam, reference_mask):
-    """The stored ADF keeps its sheet leaves through the ID properties; the same pack with the sheet
-    leaves switched off (``adf_sheet_split = -1``) draws the plain field, whose 0.05-cell shell breaks up."""
+    """The stored ADF keeps its sheet and rim leaves through the ID properties; the same pack with them
+    switched off (``adf_sheet_split = -1``) draws the plain field, whose 0.05-cell shell breaks up."""
     import numpy as np
     from overlay_scene import overlay
 
@@ -121,8 +153,8 @@ def _without_sheet_leaves(obj, cam, reference_mask):
     adf = store.load_adf(obj.data)
     assert adf.sheet_count > 0 and adf.sheet_half > 0, "the sheet leaves survive the ID property round trip"
     sp = store.load_pack(obj.data, copy=True)
-    assert sp.uniforms["adf_sheet_split"] >= 0 and np.count_nonzero(
-        sp.textures["adf_sheet_masks"].reshape(-1)[sp.uniforms["adf_sheet_table"]:]) == adf.sheet_count
+    codes = sp.textures["adf_sheet_masks"].reshape(-1)[sp.uniforms["adf_sheet_table"]:sp.uniforms["adf_rim_base"]]
+    assert sp.uniforms["adf_sheet_split"] >= 0 and np.count_nonzero(codes) == adf.sheet_count + adf.rim_count
     try:
         store.store_pack(obj.data, {"textures": sp.textures, "uniforms": {**sp.uniforms, "adf_sheet_split": -1},
                                     **sp.extra})

@@ -238,7 +238,7 @@ def test_brick_pack_stores_each_sample_once(deep_adf, values):
     # The cubes and coarse corners are left out: they are the ADF's samples again.
     assert _stored_names(idp) == set(pack.textures) - set(gpu_pack.SAMPLE_TEXTURES)
     info = store.pack_info(idp)
-    assert info["version"] == 4 and set(info["from_samples"]) == set(gpu_pack.SAMPLE_TEXTURES)
+    assert info["version"] == store.PACK_VERSION == 5 and set(info["from_samples"]) == set(gpu_pack.SAMPLE_TEXTURES)
     back = store.load_pack(idp)
     assert set(back.textures) == set(pack.textures)
     for name, tex in pack.textures.items():  # made again bit for bit
