@@ -9,6 +9,14 @@ shell's half thickness, ``h`` a voxel): the shell of the pre-sheet-leaf
 builds, one voxel thick, which a voxel straddling the sheet always crosses —
 closed shells for sheets, the rest of the field untouched (a closed part
 touching a sheet leaf moves by at most half a voxel there).
+
+Rim leaves (``core/rims.py``) are lowered the same way, and their corners
+also take ``max(|x| - H, e)`` (``H = max(T, h/2)``): the slab cut flat where
+the outline is. ``e`` is the in-plane distance to the outline's lines, linear
+along a lattice edge across a straight rim, so the mesher's crossing on that
+edge lands on the rim, or within 0.09 voxel of it where the inner corner lies
+deeper than ``H`` (its value is then ``-H``, not ``e``): the exported outline
+is where the mesh's is, not a cell inside it.
 """
 
 from __future__ import annotations
@@ -19,12 +27,26 @@ from ..core.adf import ADF
 
 
 def export_field(adf: ADF) -> ADF:
-    """``adf`` itself without sheet leaves, else a plain ADF whose sheet-leaf corners are lowered (see above)."""
-    if not adf.sheet_count:
+    """``adf`` itself without sheet or rim leaves, else a plain ADF whose sheet-leaf and rim-leaf corners are
+    lowered, and whose rim-leaf corners hold the rim (see the module docstring)."""
+    if not adf.sheet_count and not adf.rim_count:
         return adf
     lower = max(adf.sheet_half, 0.5 * adf.finest_cell) - adf.sheet_half
     values = adf.sample_value.astype(np.float64)
-    corners = np.unique(adf.leaf_corner[adf.sheet_leaf])
+    shelled = np.concatenate([adf.sheet_leaf, adf.rim_leaf])
+    corners = np.unique(adf.leaf_corner[shelled].ravel())
     values[corners] -= lower
+    if adf.rim_count:
+        # The rim: a slab of half thickness H = T + lower cut where the outline is, max(|x| - H, e), at each
+        # rim-leaf corner (the smallest where leaves disagree); its min with the lowered sample keeps a closed part.
+        from ..core.sampling import rim_outline
+
+        x = adf.rim_value[:, :8].astype(np.float64)
+        e = rim_outline(adf.rim_value[:, 8:16].astype(np.float64), adf.rim_value[:, 16:].astype(np.float64),
+                        adf.rim_code[:, None].astype(np.int64))
+        box = np.maximum(np.abs(x) - (adf.sheet_half + lower), e)
+        rim = np.full(len(values), np.inf)
+        np.minimum.at(rim, adf.leaf_corner[adf.rim_leaf].ravel(), box.ravel())
+        values = np.minimum(values, rim)
     return ADF(adf.origin, adf.size, adf.max_level, adf.kind, adf.leaf_level, values.astype(np.float32),
                dict(adf.params), dict(adf.info), derived=(adf.leaf_coord, adf.sample_key, adf.leaf_corner))
