@@ -169,10 +169,14 @@ void main()
      * draws the sheet itself, offset by iso: the slab |x| <= max(iso, 0) cut at e <= iso, to 1% of eps. The
      * shell's half thickness T and the hit tolerance eps exist for a marched zero-thickness sheet; here they
      * would widen the outline by T + eps, which a grazing view of a thin strip shows (core/rims.py). */
-    bool rim_pure = sheet >= ADF_RIM_CODE && !adf_rim_mixed(sheet);
-    float th = rim_pure ? params.iso + 0.01 * eps_u * adf_size : threshold;
-    float slab = rim_pure ? max(params.iso, 0.0) + 0.01 * eps_u * adf_size : adf_sheet_half + threshold;
+    bool rim_pure = false;
+    float th = threshold;
+    float slab = 0.0;
     float g_a = trilinear(lo, hi, ta) - threshold;
+#if ADF_SHEETS /* the rim code lives in the sheet path (a drop-in query library without it still compiles) */
+    rim_pure = sheet >= ADF_RIM_CODE && !adf_rim_mixed(sheet);
+    th = rim_pure ? params.iso + 0.01 * eps_u * adf_size : threshold;
+    slab = rim_pure ? max(params.iso, 0.0) + 0.01 * eps_u * adf_size : adf_sheet_half + threshold;
     if (rim_pure) { /* within the solve's tolerance of the sheet at the entry: a hit */
       g_a = adf_rim_box(trilinear(sheet_lo, sheet_hi, ta),
                         adf_rim_outline(trilinear(rim_lo, rim_hi, ta), trilinear(rim2_lo, rim2_hi, ta), sheet), slab, th)
@@ -181,7 +185,9 @@ void main()
     else if (sheet >= ADF_RIM_CODE) {
       g_a = adf_rim_value(lo, hi, sheet_lo, sheet_hi, rim_lo, rim_hi, rim2_lo, rim2_hi, sheet, ta) - threshold;
     }
-    else if (sheet != 0) {
+    else
+#endif
+    if (sheet != 0) {
       g_a = adf_sheet_value(lo, hi, sheet_lo, sheet_hi, ta) - threshold;
     }
     if (jumped && omega > 1.0 && g_a > 0.0
@@ -209,10 +215,18 @@ void main()
     float g_b;
     vec4 corner_min = min(lo, hi);
     if (sheet != 0) {
-      float s = sheet >= ADF_RIM_CODE
-        ? adf_rim_first_root(lo, hi, sheet_lo, sheet_hi, rim_lo, rim_hi, rim2_lo, rim2_hi, sheet, ta, tb, th, slab,
-                             0.01 * eps_u * adf_size, g_b)
-        : adf_sheet_first_root(lo, hi, sheet_lo, sheet_hi, ta, tb, threshold, 0.01 * eps_u * adf_size, g_b);
+      float s;
+#if ADF_SHEETS
+      if (sheet >= ADF_RIM_CODE) {
+        s = adf_rim_first_root(lo, hi, sheet_lo, sheet_hi, rim_lo, rim_hi, rim2_lo, rim2_hi, sheet, ta, tb, th, slab,
+                               0.01 * eps_u * adf_size, g_b);
+      }
+      else
+#endif
+      {
+        s = adf_sheet_first_root(lo, hi, sheet_lo, sheet_hi, ta, tb, threshold, 0.01 * eps_u * adf_size, g_b);
+      }
+#if ADF_SHEETS
       if (rim_pure) {
         /* The step from b: the box is a distance bound to the drawn sheet (x and e are distances), which lies
          * inside the shell: the shell's own value is negative all around the sheet and would stall the ray.
@@ -223,6 +237,7 @@ void main()
         s = s < 0.0 && box_b <= 0.01 * eps_u * adf_size ? 1.0 : s;
         g_b = box_b - eps_u * adf_size;
       }
+#endif
       if (s >= 0.0) {
         t = a + s * (b - a);
         status = STATUS_HIT;

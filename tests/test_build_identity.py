@@ -15,7 +15,8 @@ all 13 match on numpy 1.26 and 2.5, ``tests/test_numpy1.py``), and for issue 25'
 nearest integer less the hole caps' exact value, not the reference approximation's, so it cannot depend on the
 tree; 5 of 13 changed, by little: one bunny sample's sign at L7 (exact w 0.50016, reference 0.49941), two teapot
 samples, one sheet triangle of the sphere-with-sheet demo (probe at w just above 1/2: 120 -> 119 sheet faces,
-1270 -> 1272 sheet leaves); leaves and query counts unchanged). Rewrite them only
+1270 -> 1272 sheet leaves); leaves and query counts unchanged), and for issue 26's rim leaves (``core/rims.py``:
+the digests pin the rim arrays too; only the ADFs with a sheet's rim changed — see the commit). Rewrite them only
 for a change that is *meant* to change the ADF (and say so in its commit):
 
     .venv/bin/python tests/test_build_identity.py --write
@@ -82,6 +83,9 @@ def digest(adf, distance) -> dict:
         "sheet_leaf": _sha(adf.sheet_leaf),
         "sheet_mask": _sha(adf.sheet_mask),
         "sheet_half": float(adf.sheet_half).hex(),
+        "rim_leaf": _sha(adf.rim_leaf),
+        "rim_value": _sha(adf.rim_value),
+        "rim_code": _sha(adf.rim_code),
         "leaves": adf.leaf_count,
         "samples": adf.sample_count,
         "exact_queries": info["exact_queries"],

@@ -60,7 +60,12 @@ def test_leaf_corners_reproduce_their_samples(real_meshes):
     corners = lattice.corner_lattice(adf.leaf_level, adf.leaf_coord, adf.max_level)
     inward = (0.5 - lattice.CORNER_OFFSETS[None]) * 1e-6 * span
     p = adf.origin + (corners + inward).reshape(-1, 3) * adf.finest_cell
-    assert np.allclose(sample(adf, p), adf.leaf_corner_values().ravel(), atol=1e-5 * adf.finest_cell)
+    got, stored = sample(adf, p).reshape(-1, 8), adf.leaf_corner_values()
+    # Rim leaves (core/rims.py: the teapot's 28 sheet triangles have a rim) take the min with their shell term,
+    # a lower bound of the distance beyond a convex vertex of the outline (tests/test_rims.py): at most the sample.
+    rim = adf.leaf_rim_index >= 0
+    assert rim.any() and np.all(got[rim] <= stored[rim] + 1e-5 * adf.finest_cell)
+    assert np.allclose(got[~rim], stored[~rim], atol=1e-5 * adf.finest_cell)
 
 
 @pytest.mark.parametrize(

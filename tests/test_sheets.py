@@ -102,7 +102,9 @@ def test_stats_say_where_and_storage_keeps_it(tmp_path):
     p = mesh.vertices[mesh.faces].mean(axis=1)
     np.testing.assert_array_equal(sample(again, p), sample(adf, p))
     text = format_stats(summary(again))
-    assert "given a shell" in text and f"({adf.sheet_count} sheet leaves)" in text
+    assert "given a shell" in text and f"({adf.sheet_count} sheet leaves, {adf.rim_count} rim leaves)" in text
+    # A closed plate's sheet faces meet its (thin) sides at every edge: junctions, no rim (core/rims.py).
+    assert adf.rim_count == 0 and summary(again)["sheets"]["rim_leaves"] == 0
     off = build(mesh, BuildParams(max_level=6, thickness=0.0))
     assert off.info["sheets"] is None
     assert not any(line.startswith("sheets") for line in format_stats(summary(off)).splitlines())

@@ -208,7 +208,7 @@ def format_stats(s: dict) -> str:
         lines.append(
             f"sheets           {sheets['faces']} triangles ({100 * sheets['area_fraction']:.3g}% of the area,"
             f" {sheets['parts']} parts) given a shell {sheets['thickness']:.3g} thick"
-            f" ({sheets.get('sheet_leaves', 0)} sheet leaves): {where}"
+            f" ({sheets.get('sheet_leaves', 0)} sheet leaves, {sheets.get('rim_leaves', 0)} rim leaves): {where}"
         )
     elif sheets is not None:
         lines.append(f"sheets           none found (shell thickness {sheets['thickness']:.3g})")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -209,11 +210,27 @@ def zoomed_rim(tracer, adf, mesh: Mesh, camera: cam.Camera, spots: np.ndarray, s
             "zoom_outline_p99_cells": float(np.percentile(q, 99)) if len(q) else None}
 
 
-def measure(adf, mesh: Mesh, camera: cam.Camera, size=scenes.SIZE, max_iter: int = 512) -> dict:
-    """IoU against the raster and the rim distance (finest cells) of ``adf`` traced from ``camera``."""
+def difference_picture(hit: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(H, W, 4) uint8 of (H, W) masks (top row first, as the renderers read them back): both grey, only the
+    raster red (missing), only the trace green (extra)."""
+    rgba = np.zeros(hit.shape + (4,), np.uint8)
+    rgba[..., 3] = 255
+    rgba[hit & reference, :3] = 205
+    rgba[reference & ~hit, :3] = (230, 30, 30)
+    rgba[hit & ~reference, :3] = (30, 200, 30)
+    return rgba
+
+
+def measure(adf, mesh: Mesh, camera: cam.Camera, size=scenes.SIZE, max_iter: int = 512, picture=None) -> dict:
+    """IoU against the raster and the rim distance (finest cells) of ``adf`` traced from ``camera``; ``picture``:
+    a path for :func:`difference_picture`."""
     from adf_addon.gl.metrics import iou
 
     img, ref = scenes.traced_and_raster(adf, mesh, camera, max_iter, size)
+    if picture is not None:
+        from adf_addon.shading.png import write_png
+
+        write_png(str(picture), difference_picture(img.hit_mask, ref.mask))
     hit = img.hit_mask
     outside = exterior(hit)
     rim = rim_pixels(hit, outside)
@@ -241,7 +258,48 @@ def bar_of(row: dict) -> float:
     return BAR_IOU
 
 
-def rows(level: int, quick: bool) -> list[dict]:
+#: The view each outline's picture is drawn from (the most grazing of :data:`VIEWS`).
+PICTURE_VIEW = VIEWS[-1]
+
+
+def slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in name.lower().split(",")[0]).strip("-").replace("--", "-")
+
+
+def zoomed_picture(tracer, adf, mesh: Mesh, camera: cam.Camera, spot: np.ndarray, path, cells: float = 6.0) -> None:
+    """A close look at ``spot`` of the outline from ``camera``'s eye (``cells`` finest cells wide, 256²): the traced
+    sheet grey, the mesh's outline drawn over it in red (its boundary edges projected)."""
+    from adf_addon.shading.png import write_png
+    from adf_addon.shading.trace_settings import TraceSettings
+
+    view = camera.view
+    eye = -view[:3, :3].T @ view[:3, 3]
+    d = eye - spot
+    d /= np.linalg.norm(d)
+    distance = 0.5 * cells * adf.finest_cell / math.tan(math.radians(17.5))
+    zoom = cam.Camera(cam.look_at(spot + distance * d, spot, view[1, :3]),
+                      cam.perspective(35.0, 1.0, 0.02 * distance, 200.0 * distance))
+    size = (256, 256)
+    img = tracer.render(zoom, size, TraceSettings(max_iter=512))
+    rgba = np.zeros((size[1], size[0], 4), np.uint8)
+    rgba[..., 3] = 255
+    rgba[img.hit_mask, :3] = 205
+    # The true outline: points along the boundary edges projected with the same camera.
+    edges = boundary_edges(mesh)
+    s = np.linspace(0.0, 1.0, 4000)[:, None, None]
+    pts = (edges[None, :, 0] * (1 - s) + edges[None, :, 1] * s).reshape(-1, 3)
+    clip = np.c_[pts, np.ones(len(pts))] @ (zoom.projection @ zoom.view).T
+    ok = clip[:, 3] > 0
+    ndc = clip[ok, :2] / clip[ok, 3:4]
+    px = np.floor((ndc + 1) * 0.5 * np.array(size)).astype(int)
+    inside = (px >= 0).all(axis=1) & (px < np.array(size)).all(axis=1)
+    rgba[size[1] - 1 - px[inside, 1], px[inside, 0], :3] = (230, 30, 30)  # NDC y points up, rows go down
+    write_png(str(path), rgba)
+
+
+def rows(level: int, quick: bool, pictures=None) -> list[dict]:
+    """The table's rows; ``pictures``: a folder for each outline's difference picture from :data:`PICTURE_VIEW`
+    (and a close look at the star's tip)."""
     from adf_addon.gl.renderer import TraceRenderer
 
     out = []
@@ -257,9 +315,16 @@ def rows(level: int, quick: bool) -> list[dict]:
             views = VIEWS[:1] if quick else VIEWS + EXTRA_VIEWS.get(name, ())
             for elevation, azimuth in views:
                 camera = outline_camera(mesh, elevation, azimuth)
-                r = measure(adf, mesh, camera)
+                picture = None
+                if pictures is not None and (elevation, azimuth) == PICTURE_VIEW:
+                    picture = Path(pictures) / f"sheet-outlines-{slug(name)}.png"
+                if pictures is not None and (elevation, azimuth) == VIEWS[0] and name == "5-pointed star":
+                    zoomed_picture(tracer, adf, mesh, camera, mesh.vertices[1],
+                                   Path(pictures) / "sheet-outlines-star-tip.png")
+                r = measure(adf, mesh, camera, picture=picture)
                 r.update(zoomed_rim(tracer, adf, mesh, camera, spots))
                 row = {"mesh": name, "view": f"{elevation:g}° above, azimuth {azimuth:g}°", "elevation": elevation,
+                       "azimuth": azimuth,
                        "level": level, "leaves": adf.leaf_count, "sheet_leaves": adf.sheet_count,
                        "rim_leaves": adf.rim_count, "build_seconds": seconds, **r}
                 row["iou_bar"] = bar_of(row)
@@ -296,12 +361,21 @@ def report(doc: dict) -> str:
         "| 384² rim median |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+    pictures = [] if doc.get("quick") else [r for r in doc["rows"] if (r["elevation"], r.get("azimuth")) ==
+                                               (PICTURE_VIEW[0], PICTURE_VIEW[1])]
     for r in doc["rows"]:
         lines.append(f"| {r['mesh']} | {r['view']} | {r['leaves']} | {r['sheet_leaves']} | {r['rim_leaves']} | "
                      f"{r['iou']:.4f} | ≥ {r['iou_bar']} | {r['mesh_pixels']} | {r['adf_pixels']} | "
                      f"{r['missing_pixels']} | {r['extra_pixels']} | {r['hole_pixels']} | "
                      f"{g(r['zoom_rim_max_cells'])} | {g(r['zoom_outline_max_cells'])} | "
                      f"{g(r['zoom_outline_p99_cells'])} | {g(r['rim_max_cells'])} | {g(r['rim_median_cells'])} |")
+    if pictures:
+        lines += ["", f"## Pictures, {PICTURE_VIEW[0]:g}° above the plane", "",
+                  "Traced against rasterised: grey both, red only the raster (missing), green only the trace "
+                  "(extra).", ""]
+        lines += [f"![{r['mesh']}](sheet-outlines-{slug(r['mesh'])}.png)" for r in pictures]
+        lines += ["", f"A close look at the star's top tip from {VIEWS[0][0]:g}° above (6 finest cells wide): the "
+                  "traced sheet grey, the mesh's outline in red.", "", "![star tip](sheet-outlines-star-tip.png)"]
     return "\n".join(lines) + "\n"
 
 
@@ -312,8 +386,8 @@ def main(argv=None) -> None:
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for the .json/.md")
     args = ap.parse_args(argv)
     level = 6 if args.quick else LEVEL
-    doc = {"git": git_revision(), "machine": machine(), "versions": versions(), "level": level,
-           "rows": rows(level, args.quick)}
+    doc = {"git": git_revision(), "machine": machine(), "versions": versions(), "level": level, "quick": args.quick,
+           "rows": rows(level, args.quick, None if args.quick else args.out)}
     write_report(args.out, "sheet-outlines-quick" if args.quick else "sheet-outlines", doc, report(doc))
 
 

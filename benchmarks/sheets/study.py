@@ -1,6 +1,6 @@
 """Sheets show up, closed parts stay put: silhouettes and errors with the sheet shell on and off.
 
-    python -m benchmarks.sheets [--quick] [--out DIR]
+    python -m benchmarks.sheets [--quick] [--out DIR] [--before OLD/sheets.json]
 
 Level-8 surface ADFs (default threshold), traced at 384² with the moderngl
 renderer (Mesa llvmpipe here) and compared with the rasterised mesh from the
@@ -72,14 +72,16 @@ def disc_rows(level: int, quick: bool) -> list[dict]:
             for max_iter in ((64,) if quick else (64, 512)):
                 r = scenes.silhouette(a, mesh, scenes.plane_camera(mesh, deg), max_iter)
                 rows.append({"mesh": "tilted disc", "shell": label, "thickness_cells": 0.0 if a is off else default,
-                             "sheet_leaves": a.sheet_count, "view": f"{deg:g}° above", **r})
+                             "sheet_leaves": a.sheet_count, "rim_leaves": a.rim_count, "view": f"{deg:g}° above",
+                             **r})
     if not quick:
         for cells in (0.1, 0.2, 0.5, 1.0):
             a, _ = _build(mesh, distance, level, thickness=cells * h)
             for deg in (scenes.OBLIQUE_DEG, scenes.GRAZING_DEG):
                 r = scenes.silhouette(a, mesh, scenes.plane_camera(mesh, deg), 512)
                 rows.append({"mesh": "tilted disc", "shell": f"{cells:g} cell", "thickness_cells": cells,
-                             "sheet_leaves": a.sheet_count, "view": f"{deg:g}° above", **r})
+                             "sheet_leaves": a.sheet_count, "rim_leaves": a.rim_count, "view": f"{deg:g}° above",
+                             **r})
     return rows
 
 
@@ -98,7 +100,7 @@ def plate_and_mixed_rows(level: int) -> tuple[list[dict], dict]:
             r = scenes.silhouette(adf, mesh, camera, 512)
             rows.append({"mesh": name, "shell": "on (default)", "view": view if view == "iso" else f"{view:g}° above",
                          "sheet_faces": adf.info["sheets"]["faces"], "sheet_leaves": adf.sheet_count,
-                         "build_seconds": seconds, **r})
+                         "rim_leaves": adf.rim_count, "build_seconds": seconds, **r})
         if name.startswith("sphere"):
             mixed = mixed_offset(mesh, distance, adf)
     return rows, mixed
@@ -151,6 +153,7 @@ def shared_rows(level: int, names) -> list[dict]:
             vs_plain = float(np.abs(sample(adf, p[keep]) - plain[keep]).max())
             r = scenes.silhouette(adf, mesh, scenes.iso_camera(mesh), 512)
             row[label] = {"band_max": err["band"]["max"], "band_max_vs_plain": vs_plain, "iou": r["iou"],
+                          "rim_leaves": adf.rim_count,
                           "sheet_faces": (adf.info["sheets"] or {}).get("faces", 0),
                           "sheet_area_fraction": (adf.info["sheets"] or {}).get("area_fraction", 0.0),
                           "cells": int(len(adf.leaf_level)), "build_seconds": seconds}
@@ -175,17 +178,20 @@ def report(doc: dict) -> str:
         f" same camera. Shell: `BuildParams.thickness` (default {doc.get('default_cells', 0.1):g} finest cell;"
         " 0 = off), held between lattice planes by the *sheet leaves* (leaves whose corners lie on both sides"
         " of a sheet interpolate the signed distance to it: `core/sheets.py`). \"no sheet leaves\" reads the"
-        " same samples as a plain ADF, which is what the shell looked like before them. See"
-        " `docs/architecture.md`, \"Sheets\".",
+        " same samples as a plain ADF (no sheet leaves, no rim leaves), which is what the shell looked like"
+        " before them. *Rim leaves* (`core/rims.py`, issue 26) hold a sheet's outline where it is; where the"
+        " outline lies, looked at closely, and pictures of it: `docs/benchmarks/sheet-outlines.md`. See"
+        " `docs/architecture.md`, \"Sheets\" and \"Rims\".",
         "",
         "## Pictures",
         "",
-        "| mesh | shell | view | iteration cap | sheet leaves | IoU | mesh px | ADF px | capped px |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| mesh | shell | view | iteration cap | sheet leaves | rim leaves | IoU | mesh px | ADF px | capped px |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in doc["pictures"]:
         lines.append(f"| {r['mesh']} | {r['shell']} | {r['view']} | {r['max_iter']} | {r.get('sheet_leaves', '–')} |"
-                     f" {r['iou']:.3f} | {r['mesh_pixels']} | {r['adf_pixels']} | {r['capped_pixels']} |")
+                     f" {r.get('rim_leaves', '–')} | {r['iou']:.3f} | {r['mesh_pixels']} | {r['adf_pixels']} |"
+                     f" {r['capped_pixels']} |")
     m = doc.get("mixed")
     if m:
         lines += [
@@ -220,13 +226,39 @@ def report(doc: dict) -> str:
                 f" {g(on['band_max_vs_plain'])} | {r['band_ratio_vs_plain']:.3f} | {off['iou']:.4f} | {on['iou']:.4f}"
                 f" | {r['iou_ratio']:.4f} |"
             )
+    before = doc.get("before")
+    if before:
+        lines += [
+            "",
+            f"## Shared meshes against the previous head ({before['git']})",
+            "",
+            "The same rows of `--before`'s run (the head before rim leaves), shell on: issue 26 asks for band error"
+            " and IoU within 0.1% of them.",
+            "",
+            "| mesh | rim leaves | band max before | now | ratio | IoU before | now | ratio |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for name, b in before["rows"].items():
+            now = next(r for r in doc["shared"] if r["mesh"] == name)["on"]
+            lines.append(f"| {name} | {now.get('rim_leaves', '–')} | {g(b['band_max'])} | {g(now['band_max'])} |"
+                         f" {now['band_max'] / b['band_max']:.4f} | {b['iou']:.4f} | {now['iou']:.4f} |"
+                         f" {now['iou'] / b['iou']:.5f} |")
     return "\n".join(lines) + "\n"
+
+
+def _before(path: str | None) -> dict | None:
+    """The shared meshes' shell-on rows of a previous run's ``sheets.json`` (``--before``)."""
+    if not path:
+        return None
+    old = json.loads(Path(path).read_text())
+    return {"git": old["git"], "rows": {r["mesh"]: r["on"] for r in old.get("shared", [])}}
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.sheets", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="level 6, disc and Suzanne only (run by the tests)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"), help="folder for sheets[-quick].json/.md")
+    ap.add_argument("--before", help="a previous run's sheets.json: its shared meshes beside today's")
     args = ap.parse_args(argv)
     level = 6 if args.quick else LEVEL
     pictures = disc_rows(level, args.quick)
@@ -237,7 +269,8 @@ def main(argv=None) -> None:
     shared = shared_rows(level, ("suzanne",) if args.quick else tuple(REAL_MESHES))
     doc = {"level": level, "default_cells": tol.sheet_thickness_cells, "pictures": pictures, "mixed": mixed,
            "shared": shared, "machine": machine(),
-           "versions": versions(), "git": git_revision(), "load_average": os.getloadavg()}
+           "versions": versions(), "git": git_revision(), "load_average": os.getloadavg(),
+           "before": _before(args.before)}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stem = "sheets-quick" if args.quick else "sheets"

@@ -187,6 +187,7 @@ vec4 adf_cubic_shift(vec4 c, float s0)
                 k * k * k * c.w);
 }
 
+#if ADF_SHEETS /* rim leaves: with the sheet path only (lib/adf_query.glsl defines their helpers there) */
 /* A rim leaf's field at t: min(trilinear(v), sqrt(x^2 + max(e, 0)^2) - T), with
  * (x_lo, x_hi) its corners' signed distances to the sheet's plane and e = max(e1, e2) (min if concave) of
  * (e_lo, e_hi), (f_lo, f_hi), their in-plane distances to the outline's lines (adf_rim_corners, lib/adf_query.glsl). */
@@ -292,3 +293,4 @@ float adf_rim_first_root(vec4 lo, vec4 hi, vec4 x_lo, vec4 x_hi, vec4 e_lo, vec4
     }
     return s;
 }
+#endif

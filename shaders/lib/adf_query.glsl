@@ -389,8 +389,8 @@ void adf_rim_quad(int k, out vec4 lo, out vec4 hi)
     hi = vec4(adf_rim_texel(k + 4), adf_rim_texel(k + 5), adf_rim_texel(k + 6), adf_rim_texel(k + 7));
 }
 
-void adf_rim_corners(int code, out vec4 x_lo, out vec4 x_hi, out vec4 e_lo, out vec4 e_hi,
-                     out vec4 f_lo, out vec4 f_hi)
+void adf_rim_corners(
+    int code, out vec4 x_lo, out vec4 x_hi, out vec4 e_lo, out vec4 e_hi, out vec4 f_lo, out vec4 f_hi)
 {
     int k = adf_rim_base + 24 * ((code - ADF_RIM_CODE) >> 2);
     adf_rim_quad(k, x_lo, x_hi);
