@@ -14,12 +14,15 @@ from benchmarks.rebuild.edits import dent, random_edit, size_of, split_face
 
 
 def assert_same_adf(got, want):
-    """The rebuild's ADF is the full build's: leaves, sample keys, float32 samples, sheet leaves and masks."""
+    """The rebuild's ADF is the full build's: leaves, sample keys, float32 samples, sheet leaves and masks, rim
+    leaves and their channels."""
     assert np.array_equal(got.leaf_level, want.leaf_level)
     assert np.array_equal(got.sample_key, want.sample_key)
     assert np.array_equal(got.sample_value, want.sample_value)
     assert np.array_equal(got.sheet_leaf, want.sheet_leaf) and np.array_equal(got.sheet_mask, want.sheet_mask)
     assert got.sheet_half == want.sheet_half
+    for name in ("rim_leaf", "rim_value", "rim_code"):
+        assert np.array_equal(getattr(got, name), getattr(want, name)), name
     assert (got.origin == want.origin).all() and got.size == want.size
 
 
@@ -128,6 +131,17 @@ def test_sheets_near_and_far_from_the_edit():
     again = rebuild(got, moved)
     assert again.info["rebuild"]["incremental"]
     assert_same_adf(again, build(moved, params))
+    # A corner of the sheet moved within its plane: the outline changes, so do the rim leaves (core/rims.py).
+    assert again.rim_count > 0
+    corner = int(len(sphere.vertices) + np.argmax(np.linalg.norm(grid.vertices - grid.vertices.mean(axis=0), axis=1)))
+    outward = moved.vertices[corner] - grid.vertices.mean(axis=0)
+    shifted = Mesh.from_arrays(moved.vertices + np.where(np.arange(len(moved.vertices))[:, None] == corner,
+                                                         0.04 * outward / np.linalg.norm(outward), 0.0), moved.faces)
+    third = rebuild(again, shifted)
+    assert third.info["rebuild"]["incremental"]
+    want = build(shifted, params)
+    assert not np.array_equal(want.rim_value, again.rim_value)
+    assert_same_adf(third, want)
 
 
 @pytest.mark.parametrize("kind", ["global", "boundary"])
