@@ -16,7 +16,9 @@ nearest integer less the hole caps' exact value, not the reference approximation
 tree; 5 of 13 changed, by little: one bunny sample's sign at L7 (exact w 0.50016, reference 0.49941), two teapot
 samples, one sheet triangle of the sphere-with-sheet demo (probe at w just above 1/2: 120 -> 119 sheet faces,
 1270 -> 1272 sheet leaves); leaves and query counts unchanged), and for issue 26's rim leaves (``core/rims.py``:
-the digests pin the rim arrays too; only the ADFs with a sheet's rim changed — see the commit). Rewrite them only
+the digests pin the rim arrays too; only the ADFs with a sheet's rim changed — see the commits: first the rule and
+the channels, then rim leaves only where the sheet's slab passes, which changed only the four cases' rim arrays).
+Rewrite them only
 for a change that is *meant* to change the ADF (and say so in its commit):
 
     .venv/bin/python tests/test_build_identity.py --write

@@ -51,7 +51,7 @@ def test_rim_edges_are_the_sheets_boundary_not_a_junction():
 def test_straight_rims_are_exact_and_the_field_is_closer_than_the_plain_one(strip):
     """Beside a straight rim x and e are linear, so the shell is the exact distance to the half-plane's shell. Near
     the strip's short ends (both long edges within reach: the exact in-plane distance interpolated) it may exceed
-    the exact field by the interpolation's convexity, like a plain leaf: measured 0.034 cell at level 6."""
+    the exact field by the interpolation's convexity, but never by more than the plain leaf would."""
     from adf_addon.core.adf import ADF
 
     mesh, distance, adf = strip
@@ -60,8 +60,8 @@ def test_straight_rims_are_exact_and_the_field_is_closer_than_the_plain_one(stri
     p, _ = _rim_points(adf, np.random.default_rng(1))
     got, exact = sample(adf, p), exact_field.signed(p)
     h = adf.finest_cell
-    assert (got - exact).max() <= 0.05 * h, (got - exact).max() / h
     plain = sample(ADF(adf.origin, adf.size, adf.max_level, adf.kind, adf.leaf_level, adf.sample_value), p)
+    assert np.all(got - exact <= np.maximum(plain - exact, 0.0) + 1e-6 * adf.size)
     near = np.abs(exact) < h
     assert np.sqrt(np.mean((got - exact)[near] ** 2)) < 0.2 * np.sqrt(np.mean((plain - exact)[near] ** 2))
     lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)

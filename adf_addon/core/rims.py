@@ -12,7 +12,7 @@ Two things fix it:
   holds a rim (within ``T`` of one of the sheet's boundary edges) splits down
   to its level ceiling, like a crossing cell that misses the threshold. The
   rim is a curve, so this costs a few cells per finest cell of rim length.
-* **Channel** (:func:`rim_channels`): every leaf that holds a rim stores, per
+* **Channel** (:func:`rim_channels`): every leaf near a rim that the sheet passes through stores, per
   corner, two more values — ``x``, the signed distance to its sheet's plane,
   and ``e``, the signed distance *in that plane* to the outline (negative
   over the sheet) — and reconstructs ``min(plain, sqrt(x^2 + max(e, 0)^2) - T)``
@@ -49,6 +49,9 @@ RIM_TOLERANCE = 0.3
 #: a slab T + eps thick: seen from an elevation a above the sheet, the slab of the last plain leaf before the rim
 #: would hide rays passing over the rim for (T + eps) / tan(a) cells (1.4 cells at 3°).
 RIM_BAND_CELLS = 2.0
+#: A rim leaf's box must reach within T + this many finest cells of its sheet's plane (the hit tolerance's
+#: 0.05 cell, and float32 slack).
+SLAB_CELLS = 0.1
 #: Floats per rim leaf: ``x``, ``e1``, ``e2`` at its 8 corners.
 RIM_VALUES = 24
 #: Bits of a rim leaf's code: a closed part reaches it (keep the plain term); its outline is ``min(e1, e2)``.
@@ -322,6 +325,11 @@ def rim_channels(adf, field) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     tol = RIM_TOLERANCE * s[:, None]
     over = es <= 0
     good = (np.where(over, np.abs(np.abs(xs) - exact) <= tol, True) & (exact >= rim_shell(xs, es) - tol)).all(axis=1)
+    # Only leaves the sheet's slab passes through (x is linear: its corners' range holds it): a leaf above or
+    # below the sheet holds nothing of the drawn sheet, and its plain field is the distance (the band's tube around
+    # the rim would otherwise hold about 2.5 times the leaves).
+    slab = half + SLAB_CELLS * adf.finest_cell
+    good &= (x.min(axis=1) <= slab) & (x.max(axis=1) >= -slab)
     keep = np.flatnonzero(good)
     values = np.concatenate([x, e1, e2], axis=1)[keep].astype(np.float32)
     # Mixed: a corner sampled from a closed part (its value below the sheet's shell there), or one within the
