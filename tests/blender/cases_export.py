@@ -376,7 +376,10 @@ def case_export_vdb_grid_nodes(tmp):
 
     assert len(v) == len(points) > 100
     assert cKDTree(points).query(v)[0].max() < 1e-3 * h
-    # Sample Grid at those vertices: the ADF's own field there (both trilinear in the same lattice values).
-    diff = np.abs(values - sample(adf, v))
+    # Sample Grid at those vertices: the field the grid was written from there (both trilinear in the same lattice
+    # values): the ADF's, with its sheets' and rims' shells a voxel thick (export/sheet_shell.py).
+    from adf_addon.export.sheet_shell import export_field
+
+    diff = np.abs(values - sample(export_field(adf), v))
     assert np.median(diff) < 1e-3 * h and np.quantile(diff, 0.99) < 0.05 * h, (np.median(diff) / h,
                                                                               np.quantile(diff, 0.99) / h)
