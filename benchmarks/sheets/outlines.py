@@ -353,8 +353,10 @@ def report(doc: dict) -> str:
         "on the outline's vertices and edge midpoints, from each view's eye. *Hit*: the largest distance from a rim "
         "pixel's hit point (a hit pixel beside a miss) to the mesh's boundary edges; *on screen*: the same ray where "
         "it meets the sheet's plane (the drawn surface can lie up to T + eps above the sheet, which a grazing ray "
-        f"meets before the plane). Bar: {BAR_OUTLINE_CELLS} cell. The 384² columns *rim* give the same distance "
-        "for the full frame's rim pixels, which measures its pixels.",
+        f"meets before the plane). Bar: {BAR_OUTLINE_CELLS} cell, for the generated outlines from the three views; "
+        "from 3° above a close frame's pixel spans 0.38 cell along the view, which is what the Plane's 3° row "
+        "measures (its bar is the IoU). The 384² columns *rim* give the same distance for the full frame's rim "
+        "pixels, which measures its pixels.",
         "",
         "| mesh | view | leaves | sheet leaves | rim leaves | IoU | bar | mesh px | ADF px | missing px "
         "| extra px | holes px | outline max, hit (cells) | outline max, on screen | outline p99 | 384² rim max "
