@@ -178,8 +178,7 @@ void main()
     th = rim_pure ? params.iso + 0.01 * eps_u * adf_size : threshold;
     slab = rim_pure ? max(params.iso, 0.0) + 0.01 * eps_u * adf_size : adf_sheet_half + threshold;
     if (rim_pure) { /* within the solve's tolerance of the sheet at the entry: a hit */
-      g_a = adf_rim_box(trilinear(sheet_lo, sheet_hi, ta),
-                        adf_rim_outline(trilinear(rim_lo, rim_hi, ta), trilinear(rim2_lo, rim2_hi, ta), sheet), slab, th)
+      g_a = adf_rim_box_at(sheet_lo, sheet_hi, rim_lo, rim_hi, rim2_lo, rim2_hi, sheet, ta, slab, th)
             - 0.01 * eps_u * adf_size;
     }
     else if (sheet >= ADF_RIM_CODE) {
@@ -232,8 +231,7 @@ void main()
          * inside the shell: the shell's own value is negative all around the sheet and would stall the ray.
          * Within the solve's tolerance of the sheet where the leaf ends, that is the hit (a smaller step
          * could not leave the leaf's face). */
-        float e_b = adf_rim_outline(trilinear(rim_lo, rim_hi, tb), trilinear(rim2_lo, rim2_hi, tb), sheet);
-        float box_b = adf_rim_box(trilinear(sheet_lo, sheet_hi, tb), e_b, slab, th);
+        float box_b = adf_rim_box_at(sheet_lo, sheet_hi, rim_lo, rim_hi, rim2_lo, rim2_hi, sheet, tb, slab, th);
         s = s < 0.0 && box_b <= 0.01 * eps_u * adf_size ? 1.0 : s;
         g_b = box_b - eps_u * adf_size;
       }

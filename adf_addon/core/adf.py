@@ -27,6 +27,11 @@ from . import lattice
 from .errors import StorageError
 
 KINDS = ("global", "boundary", "surface")
+#: Floats per rim leaf (:mod:`.rims`): ``x``, ``e1``, ``e2`` at its 8 corners.
+RIM_VALUES = 24
+#: Bits of a rim leaf's code: a closed part reaches it (the tracer keeps the plain term); its outline is
+#: ``min(e1, e2)`` (a concave vertex), else ``max``.
+MIXED, CONCAVE = 1, 2
 
 
 @dataclass(eq=False)
@@ -89,7 +94,7 @@ class ADF:
         self.sheet_half = float(self.sheet_half)
         self.rim_leaf = np.ascontiguousarray(np.zeros(0) if self.rim_leaf is None else self.rim_leaf,
                                              dtype=np.int32).reshape(-1)
-        self.rim_value = np.ascontiguousarray(np.zeros((0, 24)) if self.rim_value is None else self.rim_value,
+        self.rim_value = np.ascontiguousarray(np.zeros((0, RIM_VALUES)) if self.rim_value is None else self.rim_value,
                                               dtype=np.float32)
         self.rim_code = np.ascontiguousarray(np.zeros(0) if self.rim_code is None else self.rim_code,
                                               dtype=np.uint8).reshape(-1)
@@ -142,26 +147,28 @@ class ADF:
             raise StorageError(f"sheet half thickness must be finite and >= 0, got {self.sheet_half!r}")
         if not k:
             return
-        leaf = self.sheet_leaf
-        if leaf[0] < 0 or leaf[-1] >= self.leaf_count or np.any(np.diff(leaf) <= 0):
-            raise StorageError("sheet_leaf must be ascending leaf indices within the octree")
+        self._check_leaf_table(self.sheet_leaf, "sheet_leaf")
         if np.any((self.sheet_mask == 0) | (self.sheet_mask == 255)):
             raise StorageError("a sheet leaf's side mask must mix both sides (not 0 or 255)")
 
+    def _check_leaf_table(self, leaf: np.ndarray, name: str) -> None:
+        """A sparse per-leaf table's indices (non-empty) must be ascending leaf indices of this octree."""
+        if leaf[0] < 0 or leaf[-1] >= self.leaf_count or np.any(np.diff(leaf) <= 0):
+            raise StorageError(f"{name} must be ascending leaf indices within the octree")
+
     def _validate_rims(self) -> None:
         r = len(self.rim_leaf)
-        if self.rim_value.shape != (r, 24):
-            raise StorageError(f"rim_value must be ({r}, 24) for {r} rim leaves, got {self.rim_value.shape}")
-        if self.rim_code.shape != (r,) or np.any(self.rim_code > 3):
-            raise StorageError(f"rim_code must hold one code 0..3 per rim leaf ({r}), got {self.rim_code.shape}")
+        if self.rim_value.shape != (r, RIM_VALUES):
+            raise StorageError(f"rim_value must be ({r}, {RIM_VALUES}) for {r} rim leaves, got {self.rim_value.shape}")
+        if self.rim_code.shape != (r,) or np.any(self.rim_code > MIXED | CONCAVE):
+            raise StorageError(f"rim_code must hold one code 0..{MIXED | CONCAVE} per rim leaf ({r}), "
+                               f"got {self.rim_code.shape}")
         if not r:
             return
-        leaf = self.rim_leaf
-        if leaf[0] < 0 or leaf[-1] >= self.leaf_count or np.any(np.diff(leaf) <= 0):
-            raise StorageError("rim_leaf must be ascending leaf indices within the octree")
+        self._check_leaf_table(self.rim_leaf, "rim_leaf")
         if not np.all(np.isfinite(self.rim_value)):
             raise StorageError("rim_value contains NaN or infinite distances")
-        if np.intersect1d(leaf, self.sheet_leaf).size:
+        if np.intersect1d(self.rim_leaf, self.sheet_leaf).size:
             raise StorageError("a leaf cannot be both a rim leaf and a sheet leaf")
 
     # ----------------------------------------------------------- derived data

@@ -54,6 +54,23 @@ from .winding_bound import WindingBound
 CHUNK = 262_144
 
 
+
+def closest_in_chunks(tree, vertices: np.ndarray, faces: np.ndarray, local_points: np.ndarray):
+    """``(distance (N,), face (N,) int64, closest point (N, 3))`` of (N, 3) ``local_points`` against a libigl
+    AABB ``tree`` over ``vertices``/``faces`` (triangles or edges), in :data:`CHUNK`-point pieces so libigl's
+    temporaries stay bounded. Points and results in the tree's own (local) frame."""
+    p = np.ascontiguousarray(local_points, dtype=np.float64).reshape(-1, 3)
+    d = np.empty(len(p))
+    face = np.empty(len(p), dtype=np.int64)
+    q = np.empty((len(p), 3))
+    for start in range(0, len(p), CHUNK):
+        a, b, c = tree.squared_distance(vertices, faces, p[start : start + CHUNK])
+        d[start : start + len(a)] = np.sqrt(a)
+        face[start : start + len(a)] = b
+        q[start : start + len(a)] = c
+    return d, face, q
+
+
 class SignedDistance:
     """Batch signed-distance oracle for one mesh.
 

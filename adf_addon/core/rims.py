@@ -12,16 +12,18 @@ Two things fix it:
   holds a rim (within ``T`` of one of the sheet's boundary edges) splits down
   to its level ceiling, like a crossing cell that misses the threshold. The
   rim is a curve, so this costs a few cells per finest cell of rim length.
-* **Channel** (:func:`rim_channels`): every leaf near a rim that the sheet passes through stores, per
-  corner, two more values — ``x``, the signed distance to its sheet's plane,
-  and ``e``, the signed distance *in that plane* to the outline (negative
-  over the sheet) — and reconstructs ``min(plain, sqrt(x^2 + max(e, 0)^2) - T)``
-  with ``x`` and ``e`` interpolated trilinearly, cut flat at the outline
-  (:func:`.sampling.rim_field`). Both are
-  linear beside a straight rim, which trilinear interpolation reproduces
-  exactly, so the shell there is the exact distance to a half-plane: the
-  outline is where it is. A curved rim or a vertex of the outline costs the
-  interpolation error of ``e`` (measured in ``docs/benchmarks/sheet-outlines.md``).
+* **Channel** (:func:`rim_channels`): every leaf within 2 cells of a rim that
+  the sheet passes through stores, per corner, three more values — ``x``, the
+  signed distance to its sheet's plane, and ``e1``, ``e2``, the signed
+  distances *in that plane* to the lines of the outline's nearest edge and of
+  its neighbour at a shared vertex (negative over the sheet) — and
+  reconstructs ``min(plain, sqrt(x^2 + max(e, 0)^2) - T)`` with
+  ``e = max(e1, e2)`` (``min`` at a concave vertex), all interpolated
+  trilinearly (:func:`.sampling.rim_field`). The lines are linear, which
+  trilinear interpolation reproduces exactly, so straight rims and polygon
+  corners are where they are; a curved rim costs the interpolation error of
+  ``e`` (measured in ``docs/benchmarks/sheet-outlines.md``). The tracer draws a
+  rim leaf's sheet itself where no closed part reaches it.
 
 Rim leaves are *not* sheet leaves (side masks): a leaf is one or the other.
 
@@ -39,6 +41,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import lattice
+from .adf import CONCAVE, MIXED, RIM_VALUES
+from .distance import closest_in_chunks
 
 #: A candidate leaf holds a rim when it is reproduced within this fraction of its edge at its centre
 #: and face centres (the exact distance to the sheet against the reconstruction). A leaf holding two
@@ -52,10 +56,6 @@ RIM_BAND_CELLS = 2.0
 #: A rim leaf's box must reach within T + this many finest cells of its sheet's plane (the hit tolerance's
 #: 0.05 cell, and float32 slack).
 SLAB_CELLS = 0.1
-#: Floats per rim leaf: ``x``, ``e1``, ``e2`` at its 8 corners.
-RIM_VALUES = 24
-#: Bits of a rim leaf's code: a closed part reaches it (keep the plain term); its outline is ``min(e1, e2)``.
-MIXED, CONCAVE = 1, 2
 #: Local points checked per candidate leaf: its centre and its 6 face centres.
 _CHECK_T = np.array([[0.5, 0.5, 0.5], [0.0, 0.5, 0.5], [1.0, 0.5, 0.5], [0.5, 0.0, 0.5],
                      [0.5, 1.0, 0.5], [0.5, 0.5, 0.0], [0.5, 0.5, 1.0]])
@@ -123,7 +123,6 @@ class RimReach:
 
     def solid_distance(self, points: np.ndarray) -> np.ndarray:
         """(N,) distance of (N, 3) mesh-space points to the mesh's triangles that are not sheets (inf: none)."""
-        from .distance import CHUNK
         from .libigl import igl_module
 
         if "_solid" not in self.__dict__:
@@ -137,27 +136,13 @@ class RimReach:
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         if tree is None:
             return np.full(len(p), np.inf)
-        out = np.empty(len(p))
-        for start in range(0, len(p), CHUNK):
-            d2, _, _ = tree.squared_distance(self._v, faces, p[start : start + CHUNK] - self.center)
-            out[start : start + len(d2)] = np.sqrt(d2)
-        return out
+        return closest_in_chunks(tree, self._v, faces, p - self.center)[0]
 
     def closest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(distance (N,), edge (N,) int64, closest point (N, 3))`` of (N, 3) mesh-space ``points``."""
-        from .distance import CHUNK
-
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        d = np.empty(len(p))
-        edge = np.empty(len(p), dtype=np.int64)
-        q = np.empty((len(p), 3))
-        for start in range(0, len(p), CHUNK):
-            part = p[start : start + CHUNK] - self.center
-            a, b, c = self._tree.squared_distance(self._v, self.edges, part)
-            d[start : start + len(part)] = np.sqrt(a)
-            edge[start : start + len(part)] = b
-            q[start : start + len(part)] = c + self.center
-        return d, edge, q
+        d, edge, q = closest_in_chunks(self._tree, self._v, self.edges, p - self.center)
+        return d, edge, q + self.center
 
     def near_boxes(self, lo: np.ndarray, span: np.ndarray, reach: float) -> np.ndarray:
         """(n,) bool: do the boxes ``[lo, lo + span]`` ((n, 3), (n,)) hold a point within ``reach`` of a rim?"""
@@ -187,18 +172,6 @@ def rim_reach(field) -> RimReach | None:
     return reach if reach.count else None
 
 
-def _sheet_distance(field, points: np.ndarray) -> np.ndarray:
-    """(N,) exact distance of (N, 3) mesh-space points to the sheet triangles."""
-    from .distance import CHUNK
-
-    out = np.empty(len(points))
-    for start in range(0, len(points), CHUNK):
-        local = field._local(points[start : start + CHUNK])
-        d2, _, _ = field._sheet_tree.squared_distance(field._v, field._sheet_f, local)
-        out[start : start + len(local)] = np.sqrt(d2)
-    return out
-
-
 def _plane_and_outline(reach: RimReach, field, points: np.ndarray, normal: np.ndarray, anchor: np.ndarray):
     """``(x, e)`` (N,) of (N, 3) points against each one's plane (``normal`` (N, 3) unit, through ``anchor``):
     the signed distance to the plane, and the signed in-plane distance of the point's projection to the
@@ -206,7 +179,7 @@ def _plane_and_outline(reach: RimReach, field, points: np.ndarray, normal: np.nd
     x = np.einsum("nk,nk->n", points - anchor, normal)
     foot = points - x[:, None] * normal
     r, _, _ = reach.closest(foot)
-    on_sheet = _sheet_distance(field, foot) < 0.5 * r
+    on_sheet = field.sheet_distance(foot) < 0.5 * r
     return x, np.where(on_sheet, -r, r)
 
 
@@ -242,10 +215,9 @@ def _outline_corners(reach: RimReach, field, s: np.ndarray, centre: np.ndarray, 
     reach_r = 0.5 * np.sqrt(3.0) * s + band
     ends = reach.edges[edge]  # (k, 2) vertex ids
     other = np.full((k, 2), -1, dtype=np.int64)
-    for side in range(2):
-        other[:, side] = reach.neighbour(edge, ends[:, side])
     near = np.zeros((k, 2), dtype=bool)
     for side in range(2):
+        other[:, side] = reach.neighbour(edge, ends[:, side])
         has = other[:, side] >= 0
         if has.any():
             near[has, side] = reach.segment_distance(centre[has], other[has, side]) <= reach_r[has]
@@ -271,11 +243,6 @@ def _outline_corners(reach: RimReach, field, s: np.ndarray, centre: np.ndarray, 
     return x, e1, e2, concave
 
 
-def combine(e1: np.ndarray, e2: np.ndarray, concave) -> np.ndarray:
-    """The outline channel of a rim leaf from its two line channels: ``max`` (convex), ``min`` (concave)."""
-    return np.where(concave, np.minimum(e1, e2), np.maximum(e1, e2))
-
-
 def rim_channels(adf, field) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(rim_leaf (R,) int32, rim_value (R, 24) float32, rim_code (R,) uint8)``: the leaves of ``adf`` that
     hold a rim.
@@ -288,12 +255,12 @@ def rim_channels(adf, field) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     reconstruction says the point lies over the sheet, its plane distance is the distance; elsewhere it is at
     most the distance (a lower bound, as a field must be).
 
-    ``rim_code`` bit 0 (*mixed*) is set where a closed part reaches the leaf (a corner's sample is the closed
-    part's, or such a triangle lies within the leaf's diagonal of a corner): there the field is
-    ``min(plain, shell)``; elsewhere the shell term alone, so the plain interpolant's own rendering of the
-    sheet (a slab between lattice planes) does not widen the outline. Bit 1 (*concave*): ``e = min(e1, e2)``.
+    ``rim_code`` bit :data:`MIXED` is set where a closed part reaches the leaf (a corner's sample is the closed
+    part's, or such a triangle lies within the leaf's diagonal of a corner): there the tracer keeps the plain
+    term; elsewhere it draws the sheet itself, so the plain interpolant's own rendering of the sheet (a slab
+    between lattice planes) does not widen the outline. Bit :data:`CONCAVE`: ``e = min(e1, e2)``.
     """
-    from .sampling import rim_shell, trilinear_weights
+    from .sampling import rim_outline, rim_shell, trilinear_weights
 
     empty = np.zeros(0, np.int32), np.zeros((0, RIM_VALUES), np.float32), np.zeros(0, np.uint8)
     reach = rim_reach(field)
@@ -319,9 +286,9 @@ def rim_channels(adf, field) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     corners = lo[cand][:, None, :] + lattice.CORNER_OFFSETS[None] * s[:, None, None]  # (k, 8, 3)
     x, e1, e2, concave = _outline_corners(reach, field, s, centre, corners, edge, normal, anchor, band)
     w = trilinear_weights(_CHECK_T)  # (7, 8)
-    xs, es = x @ w.T, combine(e1 @ w.T, e2 @ w.T, concave[:, None])  # (k, 7)
+    xs, es = x @ w.T, rim_outline(e1 @ w.T, e2 @ w.T, CONCAVE * concave[:, None])  # (k, 7)
     checks = (lo[cand][:, None, :] + _CHECK_T[None] * s[:, None, None]).reshape(-1, 3)
-    exact = _sheet_distance(field, checks).reshape(k, 7)
+    exact = field.sheet_distance(checks).reshape(k, 7)
     tol = RIM_TOLERANCE * s[:, None]
     over = es <= 0
     good = (np.where(over, np.abs(np.abs(xs) - exact) <= tol, True) & (exact >= rim_shell(xs, es) - tol)).all(axis=1)
@@ -335,10 +302,10 @@ def rim_channels(adf, field) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # Mixed: a corner sampled from a closed part (its value below the sheet's shell there), or one within the
     # leaf's diagonal of a closed part's triangle.
     pts = corners[keep].reshape(-1, 3)
-    shell_value = (_sheet_distance(field, pts) - half).reshape(-1, 8)
+    shell_value = (field.sheet_distance(pts) - half).reshape(-1, 8)
     plain = adf.leaf_corner_values(cand[keep]).astype(np.float64)
     slack = 1e-6 * adf.size
     mixed = (plain < shell_value - slack).any(axis=1)
     mixed |= (reach.solid_distance(pts).reshape(-1, 8) <= np.sqrt(3.0) * s[keep, None] + half).any(axis=1)
-    code = mixed.astype(np.uint8) | (concave[keep].astype(np.uint8) << 1)
+    code = np.where(mixed, MIXED, 0).astype(np.uint8) | np.where(concave[keep], CONCAVE, 0).astype(np.uint8)
     return cand[keep].astype(np.int32), values, code

@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import lattice
-from .adf import ADF
+from .adf import ADF, CONCAVE
 
 
 def locate(adf: ADF, points: np.ndarray):
@@ -101,7 +101,7 @@ def rim_corners(adf: ADF, leaf: np.ndarray):
 
 def rim_outline(e1: np.ndarray, e2: np.ndarray, code: np.ndarray) -> np.ndarray:
     """A rim leaf's interpolated outline channel: ``max(e1, e2)``, ``min`` where ``code`` says concave."""
-    return np.where(code & 2, np.minimum(e1, e2), np.maximum(e1, e2))
+    return np.where(code & CONCAVE, np.minimum(e1, e2), np.maximum(e1, e2))
 
 
 def rim_shell(x: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -115,6 +115,29 @@ def rim_field(x: np.ndarray, e: np.ndarray, half: float) -> np.ndarray:
     return rim_shell(x, e) - half
 
 
+def rim_shell_value(w: np.ndarray, x: np.ndarray, e1: np.ndarray, e2: np.ndarray, code: np.ndarray,
+                    half: float) -> np.ndarray:
+    """(K,) rim leaves' shell term at trilinear weights ``w`` (K, 8), from their (K, 8) corners and (K,) codes."""
+    e = rim_outline(np.einsum("nc,nc->n", w, e1), np.einsum("nc,nc->n", w, e2), code)
+    return rim_field(np.einsum("nc,nc->n", w, x), e, half)
+
+
+def rim_shell_gradient(t: np.ndarray, x: np.ndarray, e1: np.ndarray, e2: np.ndarray, code: np.ndarray,
+                       plain: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(shell (K,) bool, g (K, 3))`` of rim leaves at local ``t`` (K, 3): where their shell term is below the
+    plain interpolant ``plain`` (K,), and its gradient per unit of the leaf's edge,
+    ``(x grad x + e+ grad e) / length``, ``e`` being ``e1`` or ``e2``, whichever the max / min takes."""
+    w = trilinear_weights(t)
+    xs = np.einsum("nc,nc->n", w, x)
+    a, b = np.einsum("nc,nc->n", w, e1), np.einsum("nc,nc->n", w, e2)
+    e_raw = rim_outline(a, b, code)
+    es = np.maximum(e_raw, 0.0)
+    shell = rim_field(xs, e_raw, half) < plain
+    ge = np.where((e_raw != a)[:, None], trilinear_gradient(e2, t), trilinear_gradient(e1, t))
+    g = (xs[:, None] * trilinear_gradient(x, t) + es[:, None] * ge) / np.maximum(rim_shell(xs, es), 1e-300)[:, None]
+    return shell, g
+
+
 def sample(adf: ADF, points: np.ndarray) -> np.ndarray:
     """(N,) float64 reconstructed signed distance at (N, 3) mesh-space ``points``."""
     leaf, t, outside = locate(adf, points)
@@ -126,9 +149,7 @@ def sample(adf: ADF, points: np.ndarray) -> np.ndarray:
         d[sel] = np.minimum(d[sel], np.abs(np.einsum("nc,nc->n", w[sel], x)) - adf.sheet_half)
     sel, x, e1, e2, code = rim_corners(adf, leaf)
     if sel.any():
-        xs = np.einsum("nc,nc->n", w[sel], x)
-        es = rim_outline(np.einsum("nc,nc->n", w[sel], e1), np.einsum("nc,nc->n", w[sel], e2), code)
-        d[sel] = np.minimum(d[sel], rim_field(xs, es, adf.sheet_half))
+        d[sel] = np.minimum(d[sel], rim_shell_value(w[sel], x, e1, e2, code, adf.sheet_half))
     return d + outside
 
 
@@ -150,21 +171,10 @@ def gradient(adf: ADF, points: np.ndarray) -> np.ndarray:
         v[np.flatnonzero(sel)[shell]] = (x * side[:, None])[shell]
     g = trilinear_gradient(v, t)
     sel, x, e1, e2, code = rim_corners(adf, leaf)
-    if sel.any():
-        # Where the shell term is the smaller: (x grad x + e+ grad e) / length, e being e1 or e2, whichever
-        # the max / min takes.
+    if sel.any():  # where the shell term is the smaller, its gradient
         idx = np.flatnonzero(sel)
-        w = trilinear_weights(t[idx])
-        xs = np.einsum("nc,nc->n", w, x)
-        a, b = np.einsum("nc,nc->n", w, e1), np.einsum("nc,nc->n", w, e2)
-        e_raw = rim_outline(a, b, code)
-        second = e_raw != a
-        es = np.maximum(e_raw, 0.0)
-        length = rim_shell(xs, es)
-        shell = rim_field(xs, e_raw, adf.sheet_half) < np.einsum("nc,nc->n", w, v[idx])
-        gx = trilinear_gradient(x, t[idx])
-        ge = np.where(second[:, None], trilinear_gradient(e2, t[idx]), trilinear_gradient(e1, t[idx]))
-        g_shell = (xs[:, None] * gx + es[:, None] * ge) / np.maximum(length, 1e-300)[:, None]
+        plain = np.einsum("nc,nc->n", trilinear_weights(t[idx]), v[idx])
+        shell, g_shell = rim_shell_gradient(t[idx], x, e1, e2, code, plain, adf.sheet_half)
         g[idx[shell]] = g_shell[shell]
     cell = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level[leaf].astype(np.int64))
     return g / cell[:, None]

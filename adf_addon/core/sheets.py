@@ -47,7 +47,7 @@ import numpy as np
 
 from . import lattice
 from .components import connected_labels_numpy
-from .distance import SignedDistance
+from .distance import SignedDistance, closest_in_chunks
 from .mesh import Mesh
 from .tolerance import tol
 
@@ -162,10 +162,19 @@ class SheetField(SignedDistance):
         self._sheet_tree = igl.AABB()
         self._sheet_tree.init(self._v, self._sheet_f)
 
+    def sheet_closest(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(distance (N,), sheet triangle (N,), closest point (N, 3))`` of (N, 3) mesh-space ``points`` to the
+        sheet triangles only (the triangle indexes ``_sheet_f``; the point in mesh space)."""
+        d, face, q = closest_in_chunks(self._sheet_tree, self._v, self._sheet_f, self._local(points))
+        return d, face, q + self.center
+
+    def sheet_distance(self, points) -> np.ndarray:
+        """(N,) exact distance of (N, 3) mesh-space ``points`` to the sheet triangles only."""
+        return self.sheet_closest(points)[0]
+
     def near_sheet(self, points, margin: float) -> np.ndarray:
         """(N,) bool: are (N, 3) ``points`` within the shell's half thickness + ``margin``·√3 of a sheet triangle?"""
-        d2, _, _ = self._sheet_tree.squared_distance(self._v, self._sheet_f, self._local(points))
-        return np.sqrt(d2) <= 0.5 * self.thickness + np.sqrt(3.0) * margin
+        return self.sheet_distance(points) <= 0.5 * self.thickness + np.sqrt(3.0) * margin
 
     def signed(self, points, progress=None) -> np.ndarray:
         """(N,) float64 ``min(d_signed, d_sheet - thickness / 2)`` of (N, 3) ``points``; negative inside."""
@@ -182,19 +191,12 @@ class SheetField(SignedDistance):
         inherited sign is the winding number's, which the plain oracle applies
         before the shell is.
         """
-        from .distance import CHUNK
-
         d, margin = self.base.signed_and_margin(points, inherited=inherited, progress=progress)
         self.queries, self.winding_queries = self.base.queries, self.base.winding_queries
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        for start in range(0, len(pts), CHUNK):  # bounded temporaries, like the plain oracle
-            q = self._local(pts[start : start + CHUNK])
-            d2, _, _ = self._sheet_tree.squared_distance(self._v, self._sheet_f, q)
-            shell = np.sqrt(d2) - 0.5 * self.thickness
-            part = d[start : start + len(q)]
-            moved = shell < part
-            part[moved] = shell[moved]
-            margin[start : start + len(q)][moved] = 0.0
+        shell = self.sheet_distance(np.asarray(points, dtype=np.float64).reshape(-1, 3)) - 0.5 * self.thickness
+        moved = shell < d
+        d[moved] = shell[moved]
+        margin[moved] = 0.0
         return d, margin
 
 
@@ -275,8 +277,6 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
     matter — which is why a closed part thinner than a cell (the two faces of
     a plate, whose normals point apart) works like an open sheet.
     """
-    from .distance import CHUNK
-
     half = 0.5 * field.thickness
     span = adf.finest_cell * np.left_shift(np.int64(1), adf.max_level - adf.leaf_level.astype(np.int64))
     slack = 1e-6 * adf.size  # float32 rounding of the samples
@@ -309,27 +309,15 @@ def side_masks(adf, field: SheetField) -> tuple[np.ndarray, np.ndarray]:
     normal = np.cross(v_s[f_s[:, 1]] - v_s[f_s[:, 0]], v_s[f_s[:, 2]] - v_s[f_s[:, 0]])
     normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
 
-    def closest(points):
-        d2 = np.empty(len(points))
-        face = np.empty(len(points), dtype=np.int64)
-        q = np.empty((len(points), 3))
-        for start in range(0, len(points), CHUNK):
-            local = field._local(points[start : start + CHUNK])
-            a, b, c = field._sheet_tree.squared_distance(v_s, f_s, local)
-            d2[start : start + len(local)] = a
-            face[start : start + len(local)] = b
-            q[start : start + len(local)] = c + field.center
-        return np.sqrt(d2), face, q
-
     p = adf.origin + lattice.lattice_of_keys(adf.sample_key[uniq], adf.max_level) * adf.finest_cell
-    dist, _, q = closest(p)
+    dist, _, q = field.sheet_closest(p)
     offset = p - q
     direction = offset / np.maximum(dist, 1e-300)[:, None]
     direction[dist <= slack] = 0.0  # on the sheet: either side (its shell value is 0)
     dominated = np.abs(adf.sample_value[uniq].astype(np.float64) - (dist - half)) <= slack + 1e-6 * np.abs(dist)
 
     centre = adf.origin + (adf.leaf_coord[cand] + 0.5) * span[cand, None]
-    dist_c, face_c, _ = closest(centre)
+    dist_c, face_c, _ = field.sheet_closest(centre)
     ref = normal[face_c]  # (K, 3)
     dots = np.einsum("kcx,kx->kc", direction[pos], ref)
     over = dominated[pos] & (np.abs(dots) >= OVER_COS)

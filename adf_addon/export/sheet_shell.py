@@ -39,11 +39,10 @@ def export_field(adf: ADF) -> ADF:
     if adf.rim_count:
         # The rim: a slab of half thickness H = T + lower cut where the outline is, max(|x| - H, e), at each
         # rim-leaf corner (the smallest where leaves disagree); its min with the lowered sample keeps a closed part.
-        from ..core.sampling import rim_outline
+        from ..core.sampling import rim_corners, rim_outline
 
-        x = adf.rim_value[:, :8].astype(np.float64)
-        e = rim_outline(adf.rim_value[:, 8:16].astype(np.float64), adf.rim_value[:, 16:].astype(np.float64),
-                        adf.rim_code[:, None].astype(np.int64))
+        _, x, e1, e2, code = rim_corners(adf, adf.rim_leaf)
+        e = rim_outline(e1, e2, code[:, None])
         box = np.maximum(np.abs(x) - (adf.sheet_half + lower), e)
         rim = np.full(len(values), np.inf)
         np.minimum.at(rim, adf.leaf_corner[adf.rim_leaf].ravel(), box.ravel())

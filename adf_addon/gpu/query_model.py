@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.sampling import rim_field, rim_outline, side_signs
+from ..core.sampling import rim_shell_gradient, rim_shell_value, side_signs
 from .bricks import GRID16_BIT, coarse_ends
 from .hash_table import cell_hash, key_pair
 from .sheet_masks import RIM_CODE
@@ -302,11 +302,8 @@ def distance(pack, u: np.ndarray, level, size: float) -> tuple[np.ndarray, Query
         d[sel] = np.minimum(d[sel], np.abs(x) - half)
     rim = mask >= RIM_CODE
     if rim.any():  # a rim leaf: min(plain, sqrt(x^2 + max(e, 0)^2) - T) (adf_rim_field)
-        xe = _rim_corners(pack, mask[rim])
-        bits = (mask[rim] - RIM_CODE) & 3
-        x = np.einsum("nc,nc->n", w[rim], xe[:, :8])
-        e = rim_outline(np.einsum("nc,nc->n", w[rim], xe[:, 8:16]), np.einsum("nc,nc->n", w[rim], xe[:, 16:]), bits)
-        d[rim] = np.minimum(d[rim], rim_field(x, e, half))
+        xe, bits = _rim_corners(pack, mask[rim])
+        d[rim] = np.minimum(d[rim], rim_shell_value(w[rim], xe[:, :8], xe[:, 8:16], xe[:, 16:], bits, half))
     outside = np.linalg.norm(u - np.clip(u, 0, 1), axis=1) * size
     return d + outside, res
 
@@ -328,19 +325,10 @@ def gradient(pack, u: np.ndarray, level, size: float) -> tuple[np.ndarray, Query
         v[sel[shell]] = (xc * np.where(x < 0, -1.0, 1.0)[:, None])[shell]
     g = _corner_gradient(v, t)
     rim = np.flatnonzero(mask >= RIM_CODE)
-    if len(rim):  # a rim leaf where the shell is the field: (x grad x + e+ grad e) / length (adf_rim_gradient)
-        w = trilinear_weights(t[rim])
-        xe = _rim_corners(pack, mask[rim])
-        bits = (mask[rim] - RIM_CODE) & 3
-        x = np.einsum("nc,nc->n", w, xe[:, :8])
-        a, b = np.einsum("nc,nc->n", w, xe[:, 8:16]), np.einsum("nc,nc->n", w, xe[:, 16:])
-        e_raw = rim_outline(a, b, bits)
-        e = np.maximum(e_raw, 0.0)
-        length = np.sqrt(x * x + e * e)
-        shell = rim_field(x, e_raw, half) < np.einsum("nc,nc->n", w, v[rim])
-        g1, g2 = _corner_gradient(xe[:, 8:16], t[rim]), _corner_gradient(xe[:, 16:], t[rim])
-        ge = np.where((e_raw != a)[:, None], g2, g1)
-        gs = (x[:, None] * _corner_gradient(xe[:, :8], t[rim]) + e[:, None] * ge) / np.maximum(length, 1e-300)[:, None]
+    if len(rim):  # a rim leaf where the shell is the smaller: its gradient (adf_rim_gradient)
+        xe, bits = _rim_corners(pack, mask[rim])
+        plain = np.einsum("nc,nc->n", trilinear_weights(t[rim]), v[rim])
+        shell, gs = rim_shell_gradient(t[rim], xe[:, :8], xe[:, 8:16], xe[:, 16:], bits, plain, half)
         g[rim[shell]] = gs[shell]
     cell = size / np.left_shift(1, res.level).astype(np.float64)
     return g / cell[:, None], res
@@ -356,11 +344,12 @@ def _corner_gradient(v: np.ndarray, t: np.ndarray) -> np.ndarray:
     ], axis=1)
 
 
-def _rim_corners(pack, code: np.ndarray) -> np.ndarray:
-    """(K, 24) ``x``, ``e1``, ``e2`` corners of rim leaves by code (``adf_rim_corners``)."""
+def _rim_corners(pack, code: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(records (K, 24), bits (K,))``: rim leaves' ``x``, ``e1``, ``e2`` corners and code bits, by their code in
+    ``adf_sheet_masks`` (``adf_rim_corners``)."""
     from .sheet_masks import rim_records
 
-    return rim_records(pack.textures["adf_sheet_masks"], pack.uniforms, code)
+    return rim_records(pack.textures["adf_sheet_masks"], pack.uniforms, code), (code - RIM_CODE) & 3
 
 
 def _lerp2(face: np.ndarray, s: np.ndarray, r: np.ndarray) -> np.ndarray:

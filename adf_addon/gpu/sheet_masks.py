@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.adf import ADF
+from ..core.adf import ADF, RIM_VALUES
 from .texture_layout import MAX_2D_SIDE, MAX_EXACT_INT, TextureLimitError
 
 #: Row width of ``adf_sheet_masks`` (a power of two: the shader splits a texel index with a shift and a mask).
@@ -40,7 +40,7 @@ BLOCK = 64
 #: ``bits`` its ``adf.rim_code`` (mixed, concave); the shader's ``ADF_RIM_CODE``.
 RIM_CODE = 256
 #: Texels of one rim leaf's record: ``x``, ``e1``, ``e2`` at its 8 corners (``core/rims.py``).
-RIM_TEXELS = 24
+RIM_TEXELS = RIM_VALUES
 
 
 def sheet_mask_texture(adf: ADF, handle_of=None, split: int = 0, handles: int | None = None):

@@ -165,6 +165,21 @@ def outline_spots(mesh: Mesh, count: int = 24) -> np.ndarray:
     return np.concatenate(pick)
 
 
+def close_camera(camera: cam.Camera, spot: np.ndarray, width: float) -> tuple[cam.Camera, np.ndarray]:
+    """``(camera, eye)``: a 35° perspective camera looking at ``spot`` from ``camera``'s eye direction, close
+    enough that its frame is ``width`` mesh units wide there (near and far planes wide apart: a grazing frame
+    sees the sheet far away)."""
+    view = camera.view
+    eye = -view[:3, :3].T @ view[:3, 3]
+    d = eye - spot
+    d /= np.linalg.norm(d)
+    distance = 0.5 * width / math.tan(math.radians(17.5))
+    origin = spot + distance * d
+    close = cam.Camera(cam.look_at(origin, spot, view[1, :3]),
+                       cam.perspective(35.0, 1.0, 0.02 * distance, 200.0 * distance))
+    return close, origin
+
+
 def zoomed_rim(tracer, adf, mesh: Mesh, camera: cam.Camera, spots: np.ndarray, size=ZOOM_SIZE,
                max_iter: int = 512) -> dict:
     """Where the drawn outline lies, to a small fraction of a cell: each spot traced from ``camera``'s eye
@@ -173,20 +188,12 @@ def zoomed_rim(tracer, adf, mesh: Mesh, camera: cam.Camera, spots: np.ndarray, s
     grazing angle), so the full frame's rim distance measures the pixels, not the outline."""
     from adf_addon.shading.trace_settings import TraceSettings
 
-    view = camera.view
-    eye = -view[:3, :3].T @ view[:3, 3]
-    up = view[1, :3]
     centre, normal, _ = scenes.plane_frame(mesh)
     h = adf.finest_cell
-    half_fov = math.radians(17.5)
-    distance = 0.5 * ZOOM_CELLS * h / math.tan(half_fov)
     edges = boundary_edges(mesh)
     at_hit, on_plane = [], []
     for spot in spots:
-        d = eye - spot
-        d /= np.linalg.norm(d)
-        origin = spot + distance * d
-        zoom = cam.Camera(cam.look_at(origin, spot, up), cam.perspective(35.0, 1.0, 0.02 * distance, 200.0 * distance))
+        zoom, origin = close_camera(camera, spot, ZOOM_CELLS * h)
         img = tracer.render(zoom, size, TraceSettings(max_iter=max_iter))
         rim = rim_pixels(img.hit_mask)
         if rim.any():
@@ -272,13 +279,7 @@ def zoomed_picture(tracer, adf, mesh: Mesh, camera: cam.Camera, spot: np.ndarray
     from adf_addon.shading.png import write_png
     from adf_addon.shading.trace_settings import TraceSettings
 
-    view = camera.view
-    eye = -view[:3, :3].T @ view[:3, 3]
-    d = eye - spot
-    d /= np.linalg.norm(d)
-    distance = 0.5 * cells * adf.finest_cell / math.tan(math.radians(17.5))
-    zoom = cam.Camera(cam.look_at(spot + distance * d, spot, view[1, :3]),
-                      cam.perspective(35.0, 1.0, 0.02 * distance, 200.0 * distance))
+    zoom, _ = close_camera(camera, spot, cells * adf.finest_cell)
     size = (256, 256)
     img = tracer.render(zoom, size, TraceSettings(max_iter=512))
     rgba = np.zeros((size[1], size[0], 4), np.uint8)

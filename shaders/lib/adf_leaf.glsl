@@ -250,6 +250,14 @@ float adf_rim_box(float x, float e, float slab, float threshold)
     return max(abs(x) - slab, e - threshold);
 }
 
+/* adf_rim_box of a rim leaf's interpolated channels at local t. */
+float adf_rim_box_at(vec4 x_lo, vec4 x_hi, vec4 e_lo, vec4 e_hi, vec4 f_lo, vec4 f_hi, int code, vec3 t, float slab,
+                     float threshold)
+{
+    float e = adf_rim_outline(trilinear(e_lo, e_hi, t), trilinear(f_lo, f_hi, t), code);
+    return adf_rim_box(trilinear(x_lo, x_hi, t), e, slab, threshold);
+}
+
 float adf_rim_first_root(vec4 lo, vec4 hi, vec4 x_lo, vec4 x_hi, vec4 e_lo, vec4 e_hi, vec4 f_lo, vec4 f_hi, int code,
                          vec3 ta, vec3 tb, float threshold, float slab, float tol, out float g_b)
 {

@@ -149,34 +149,29 @@ def require_blender(series: str) -> Blender:
 
 # ----------------------------------------------------------------- which cases
 @functools.cache
-def case_functions() -> dict[str, bool]:
-    """``case_*`` function name -> whether it is marked ``@draws``, found without importing (they need bpy).
-
-    Read once per session (every check of a case's backend asks); do not modify the returned dict.
-    """
+def _case_marks() -> dict[str, frozenset]:
+    """``case_*`` function name -> the names of its decorators (``draws``, ``heavy``), found without importing
+    (the cases need bpy). Read once per session."""
     import ast
 
-    cases = {}
+    marks = {}
     for path in sorted(HERE.glob("cases_*.py")):
         for n in ast.parse(path.read_text()).body:
             if isinstance(n, ast.FunctionDef) and n.name.startswith("case_"):
-                assert n.name not in cases, f"two cases modules define {n.name}"
-                cases[n.name] = any(isinstance(d, ast.Name) and d.id == "draws" for d in n.decorator_list)
-    return cases
+                assert n.name not in marks, f"two cases modules define {n.name}"
+                marks[n.name] = frozenset(d.id for d in n.decorator_list if isinstance(d, ast.Name))
+    return marks
 
 
 @functools.cache
-def heavy_cases() -> frozenset:
-    """The ``case_*`` functions marked ``@heavy`` (:mod:`case_marks`), found without importing."""
-    import ast
+def case_functions() -> dict[str, bool]:
+    """``case_*`` function name -> whether it is marked ``@draws`` (do not modify the returned dict)."""
+    return {name: "draws" in marks for name, marks in _case_marks().items()}
 
-    heavy = set()
-    for path in sorted(HERE.glob("cases_*.py")):
-        for n in ast.parse(path.read_text()).body:
-            if isinstance(n, ast.FunctionDef) and any(isinstance(d, ast.Name) and d.id == "heavy"
-                                                      for d in n.decorator_list):
-                heavy.add(n.name)
-    return frozenset(heavy)
+
+def heavy_cases() -> frozenset:
+    """The ``case_*`` functions marked ``@heavy`` (:mod:`case_marks`)."""
+    return frozenset(name for name, marks in _case_marks().items() if "heavy" in marks)
 
 
 def runs_case(series: str, case: str) -> bool:
