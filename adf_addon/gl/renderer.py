@@ -70,36 +70,23 @@ def check_size(size) -> tuple[int, int]:
     return w, h
 
 
-class TraceRenderer:
-    """Renders one ADF with the sphere tracer; textures are uploaded once, frames are cheap.
+class FrameRenderer:
+    """What every traced frame shares: the box proxy's geometry, the targets, the timed draws and the read-back.
 
-    Args:
-        adf: the ADF.
-        normals: ``gradient`` or ``smooth``; ``smooth`` packs the normal texture.
-        pack: a ready GPU pack (default: ``adf_addon.gpu.pack(adf, normals=...)``).
-        layout: the pack layout when packing here (``hash``, ``hash_opt``, ``grid``, ``brick``, ``auto``).
-        ctx: a moderngl context (default: the process-wide EGL one).
-        search_path: shader search path (default: the repository's ``shaders/``).
-        specialise: compile the tracer for the pack's query paths only (``shading.query_paths``; same
-            images, faster frames); False keeps every layout's path and normal format, chosen at run time.
+    A subclass sets ``ctx`` and ``prog`` and calls :meth:`_init_proxy`, and implements :meth:`draw`, which sets
+    its program's values and ends in :meth:`_draw_proxy`.
     """
 
-    def __init__(self, adf: ADF, normals: str = "gradient", pack=None, layout: str = "hash", ctx=None,
-                 search_path=None, specialise: bool = True):
-        self.ctx = ctx or get_context()
-        self.adf = adf
-        self.pack = pack if pack is not None else make_pack(adf, normals=normals == "smooth", layout=layout)
-        # Compiled for the pack's query paths only (adf_addon.shading.query_paths); the sheet-leaf path is compiled
-        # in only for an ADF that has sheet leaves (shading.interface.sheets_variant), specialised or not.
-        defines = query_defines(self.pack.uniforms) if specialise else sheets_variant(self.pack.uniforms)
-        self.prog = build_program(self.ctx, "trace", search_path, defines=defines)
-        self.adf_tex = ADFTextures(self.ctx, adf, self.pack, self.prog.iface)
+    ctx = None
+    prog = None
+    last_proxy: str | None = None
+    _targets: Targets | None = None
+
+    def _init_proxy(self) -> None:
         self.vao = cube_vao(self.ctx, self.prog.program)
         # The full-screen proxy: 4 u-space points rewritten per frame (see camera.proxy_mode).
         self._quad_vbo = self.ctx.buffer(reserve=4 * 3 * 4)
         self._quad_vao = self.ctx.vertex_array(self.prog.program, [(self._quad_vbo, "3f", "pos")])
-        self.last_proxy: str | None = None
-        self._targets: Targets | None = None
 
     def _targets_for(self, size) -> Targets:
         if self._targets is None or self._targets.size != tuple(size):
@@ -109,30 +96,24 @@ class TraceRenderer:
         return self._targets
 
     def draw(self, camera: cam.Camera, size, settings: TraceSettings, viewport=None) -> None:
-        """Issue the trace draw into the currently bound framebuffer (no clear, no read-back).
+        raise NotImplementedError
 
-        This is the whole GPU-side frame: state, uniforms, one box draw.
-        """
-        w, h = size
-        viewport = viewport or (0, 0, w, h)
-        self.prog.set_uniforms({**self.adf_tex.uniforms, **trace_uniforms(camera, self.adf.origin, self.adf.size)})
-        self.prog.set_block("params", trace_block(settings, camera, self.adf, viewport,
-                                                  bounds=getattr(self.pack, "trace_bounds", None)))
-        self.adf_tex.bind(self.prog.iface)
+    def _draw_proxy(self, camera: cam.Camera, origin, size: float) -> None:
+        """Depth state and the draw of the cube ``origin``..``origin + size`` (or a screen quad) for ``camera``."""
         ctx = self.ctx
         ctx.enable(ctx.DEPTH_TEST)
         ctx.depth_func = "<="  # kept misses write depth 1.0 over the cleared 1.0
         ctx.disable(ctx.BLEND)
-        proxy = cam.proxy_mode(camera, self.adf.origin, self.adf.size)
+        proxy = cam.proxy_mode(camera, origin, size)
         self.last_proxy = proxy
         if proxy == "screen":
             ctx.disable(ctx.CULL_FACE)
-            self._quad_vbo.write(cam.screen_quad_u(camera, self.adf.origin, self.adf.size).tobytes())
+            self._quad_vbo.write(cam.screen_quad_u(camera, origin, size).tobytes())
             self._quad_vao.render(ctx.TRIANGLE_STRIP)
             return
         ctx.enable(ctx.CULL_FACE)
         # A mirroring camera flips screen winding; det(u_to_clip) < 0 for ordinary right-handed cameras.
-        u2c = cam.u_to_clip(camera, self.adf.origin, self.adf.size)
+        u2c = cam.u_to_clip(camera, origin, size)
         ctx.front_face = "ccw" if np.linalg.det(u2c) < 0 else "cw"
         ctx.cull_face = "back" if proxy == "front" else "front"
         self.vao.render()
@@ -177,10 +158,53 @@ class TraceRenderer:
         self.ctx.finish()
         return time.perf_counter() - start
 
-    def release(self) -> None:
+    def _release_frames(self) -> None:
         if self._targets is not None:
             self._targets.release()
         for obj in (self.vao, self._quad_vao, self._quad_vbo):
             obj.release()
+
+
+class TraceRenderer(FrameRenderer):
+    """Renders one ADF with the sphere tracer; textures are uploaded once, frames are cheap.
+
+    Args:
+        adf: the ADF.
+        normals: ``gradient`` or ``smooth``; ``smooth`` packs the normal texture.
+        pack: a ready GPU pack (default: ``adf_addon.gpu.pack(adf, normals=...)``).
+        layout: the pack layout when packing here (``hash``, ``hash_opt``, ``grid``, ``brick``, ``auto``).
+        ctx: a moderngl context (default: the process-wide EGL one).
+        search_path: shader search path (default: the repository's ``shaders/``).
+        specialise: compile the tracer for the pack's query paths only (``shading.query_paths``; same
+            images, faster frames); False keeps every layout's path and normal format, chosen at run time.
+    """
+
+    def __init__(self, adf: ADF, normals: str = "gradient", pack=None, layout: str = "hash", ctx=None,
+                 search_path=None, specialise: bool = True):
+        self.ctx = ctx or get_context()
+        self.adf = adf
+        self.pack = pack if pack is not None else make_pack(adf, normals=normals == "smooth", layout=layout)
+        # Compiled for the pack's query paths only (adf_addon.shading.query_paths); the sheet-leaf path is compiled
+        # in only for an ADF that has sheet leaves (shading.interface.sheets_variant), specialised or not.
+        defines = query_defines(self.pack.uniforms) if specialise else sheets_variant(self.pack.uniforms)
+        self.prog = build_program(self.ctx, "trace", search_path, defines=defines)
+        self.adf_tex = ADFTextures(self.ctx, adf, self.pack, self.prog.iface)
+        self._init_proxy()
+
+    def draw(self, camera: cam.Camera, size, settings: TraceSettings, viewport=None) -> None:
+        """Issue the trace draw into the currently bound framebuffer (no clear, no read-back).
+
+        This is the whole GPU-side frame: state, uniforms, one box draw.
+        """
+        w, h = size
+        viewport = viewport or (0, 0, w, h)
+        self.prog.set_uniforms({**self.adf_tex.uniforms, **trace_uniforms(camera, self.adf.origin, self.adf.size)})
+        self.prog.set_block("params", trace_block(settings, camera, self.adf, viewport,
+                                                  bounds=getattr(self.pack, "trace_bounds", None)))
+        self.adf_tex.bind(self.prog.iface)
+        self._draw_proxy(camera, self.adf.origin, self.adf.size)
+
+    def release(self) -> None:
+        self._release_frames()
         self.adf_tex.release()
         self.prog.release()

@@ -138,6 +138,7 @@ def compile_all(search_path=None) -> dict:
     include the query library (:func:`.query_paths.every_variant`); name → ``"ok"`` or the error text."""
     from .interface import list_programs, load_program, with_defines
     from .query_paths import every_variant
+    from .stack_program import STACK_PROGRAM, example_interfaces
 
     results = {}
     for name in list_programs(search_path):
@@ -146,11 +147,15 @@ def compile_all(search_path=None) -> dict:
         except Exception as exc:  # report every program, not just the first failure
             results[name] = f"{type(exc).__name__}: {exc}"
             continue
-        variants = [None] + (every_variant() if "ADF_QUERY_PATHS" in iface.defines else [])
-        for defines in variants:
-            label = name if defines is None else f"{name}[{','.join(f'{k}={v}' for k, v in defines.items())}]"
+        if name == STACK_PROGRAM:  # compiled only with the bodies a stack's shape generates
+            variants = example_interfaces(iface, search_path)
+        else:
+            variants = [(name if d is None else f"{name}[{','.join(f'{k}={v}' for k, v in d.items())}]",
+                         with_defines(iface, d))
+                        for d in [None] + (every_variant() if "ADF_QUERY_PATHS" in iface.defines else [])]
+        for label, variant in variants:
             try:
-                create_shader(with_defines(iface, defines))
+                create_shader(variant)
                 results[label] = "ok"
             except Exception as exc:
                 results[label] = f"{type(exc).__name__}: {exc}"

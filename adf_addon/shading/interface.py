@@ -38,6 +38,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from ..resources import shaders_dir
 from . import glsl_types as gt
 from .errors import ShaderInterfaceError
@@ -63,10 +65,20 @@ _LIBRARY_KEYS = {"samplers", "uniforms", "uniform_blocks", "defines"}
 
 @dataclass(frozen=True)
 class Uniform:
-    """A plain uniform (Blender: push constant) or a uniform-block member."""
+    """A plain uniform (Blender: push constant) or a uniform-block member (``count`` > 1: an array of
+    ``vec4``/``ivec4``/``mat4``, whose std140 stride is the type's size, so it packs without padding)."""
 
     name: str
     type: gt.ValueType
+    count: int = 1
+
+    @property
+    def size(self) -> int:
+        return self.type.size * self.count
+
+    @property
+    def glsl_declarator(self) -> str:
+        return f"{self.name}[{self.count}]" if self.count > 1 else self.name
 
 
 @dataclass(frozen=True)
@@ -78,19 +90,26 @@ class UniformBlock:
     members: tuple[Uniform, ...]
     slot: int
 
+    def _layout(self) -> tuple[list[int], int]:
+        # An array is its elements in a row (vec4-strided types only, so std140 adds nothing between them).
+        types = [t for m in self.members for t in [m.type] * m.count]
+        offsets, size = gt.std_layout(types, "std140")
+        starts = np.cumsum([0] + [m.count for m in self.members])[:-1]
+        return [offsets[i] for i in starts], size
+
     @property
     def offsets(self) -> list[int]:
         """std140 byte offset of each member."""
-        return gt.std_layout([m.type for m in self.members], "std140")[0]
+        return self._layout()[0]
 
     @property
     def size(self) -> int:
         """Bytes of the block (a multiple of 16 once validated)."""
-        return gt.std_layout([m.type for m in self.members], "std140")[1]
+        return self._layout()[1]
 
     def typedef_source(self) -> str:
         """The GLSL ``struct`` both hosts declare the block with."""
-        body = "".join(f"  {m.type.glsl} {m.name};\n" for m in self.members)
+        body = "".join(f"  {m.type.glsl} {m.glsl_declarator};\n" for m in self.members)
         return f"struct {self.type_name} {{\n{body}}};\n"
 
 
@@ -143,6 +162,9 @@ class ProgramInterface:
     depth_write: str = "unchanged"
     includes: tuple[Path, ...] = ()
     description: str = ""
+    #: Fragment bodies made by the host, not read from a file (``(name, text)``; a stack's per-operand copies of
+    #: the query library, :mod:`.stack_program`): they go in before the last fragment body, which holds main().
+    generated_fragment: tuple[tuple[str, str], ...] = ()
 
     @property
     def push_constant_bytes(self) -> int:
@@ -152,7 +174,10 @@ class ProgramInterface:
     def sources(self, stage: str) -> list[tuple[Path, str]]:
         """``(path, text)`` of each body of ``stage`` (``vertex`` | ``fragment``), in order."""
         paths = self.vertex_sources if stage == "vertex" else self.fragment_sources
-        return [(p, p.read_text(encoding="utf-8")) for p in paths]
+        out = [(p, p.read_text(encoding="utf-8")) for p in paths]
+        if stage == "fragment" and self.generated_fragment:
+            out[-1:-1] = [(Path(f"<{name}>"), text) for name, text in self.generated_fragment]
+        return out
 
     def uniform(self, name: str) -> Uniform:
         for u in self.uniforms:
@@ -410,9 +435,16 @@ def _block(entry, owner: str, slot: int) -> UniformBlock:
     allowed = tuple(t for t in gt.VALUE_TYPES if t not in ("vec3", "ivec3", "uvec3", "mat3"))
     members = []
     for m in entry["members"] if isinstance(entry["members"], list) else []:
-        e = _entry(m, owner, f"member of {type_name}", {"name", "type", "doc"})
+        e = _entry(m, owner, f"member of {type_name}", {"name", "type", "doc", "count"})
         # vec3/mat3 pad differently in std140 than a C struct: Blender forbids them in UBOs.
-        members.append(Uniform(e["name"], _value_type(e["type"], owner, f"{type_name}.{e['name']}", allowed)))
+        vtype = _value_type(e["type"], owner, f"{type_name}.{e['name']}", allowed)
+        count = e.get("count", 1)
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            raise ShaderInterfaceError(f"{owner}: {type_name}.{e['name']} count must be a positive integer")
+        if count > 1 and vtype.glsl not in ("vec4", "ivec4", "uvec4", "mat4"):
+            raise ShaderInterfaceError(f"{owner}: {type_name}.{e['name']}: arrays must be of vec4, ivec4, uvec4 "
+                                       f"or mat4 (std140 pads other elements to 16 bytes)")
+        members.append(Uniform(e["name"], vtype, count))
     if not members:
         raise ShaderInterfaceError(f"{owner}: uniform block {type_name} has no members")
     if len({m.name for m in members}) != len(members):
@@ -425,7 +457,7 @@ def _block(entry, owner: str, slot: int) -> UniformBlock:
                 f"{owner}: {type_name}.{member.name} would get {offset - packed} bytes of implicit std140 padding: "
                 f"reorder members or add explicit padding so vec4/mat4 members start on 16-byte boundaries"
             )
-        packed += member.type.size
+        packed += member.size
     if block.size % 16:
         raise ShaderInterfaceError(
             f"{owner}: uniform block {type_name} is {block.size} bytes; pad it to a multiple of 16 "

@@ -28,7 +28,15 @@ def pack_block(block: UniformBlock, values: dict) -> bytes:
     for member, offset in zip(block.members, block.offsets, strict=True):
         if member.name not in values:
             raise ParameterError(f"{block.type_name}: no value for member {member.name!r}")
-        out[offset:offset + member.type.size] = encode_value(member.type, values[member.name], member.name)
+        value = values[member.name]
+        if member.count > 1:
+            rows = list(value)
+            if len(rows) != member.count:
+                raise ParameterError(f"{member.name} needs {member.count} elements, got {len(rows)}")
+            data = b"".join(encode_value(member.type, row, f"{member.name}[{i}]") for i, row in enumerate(rows))
+        else:
+            data = encode_value(member.type, value, member.name)
+        out[offset:offset + member.size] = data
     return bytes(out)
 
 

@@ -1,0 +1,32 @@
+/* The operations of an ADF operation stack on field values (adf_addon/fields: boolean.py, offset.py, shell.py,
+ * morph.py compute the same on the CPU for the bake; change both together). Each is 1-Lipschitz in its operands,
+ * so the combined field is no steeper than its steepest operand and a sphere step on it stays safe. */
+
+/* Quadratic smooth minimum with blend radius r (the plain min at r <= 0): its fillet is at most r/4 deep. */
+float stack_smin(float a, float b, float r)
+{
+  if (r <= 0.0) {
+    return min(a, b);
+  }
+  float h = max(r - abs(a - b), 0.0) / r;
+  return min(a, b) - 0.25 * r * h * h;
+}
+
+float stack_union(float f, float g, float blend) { return stack_smin(f, g, blend); }
+float stack_intersection(float f, float g, float blend) { return -stack_smin(-f, -g, blend); }
+float stack_difference(float f, float g, float blend) { return -stack_smin(-f, g, blend); }
+float stack_offset(float f, float distance) { return f - distance; }
+
+/* side 0 inward (the solid's skin), 1 outward (a skin around it), 2 centred on the surface. */
+float stack_shell(float f, float thickness, int side)
+{
+  if (side == 0) {
+    return max(f, -f - thickness);
+  }
+  if (side == 1) {
+    return max(-f, f - thickness);
+  }
+  return abs(f) - 0.5 * thickness;
+}
+
+float stack_morph(float f, float g, float t) { return (1.0 - t) * f + t * g; }

@@ -1,0 +1,109 @@
+/* Sphere tracing an ADF operation stack's combined field (adf_addon/fields/stack.py), live: each operand is its
+ * stored pack in the shared textures (adf_addon/gpu/stack_pack.py), read in its own object space through
+ * stack.op_to_u, so moving an operand or scrubbing a step's number redraws without a rebuild. The generated
+ * bodies before this one (adf_addon/shading/stack_program.py) hold a query library per operand and
+ * stack_field(p), the steps unrolled.
+ *
+ * Space: the stack's u space, the unit cube of the combined field's bounding cube (stack.stack_f.x mesh units
+ * across, in the base object's space); params is the single-ADF tracer's block, for that cube.
+ *
+ * The combined field is a lower bound of the distance to the combined surface wherever the operands' fields
+ * are (every step is 1-Lipschitz, and an operand far from its box is replaced by a lower bound), so the plain
+ * sphere step params.step_scale * f is safe. A hit is where f - iso comes within eps, as in the single-ADF
+ * tracer; a ray that starts inside (the near plane cuts the solid) hits at once. Operands whose boxes a ray
+ * misses cost it no texture fetch (stack_begin_ray). Views: shaded, iterations (the heat map), levels (the
+ * level of the leaf of the operand nearest its own surface), normals (of the combined field, by central
+ * differences half a finest cell apart). */
+
+const int STACK_HIT = 1;
+const int STACK_MISS = 2;
+const int STACK_CAPPED = 3;
+
+void main()
+{
+  vec3 ro, rd;
+  float t_far_plane;
+  camera_ray(ro, rd, t_far_plane);
+  float t_enter, t_exit;
+  if (!intersect_box(ro, rd, vec3(0.0), vec3(1.0), t_enter, t_exit)) {
+    discard;
+  }
+  float t0 = max(t_enter, 0.0);
+  float t1 = min(t_exit, t_far_plane);
+  float t_box_enter, t_box_exit;
+  if (intersect_box(ro, rd, params.box_lo.xyz, params.box_hi.xyz, t_box_enter, t_box_exit)) {
+    t0 = max(t0, t_box_enter);
+    t1 = min(t1, t_box_exit);
+  }
+  else {
+    t1 = t0;
+  }
+  float size = stack.stack_f.x;
+  float inv_size = 1.0 / size;
+  float eps = max(params.eps, 4.0e-7 * size);
+  int meets = stack_begin_ray(ro, rd);
+  int probes = 0;
+  int iterations = 0;
+  int level = 0;
+  int status = STACK_CAPPED;
+  float t = t0;
+  for (int i = 0; i < params.max_iter; ++i) {
+    if (t >= t1) {
+      t = t1;
+      status = STACK_MISS;
+      break;
+    }
+    iterations = i + 1;
+    float g = stack_field(ro + t * rd, meets, probes, level) - params.iso;
+    if (g <= eps) {
+      status = STACK_HIT;
+      break;
+    }
+    t += params.step_scale * g * inv_size;
+  }
+
+  vec3 p_hit = ro + t * rd;
+  vec4 clip = params.u_to_clip * vec4(p_hit, 1.0);
+  float depth = clamp(0.5 * (clip.z / clip.w) + 0.5, 0.0, 1.0);
+  bool drawn = status == STACK_HIT || (status == STACK_CAPPED && params.view_mode == 1);
+  if (!drawn) {
+    if (params.keep_misses == 0) {
+      discard;
+    }
+    frag_color = vec4(0.0);
+    frag_stats = vec4(float(iterations), float(probes), 1.0, float(status));
+    frag_hit = vec4(p_hit, -1.0);
+    gl_FragDepth = 1.0;
+    return;
+  }
+  vec3 color;
+  vec3 n = vec3(0.0);
+  if (params.view_mode == 1) {
+    color = status == STACK_CAPPED ? PALETTE_CAPPED : palette_iterations(iterations, params.max_iter);
+  }
+  else {
+    float h = stack.stack_f.y; /* half the finest cell, stack u */
+    int unused;
+    /* The tetrahedron of central differences: four evaluations instead of six. */
+    vec2 k = vec2(1.0, -1.0);
+    n = k.xyy * stack_field(p_hit + k.xyy * h, meets, probes, unused)
+      + k.yyx * stack_field(p_hit + k.yyx * h, meets, probes, unused)
+      + k.yxy * stack_field(p_hit + k.yxy * h, meets, probes, unused)
+      + k.xxx * stack_field(p_hit + k.xxx * h, meets, probes, unused);
+    float len = length(n);
+    n = len > 1e-20 ? n / len : -rd;
+    if (params.view_mode == 3) {
+      color = n * 0.5 + 0.5;
+    }
+    else if (params.view_mode == 2) {
+      color = phong_shade(palette_level(level), n, -rd);
+    }
+    else {
+      color = phong_shade(vec3(0.80, 0.78, 0.74), n, -rd);
+    }
+  }
+  frag_color = vec4(color, 1.0);
+  frag_stats = vec4(float(iterations), float(probes), depth, float(status));
+  frag_hit = vec4(p_hit, float(level));
+  gl_FragDepth = depth;
+}
