@@ -10,7 +10,9 @@
  * The combined field is a lower bound of the distance to the combined surface wherever the operands' fields
  * are (every step is 1-Lipschitz, and an operand far from its box is replaced by a lower bound), so the plain
  * sphere step params.step_scale * f is safe. A hit is where f - iso comes within eps, as in the single-ADF
- * tracer; a ray that starts inside (the near plane cuts the solid) hits at once. Operands whose boxes a ray
+ * tracer; a ray that starts inside (the near plane cuts the solid) hits at once. Without the single tracer's
+ * leaf analysis a ray grazing a wall (a cut's side, seen along it) takes many short steps, so the host gives the
+ * stack STACK_ITERATIONS times the iteration cap (adf_addon/shading/stack_params.py). Operands whose boxes a ray
  * misses cost it no texture fetch (stack_begin_ray). Views: shaded, iterations (the heat map), levels (the
  * level of the leaf of the operand nearest its own surface), normals (of the combined field, by central
  * differences half a finest cell apart). */
@@ -18,6 +20,19 @@
 const int STACK_HIT = 1;
 const int STACK_MISS = 2;
 const int STACK_CAPPED = 3;
+
+/* The field at a point off the ray: every operand read (no last values to bound it by). */
+float stack_field_at(vec3 p, int meets, inout int probes)
+{
+  float cv[STACK_N];
+  float ct[STACK_N];
+  for (int k = 0; k < STACK_N; ++k) {
+    cv[k] = 0.0;
+    ct[k] = -1.0e30;
+  }
+  int level;
+  return stack_field(p, 0.0, meets, probes, level, cv, ct);
+}
 
 void main()
 {
@@ -42,6 +57,12 @@ void main()
   float inv_size = 1.0 / size;
   float eps = max(params.eps, 4.0e-7 * size);
   int meets = stack_begin_ray(ro, rd);
+  float cv[STACK_N]; /* each operand's last value along the ray, and where: stack_field's shortcut */
+  float ct[STACK_N];
+  for (int k = 0; k < STACK_N; ++k) {
+    cv[k] = 0.0;
+    ct[k] = -1.0e30; /* never read: its bound is everything */
+  }
   int probes = 0;
   int iterations = 0;
   int level = 0;
@@ -54,7 +75,7 @@ void main()
       break;
     }
     iterations = i + 1;
-    float g = stack_field(ro + t * rd, meets, probes, level) - params.iso;
+    float g = stack_field(ro + t * rd, t, meets, probes, level, cv, ct) - params.iso;
     if (g <= eps) {
       status = STACK_HIT;
       break;
@@ -83,13 +104,10 @@ void main()
   }
   else {
     float h = stack.stack_f.y; /* half the finest cell, stack u */
-    int unused;
     /* The tetrahedron of central differences: four evaluations instead of six. */
     vec2 k = vec2(1.0, -1.0);
-    n = k.xyy * stack_field(p_hit + k.xyy * h, meets, probes, unused)
-      + k.yyx * stack_field(p_hit + k.yyx * h, meets, probes, unused)
-      + k.yxy * stack_field(p_hit + k.yxy * h, meets, probes, unused)
-      + k.xxx * stack_field(p_hit + k.xxx * h, meets, probes, unused);
+    n = k.xyy * stack_field_at(p_hit + k.xyy * h, meets, probes) + k.yyx * stack_field_at(p_hit + k.yyx * h, meets, probes)
+      + k.yxy * stack_field_at(p_hit + k.yxy * h, meets, probes) + k.xxx * stack_field_at(p_hit + k.xxx * h, meets, probes);
     float len = length(n);
     n = len > 1e-20 ? n / len : -rd;
     if (params.view_mode == 3) {

@@ -16,12 +16,16 @@ from ..fields.stack import Stack, skip_margins
 from ..gpu.stack_pack import MAX_OPERANDS, ROW_MEMBERS, StackPack
 from ..gpu.trace_bounds import box_for
 from . import camera as cam
-from .trace_settings import TraceSettings, trace_block
+from .trace_settings import MAX_ITER_LIMIT, TraceSettings, trace_block
 
 #: Steps one stack may hold (``StackParams.step_f``).
 MAX_STEPS = 16
 #: The stack's cube is its field's box padded by this fraction of its largest side (as a mesh build's cube).
 CUBE_PAD = 0.05
+#: The stack tracer's iteration cap is this many times the settings' (the single-ADF tracer's): it has no leaf
+#: analysis, so a ray grazing a cut wall steps by its distance to the wall (measured on a 4-operand stack at level
+#: 7 from above, 512^2: 1,103 rays capped at 64, 52 at 256, IoU against the bake 0.979 -> 0.996).
+STACK_ITERATIONS = 4
 #: A box that stands in for "never replace this operand": every point is inside it.
 NO_SKIP_BOX = (np.full(3, -1.0e30), np.full(3, 1.0e30))
 
@@ -55,7 +59,9 @@ class StackFrame:
         adf = self.as_adf()
         lo, hi = self.box
         rows = [[settings.iso + settings.eps_mesh(adf), *lo, *hi]]
-        return trace_block(settings, camera, adf, viewport, depth_camera=depth_camera, bounds=rows)
+        block = trace_block(settings, camera, adf, viewport, depth_camera=depth_camera, bounds=rows)
+        block["max_iter"] = min(STACK_ITERATIONS * int(settings.max_iter), MAX_ITER_LIMIT)
+        return block
 
 
 def operand_box(stack: Stack, index: int, bounds) -> tuple[np.ndarray, np.ndarray]:
@@ -120,7 +126,10 @@ def stack_frame(stack: Stack, shared: StackPack, bounds: list) -> StackFrame:
     block["op_to_u"] = to_u + [np.eye(4)] * pad
     steps = [[s.blend, s.distance, s.thickness, s.t] for s in stack.steps]
     block["step_f"] = steps + [[0.0] * 4] * (MAX_STEPS - len(steps))
-    block["stack_f"] = [side, 0.5 * finest / side, 0.0, 0.0]
     kind = "surface" if any(o.adf.kind == "surface" for o in stack.operands) else "global"
+    # How fast an operand's value can change along a ray, mesh units per stack u: the cube's side, over the
+    # safety the tracer's steps take for the kind (a surface ADF's field is bounded only relatively).
+    lipschitz = side / TraceSettings().step_scale(kind)
+    block["stack_f"] = [side, 0.5 * finest / side, lipschitz, 0.0]
     box = ((lo - origin) / side, (hi - origin) / side)
     return StackFrame(origin, side, box, block, float(finest), kind)

@@ -151,20 +151,56 @@ def operand_functions(shape: StackShape) -> str:
     return "\n".join(out)
 
 
+def lazy_operands(shape: StackShape) -> set[int]:
+    """Operands read once, by a boolean: those a ray may leave unread where they cannot change the result."""
+    reads: dict[int, int] = {}
+    for operation, operand, _side in shape.steps:
+        if operand >= 0:
+            reads[operand] = reads.get(operand, 0) + (1 if operation in BOOLEANS else 2)
+    return {i for i, n in reads.items() if n == 1 and i != 0}
+
+
 def steps_function(shape: StackShape) -> str:
-    """``stack_field(p, meets, probes, leaf_level)``: the base, then every step, unrolled; ``leaf_level`` is the level
-    of the operand nearest its own surface (the level view's colour)."""
+    """``stack_field(p, t, meets, probes, leaf_level, cv, ct)``: the base, then every step, unrolled.
+
+    ``leaf_level`` is the level of the operand nearest its own surface (the level view's colour). Along a ray,
+    ``cv[i]``/``ct[i]`` keep operand ``i``'s last value and where (ray parameter, stack u) it was read. An
+    operand read once, by a boolean (:func:`lazy_operands`), is read again only where it can matter: its value
+    at ``t`` lies within ``cv[i] +- |t - ct[i]| * stack_f.z`` (its Lipschitz bound, in mesh units per u), and
+    where that interval shows that the step returns the running field unchanged (a union whose operand is at
+    least ``1.5 blend`` above it, an intersection whose operand is below, a cutter that is above ``-f``), the
+    step's result is exact without the read. So the shortcut changes no value: near the surface each ray reads
+    the operands that form it, and the rest only once every so often.
+    """
     n = len(shape.defines)
-    lines = ["float stack_field(vec3 p, int meets, inout int probes, out int leaf_level)", "{"]
+    lazy = lazy_operands(shape)
+    lines = [f"#define STACK_N {n}",
+             "float stack_field(vec3 p, float t, int meets, inout int probes, out int leaf_level,",
+             "                  inout float cv[STACK_N], inout float ct[STACK_N])", "{"]
     lines += [f"  int lv{i} = -1;\n  float v{i} = 1.0e30;" for i in range(n)]
     lines.append("  v0 = stack_operand0(p, meets, probes, lv0);")
     lines.append("  float f = v0;")
     read = {0}
     for s, (operation, operand, side) in enumerate(shape.steps):
-        if operand >= 0 and operand not in read:
-            lines.append(f"  v{operand} = stack_operand{operand}(p, meets, probes, lv{operand});")
-            read.add(operand)
         numbers = f"stack.step_f[{s}]"
+        if operand >= 0 and operand not in read:
+            read.add(operand)
+            # Only a read is kept (lv >= 0): a stand-in far from the box is a bound, not the value.
+            fetch = (f"v{operand} = stack_operand{operand}(p, meets, probes, lv{operand}); "
+                     f"if (lv{operand} >= 0) {{ cv[{operand}] = v{operand}; ct[{operand}] = t; }}")
+            if operand in lazy:
+                k = operand
+                reach = f"abs(t - ct[{k}]) * stack.stack_f.z"
+                band = f"f {'+' if operation == 'union' else '-'} 1.5 * {numbers}.x"
+                test, bound = {
+                    "union": (f"cv[{k}] - d{k} < {band}", f"cv[{k}] - d{k}"),
+                    "intersection": (f"cv[{k}] + d{k} > {band}", f"cv[{k}] + d{k}"),
+                    "difference": (f"d{k} - cv[{k}] > {band}", f"cv[{k}] - d{k}"),
+                }[operation]
+                lines.append(f"  float d{k} = {reach};")
+                lines.append(f"  if ({test}) {{ {fetch} }}\n  else {{ v{k} = {bound}; }}")
+            else:
+                lines.append(f"  {fetch}")
         if operation in BOOLEANS:
             lines.append(f"  f = {STEP_FUNCTIONS[operation]}(f, v{operand}, {numbers}.x);")
         elif operation == "offset":
@@ -173,6 +209,7 @@ def steps_function(shape: StackShape) -> str:
             lines.append(f"  f = stack_shell(f, {numbers}.z, {side});")
         else:
             lines.append(f"  f = stack_morph(f, v{operand}, {numbers}.w);")
+    lines.append("  cv[0] = v0;\n  ct[0] = t;")
     lines.append("  leaf_level = lv0;\n  float nearest = abs(v0);")
     for i in sorted(read - {0}):
         lines.append(f"  if (lv{i} >= 0 && abs(v{i}) < nearest) {{ nearest = abs(v{i}); leaf_level = lv{i}; }}")

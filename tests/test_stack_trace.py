@@ -1,0 +1,242 @@
+"""The live operation stack's tracer: shared textures, generated GLSL, and pictures against the stack's bake."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+import trimesh
+
+from adf_addon.core.build import build
+from adf_addon.core.errors import ParameterError
+from adf_addon.core.mesh import Mesh
+from adf_addon.core.params import BuildParams
+from adf_addon.fields import Operand, bake
+from adf_addon.fields.stack import Stack, Step, skip_margins
+from adf_addon.gpu import pack
+from adf_addon.gpu.stack_pack import MAX_OPERANDS, stack_pack
+from adf_addon.gpu.texture_layout import TextureLimitError
+from adf_addon.shading import camera as cam
+from adf_addon.shading.errors import ShaderInterfaceError
+from adf_addon.shading.interface import load_program
+from adf_addon.shading.stack_program import stack_interface, stack_shape
+from adf_addon.shading.ubo import pack_block
+from tests.conftest import require_gl
+
+LEVEL = 6
+SIZE = (160, 160)
+
+
+def _adf(tm, level=LEVEL):
+    return build(Mesh.from_arrays(tm.vertices, tm.faces), BuildParams(max_level=level))
+
+
+@pytest.fixture(scope="module")
+def shapes():
+    return {"sphere": _adf(trimesh.creation.icosphere(4, 1.0)),
+            "torus": _adf(trimesh.creation.torus(1.0, 0.3, 64, 32)),
+            "box": _adf(trimesh.creation.box((1.2, 1.2, 1.2))),
+            "cylinder": _adf(trimesh.creation.cylinder(0.35, 3.0, 48))}
+
+
+def _moved(x, y=0.0, z=0.0):
+    m = np.eye(4)
+    m[:3, 3] = (x, y, z)
+    return m
+
+
+def _camera(frame, view="iso"):
+    return cam.frame_bounds(frame.origin + frame.box[0] * frame.size, frame.origin + frame.box[1] * frame.size, view)
+
+
+def _iou(a, b):
+    return float((a & b).sum() / max((a | b).sum(), 1))
+
+
+# ------------------------------------------------------------------ the block and the generated bodies
+def test_uniform_block_arrays_pack_each_element():
+    block = load_program("stack_trace").block("stack")
+    names = [m.name for m in block.members]
+    assert block.size == sum(m.size for m in block.members) and block.size % 16 == 0
+    assert block.members[names.index("op_to_u")].count == MAX_OPERANDS
+    assert "op_to_u[8]" in block.typedef_source()
+    values = {m.name: [[0] * 4] * m.count if m.type.glsl.endswith("vec4") and m.count > 1 else
+              [np.eye(4)] * m.count if m.count > 1 else [0.0] * 4 for m in block.members}
+    values["op_a"] = [[i, 2 * i, 3 * i, 4 * i] for i in range(MAX_OPERANDS)]
+    data = pack_block(block, values)
+    offset = block.offsets[names.index("op_a")]
+    assert np.array_equal(np.frombuffer(data[offset:offset + 16 * MAX_OPERANDS], np.int32).reshape(-1, 4)[3],
+                          [3, 6, 9, 12])
+    with pytest.raises(ParameterError, match="needs 8 elements"):
+        pack_block(block, {**values, "op_a": values["op_a"][:3]})
+
+
+def test_arrays_only_of_vec4_sized_types(tmp_path):
+    (tmp_path / "bad.program.json").write_text(
+        '{"vertex": ["v.glsl"], "fragment": ["f.glsl"], "fragment_outputs": [{"name": "c", "type": "vec4"}],'
+        ' "uniform_blocks": [{"type": "B", "name": "b", "members": [{"name": "x", "type": "float", "count": 4}]}]}')
+    (tmp_path / "v.glsl").write_text("void main() {}\n")
+    (tmp_path / "f.glsl").write_text("void main() {}\n")
+    with pytest.raises(ShaderInterfaceError, match="arrays must be of vec4"):
+        load_program(str(tmp_path / "bad.program.json"))
+
+
+def test_each_operand_gets_its_own_library_copy(shapes):
+    packs = [pack(shapes["sphere"]), pack(shapes["torus"], layout="grid")]
+    stack = Stack((Operand(shapes["sphere"]), Operand(shapes["torus"], _moved(0.8))), (Step("union", 1),))
+    shape = stack_shape(stack, [p.uniforms for p in packs])
+    iface = stack_interface(load_program("stack_trace"), shape)  # validates the generated bodies too
+    generated = dict(iface.generated_fragment)
+    assert len(generated) == 3
+    copy0, copy1 = (generated[f"stack operand {i}: adf_query.glsl"] for i in (0, 1))
+    assert not re.search(r"\badf_", copy0) and "adf0_distance" in copy0 and "adf1_distance" in copy1
+    assert "#define ADF0_QUERY_PATHS 8" in copy0  # the sphere's 16-bit brick pack
+    assert "#define ADF1_QUERY_PATHS 1" in copy1  # the torus's grid pack (level 6: all in the index grid)
+    assert "texelFetch(adf" not in copy0 + copy1  # every fetch reads a shared texture at the operand's base
+    names = [name for name, _ in iface.sources("fragment")]
+    assert names[-1].name == "stack_trace.frag.glsl" and len(names) == 6 + 3
+
+
+# ------------------------------------------------------------------ shared textures
+def test_shared_textures_hold_each_pack_at_its_base(shapes):
+    packs = [pack(shapes["sphere"]), pack(shapes["torus"], layout="grid"), pack(shapes["box"], layout="hash")]
+    shared = stack_pack(packs)
+    for p, rows in zip(packs, shared.rows, strict=True):
+        leaves = np.asarray(p.textures["adf_leaves"])
+        r = rows["op_rows"][1]
+        block = shared.textures["stack_leaves"][r:r + leaves.shape[0], :leaves.shape[1], :leaves.shape[2]]
+        assert np.array_equal(block, leaves.astype(np.float32) / 65535.0 if leaves.dtype == np.uint16 else leaves)
+        grid = np.asarray(p.textures["adf_grid"])
+        z = rows["op_bases"][2]
+        got = shared.textures["stack_grid"][z:z + grid.shape[0], :grid.shape[1], :grid.shape[2], :grid.shape[3]]
+        want = grid.astype(np.float32) / 65535.0 if grid.dtype == np.uint16 else grid
+        assert np.array_equal(got, want)  # a 16-bit grid beside a float one is widened, exactly
+        assert rows["op_a"][0] == p.uniforms["adf_max_level"]
+    assert shared.textures["stack_grid"].dtype == np.float32
+    with pytest.raises(TextureLimitError, match="beyond this GPU's 64"):
+        stack_pack(packs, limits={"2d": 64})
+    with pytest.raises(TextureLimitError, match="1 to 8"):
+        stack_pack(packs * 3)
+
+
+# ------------------------------------------------------------------ the stack's description
+def test_steps_check_their_options(shapes):
+    sphere, torus = Operand(shapes["sphere"]), Operand(shapes["torus"], _moved(0.8))
+    cases = [
+        (Step("morph", 1, t=1.5), "within \\[0, 1\\]"),
+        (Step("shell", thickness=0.0), "thickness must be positive"),
+        (Step("shell", thickness=-0.1), "thickness must be positive"),
+        (Step("union", 1, blend=50.0), "not smaller than the smallest operand"),
+        (Step("offset", distance=-5.0), "shrinks the object"),
+    ]
+    for step, message in cases:
+        with pytest.raises(ParameterError, match=message):
+            Stack((sphere, torus), (step,)).validate()
+    with pytest.raises(ParameterError, match="names operand 3"):
+        Stack((sphere, torus), (Step("union", 3),))
+    with pytest.raises(ParameterError, match="unknown stack operation"):
+        Step("carve", 1)
+    with pytest.raises(ParameterError, match="needs an operand"):
+        Step("difference")
+    with pytest.raises(ParameterError, match="unknown shell side"):
+        Step("shell", thickness=0.1, side="both")
+
+
+def test_skip_margins_follow_the_steps(shapes):
+    a, b, c = (Operand(shapes[k]) for k in ("sphere", "torus", "box"))
+    stack = Stack((a, b, c), (Step("union", 1, blend=0.2), Step("offset", distance=0.05), Step("difference", 2)))
+    margins = skip_margins(stack)
+    assert margins[0] == pytest.approx(1.5 * 0.2 + 0.05)  # the base: every step after it
+    assert margins[1] == pytest.approx(1.5 * 0.2 + 0.05)
+    assert margins[2] == pytest.approx(0.0)
+    morphing = Stack((a, b, c), (Step("union", 2), Step("morph", 1, t=0.3)))
+    assert skip_margins(morphing) == [None, None, None]  # a morph reads its operands everywhere
+
+
+# ------------------------------------------------------------------ pictures
+def _live_and_baked(stack, view="iso", level=LEVEL):
+    from adf_addon.gl.renderer import TraceRenderer
+    from adf_addon.gl.stack_renderer import StackRenderer
+
+    live = StackRenderer(stack)
+    camera = _camera(live.frame, view)
+    image = live.render(camera, SIZE)
+    baked = TraceRenderer(bake(stack.field(), max_level=level), layout="auto").render(camera, SIZE)
+    live.release()
+    return image, baked
+
+
+@pytest.mark.parametrize("steps", [
+    (Step("union", 1, blend=0.2),),
+    (Step("difference", 1),),
+    (Step("intersection", 1, blend=0.1),),
+    (Step("union", 1), Step("offset", distance=0.08)),
+    (Step("union", 1), Step("shell", thickness=0.1, side="centred")),
+    (Step("morph", 1, t=0.4),),
+], ids=["smooth-union", "difference", "smooth-intersection", "offset", "shell", "morph"])
+def test_live_stack_draws_what_its_bake_holds(shapes, steps):
+    require_gl()
+    stack = Stack((Operand(shapes["sphere"]), Operand(shapes["torus"], _moved(0.7, 0.0, 0.2))), steps)
+    image, baked = _live_and_baked(stack)
+    assert image.hit_mask.sum() > 1000
+    assert _iou(image.hit_mask, baked.hit_mask) >= 0.99
+
+
+def test_four_operands_mixed_layouts_against_the_bake(shapes):
+    """Four operands in three layouts (brick, grid, hash), a smooth union, a union and a cut."""
+    require_gl()
+    from adf_addon.gl.renderer import TraceRenderer
+    from adf_addon.gl.stack_renderer import StackRenderer
+
+    ops = (Operand(shapes["sphere"]), Operand(shapes["torus"], _moved(0.8, 0.0, 0.2)),
+           Operand(shapes["box"], _moved(-0.9, 0.2, -0.3)), Operand(shapes["cylinder"]))
+    stack = Stack(ops, (Step("union", 1, blend=0.15), Step("union", 2), Step("difference", 3)))
+    packs = [pack(ops[0].adf), pack(ops[1].adf, layout="grid"), pack(ops[2].adf, layout="hash"), pack(ops[3].adf)]
+    live = StackRenderer(stack, packs=packs)
+    baked = TraceRenderer(bake(stack.field(), max_level=LEVEL), layout="auto")
+    for view in ("iso", "top"):
+        camera = _camera(live.frame, view)
+        assert _iou(live.render(camera, SIZE).hit_mask, baked.render(camera, SIZE).hit_mask) >= 0.99
+
+
+def test_moving_an_operand_redraws_without_a_compile(shapes):
+    require_gl()
+    from adf_addon.gl.stack_renderer import StackRenderer
+
+    a, b = shapes["sphere"], shapes["torus"]
+    stack = Stack((Operand(a), Operand(b, _moved(0.7))), (Step("union", 1, blend=0.2),))
+    live = StackRenderer(stack)
+    camera = cam.frame_bounds((-2.0, -2.0, -2.0), (2.0, 2.0, 2.0), "front")  # centred: a mirror is a flip
+    before = live.render(camera, SIZE).hit_mask
+    program = live.prog.program
+    live.set_stack(Stack((Operand(a), Operand(b, _moved(-0.7))), (Step("union", 1, blend=0.2),)))
+    after = live.render(camera, SIZE).hit_mask
+    assert live.prog.program is program
+    assert _iou(before, np.fliplr(after)) > 0.97 and _iou(before, after) < 0.9  # the torus moved to the other side
+    live.set_stack(Stack((Operand(a), Operand(b, _moved(-0.7))), (Step("union", 1, blend=0.6),)))
+    wider = live.render(camera, SIZE)
+    assert live.prog.program is program and not np.array_equal(wider.hit_mask, after)  # another fillet
+    with pytest.raises(ParameterError, match="another shape"):
+        live.set_stack(Stack((Operand(a), Operand(b)), (Step("difference", 1),)))
+    live.release()
+
+
+def test_rays_that_miss_an_operands_box_read_none_of_it(shapes):
+    require_gl()
+    from adf_addon.gl.stack_renderer import StackRenderer
+
+    a, b = shapes["sphere"], shapes["torus"]
+    alone = StackRenderer(Stack((Operand(a),), ()))
+    camera = _camera(alone.frame, "front")
+    one = alone.render(camera, SIZE)
+    pair = StackRenderer(Stack((Operand(a), Operand(b, _moved(6.0))), (Step("union", 1),)))
+    two = pair.render(camera, SIZE)
+    seen = two.hit_mask
+    assert np.array_equal(one.hit_mask, two.hit_mask)
+    # The pair's cube is another, so its rays take other steps; but no step reads more than the sphere's
+    # fetches: the torus, whose box these rays miss, costs them none.
+    per_step = two.stats[..., 1][seen] / two.stats[..., 0][seen]
+    assert per_step.max() <= (one.stats[..., 1][seen] / one.stats[..., 0][seen]).max()
+    alone.release()
+    pair.release()
