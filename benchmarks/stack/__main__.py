@@ -1,0 +1,5 @@
+"""``python -m benchmarks.stack``: see :mod:`.benchmark`."""
+
+from .benchmark import main
+
+main()
