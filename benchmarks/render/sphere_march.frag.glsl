@@ -43,17 +43,7 @@ const int VIEW_NORMALS = 3;
  * below it |d - c| stalls above eps and every ray would run into the cap. */
 const float EPS_FLOOR_U = 4.0e-7;
 
-/* Ray through this fragment in u space: origin on the near plane, unit direction. */
-void camera_ray(out vec3 origin, out vec3 direction, out float t_far_plane)
-{
-  vec2 ndc = 2.0 * (gl_FragCoord.xy - params.viewport.xy) / params.viewport.zw - 1.0;
-  vec4 near_h = params.clip_to_u * vec4(ndc, -1.0, 1.0);
-  vec4 far_h = params.clip_to_u * vec4(ndc, 1.0, 1.0);
-  origin = near_h.xyz / near_h.w;
-  vec3 span = far_h.xyz / far_h.w - origin;
-  t_far_plane = length(span);
-  direction = span / t_far_plane;
-}
+/* camera_ray: lib/ray.glsl (the program's, before this body). */
 
 /* Slab test against the unit cube: INTERSECT_AABB of Algorithm 4.1. */
 bool intersect_unit_box(vec3 origin, vec3 direction, out float t_enter, out float t_exit)
