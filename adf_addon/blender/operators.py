@@ -163,6 +163,9 @@ class BuildOperatorMixin(ModalJobMixin):
         mesh = obj.data
         if mesh.library is not None or mesh.override_library is not None:
             raise StorageError(f"mesh '{mesh.name}' is linked from a library; make it local to build its ADF")
+        if store.is_baked(store.read_header(mesh)):
+            raise StorageError(f"'{obj.name}' holds an ADF baked from its operation stack, not built from its mesh: "
+                               "Build ADF does not replace it (Delete ADF first to build from the mesh)")
         owner = mesh.adf_build if mesh.adf_build.use_mesh_settings else prefs
         settings = BuildSettings.from_rna(owner, overrides)
         settings.params()  # ParameterError now, before any work

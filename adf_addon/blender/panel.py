@@ -10,7 +10,8 @@ from .store import pack_info
 
 #: Rows of the last view plan the Build for View sub-panel lists (a big scene has thousands of placements).
 MAX_PLAN_ROWS = 40
-ICONS = {status.NONE: "INFO", status.OK: "CHECKMARK", status.STALE: "ERROR", status.CORRUPT: "CANCEL"}
+ICONS = {status.NONE: "INFO", status.OK: "CHECKMARK", status.STALE: "ERROR", status.CORRUPT: "CANCEL",
+         status.BAKED: "MOD_BOOLEAN"}
 
 
 def _active_mesh_object(context):

@@ -37,6 +37,10 @@ from .overlay.draw import draw_callback
 from .panel import VIEW3D_PT_adf, VIEW3D_PT_adf_build, VIEW3D_PT_adf_display, VIEW3D_PT_adf_stats, VIEW3D_PT_adf_view
 from .prefs import ADFPreferences
 from .props import ADFBuildSettings, ADFDisplaySettings
+from .stack import ops as stack_ops
+from .stack import overlay as stack_overlay
+from .stack.panel import ADF_UL_stack_steps, VIEW3D_PT_adf_stack
+from .stack.props import ADFStack, ADFStackStep
 from .view_ops import OBJECT_OT_adf_build_for_view
 
 #: Classes in registration order (property groups before what points to them,
@@ -44,17 +48,25 @@ from .view_ops import OBJECT_OT_adf_build_for_view
 CLASSES = (
     ADFBuildSettings,
     ADFDisplaySettings,
+    ADFStackStep,
+    ADFStack,
     ADFPreferences,
     OBJECT_OT_adf_build,
     OBJECT_OT_adf_delete,
     OBJECT_OT_adf_build_for_view,
     export_ops.OBJECT_OT_adf_to_mesh,
     export_ops.OBJECT_OT_adf_export_vdb,
+    stack_ops.OBJECT_OT_adf_stack_add,
+    stack_ops.OBJECT_OT_adf_stack_remove,
+    stack_ops.OBJECT_OT_adf_stack_move,
+    stack_ops.OBJECT_OT_adf_stack_apply,
+    ADF_UL_stack_steps,
     VIEW3D_PT_adf,
     VIEW3D_PT_adf_build,
     VIEW3D_PT_adf_stats,
     VIEW3D_PT_adf_display,
     VIEW3D_PT_adf_view,
+    VIEW3D_PT_adf_stack,
     panel.VIEW3D_PT_adf_export,
 )
 
@@ -81,6 +93,7 @@ def _pointers():
     return (
         (bpy.types.Mesh, "adf_build", ADFBuildSettings),
         (bpy.types.Object, "adf_display", ADFDisplaySettings),
+        (bpy.types.Object, "adf_stack", ADFStack),
     )
 
 
@@ -169,6 +182,7 @@ def _free_gpu_resources() -> None:
     """Drop every GPU object the add-on holds: the textures and line batches (cache), the shaders."""
     OVERLAY_CACHE.clear()  # the textures go with their last reference
     overlay_programs.clear()
+    stack_overlay.clear()
 
 
 def _before_python_exit() -> None:

@@ -20,12 +20,13 @@ from .settings import BuildSettings, geometry_hash
 #: object pointer -> geometry hash of its evaluated mesh.
 _geometry_cache: dict[int, str] = {}
 
-NONE, OK, STALE, CORRUPT = "NONE", "OK", "STALE", "CORRUPT"
+NONE, OK, STALE, CORRUPT, BAKED = "NONE", "OK", "STALE", "CORRUPT", "BAKED"
 
 
 @dataclass
 class Status:
-    """``state`` is NONE, OK, STALE or CORRUPT; ``message`` says why; ``header`` when readable."""
+    """``state`` is NONE, OK, STALE, CORRUPT or BAKED (an operation stack's bake, not of the mesh); ``message``
+    says why; ``header`` when readable."""
 
     state: str
     message: str
@@ -55,6 +56,8 @@ def object_status(obj, depsgraph, prefs) -> Status:
         return Status(CORRUPT, str(exc))
     if header is None:
         return Status(NONE, "No ADF")
+    if store.is_baked(header):
+        return Status(BAKED, "Baked from an operation stack: not from the mesh (Build ADF leaves it)", header)
     if header.get("geometry_hash") != cached_geometry_hash(obj, depsgraph):
         return Status(STALE, "Stale: the mesh changed since the build", header)
     if header.get("settings") != resolved_settings(mesh, prefs).canonical():

@@ -123,6 +123,16 @@ class StoredPack:
     header: dict
 
 
+#: The settings key of an ADF baked from an operation stack (its value: the stack's description). Such an ADF
+#: does not come from its mesh, so the status calls it baked and Build ADF does not replace it.
+BAKED_KEY = "baked_from_stack"
+
+
+def is_baked(header: dict | None) -> bool:
+    """Whether a stored ADF's header (:func:`read_header`) is of a stack's bake, not of a build of its mesh."""
+    return isinstance(header, dict) and isinstance(header.get("settings"), dict) and BAKED_KEY in header["settings"]
+
+
 # ------------------------------------------------------------------ encodings
 def encode(array) -> tuple[np.ndarray, dict]:
     """``(flat array to store, metadata)`` for any numeric numpy array."""

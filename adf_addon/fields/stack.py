@@ -100,7 +100,7 @@ class Stack:
         f: Field = self.operands[0]
         for number, step in enumerate(self.steps, start=1):
             try:
-                f = _apply(f, step, self.operands)
+                f = apply_step(f, step, self.operands)
             except ParameterError as exc:
                 raise ParameterError(f"step {number} ({step.operation}): {exc}") from None
         return f
@@ -119,7 +119,9 @@ class Stack:
         return used
 
 
-def _apply(f: Field, step: Step, operands) -> Field:
+def apply_step(f: Field, step: Step, operands) -> Field:
+    """``step`` applied to the running field ``f`` (its operand from ``operands``); ParameterError from the
+    operation's own checks."""
     if step.operation in BOOLEANS:
         return combine(step.operation, [f, operands[step.operand]], blend=step.blend)
     if step.operation == "offset":

@@ -28,6 +28,16 @@ class StubLayout:
         assert name in owner.bl_rna.properties, f"{type(owner).__name__} has no property {name!r}"
         self.calls.append(("prop", name))
 
+    def template_list(self, list_type, list_id, owner, name, active_owner, active_name, **_kw):
+        assert list_type in dir(bpy.types), f"no UIList {list_type}"
+        assert name in owner.bl_rna.properties and active_name in active_owner.bl_rna.properties
+        self.calls.append(("template_list", list_type))
+
+    def operator_menu_enum(self, idname, prop, **_kw):
+        category, _, op = idname.partition(".")
+        assert op in dir(getattr(bpy.ops, category)), f"no operator {idname}"
+        self.calls.append(("operator_menu_enum", idname, prop))
+
     def operator(self, idname, **_kw):
         category, _, op = idname.partition(".")
         assert op in dir(getattr(bpy.ops, category)), f"no operator {idname}"

@@ -37,6 +37,7 @@ import numpy as np
 from ...core.errors import ADFError
 from ...shading.query_paths import query_defines
 from ...shading.trace_settings import TraceSettings
+from ..stack.overlay import draw_stack
 from . import programs, transform
 from .cache import CACHE
 from .trace_draw import draw_trace
@@ -113,6 +114,9 @@ def placement(obj, world, display, entry, view, projection):
 
 def draw_object(obj, world, view, projection, viewport, budget_bytes: float) -> bool:
     """Draw one object's ADF at ``world`` ((4, 4), from :func:`placements`); whether anything was drawn."""
+    drawn = draw_stack(obj, world, view, projection, viewport, budget_bytes, trace_settings, placement)
+    if drawn is not None:  # an object with usable stack steps draws its combined field
+        return drawn
     display = obj.adf_display
     entry = CACHE.entry_for(obj.data, budget_bytes)
     if entry is None:

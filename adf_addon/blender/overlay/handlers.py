@@ -31,4 +31,7 @@ def sweep_cache(*_args):
 
 @persistent
 def clear_cache(*_args):
+    from ..stack import overlay as stack_overlay
+
     CACHE.clear()
+    stack_overlay.clear()

@@ -1,0 +1,148 @@
+"""The ADF operation stack in Blender: live in the overlay, renamed and deleted operands, bad input, Apply.
+
+Each case prints its measurements (``STACK ...`` lines).
+"""
+
+from case_marks import draws
+
+SIZE = (256, 256)
+EYE = (4.5, -6.0, 3.5)
+LEVEL = 6
+
+
+def _print(*parts):
+    print("STACK", *parts, flush=True)
+
+
+def _scene():
+    """A UV sphere and a torus beside it, both built at LEVEL; the sphere active, its ADF shown alone."""
+    import bpy
+    from bpy_helpers import fresh_scene, select_only
+    from overlay_scene import add_camera
+
+    from adf_addon.shading.blender_info import init_gpu_background
+
+    init_gpu_background()
+    fresh_scene()
+    bpy.ops.mesh.primitive_torus_add(location=(0.9, 0.0, 0.2), major_radius=0.9, minor_radius=0.3)
+    torus = bpy.context.active_object
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0, segments=48, ring_count=24)
+    sphere = bpy.context.active_object
+    for obj in (torus, sphere):
+        select_only(obj)
+        assert bpy.ops.object.adf_build(max_level=LEVEL) == {"FINISHED"}
+    select_only(sphere)
+    sphere.adf_display.show, sphere.adf_display.mode = True, "ALONE"
+    torus.adf_display.show = False
+    return sphere, torus, add_camera(EYE)
+
+
+def _drawn(obj, cam):
+    from overlay_scene import overlay
+
+    return overlay([obj], cam, SIZE).drawn
+
+
+@draws
+def case_stack_live_then_apply(tmp):
+    """A smooth union drawn live; moving the operand redraws without an upload; Apply bakes the same picture as
+    one undo step, marks the ADF baked, and Build ADF then leaves it."""
+    import bpy
+    import numpy as np
+    from bpy_helpers import expect_error, state_of
+
+    from adf_addon.blender import status, store
+    from adf_addon.blender.overlay import reference
+    from adf_addon.blender.overlay.cache import COUNTERS
+    from adf_addon.blender.stack import overlay as stack_overlay
+
+    sphere, torus, cam = _scene()
+    plain = _drawn(sphere, cam)
+    assert bpy.ops.object.adf_stack_add(operation="UNION") == {"FINISHED"}
+    step = sphere.adf_stack.steps[0]
+    step.operand, step.blend = torus, 0.2
+    live = _drawn(sphere, cam)
+    assert live.sum() > plain.sum() * 1.2, (live.sum(), plain.sum())  # the torus joined the sphere
+    assert stack_overlay.problems(sphere) == []
+    uploads = COUNTERS["uploads"]
+    torus.location.x = -0.9
+    bpy.context.view_layer.update()
+    moved = _drawn(sphere, cam)
+    assert COUNTERS["uploads"] == uploads  # a move is a matrix: no upload, no rebuild
+    assert reference.iou(live, moved) < 0.95
+    torus.location.x = 0.9
+    bpy.context.view_layer.update()
+    again = _drawn(sphere, cam)
+    assert reference.iou(live, again) > 0.999
+    # Renaming the operand keeps the step (an object pointer).
+    torus.name = "Ring"
+    assert reference.iou(live, _drawn(sphere, cam)) > 0.999
+    # Apply: the bake of what is drawn.
+    before = store.read_header(sphere.data)
+    assert bpy.ops.object.adf_stack_apply() == {"FINISHED"}
+    header = store.read_header(sphere.data)
+    assert store.is_baked(header) and header["source_hash"] != before["source_hash"]
+    assert len(sphere.adf_stack.steps) == 0
+    baked = _drawn(sphere, cam)
+    score = reference.iou(live, baked)
+    _print(f"live vs baked, level {LEVEL}: IoU {score:.4f} ({int(live.sum())} px)")
+    assert score >= 0.99, score
+    assert state_of(sphere).state == status.BAKED
+    expect_error(lambda: bpy.ops.object.adf_build(max_level=LEVEL), "baked from its operation stack")
+    assert store.is_baked(store.read_header(sphere.data))  # Build did not overwrite it
+    np.save(tmp / "live.npy", live)
+
+
+@draws
+def case_stack_bad_input_changes_nothing(tmp):
+    """Missing, self and ADF-less operands, bad numbers: a clear error on Apply, a named problem in the panel, the
+    rest of the stack still drawn, and the stored ADF and the steps unchanged."""
+    import bpy
+    from bpy_helpers import draw_panels, expect_error, snapshot
+
+    from adf_addon.blender import store
+    from adf_addon.blender.overlay import reference
+    from adf_addon.blender.stack import overlay as stack_overlay
+
+    sphere, torus, cam = _scene()
+    plain = _drawn(sphere, cam)
+    kept = snapshot(sphere.data)
+    steps = sphere.adf_stack.steps
+
+    def apply_fails(*fragments):
+        expect_error(lambda: bpy.ops.object.adf_stack_apply(), *fragments)
+        assert snapshot(sphere.data) == kept and not store.is_baked(store.read_header(sphere.data))
+
+    bpy.ops.object.adf_stack_add(operation="UNION")
+    apply_fails("step 1", "no operand")
+    steps[0].operand = sphere
+    apply_fails("step 1", "is the object itself")
+    bpy.ops.mesh.primitive_cube_add(location=(3.0, 0.0, 0.0))
+    cube = bpy.context.active_object
+    bpy.context.view_layer.objects.active = sphere
+    steps[0].operand = cube
+    apply_fails("step 1", "has no ADF")
+    steps[0].operand, steps[0].blend = torus, 50.0
+    apply_fails("step 1", "blend radius")
+    steps[0].blend = 0.1
+    bpy.ops.object.adf_stack_add(operation="SHELL")
+    steps[1].thickness = 0.0
+    apply_fails("step 2", "thickness must be positive")
+    bpy.ops.object.adf_stack_add(operation="MORPH")
+    steps[1].thickness, steps[2].operand, steps[2].t = 0.05, torus, 1.5
+    apply_fails("step 3", "within [0, 1]")
+    assert len(steps) == 3
+    # Live, the bad step is left out and named; the good ones still draw.
+    drawn = _drawn(sphere, cam)
+    problems = stack_overlay.problems(sphere)
+    assert len(problems) == 1 and "step 3" in problems[0], problems
+    assert drawn.sum() > 0 and reference.iou(drawn, plain) < 0.99
+    draw_panels()  # the stack panel draws (its problem row too) without raising
+    # A deleted operand: the steps that need it are named, the object still draws.
+    bpy.data.objects.remove(torus)
+    drawn = _drawn(sphere, cam)
+    problems = stack_overlay.problems(sphere)
+    assert any("no operand" in p for p in problems), problems
+    assert reference.iou(drawn, plain) > 0.97  # the shell of the sphere alone, seen from outside: the sphere
+    apply_fails("no operand")
+    _print(f"problems after deleting the operand: {problems}")
