@@ -45,8 +45,9 @@ def _drawn(obj, cam):
 
 @draws
 def case_stack_live_then_apply(tmp):
-    """A smooth union drawn live; moving the operand redraws without an upload; Apply bakes the same picture as
-    one undo step, marks the ADF baked, and Build ADF then leaves it."""
+    """A smooth union drawn live; moving the operand or animating the blend redraws without an upload; renaming
+    the operand, saving and reopening keep the stack; Apply bakes the same picture as one undo step (undo and
+    redo), marks the ADF baked, and Build ADF then leaves it."""
     import bpy
     import numpy as np
     from bpy_helpers import expect_error, state_of
@@ -77,17 +78,52 @@ def case_stack_live_then_apply(tmp):
     # Renaming the operand keeps the step (an object pointer).
     torus.name = "Ring"
     assert reference.iou(live, _drawn(sphere, cam)) > 0.999
+    # A keyframed number: each frame draws its own value, with no upload.
+    step.keyframe_insert("blend", frame=1)
+    step.blend = 0.6
+    step.keyframe_insert("blend", frame=10)
+    bpy.context.scene.frame_set(10)
+    wider = _drawn(sphere, cam)
+    bpy.context.scene.frame_set(1)
+    assert abs(step.blend - 0.2) < 1e-6 and reference.iou(live, _drawn(sphere, cam)) > 0.999
+    assert not np.array_equal(wider, live) and COUNTERS["uploads"] == uploads
+    sphere.animation_data_clear()
+    step = sphere.adf_stack.steps[0]
+    step.blend = 0.2
+    # Save and reopen: the stack, its operand and the picture come back.
+    path = tmp / "stack.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    sphere, cam = bpy.data.objects["Sphere"], bpy.data.objects["overlay-camera"]
+    step = sphere.adf_stack.steps[0]
+    assert step.operation == "UNION" and step.operand.name == "Ring" and abs(step.blend - 0.2) < 1e-6
+    bpy.context.view_layer.objects.active = sphere
+    assert reference.iou(live, _drawn(sphere, cam)) > 0.999
     # Apply: the bake of what is drawn.
     before = store.read_header(sphere.data)
+    bpy.ops.ed.undo_push(message="before Apply Stack")
     assert bpy.ops.object.adf_stack_apply() == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="Apply Stack")  # as the operator's UNDO flag does with a window
     header = store.read_header(sphere.data)
     assert store.is_baked(header) and header["source_hash"] != before["source_hash"]
     assert len(sphere.adf_stack.steps) == 0
+    # Undo brings back the object's own ADF and its step; redo the bake.
+    assert bpy.ops.ed.undo() == {"FINISHED"}
+    sphere = bpy.data.objects["Sphere"]
+    assert store.read_header(sphere.data)["source_hash"] == before["source_hash"]
+    assert len(sphere.adf_stack.steps) == 1 and sphere.adf_stack.steps[0].operand.name == "Ring"
+    assert bpy.ops.ed.redo() == {"FINISHED"}
+    sphere, cam = bpy.data.objects["Sphere"], bpy.data.objects["overlay-camera"]
+    assert store.is_baked(store.read_header(sphere.data)) and len(sphere.adf_stack.steps) == 0
+    bpy.context.view_layer.objects.active = sphere
     baked = _drawn(sphere, cam)
     score = reference.iou(live, baked)
     _print(f"live vs baked, level {LEVEL}: IoU {score:.4f} ({int(live.sum())} px)")
     assert score >= 0.99, score
     assert state_of(sphere).state == status.BAKED
+    from bpy_helpers import select_only
+
+    select_only(sphere)
     expect_error(lambda: bpy.ops.object.adf_build(max_level=LEVEL), "baked from its operation stack")
     assert store.is_baked(store.read_header(sphere.data))  # Build did not overwrite it
     np.save(tmp / "live.npy", live)
@@ -138,6 +174,26 @@ def case_stack_bad_input_changes_nothing(tmp):
     assert len(problems) == 1 and "step 3" in problems[0], problems
     assert drawn.sum() > 0 and reference.iou(drawn, plain) < 0.99
     draw_panels()  # the stack panel draws (its problem row too) without raising
+    # A linked duplicate of the sphere: its own (empty) stack draws the shared ADF as it is; Apply refuses, as
+    # Blender's modifiers do on multi-user data; as an operand it is another placement of the same ADF.
+    bpy.ops.object.select_all(action="DESELECT")
+    sphere.select_set(True)
+    bpy.context.view_layer.objects.active = sphere
+    bpy.ops.object.duplicate(linked=True)
+    twin = bpy.context.active_object
+    twin.location.x = 4.0
+    twin.adf_stack.steps.clear()
+    bpy.context.view_layer.update()
+    assert twin.data == sphere.data and len(sphere.adf_stack.steps) == 3
+    bpy.context.view_layer.objects.active = sphere
+    apply_fails("shares its mesh")
+    bpy.ops.object.adf_stack_add(operation="UNION")
+    steps[3].operand = twin
+    assert len([p for p in (stack_overlay.problems(sphere) if _drawn(sphere, cam).any() else ["nothing"])
+                if "step 4" in p]) == 0
+    sphere.adf_stack.active = 3
+    bpy.ops.object.adf_stack_remove()
+    bpy.data.objects.remove(twin)
     # A deleted operand: the steps that need it are named, the object still draws.
     bpy.data.objects.remove(torus)
     drawn = _drawn(sphere, cam)

@@ -116,6 +116,12 @@ class OBJECT_OT_adf_stack_apply(ModalJobMixin, bpy.types.Operator):
         if obj.data.library is not None:
             self.report({"ERROR"}, f"mesh '{obj.data.name}' is linked from a library; its ADF cannot be replaced")
             return None
+        if obj.data.users > 1:
+            # The ADF lives on the mesh: baking one object's stack would change every linked duplicate (Blender
+            # refuses to apply a modifier to multi-user data for the same reason).
+            self.report({"ERROR"}, f"Apply Stack: '{obj.name}' shares its mesh with {obj.data.users - 1} other "
+                                   "object(s); make it single-user first (Object › Relations › Make Single User)")
+            return None
         try:
             resolved = resolve(obj, strict=True)
         except ADFError as exc:

@@ -110,7 +110,7 @@ def _operand_index(obj, item, operands, meshes, index_of, load) -> int:
     other = item.operand
     if other is None:
         raise ParameterError("no operand (pick a mesh object; a deleted one leaves the step empty)")
-    if other == obj or other.data == obj.data:
+    if other == obj:
         raise ParameterError(f"the operand '{other.name}' is the object itself")
     if other.type != "MESH":
         raise ParameterError(f"the operand '{other.name}' is not a mesh object")
