@@ -59,6 +59,43 @@ def level_pictures(bpy, obj, cam, size, out: Path) -> dict:
     return stats
 
 
+def stack_pictures(bpy, obj, cam, size, out: Path) -> list:
+    """Suzanne's operation stack: a smooth union with a sphere, then a cylinder cut through her head, live; the
+    iterations view of the same; and the live stack beside its applied bake."""
+    demo.select_only(bpy, obj)
+    assert bpy.ops.object.adf_build(max_level=8) == {"FINISHED"}
+    operands = []
+    for add, where in ((lambda: bpy.ops.mesh.primitive_uv_sphere_add(radius=0.45, segments=64, ring_count=32),
+                        (0.75, -0.2, 0.55)),
+                       (lambda: bpy.ops.mesh.primitive_cylinder_add(radius=0.22, depth=3.0, vertices=64),
+                        (0.0, 0.0, 0.35))):
+        add()
+        other = bpy.context.active_object
+        other.location = where
+        other.rotation_euler = (1.5708, 0.0, 0.0) if len(operands) else (0.0, 0.0, 0.0)
+        demo.select_only(bpy, other)
+        assert bpy.ops.object.adf_build(max_level=8) == {"FINISHED"}
+        other.hide_set(True)
+        operands.append(other)
+    demo.select_only(bpy, obj)
+    assert bpy.ops.object.adf_stack_add(operation="UNION") == {"FINISHED"}
+    obj.adf_stack.steps[0].operand, obj.adf_stack.steps[0].blend = operands[0], 0.15
+    union = picture(bpy, obj, cam, size, show=True, mode="ALONE", view="SHADED")
+    assert bpy.ops.object.adf_stack_add(operation="DIFFERENCE") == {"FINISHED"}
+    obj.adf_stack.steps[1].operand = operands[1]
+    cut = picture(bpy, obj, cam, size)
+    heat = picture(bpy, obj, cam, size, view="ITERATIONS", max_iterations=demo.HEAT_MAP_CAP)
+    demo.set_display(obj, view="SHADED", max_iterations=256)
+    assert bpy.ops.object.adf_stack_apply() == {"FINISHED"}
+    applied = picture(bpy, obj, cam, size)
+    paths = [demo.write_png(out / "stack_live.png", demo.side_by_side(union, cut)),
+             demo.write_png(out / "stack_iterations.png", heat),
+             demo.write_png(out / "stack_applied.png", demo.side_by_side(cut, applied))]
+    for other in operands:
+        bpy.data.objects.remove(other)
+    return paths
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--zip", type=Path, help="extension zip (default: this platform's zip in dist/)")
@@ -113,6 +150,7 @@ def main(argv=None) -> int:
         save("scaled.png", demo.side_by_side(*images))
 
         stats = level_pictures(bpy, obj, cam, size, out)
+        written += stack_pictures(bpy, obj, cam, size, out)
         written.append(out / "levels_4_6_8.png")
         (out / "builds.json").write_text(json.dumps(stats, indent=2, sort_keys=True) + "\n")
         written.append(out / "builds.json")
