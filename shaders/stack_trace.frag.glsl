@@ -21,17 +21,14 @@ const int STACK_HIT = 1;
 const int STACK_MISS = 2;
 const int STACK_CAPPED = 3;
 
-/* The field at a point off the ray: every operand read (no last values to bound it by). */
-float stack_field_at(vec3 p, int meets, inout int probes)
+/* The field at a point near the ray's end: bounded by the ray's last reads (t: a parameter at least as far
+ * from each read as the point is), on copies of them, so the four points do not bound one another. */
+float stack_field_near(vec3 p, float t, int meets, inout int probes, float cv_in[STACK_N], float ct_in[STACK_N])
 {
-  float cv[STACK_N];
-  float ct[STACK_N];
-  for (int k = 0; k < STACK_N; ++k) {
-    cv[k] = 0.0;
-    ct[k] = -1.0e30;
-  }
+  float cv[STACK_N] = cv_in;
+  float ct[STACK_N] = ct_in;
   int level;
-  return stack_field(p, 0.0, meets, probes, level, cv, ct);
+  return stack_field(p, t, meets, probes, level, cv, ct);
 }
 
 void main()
@@ -68,6 +65,15 @@ void main()
   int level = 0;
   int status = STACK_CAPPED;
   float t = t0;
+  /* Relaxed steps where the field falls slowly along the ray (a grazing ray), after Keinert et al. 2014: the
+   * step is omega times the sphere, omega from the slope seen over the last step (1 head-on, towards 1.9 when
+   * grazing). A relaxed step stands only if the spheres at both of its ends cover it and it did not land inside
+   * the solid; otherwise the ray goes back to the plain step's end and takes plain steps from there on. */
+  bool relaxing = params.relax != 0;
+  float t_prev = t;
+  float g_prev = -1.0;
+  float r_prev = 0.0;
+  float step = 0.0;
   for (int i = 0; i < params.max_iter; ++i) {
     if (t >= t1) {
       t = t1;
@@ -76,11 +82,24 @@ void main()
     }
     iterations = i + 1;
     float g = stack_field(ro + t * rd, t, meets, probes, level, cv, ct) - params.iso;
+    float r = params.step_scale * g * inv_size;
+    if (step > r_prev * 1.0001 && (g < -eps || abs(r) + r_prev < step)) {
+      t = t_prev + r_prev; /* the relaxed step was not safe: back to the plain step's end */
+      step = r_prev;
+      relaxing = false;
+      continue;
+    }
     if (g <= eps) {
       status = STACK_HIT;
       break;
     }
-    t += params.step_scale * g * inv_size;
+    float slope = g_prev > g ? clamp((g_prev - g) * inv_size / max(t - t_prev, 1e-30), 0.0, 1.0) : 1.0;
+    float omega = relaxing && g_prev >= 0.0 ? clamp(1.9 / (1.0 + 0.9 * slope), 1.0, 1.9) : 1.0;
+    t_prev = t;
+    g_prev = g;
+    r_prev = r;
+    step = omega * r;
+    t += step;
   }
 
   vec3 p_hit = ro + t * rd;
@@ -104,10 +123,13 @@ void main()
   }
   else {
     float h = stack.stack_f.y; /* half the finest cell, stack u */
-    /* The tetrahedron of central differences: four evaluations instead of six. */
+    /* The tetrahedron of central differences: four evaluations instead of six, each from the hit's last reads
+     * (a point h * sqrt(3) from the hit is within 2h along the ray's parameter of it, for the bounds). */
     vec2 k = vec2(1.0, -1.0);
-    n = k.xyy * stack_field_at(p_hit + k.xyy * h, meets, probes) + k.yyx * stack_field_at(p_hit + k.yyx * h, meets, probes)
-      + k.yxy * stack_field_at(p_hit + k.yxy * h, meets, probes) + k.xxx * stack_field_at(p_hit + k.xxx * h, meets, probes);
+    n = k.xyy * stack_field_near(p_hit + k.xyy * h, t + 2.0 * h, meets, probes, cv, ct)
+      + k.yyx * stack_field_near(p_hit + k.yyx * h, t + 2.0 * h, meets, probes, cv, ct)
+      + k.yxy * stack_field_near(p_hit + k.yxy * h, t + 2.0 * h, meets, probes, cv, ct)
+      + k.xxx * stack_field_near(p_hit + k.xxx * h, t + 2.0 * h, meets, probes, cv, ct);
     float len = length(n);
     n = len > 1e-20 ? n / len : -rd;
     if (params.view_mode == 3) {

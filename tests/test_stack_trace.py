@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
 import trimesh
@@ -82,20 +80,22 @@ def test_arrays_only_of_vec4_sized_types(tmp_path):
         load_program(str(tmp_path / "bad.program.json"))
 
 
-def test_each_operand_gets_its_own_library_copy(shapes):
+def test_one_library_copy_reads_any_operand(shapes):
     packs = [pack(shapes["sphere"]), pack(shapes["torus"], layout="grid")]
     stack = Stack((Operand(shapes["sphere"]), Operand(shapes["torus"], _moved(0.8))), (Step("union", 1),))
     shape = stack_shape(stack, [p.uniforms for p in packs])
     iface = stack_interface(load_program("stack_trace"), shape)  # validates the generated bodies too
     generated = dict(iface.generated_fragment)
-    assert len(generated) == 3
-    copy0, copy1 = (generated[f"stack operand {i}: adf_query.glsl"] for i in (0, 1))
-    assert not re.search(r"\badf_", copy0) and "adf0_distance" in copy0 and "adf1_distance" in copy1
-    assert "#define ADF0_QUERY_PATHS 8" in copy0  # the sphere's 16-bit brick pack
-    assert "#define ADF1_QUERY_PATHS 1" in copy1  # the torus's grid pack (level 6: all in the index grid)
-    assert "texelFetch(adf" not in copy0 + copy1  # every fetch reads a shared texture at the operand's base
+    library = generated["adf_query.glsl for any operand"]
+    # The union of the operands' paths: the sphere's 16-bit brick pack (8), the torus's grid (1, level 6).
+    assert "#define ADF_QUERY_PATHS 9" in library
+    assert "texelFetch(adf_" not in library  # every fetch reads a shared texture at the operand's base
+    assert "float adf_distance(int stack_op, vec3 u" in library and "adf_query(stack_op, u, level, probes)" in library
+    assert "#define adf_max_level (stack.op_a[stack_op].x)" in library
+    steps = generated["stack operands and steps"]
+    assert "const int STACK_N = 2;" in steps and steps.count("stack_read(") == 2  # defined once, called once
     names = [name for name, _ in iface.sources("fragment")]
-    assert names[-1].name == "stack_trace.frag.glsl" and len(names) == 6 + 3
+    assert names[-1].name == "stack_trace.frag.glsl" and len(names) == 6 + 2
 
 
 # ------------------------------------------------------------------ shared textures

@@ -1,22 +1,22 @@
-"""The stack tracer's program for one stack's shape: a copy of the query library per operand, and its steps.
+"""The stack tracer's program for one stack's shape: the query library for any operand, and the steps.
 
 ``shaders/stack_trace.program.json`` declares what never changes: the shared samplers
 (:data:`adf_addon.gpu.stack_pack.SHARED`), the ``TraceParams`` block of the single-ADF tracer and the
 ``StackParams`` block (per operand: its pack's uniforms, its texture bases, its matrix and box; per step: its
 numbers). What depends on the stack is generated here and goes in before ``stack_trace.frag.glsl``:
 
-- per operand ``i``, ``shaders/lib/adf_query.glsl`` with every ``adf_`` name spelled ``adf{i}_`` and every
-  ``ADF_`` name ``ADF{i}_``, so N copies live in one program, each compiled for its own pack's paths (its
-  ``ADF{i}_QUERY_PATHS``, ``ADF{i}_NORMAL_FORMATS``, ``ADF{i}_SHEETS``, as :mod:`.query_paths` gives them);
-  its uniforms are macros reading the operand's ``StackParams`` rows, and each ``texelFetch`` of one of its
-  textures reads the shared texture at the operand's base (:mod:`adf_addon.gpu.stack_pack`);
-- ``stack_operand{i}(p)``: the operand's field at a stack-space point, or, where it is provably far (outside
-  its box, or on a ray that misses the box, :func:`adf_addon.fields.stack.skip_margins`), a bound that costs
-  no texture fetch;
-- ``stack_field(p)``: the steps, unrolled, with the operations of ``stack_trace.frag.glsl``.
+- ``shaders/lib/adf_query.glsl`` with a runtime operand index (:func:`operand_library`), compiled for the
+  union of the operands' query paths (:mod:`.query_paths`). One copy serves every operand: a CPU rasteriser
+  (llvmpipe) runs both sides of every branch, so per-operand copies behind branches would all run at every
+  step, while a loop runs only as often as some pixel of its group needs it;
+- ``stack_read`` (one operand's field at a stack point), ``stack_outside`` / ``stack_bound`` (where an operand
+  may be stood in for, and by what: :func:`adf_addon.fields.stack.skip_margins`), ``stack_begin_ray``;
+- ``stack_field(p)``: the steps, unrolled, first on bounds of the operands' values (which operands can change
+  the result here?), then, after reading only those, on the values (:func:`steps_function`).
 
-The shape (layouts, step operations, which operands are read) is compiled in; every number (matrices, blend
-radii, distances, thicknesses, t) is a uniform, so moving an operand or scrubbing t redraws without a compile.
+The shape (the step operations, which operands they read, the operands' query paths) is compiled in; every
+number (matrices, blend radii, distances, thicknesses, t) is a uniform, so moving an operand or scrubbing t
+redraws without a compile.
 """
 
 from __future__ import annotations
@@ -101,118 +101,183 @@ def stack_interface(iface: ProgramInterface, shape: StackShape, search_path=None
     """``stack_trace``'s interface with the generated bodies of ``shape``."""
     library = resolve("lib/adf_query.glsl", search_path or [iface.path.parent], "library", iface.path.name)
     text = strip_comments(library.read_text(encoding="utf-8"))
-    bodies = [(f"stack operand {i}: adf_query.glsl", operand_library(text, i, dict(d)))
-              for i, d in enumerate(shape.defines)]
-    bodies.append(("stack operands and steps", operand_functions(shape) + steps_function(shape)))
+    bodies = [("adf_query.glsl for any operand", operand_library(text, shape_defines(shape))),
+              ("stack operands and steps", operand_functions(shape) + steps_function(shape))]
     out = replace(iface, generated_fragment=tuple(bodies))
     validate(out)  # the generated bodies declare nothing either
     return out
 
 
-def operand_library(text: str, i: int, defines: dict) -> str:
-    """The query library ``text`` renamed for operand ``i``, its uniforms and textures mapped to the stack's."""
-    renamed = re.sub(r"\bADF_(\w+)", rf"ADF{i}_\1", re.sub(r"\badf_(\w+)", rf"adf{i}_\1", text))
+def shape_defines(shape: StackShape) -> dict:
+    """The library's defines for every operand at once: the union of their query paths, normal formats, sheets."""
+    merged = {"ADF_QUERY_PATHS": 0, "ADF_NORMAL_FORMATS": 0, "ADF_SHEETS": 0}
+    for defines in shape.defines:
+        for name, value in defines:
+            merged[name] |= int(value)
+    return {name: str(value) for name, value in merged.items()}
+
+
+#: A library function's definition: a return type at the line's start, then its ``adf_`` name.
+_DEFINITION = re.compile(r"^(\s*(?:void|bool|int|uint|float|[iu]?vec[234])\s+)(adf_\w+)\s*\(", re.M)
+
+
+def operand_library(text: str, defines: dict) -> str:
+    """The query library ``text`` for a runtime operand index.
+
+    Every library function takes ``int stack_op`` first and passes it on; the uniforms are macros reading row
+    ``stack_op`` of ``StackParams``; each ``texelFetch`` of a library texture reads the shared texture at the
+    operand's base. Nothing else changes, so the library's own tests (conformance, the query model) cover it.
+    """
+    names = sorted({m.group(2) for m in _DEFINITION.finditer(text)}, key=len, reverse=True)
+    text = _DEFINITION.sub(lambda m: f"{m.group(1)}{m.group(2)}@(", text)
+    text = re.sub(r"\b(" + "|".join(names) + r")\s*\(", r"\1(stack_op, ", text)
+    text = re.sub(r"(adf_\w+)@\(", r"\1(int stack_op, ", text)
+    text = re.sub(r"\((int stack_op|stack_op), \s*\)", r"(\1)", text)
     for name in TEXTURES:
-        renamed = re.sub(rf"\btexelFetch\(\s*adf{i}_{name[4:]}\s*,", f"adf{i}_fetch_{name[4:]}(", renamed)
-    head = [f"#define ADF{i}_{k[4:]} {v}" for k, v in defines.items()]
+        text = re.sub(rf"\btexelFetch\(\s*{name}\s*,", f"adf_fetch_{name[4:]}(stack_op, ", text)
+    head = [f"#define {k} {v}" for k, v in defines.items()]
     for name, (row, component) in UNIFORM_ROWS.items():
-        field = f"stack.{row}[{i}]" + (f".{component}" if component else "")
-        head.append(f"#define adf{i}_{name[4:]} ({field})")
+        head.append(f"#define {name} (stack.{row}[stack_op]" + (f".{component})" if component else ")"))
     for name, (row, component, rank) in TEXTURES.items():
-        shared = "stack_" + name[4:]
-        offset = f"ivec2(0, stack.{row}[{i}].{component})" if rank == 2 else \
-            f"ivec3(0, 0, stack.{row}[{i}].{component})"
-        head.append(f"vec4 adf{i}_fetch_{name[4:]}(ivec{rank} c, int lod) "
-                    f"{{ return texelFetch({shared}, c + {offset}, lod); }}")
-    return "\n".join(head) + "\n" + renamed
+        offset = f"ivec2(0, stack.{row}[stack_op].{component})" if rank == 2 else \
+            f"ivec3(0, 0, stack.{row}[stack_op].{component})"
+        head.append(f"vec4 adf_fetch_{name[4:]}(int stack_op, ivec{rank} c, int lod) "
+                    f"{{ return texelFetch(stack_{name[4:]}, c + {offset}, lod); }}")
+    return "\n".join(head) + "\n" + text
 
 
 def operand_functions(shape: StackShape) -> str:
-    """Per operand ``stack_operand{i}``, and ``stack_begin_ray``: the bit mask of the operands whose boxes a ray
-    meets (no mutable globals: Blender's Metal backend does not take them)."""
-    out = []
-    for i, (skip, cutter) in enumerate(zip(shape.skips, shape.cutters, strict=True)):
-        bound = FAR if cutter else f"(stack.op_f[{i}].w + length(q) * stack.op_f[{i}].x) * stack.op_f[{i}].z"
-        skip_code = (
-            f"  vec3 q = max(max(stack.op_box_lo[{i}].xyz - u, u - stack.op_box_hi[{i}].xyz), vec3(0.0));\n"
-            f"  if ((meets & {1 << i}) == 0 || max(q.x, max(q.y, q.z)) > 0.0) {{\n"
-            f"    leaf_level = -1;\n    return {bound};\n  }}\n" if skip else "")
-        out.append(
-            f"float stack_operand{i}(vec3 p, int meets, inout int probes, out int leaf_level)\n{{\n"
-            f"  vec3 u = (stack.op_to_u[{i}] * vec4(p, 1.0)).xyz;\n{skip_code}"
-            f"  int level = 1;\n"
-            f"  return adf{i}_distance(u, level, leaf_level, probes) * stack.op_f[{i}].z;\n}}\n")
-    meets = "".join(
-        f"  {{\n    vec3 o = (stack.op_to_u[{i}] * vec4(ro, 1.0)).xyz;\n"
-        f"    vec3 d = (stack.op_to_u[{i}] * vec4(rd, 0.0)).xyz;\n    float a, b;\n"
-        f"    mask |= intersect_box(o, d, stack.op_box_lo[{i}].xyz, stack.op_box_hi[{i}].xyz, a, b) ? {1 << i} : 0;\n"
-        f"  }}\n" for i, skip in enumerate(shape.skips) if skip)
-    out.append(f"int stack_begin_ray(vec3 ro, vec3 rd)\n{{\n  int mask = 0;\n{meets}  return mask;\n}}\n")
-    return "\n".join(out)
+    """``stack_read(i, p)``: operand ``i``'s field at a stack point (one query); ``stack_outside(i, p, meets)``
+    and ``stack_bound(i, p)``: where it may be stood in for, and by what (no fetch); ``stack_begin_ray``: the
+    bit mask of the operands whose boxes a ray meets."""
+    skips = sum(1 << i for i, skip in enumerate(shape.skips) if skip)
+    cutters = sum(1 << i for i, cutter in enumerate(shape.cutters) if cutter)
+    return f"""const int STACK_N = {len(shape.defines)};
+const int STACK_SKIPS = {skips};
+const int STACK_CUTTERS = {cutters};
+float stack_read(int i, vec3 p, inout int probes, out int leaf_level)
+{{
+  vec3 u = (stack.op_to_u[i] * vec4(p, 1.0)).xyz;
+  int level = 1;
+  return adf_distance(i, u, level, leaf_level, probes) * stack.op_f[i].z;
+}}
+vec3 stack_box_gap(int i, vec3 p)
+{{
+  vec3 u = (stack.op_to_u[i] * vec4(p, 1.0)).xyz;
+  return max(max(stack.op_box_lo[i].xyz - u, u - stack.op_box_hi[i].xyz), vec3(0.0));
+}}
+bool stack_outside(int i, vec3 p, int meets)
+{{
+  vec3 q = stack_box_gap(i, p);
+  return ((STACK_SKIPS >> i) & 1) != 0 && (((meets >> i) & 1) == 0 || max(q.x, max(q.y, q.z)) > 0.0);
+}}
+float stack_bound(int i, vec3 p)
+{{
+  if (((STACK_CUTTERS >> i) & 1) != 0) {{
+    return {FAR};
+  }}
+  return (stack.op_f[i].w + length(stack_box_gap(i, p)) * stack.op_f[i].x) * stack.op_f[i].z;
+}}
+int stack_begin_ray(vec3 ro, vec3 rd)
+{{
+  int mask = 0;
+  for (int i = 0; i < STACK_N; ++i) {{
+    vec3 o = (stack.op_to_u[i] * vec4(ro, 1.0)).xyz;
+    vec3 d = (stack.op_to_u[i] * vec4(rd, 0.0)).xyz;
+    float a, b;
+    mask |= intersect_box(o, d, stack.op_box_lo[i].xyz, stack.op_box_hi[i].xyz, a, b) ? (1 << i) : 0;
+  }}
+  return mask;
+}}
+"""
 
 
-def lazy_operands(shape: StackShape) -> set[int]:
-    """Operands read once, by a boolean: those a ray may leave unread where they cannot change the result."""
-    reads: dict[int, int] = {}
-    for operation, operand, _side in shape.steps:
-        if operand >= 0:
-            reads[operand] = reads.get(operand, 0) + (1 if operation in BOOLEANS else 2)
-    return {i for i, n in reads.items() if n == 1 and i != 0}
+def _bounds_step(operation: str, k: int, s: int, side: int) -> list[str]:
+    """GLSL of one step on the running field's bounds ``[fl, fh]`` (and ``need``: the operands it depends on)."""
+    numbers = f"stack.step_f[{s}]"
+    if operation in BOOLEANS:
+        g = {"difference": (f"-hi[{k}]", f"-lo[{k}]")}.get(operation, (f"lo[{k}]", f"hi[{k}]"))
+        if operation == "union":  # min: the operand is no lower than f + r (f stays), or f no lower than it
+            keep, drop, new = "gl >= fh + r", "fl >= gh + r", ("min(fl, gl) - 0.25 * r", "min(fh, gh)")
+        else:  # max (of f and g, or of f and -g)
+            keep, drop, new = "gh <= fl - r", "fh <= gl - r", ("max(fl, gl)", "max(fh, gh) + 0.25 * r")
+        return [f"  r = {numbers}.x;", f"  gl = {g[0]};", f"  gh = {g[1]};", f"  keep = {keep};",
+                f"  drop = {drop};", f"  need = keep ? need : (drop ? {1 << k} : need | {1 << k});",
+                f"  nl = keep ? fl : (drop ? gl : {new[0]});", f"  nh = keep ? fh : (drop ? gh : {new[1]});",
+                "  fl = nl;", "  fh = nh;"]
+    if operation == "offset":
+        return [f"  fl -= {numbers}.y;", f"  fh -= {numbers}.y;"]
+    if operation == "shell":
+        return [f"  stack_shell_bounds(fl, fh, {numbers}.z, {side});"]
+    return [f"  need |= {1 << k};", f"  stack_morph_bounds(fl, fh, lo[{k}], hi[{k}], {numbers}.w);"]
+
+
+def _value_step(operation: str, k: int, s: int, side: int) -> str:
+    numbers = f"stack.step_f[{s}]"
+    if operation in BOOLEANS:
+        return f"  f = {STEP_FUNCTIONS[operation]}(f, v[{k}], {numbers}.x);"
+    if operation == "offset":
+        return f"  f = stack_offset(f, {numbers}.y);"
+    if operation == "shell":
+        return f"  f = stack_shell(f, {numbers}.z, {side});"
+    return f"  f = stack_morph(f, v[{k}], {numbers}.w);"
 
 
 def steps_function(shape: StackShape) -> str:
-    """``stack_field(p, t, meets, probes, leaf_level, cv, ct)``: the base, then every step, unrolled.
+    """``stack_field(p, t, meets, probes, leaf_level, cv, ct)``: the combined field at ``p``, reading only the
+    operands it depends on.
 
-    ``leaf_level`` is the level of the operand nearest its own surface (the level view's colour). Along a ray,
-    ``cv[i]``/``ct[i]`` keep operand ``i``'s last value and where (ray parameter, stack u) it was read. An
-    operand read once, by a boolean (:func:`lazy_operands`), is read again only where it can matter: its value
-    at ``t`` lies within ``cv[i] +- |t - ct[i]| * stack_f.z`` (its Lipschitz bound, in mesh units per u), and
-    where that interval shows that the step returns the running field unchanged (a union whose operand is at
-    least ``1.5 blend`` above it, an intersection whose operand is below, a cutter that is above ``-f``), the
-    step's result is exact without the read. So the shortcut changes no value: near the surface each ray reads
-    the operands that form it, and the rest only once every so often.
+    1. Each operand's value is bounded without a fetch: far from its box (``stack_outside``) it is its stand-in
+       (``stack_bound``, exact enough by :func:`adf_addon.fields.stack.skip_margins`); otherwise it lies within
+       ``cv[i] +- |t - ct[i]| * stack_f.z`` of its last read along the ray (its Lipschitz bound; never read:
+       unbounded).
+    2. The steps run on those bounds. A boolean whose operand's bounds show that it returns the running field
+       unchanged drops the operand; one that returns the operand unchanged drops everything before it. Either
+       way its result is the same for every value within the bounds. What is left is ``need``.
+    3. The operands in ``need`` are read, in a loop as long as their number (the only fetches).
+    4. The steps run on the values: read ones exact, the rest any value within their bounds (the result does not
+       depend on them): the field is exactly what reading every operand would give.
+    ``leaf_level`` is the level of the read operand nearest its own surface (the level view's colour).
     """
-    n = len(shape.defines)
-    lazy = lazy_operands(shape)
-    lines = [f"#define STACK_N {n}",
-             "float stack_field(vec3 p, float t, int meets, inout int probes, out int leaf_level,",
-             "                  inout float cv[STACK_N], inout float ct[STACK_N])", "{"]
-    lines += [f"  int lv{i} = -1;\n  float v{i} = 1.0e30;" for i in range(n)]
-    lines.append("  v0 = stack_operand0(p, meets, probes, lv0);")
-    lines.append("  float f = v0;")
-    read = {0}
+    lines = ["float stack_field(vec3 p, float t, int meets, inout int probes, out int leaf_level,",
+             "                  inout float cv[STACK_N], inout float ct[STACK_N])", "{",
+             "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  int known = 0;",
+             "  for (int i = 0; i < STACK_N; ++i) {",
+             "    float d = min(abs(t - ct[i]) * stack.stack_f.z, STACK_BIG);",
+             "    bool out_i = stack_outside(i, p, meets);",
+             "    v[i] = out_i ? stack_bound(i, p) : 0.0;",
+             "    lo[i] = out_i ? v[i] : max(cv[i] - d, -STACK_BIG);",
+             "    hi[i] = out_i ? v[i] : min(cv[i] + d, STACK_BIG);",
+             "    known |= out_i ? 1 << i : 0;", "  }",
+             "  float fl = lo[0];", "  float fh = hi[0];", "  int need = 1;", "  float gl, gh, r, nl, nh;",
+             "  bool keep, drop;"]
     for s, (operation, operand, side) in enumerate(shape.steps):
-        numbers = f"stack.step_f[{s}]"
-        if operand >= 0 and operand not in read:
-            read.add(operand)
-            # Only a read is kept (lv >= 0): a stand-in far from the box is a bound, not the value.
-            fetch = (f"v{operand} = stack_operand{operand}(p, meets, probes, lv{operand}); "
-                     f"if (lv{operand} >= 0) {{ cv[{operand}] = v{operand}; ct[{operand}] = t; }}")
-            if operand in lazy:
-                k = operand
-                reach = f"abs(t - ct[{k}]) * stack.stack_f.z"
-                band = f"f {'+' if operation == 'union' else '-'} 1.5 * {numbers}.x"
-                test, bound = {
-                    "union": (f"cv[{k}] - d{k} < {band}", f"cv[{k}] - d{k}"),
-                    "intersection": (f"cv[{k}] + d{k} > {band}", f"cv[{k}] + d{k}"),
-                    "difference": (f"d{k} - cv[{k}] > {band}", f"cv[{k}] - d{k}"),
-                }[operation]
-                lines.append(f"  float d{k} = {reach};")
-                lines.append(f"  if ({test}) {{ {fetch} }}\n  else {{ v{k} = {bound}; }}")
-            else:
-                lines.append(f"  {fetch}")
-        if operation in BOOLEANS:
-            lines.append(f"  f = {STEP_FUNCTIONS[operation]}(f, v{operand}, {numbers}.x);")
-        elif operation == "offset":
-            lines.append(f"  f = stack_offset(f, {numbers}.y);")
-        elif operation == "shell":
-            lines.append(f"  f = stack_shell(f, {numbers}.z, {side});")
-        else:
-            lines.append(f"  f = stack_morph(f, v{operand}, {numbers}.w);")
-    lines.append("  cv[0] = v0;\n  ct[0] = t;")
-    lines.append("  leaf_level = lv0;\n  float nearest = abs(v0);")
-    for i in sorted(read - {0}):
-        lines.append(f"  if (lv{i} >= 0 && abs(v{i}) < nearest) {{ nearest = abs(v{i}); leaf_level = lv{i}; }}")
+        lines += _bounds_step(operation, operand, s, side)
+    lines += [
+        "  need &= ~known;",
+        "  int list[STACK_N];",
+        "  int count = 0;",
+        "  for (int i = 0; i < STACK_N; ++i) {",
+        "    list[count] = i;",
+        "    count += (need >> i) & 1;",
+        "  }",
+        "  leaf_level = -1;",
+        "  float nearest = STACK_BIG;",
+        "  for (int j = 0; j < count; ++j) {",
+        "    int i = list[j];",
+        "    int lv;",
+        "    float value = stack_read(i, p, probes, lv);",
+        "    v[i] = value;",
+        "    cv[i] = value;",
+        "    ct[i] = t;",
+        "    leaf_level = abs(value) < nearest ? lv : leaf_level;",
+        "    nearest = min(nearest, abs(value));",
+        "  }",
+        "  for (int i = 0; i < STACK_N; ++i) {",
+        "    v[i] = (((need | known) >> i) & 1) != 0 ? v[i] : clamp(0.0, lo[i], hi[i]);",
+        "  }",
+        "  float f = v[0];"]
+    lines += [_value_step(operation, operand, s, side) for s, (operation, operand, side) in enumerate(shape.steps)]
     lines += ["  return f;", "}", ""]
     return "\n".join(lines)
 

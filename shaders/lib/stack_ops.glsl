@@ -30,3 +30,33 @@ float stack_shell(float f, float thickness, int side)
 }
 
 float stack_morph(float f, float g, float t) { return (1.0 - t) * f + t * g; }
+
+/* Bounds [lo, hi] of a step's result from bounds of its inputs (stack_field decides with them which operands it
+ * must read; adf_addon/shading/stack_program.py). STACK_BIG stands for "unbounded": never added to itself. */
+const float STACK_BIG = 1.0e30;
+
+void stack_shell_bounds(inout float lo, inout float hi, float thickness, int side)
+{
+  float nl, nh;
+  if (side == 0) { /* max(f, -f - t) */
+    nl = max(lo, -hi - thickness);
+    nh = max(hi, -lo - thickness);
+  }
+  else if (side == 1) { /* max(-f, f - t) */
+    nl = max(-hi, lo - thickness);
+    nh = max(-lo, hi - thickness);
+  }
+  else { /* |f| - t / 2 */
+    nl = (lo > 0.0 ? lo : (hi < 0.0 ? -hi : 0.0)) - 0.5 * thickness;
+    nh = max(abs(lo), abs(hi)) - 0.5 * thickness;
+  }
+  lo = max(nl, -STACK_BIG);
+  hi = min(nh, STACK_BIG);
+}
+
+void stack_morph_bounds(inout float lo, inout float hi, float g_lo, float g_hi, float t)
+{
+  /* An unbounded side stays unbounded (-BIG and +BIG must not cancel). */
+  lo = lo <= -0.5 * STACK_BIG || g_lo <= -0.5 * STACK_BIG ? -STACK_BIG : (1.0 - t) * lo + t * g_lo;
+  hi = hi >= 0.5 * STACK_BIG || g_hi >= 0.5 * STACK_BIG ? STACK_BIG : (1.0 - t) * hi + t * g_hi;
+}
