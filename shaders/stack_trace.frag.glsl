@@ -28,7 +28,53 @@ float stack_field_near(vec3 p, float t, int meets, inout int probes, float cv_in
   float cv[STACK_N] = cv_in;
   float ct[STACK_N] = ct_in;
   int level;
-  return stack_field(p, t, meets, probes, level, cv, ct);
+  StackSole one;
+  return stack_field(p, t, meets, probes, level, cv, ct, one);
+}
+
+/* Where the field is one operand's (a leaf of it, less a shift) along the ray from t: the first point in that
+ * leaf, before the steps' decision may change (one.reach) and the ray's end (t1), where it reaches the hit
+ * threshold g_hit (mesh units, iso + eps). Returns that point's parameter, or -1 and in t_clear the end of the
+ * span, clear of any hit, and in g_clear the field there less iso. The single-ADF tracer's leaf solve (lib/adf_leaf.glsl). */
+float stack_leaf_solve(StackSole one, vec3 ro, vec3 rd, float t, float t1, float g_hit, float tol,
+                       out float t_clear, out float g_clear)
+{
+  int i = one.operand;
+  vec3 o = (stack.op_to_u[i] * vec4(ro, 1.0)).xyz;
+  vec3 d = (stack.op_to_u[i] * vec4(rd, 0.0)).xyz;
+  vec3 sgn = vec3(greaterThanEqual(d, vec3(0.0))) * 2.0 - 1.0;
+  vec3 inv_d = 1.0 / (sgn * max(abs(d), vec3(1e-20)));
+  float cells = float(1 << one.level);
+  vec3 u = o + t * d;
+  vec3 cell = vec3(adf_leaf_cell(i, u, one.level));
+  vec2 span = adf_cell_span(i, o, inv_d, cell / cells, 1.0 / cells);
+  float b = min(min(span.y, t + one.reach), t1);
+  t_clear = -1.0;
+  g_clear = 0.0;
+  if (b <= t || any(lessThan(u, vec3(0.0))) || any(greaterThan(u, vec3(1.0)))) {
+    return -1.0; /* no span (or outside the operand's cube, where its field is not the leaf's) */
+  }
+  float scale = stack.op_f[i].z;
+  float level = (g_hit + one.shift) / scale; /* the operand's own field at the hit threshold */
+  vec3 tb = (o + b * d) * cells - cell;
+  vec4 lo = one.sign * one.lo; /* the field's own sign: a cutter's leaf negated */
+  vec4 hi = one.sign * one.hi;
+  vec4 corner_min = min(lo, hi);
+  if (min(min(corner_min.x, corner_min.y), min(corner_min.z, corner_min.w)) > level) {
+    /* every corner above the threshold: nothing in this leaf (the trilinear is within its corners) */
+    t_clear = b;
+    g_clear = trilinear(lo, hi, clamp(tb, 0.0, 1.0)) * scale - one.shift - params.iso;
+    return -1.0;
+  }
+  vec4 c = adf_leaf_cubic(i, lo, hi, u * cells - cell, tb);
+  c.x -= level;
+  float s = adf_cubic_first_root(i, c, tol / scale);
+  if (s >= 0.0) {
+    return t + s * (b - t);
+  }
+  t_clear = b;
+  g_clear = (adf_cubic_value(i, c, 1.0) + level) * scale - one.shift - params.iso;
+  return -1.0;
 }
 
 void main()
@@ -70,6 +116,8 @@ void main()
    * grazing). A relaxed step stands only if the spheres at both of its ends cover it and it did not land inside
    * the solid; otherwise the ray goes back to the plain step's end and takes plain steps from there on. */
   bool relaxing = params.relax != 0;
+  StackSole last; /* the last step's sole operand: a hit there takes its normal from that leaf */
+  last.operand = -1;
   float t_prev = t;
   float g_prev = -1.0;
   float r_prev = 0.0;
@@ -81,7 +129,9 @@ void main()
       break;
     }
     iterations = i + 1;
-    float g = stack_field(ro + t * rd, t, meets, probes, level, cv, ct) - params.iso;
+    StackSole one;
+    float g = stack_field(ro + t * rd, t, meets, probes, level, cv, ct, one) - params.iso;
+    last = one;
     float r = params.step_scale * g * inv_size;
     if (step > r_prev * 1.0001 && (g < -eps || abs(r) + r_prev < step)) {
       t = t_prev + r_prev; /* the relaxed step was not safe: back to the plain step's end */
@@ -93,6 +143,24 @@ void main()
       status = STACK_HIT;
       break;
     }
+#if STACK_LEAF_SOLVE
+    if (one.operand >= 0) { /* one operand's leaf is the field here: solve it, as the single-ADF tracer does */
+      float t_clear, g_clear;
+      float t_hit = stack_leaf_solve(one, ro, rd, t, t1, params.iso + eps, 0.01 * eps, t_clear, g_clear);
+      if (t_hit >= 0.0) {
+        t = t_hit;
+        status = STACK_HIT;
+        break;
+      }
+      if (t_clear > t) { /* clear to the span's end; then a plain sphere step from there */
+        t = t_clear + params.step_scale * max(g_clear, 0.0) * inv_size;
+        g_prev = -1.0;
+        r_prev = 0.0;
+        step = 0.0;
+        continue;
+      }
+    }
+#endif
     float slope = g_prev > g ? clamp((g_prev - g) * inv_size / max(t - t_prev, 1e-30), 0.0, 1.0) : 1.0;
     float omega = relaxing && g_prev >= 0.0 ? clamp(1.9 / (1.0 + 0.9 * slope), 1.0, 1.9) : 1.0;
     t_prev = t;
@@ -116,31 +184,43 @@ void main()
     gl_FragDepth = 1.0;
     return;
   }
+  /* The normal: where one operand's leaf is the field at the hit, that leaf's trilinear gradient (no fetch),
+   * carried into stack space by the operand's matrix (transposed); elsewhere (a blend, a shell) the tetrahedron
+   * of central differences, four evaluations from the hit's last reads (a point h * sqrt(3) from the hit is
+   * within 2h of the ray's parameter there, for their bounds). Loops, not branches: a CPU rasteriser runs
+   * both sides of a branch, but a loop only as often as some pixel of its group needs. */
+  vec3 n = -rd;
+  int evaluations = params.view_mode == 1 ? 0 : 4;
+#if STACK_LEAF_SOLVE
+  if (last.operand >= 0 && evaluations > 0) {
+    int i = last.operand;
+    vec3 u = (stack.op_to_u[i] * vec4(p_hit, 1.0)).xyz;
+    float cells = float(1 << last.level);
+    vec3 local = clamp(u * cells - vec3(adf_leaf_cell(i, u, last.level)), 0.0, 1.0);
+    n = last.sign * (transpose(mat3(stack.op_to_u[i])) * trilinear_gradient(last.lo, last.hi, local));
+    evaluations = 0;
+  }
+#endif
+  if (evaluations > 0) {
+    n = vec3(0.0);
+  }
+  float h = stack.stack_f.y; /* half the finest cell, stack u */
+  for (int j = 0; j < evaluations; ++j) {
+    vec3 k = j == 0 ? vec3(1.0, -1.0, -1.0) : (j == 1 ? vec3(-1.0, -1.0, 1.0) :
+             (j == 2 ? vec3(-1.0, 1.0, -1.0) : vec3(1.0, 1.0, 1.0)));
+    n += k * stack_field_near(p_hit + k * h, t + 2.0 * h, meets, probes, cv, ct);
+  }
+  float len = length(n);
+  n = len > 1e-20 ? n / len : -rd;
   vec3 color;
-  vec3 n = vec3(0.0);
   if (params.view_mode == 1) {
     color = status == STACK_CAPPED ? PALETTE_CAPPED : palette_iterations(iterations, params.max_iter);
   }
+  else if (params.view_mode == 3) {
+    color = n * 0.5 + 0.5;
+  }
   else {
-    float h = stack.stack_f.y; /* half the finest cell, stack u */
-    /* The tetrahedron of central differences: four evaluations instead of six, each from the hit's last reads
-     * (a point h * sqrt(3) from the hit is within 2h along the ray's parameter of it, for the bounds). */
-    vec2 k = vec2(1.0, -1.0);
-    n = k.xyy * stack_field_near(p_hit + k.xyy * h, t + 2.0 * h, meets, probes, cv, ct)
-      + k.yyx * stack_field_near(p_hit + k.yyx * h, t + 2.0 * h, meets, probes, cv, ct)
-      + k.yxy * stack_field_near(p_hit + k.yxy * h, t + 2.0 * h, meets, probes, cv, ct)
-      + k.xxx * stack_field_near(p_hit + k.xxx * h, t + 2.0 * h, meets, probes, cv, ct);
-    float len = length(n);
-    n = len > 1e-20 ? n / len : -rd;
-    if (params.view_mode == 3) {
-      color = n * 0.5 + 0.5;
-    }
-    else if (params.view_mode == 2) {
-      color = phong_shade(palette_level(level), n, -rd);
-    }
-    else {
-      color = phong_shade(vec3(0.80, 0.78, 0.74), n, -rd);
-    }
+    color = phong_shade(params.view_mode == 2 ? palette_level(level) : vec3(0.80, 0.78, 0.74), n, -rd);
   }
   frag_color = vec4(color, 1.0);
   frag_stats = vec4(float(iterations), float(probes), depth, float(status));

@@ -86,7 +86,7 @@ def test_one_library_copy_reads_any_operand(shapes):
     shape = stack_shape(stack, [p.uniforms for p in packs])
     iface = stack_interface(load_program("stack_trace"), shape)  # validates the generated bodies too
     generated = dict(iface.generated_fragment)
-    library = generated["adf_query.glsl for any operand"]
+    library = generated["adf_query.glsl and adf_leaf.glsl for any operand"]
     # The union of the operands' paths: the sphere's 16-bit brick pack (8), the torus's grid (1, level 6).
     assert "#define ADF_QUERY_PATHS 9" in library
     assert "texelFetch(adf_" not in library  # every fetch reads a shared texture at the operand's base

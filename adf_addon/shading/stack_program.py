@@ -99,9 +99,10 @@ def stack_shape(stack: Stack, uniforms: list[dict]) -> StackShape:
 
 def stack_interface(iface: ProgramInterface, shape: StackShape, search_path=None) -> ProgramInterface:
     """``stack_trace``'s interface with the generated bodies of ``shape``."""
-    library = resolve("lib/adf_query.glsl", search_path or [iface.path.parent], "library", iface.path.name)
-    text = strip_comments(library.read_text(encoding="utf-8"))
-    bodies = [("adf_query.glsl for any operand", operand_library(text, shape_defines(shape))),
+    paths = search_path or [iface.path.parent]
+    text = "".join(strip_comments(resolve(f"lib/{name}", paths, "library", iface.path.name).read_text(encoding="utf-8"))
+                   for name in ("adf_query.glsl", "adf_leaf.glsl"))
+    bodies = [("adf_query.glsl and adf_leaf.glsl for any operand", operand_library(text, shape_defines(shape))),
               ("stack operands and steps", operand_functions(shape) + steps_function(shape))]
     out = replace(iface, generated_fragment=tuple(bodies))
     validate(out)  # the generated bodies declare nothing either
@@ -152,14 +153,26 @@ def operand_functions(shape: StackShape) -> str:
     bit mask of the operands whose boxes a ray meets."""
     skips = sum(1 << i for i, skip in enumerate(shape.skips) if skip)
     cutters = sum(1 << i for i, cutter in enumerate(shape.cutters) if cutter)
+    leaf_solve = int(shape_defines(shape)["ADF_SHEETS"] == "0")
     return f"""const int STACK_N = {len(shape.defines)};
 const int STACK_SKIPS = {skips};
 const int STACK_CUTTERS = {cutters};
-float stack_read(int i, vec3 p, inout int probes, out int leaf_level)
+#define STACK_LEAF_SOLVE {leaf_solve}
+/* Operand i's field at p (stack units), and the leaf it read: its corners and level (the leaf solve's). */
+float stack_read(int i, vec3 p, inout int probes, out int leaf_level, out vec4 lo, out vec4 hi)
 {{
   vec3 u = (stack.op_to_u[i] * vec4(p, 1.0)).xyz;
   int level = 1;
-  return adf_distance(i, u, level, leaf_level, probes) * stack.op_f[i].z;
+#if STACK_LEAF_SOLVE  /* no sheet leaves: the field is the leaf's trilinear (as adf_distance computes it) */
+  adf_leaf_at(i, u, level, probes, lo, hi);
+  leaf_level = level;
+  float d = trilinear(lo, hi, adf_local(i, u, level)) + length(u - clamp(u, 0.0, 1.0)) * stack.op_f[i].x;
+#else
+  lo = vec4(0.0);
+  hi = vec4(0.0);
+  float d = adf_distance(i, u, level, leaf_level, probes);
+#endif
+  return d * stack.op_f[i].z;
 }}
 vec3 stack_box_gap(int i, vec3 p)
 {{
@@ -201,15 +214,22 @@ def _bounds_step(operation: str, k: int, s: int, side: int) -> list[str]:
             keep, drop, new = "gl >= fh + r", "fl >= gh + r", ("min(fl, gl) - 0.25 * r", "min(fh, gh)")
         else:  # max (of f and g, or of f and -g)
             keep, drop, new = "gh <= fl - r", "fh <= gl - r", ("max(fl, gl)", "max(fh, gh) + 0.25 * r")
+        # How far the decision holds: the slack of its inequality (both sides may move as the ray goes on).
+        slack = {"union": ("gl - fh - r", "fl - gh - r")}.get(operation, ("fl - r - gh", "gl - r - fh"))
+        # A drop makes the operand the running field (negated for a cutter): the leaf solve's sole operand.
+        sign = "-1.0" if operation == "difference" else "1.0"
         return [f"  r = {numbers}.x;", f"  gl = {g[0]};", f"  gh = {g[1]};", f"  keep = {keep};",
                 f"  drop = {drop};", f"  need = keep ? need : (drop ? {1 << k} : need | {1 << k});",
+                f"  margin = keep ? min(margin, {slack[0]}) : (drop ? min(margin, {slack[1]}) : margin);",
+                f"  sole = keep ? sole : (drop ? {k} : -1);", "  shift = keep ? shift : 0.0;",
+                f"  sign = keep ? sign : {sign};",
                 f"  nl = keep ? fl : (drop ? gl : {new[0]});", f"  nh = keep ? fh : (drop ? gh : {new[1]});",
                 "  fl = nl;", "  fh = nh;"]
     if operation == "offset":
-        return [f"  fl -= {numbers}.y;", f"  fh -= {numbers}.y;"]
+        return [f"  fl -= {numbers}.y;", f"  fh -= {numbers}.y;", f"  shift += {numbers}.y;"]
     if operation == "shell":
-        return [f"  stack_shell_bounds(fl, fh, {numbers}.z, {side});"]
-    return [f"  need |= {1 << k};", f"  stack_morph_bounds(fl, fh, lo[{k}], hi[{k}], {numbers}.w);"]
+        return [f"  stack_shell_bounds(fl, fh, {numbers}.z, {side});", "  sole = -1;"]
+    return [f"  need |= {1 << k};", f"  stack_morph_bounds(fl, fh, lo[{k}], hi[{k}], {numbers}.w);", "  sole = -1;"]
 
 
 def _value_step(operation: str, k: int, s: int, side: int) -> str:
@@ -235,12 +255,16 @@ def steps_function(shape: StackShape) -> str:
        unchanged drops the operand; one that returns the operand unchanged drops everything before it. Either
        way its result is the same for every value within the bounds. What is left is ``need``.
     3. The operands in ``need`` are read, in a loop as long as their number (the only fetches).
-    4. The steps run on the values: read ones exact, the rest any value within their bounds (the result does not
+    4. The bounds pass again, with the values read: whether one operand is the field here, and how far on.
+    5. The steps run on the values: read ones exact, the rest any value within their bounds (the result does not
        depend on them): the field is exactly what reading every operand would give.
-    ``leaf_level`` is the level of the read operand nearest its own surface (the level view's colour).
+    ``leaf_level`` is the level of the read operand nearest its own surface (the level view's colour). ``one``
+    names the operand the field equals (times ``one.sign``, less ``one.shift``) for a ray parameter
+    ``one.reach`` further on, where the steps say so (-1: none), and the leaf it read: ``stack_trace.frag.glsl``
+    then solves that leaf's cubic for the hit, as the single-ADF tracer does.
     """
     lines = ["float stack_field(vec3 p, float t, int meets, inout int probes, out int leaf_level,",
-             "                  inout float cv[STACK_N], inout float ct[STACK_N])", "{",
+             "                  inout float cv[STACK_N], inout float ct[STACK_N], out StackSole one)", "{",
              "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  int known = 0;",
              "  for (int i = 0; i < STACK_N; ++i) {",
              "    float d = min(abs(t - ct[i]) * stack.stack_f.z, STACK_BIG);",
@@ -249,12 +273,15 @@ def steps_function(shape: StackShape) -> str:
              "    lo[i] = out_i ? v[i] : max(cv[i] - d, -STACK_BIG);",
              "    hi[i] = out_i ? v[i] : min(cv[i] + d, STACK_BIG);",
              "    known |= out_i ? 1 << i : 0;", "  }",
-             "  float fl = lo[0];", "  float fh = hi[0];", "  int need = 1;", "  float gl, gh, r, nl, nh;",
-             "  bool keep, drop;"]
+             "  float fl, fh, gl, gh, r, nl, nh, shift, sign, margin;", "  int need, sole;", "  bool keep, drop;"]
+    bounds = ["  fl = lo[0];", "  fh = hi[0];", "  need = 1;", "  sole = 0;", "  shift = 0.0;", "  sign = 1.0;",
+              "  margin = STACK_BIG;"]
     for s, (operation, operand, side) in enumerate(shape.steps):
-        lines += _bounds_step(operation, operand, s, side)
+        bounds += _bounds_step(operation, operand, s, side)
+    lines += bounds  # pass A: what the result depends on, from the bounds
     lines += [
         "  need &= ~known;",
+        "  int read = need;",
         "  int list[STACK_N];",
         "  int count = 0;",
         "  for (int i = 0; i < STACK_N; ++i) {",
@@ -263,18 +290,43 @@ def steps_function(shape: StackShape) -> str:
         "  }",
         "  leaf_level = -1;",
         "  float nearest = STACK_BIG;",
-        "  for (int j = 0; j < count; ++j) {",
+        "  vec4 c_lo[STACK_N];",
+        "  vec4 c_hi[STACK_N];",
+        "  int c_level[STACK_N];",
+        "  for (int j = 0; j < count; ++j) {  /* the reads: as many trips as operands needed */",
         "    int i = list[j];",
         "    int lv;",
-        "    float value = stack_read(i, p, probes, lv);",
+        "    vec4 a, b;",
+        "    float value = stack_read(i, p, probes, lv, a, b);",
         "    v[i] = value;",
+        "    lo[i] = value;",
+        "    hi[i] = value;",
         "    cv[i] = value;",
         "    ct[i] = t;",
+        "    c_lo[i] = a;",
+        "    c_hi[i] = b;",
+        "    c_level[i] = lv;",
         "    leaf_level = abs(value) < nearest ? lv : leaf_level;",
         "    nearest = min(nearest, abs(value));",
+        "  }"]
+    lines += bounds  # pass B: the same on the values read, for the operand the field equals and how far
+    lines += [
+        "  one.operand = sole >= 0 && ((read >> sole) & 1) != 0 ? sole : -1;",
+        "  int o = max(one.operand, 0);",
+        "  one.level = c_level[o];",
+        "  one.lo = c_lo[o];",
+        "  one.hi = c_hi[o];",
+        "  one.shift = shift;",
+        "  one.sign = sign;",
+        "  one.reach = 0.5 * margin / stack.stack_f.z;",
+        "  for (int i = 0; i < STACK_N; ++i) {  /* a stand-in holds up to its box, where its operand starts */",
+        "    if (((known >> i) & 1) != 0) {",
+        "      one.reach = min(one.reach, length(stack_box_gap(i, p)) * stack.op_f[i].x * stack.op_f[i].z"
+        " / stack.stack_f.x);",
+        "    }",
         "  }",
         "  for (int i = 0; i < STACK_N; ++i) {",
-        "    v[i] = (((need | known) >> i) & 1) != 0 ? v[i] : clamp(0.0, lo[i], hi[i]);",
+        "    v[i] = (((read | known) >> i) & 1) != 0 ? v[i] : clamp(0.0, lo[i], hi[i]);",
         "  }",
         "  float f = v[0];"]
     lines += [_value_step(operation, operand, s, side) for s, (operation, operand, side) in enumerate(shape.steps)]

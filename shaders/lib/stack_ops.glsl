@@ -31,6 +31,19 @@ float stack_shell(float f, float thickness, int side)
 
 float stack_morph(float f, float g, float t) { return (1.0 - t) * f + t * g; }
 
+/* The operand a stack's field equals near a point, where the steps say so (stack_field): the field is that
+ * operand's times sign (-1: a cutter's), less shift, for reach (stack u) along the ray, and lo/hi/level are the corners and level of the leaf
+ * it read there. operand -1: none (several operands shape the field here, or a shell or morph follows). */
+struct StackSole {
+  int operand;
+  float sign;
+  float shift;
+  float reach;
+  int level;
+  vec4 lo;
+  vec4 hi;
+};
+
 /* Bounds [lo, hi] of a step's result from bounds of its inputs (stack_field decides with them which operands it
  * must read; adf_addon/shading/stack_program.py). STACK_BIG stands for "unbounded": never added to itself. */
 const float STACK_BIG = 1.0e30;
