@@ -99,7 +99,7 @@ void main()
   float size = stack.stack_f.x;
   float inv_size = 1.0 / size;
   float eps = max(params.eps, 4.0e-7 * size);
-  int meets = stack_begin_ray(ro, rd);
+  int meets = stack_begin_ray(ro, rd, t0, t1);
   float cv[STACK_N]; /* each operand's last value along the ray, and where: stack_field's shortcut */
   float ct[STACK_N];
   for (int k = 0; k < STACK_N; ++k) {

@@ -191,15 +191,26 @@ float stack_bound(int i, vec3 p)
   }}
   return (stack.op_f[i].w + length(stack_box_gap(i, p)) * stack.op_f[i].x) * stack.op_f[i].z;
 }}
-int stack_begin_ray(vec3 ro, vec3 rd)
+int stack_begin_ray(vec3 ro, vec3 rd, inout float t0, inout float t1)
 {{
+  /* The operands whose boxes the ray meets; and where it can meet the surface at all: within the boxes of the
+   * operands that are not cutters (the combined surface lies in their union: every step keeps it there, and
+   * an operand with no box, one a morph reads, has the whole space as its box). */
   int mask = 0;
+  float first = STACK_BIG;
+  float last = -STACK_BIG;
   for (int i = 0; i < STACK_N; ++i) {{
     vec3 o = (stack.op_to_u[i] * vec4(ro, 1.0)).xyz;
     vec3 d = (stack.op_to_u[i] * vec4(rd, 0.0)).xyz;
     float a, b;
-    mask |= intersect_box(o, d, stack.op_box_lo[i].xyz, stack.op_box_hi[i].xyz, a, b) ? (1 << i) : 0;
+    bool meets = intersect_box(o, d, stack.op_box_lo[i].xyz, stack.op_box_hi[i].xyz, a, b);
+    mask |= meets ? (1 << i) : 0;
+    bool positive = ((STACK_CUTTERS >> i) & 1) == 0;
+    first = meets && positive ? min(first, a) : first;
+    last = meets && positive ? max(last, b) : last;
   }}
+  t0 = max(t0, first);
+  t1 = min(t1, last);
   return mask;
 }}
 """
