@@ -240,3 +240,36 @@ def test_rays_that_miss_an_operands_box_read_none_of_it(shapes):
     assert per_step.max() <= (one.stats[..., 1][seen] / one.stats[..., 0][seen]).max()
     alone.release()
     pair.release()
+
+
+def test_iterations_and_levels_views_on_a_stack(shapes):
+    require_gl()
+    from adf_addon.gl.stack_renderer import StackRenderer
+    from adf_addon.shading.palette import iteration_color, level_color
+    from adf_addon.shading.trace_settings import TraceSettings
+
+    live = StackRenderer(Stack((Operand(shapes["sphere"]), Operand(shapes["box"], _moved(0.9, 0.0, 0.0))),
+                               (Step("union", 1),)))
+    camera = _camera(live.frame, "front")
+    shaded = live.render(camera, SIZE)
+    heat = live.render(camera, SIZE, TraceSettings(mode="iterations"))
+    levels = live.render(camera, SIZE, TraceSettings(mode="levels"))
+    assert np.array_equal(shaded.hit_mask, heat.hit_mask) and np.array_equal(shaded.hit_mask, levels.hit_mask)
+    hit = shaded.hit_mask
+    # Levels: each hit is coloured by the level of the leaf it reads, within the operands' levels.
+    drawn_levels = np.rint(levels.hit[..., 3][hit]).astype(int)
+    assert drawn_levels.min() >= 2 and drawn_levels.max() <= LEVEL
+    assert len(np.unique(drawn_levels)) >= 2
+    # Shaded by the headlight, so the hue, not the value, is the level's: the brightest pixel of a level has it.
+    for level in np.unique(drawn_levels):
+        rgb = levels.color[hit][drawn_levels == level, :3].astype(float)
+        brightest = rgb[np.argmax(rgb.sum(axis=1))]
+        want = np.asarray(level_color(level), dtype=float)[:3]
+        assert np.corrcoef(brightest, want * 255)[0, 1] > 0.9 or np.allclose(brightest / brightest.max(),
+                                                                             want / want.max(), atol=0.2)
+    # Iterations: the heat map of the statistics target's counts, unshaded.
+    counts = heat.stats[..., 0][hit].astype(int)
+    assert np.array_equal(counts, shaded.stats[..., 0][hit].astype(int))
+    expected = np.array([iteration_color(c, 4 * 64) for c in counts[:200]])[:, :3] * 255
+    assert np.abs(heat.color[hit][:200, :3].astype(float) - expected).max() <= 2
+    live.release()

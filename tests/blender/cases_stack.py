@@ -75,6 +75,21 @@ def case_stack_live_then_apply(tmp):
     bpy.context.view_layer.update()
     again = _drawn(sphere, cam)
     assert reference.iou(live, again) > 0.999
+    # Toggle, reorder, remove: like modifiers, each redrawn at once.
+    step.enabled = False
+    assert reference.iou(plain, _drawn(sphere, cam)) > 0.999
+    step.enabled = True
+    assert bpy.ops.object.adf_stack_add(operation="OFFSET") == {"FINISHED"}
+    steps = sphere.adf_stack.steps
+    steps[1].distance = 0.1
+    grown = _drawn(sphere, cam)
+    assert grown.sum() > live.sum()
+    assert bpy.ops.object.adf_stack_move(direction="UP") == {"FINISHED"}
+    assert [s.operation for s in steps] == ["OFFSET", "UNION"] and sphere.adf_stack.active == 0
+    assert bpy.ops.object.adf_stack_remove() == {"FINISHED"}
+    assert [s.operation for s in steps] == ["UNION"]
+    step = steps[0]
+    assert reference.iou(live, _drawn(sphere, cam)) > 0.999
     # Renaming the operand keeps the step (an object pointer).
     torus.name = "Ring"
     assert reference.iou(live, _drawn(sphere, cam)) > 0.999

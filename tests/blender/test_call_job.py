@@ -53,3 +53,36 @@ def test_exceptions_are_handed_over_and_run_is_synchronous():
     with pytest.raises(ValueError):
         CallJob(boom).run()
     assert CallJob(lambda progress: "sync").run() == "sync"
+
+
+def test_a_stacks_bake_cancels_with_nothing_returned():
+    """Apply Stack's worker (``blender/stack/ops.py``): the bake stops at its next progress report after Esc."""
+    import numpy as np
+    import trimesh
+
+    from adf_addon.core import BuildParams, Mesh, build
+    from adf_addon.fields import Operand, bake
+    from adf_addon.fields.stack import Stack, Step
+
+    def adf(tm):
+        return build(Mesh.from_arrays(tm.vertices, tm.faces), BuildParams(max_level=5))
+
+    moved = np.eye(4)
+    moved[:3, 3] = (0.7, 0.0, 0.0)
+    field = Stack((Operand(adf(trimesh.creation.icosphere(3))), Operand(adf(trimesh.creation.box()), moved)),
+                  (Step("union", 1, blend=0.1),)).field()
+    reports = []
+
+    def fn(progress):
+        def report(phase, fraction):
+            reports.append(phase)
+            if len(reports) == 3:
+                job.cancel()  # Esc, while the bake runs
+            progress(phase, fraction)
+
+        return bake(field, max_level=5, progress=report)
+
+    job = CallJob(fn)
+    job.start()
+    assert job.join(60)
+    assert job.cancelled and job.result is None and job.exception is None and len(reports) == 3
