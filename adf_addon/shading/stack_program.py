@@ -148,8 +148,9 @@ def operand_library(text: str, defines: dict) -> str:
 
 
 def operand_functions(shape: StackShape) -> str:
-    """``stack_read(i, p)``: operand ``i``'s field at a stack point (one query); ``stack_outside(i, p, meets)``
-    and ``stack_bound(i, p)``: where it may be stood in for, and by what (no fetch); ``stack_begin_ray``: the
+    """``stack_read(i, p)``: operand ``i``'s field at a stack point (one query); ``stack_outside(i, q, meets)``
+    and ``stack_bound(i, q)`` (``q``: the point's gap to the operand's box): where it may be stood in for, and
+    by what (no fetch); ``stack_begin_ray``: the
     bit mask of the operands whose boxes a ray meets."""
     skips = sum(1 << i for i, skip in enumerate(shape.skips) if skip)
     cutters = sum(1 << i for i, cutter in enumerate(shape.cutters) if cutter)
@@ -179,17 +180,14 @@ vec3 stack_box_gap(int i, vec3 p)
   vec3 u = (stack.op_to_u[i] * vec4(p, 1.0)).xyz;
   return max(max(stack.op_box_lo[i].xyz - u, u - stack.op_box_hi[i].xyz), vec3(0.0));
 }}
-bool stack_outside(int i, vec3 p, int meets)
+/* q: stack_box_gap(i, p). */
+bool stack_outside(int i, vec3 q, int meets)
 {{
-  vec3 q = stack_box_gap(i, p);
   return ((STACK_SKIPS >> i) & 1) != 0 && (((meets >> i) & 1) == 0 || max(q.x, max(q.y, q.z)) > 0.0);
 }}
-float stack_bound(int i, vec3 p)
+float stack_bound(int i, vec3 q)
 {{
-  if (((STACK_CUTTERS >> i) & 1) != 0) {{
-    return {FAR};
-  }}
-  return (stack.op_f[i].w + length(stack_box_gap(i, p)) * stack.op_f[i].x) * stack.op_f[i].z;
+  return ((STACK_CUTTERS >> i) & 1) != 0 ? {FAR} : (stack.op_f[i].w + length(q) * stack.op_f[i].x) * stack.op_f[i].z;
 }}
 int stack_begin_ray(vec3 ro, vec3 rd, inout float t0, inout float t1)
 {{
@@ -277,10 +275,13 @@ def steps_function(shape: StackShape) -> str:
     lines = ["float stack_field(vec3 p, float t, int meets, inout int probes, out int leaf_level,",
              "                  inout float cv[STACK_N], inout float ct[STACK_N], out StackSole one)", "{",
              "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  int known = 0;",
+             "  float gap[STACK_N];",
              "  for (int i = 0; i < STACK_N; ++i) {",
              "    float d = min(abs(t - ct[i]) * stack.stack_f.z, STACK_BIG);",
-             "    bool out_i = stack_outside(i, p, meets);",
-             "    v[i] = out_i ? stack_bound(i, p) : 0.0;",
+             "    vec3 q = stack_box_gap(i, p);",
+             "    gap[i] = length(q);",
+             "    bool out_i = stack_outside(i, q, meets);",
+             "    v[i] = out_i ? stack_bound(i, q) : 0.0;",
              "    lo[i] = out_i ? v[i] : max(cv[i] - d, -STACK_BIG);",
              "    hi[i] = out_i ? v[i] : min(cv[i] + d, STACK_BIG);",
              "    known |= out_i ? 1 << i : 0;", "  }",
@@ -332,8 +333,7 @@ def steps_function(shape: StackShape) -> str:
         "  one.reach = 0.5 * margin / stack.stack_f.z;",
         "  for (int i = 0; i < STACK_N; ++i) {  /* a stand-in holds up to its box, where its operand starts */",
         "    if (((known >> i) & 1) != 0) {",
-        "      one.reach = min(one.reach, length(stack_box_gap(i, p)) * stack.op_f[i].x * stack.op_f[i].z"
-        " / stack.stack_f.x);",
+        "      one.reach = min(one.reach, gap[i] * stack.op_f[i].x * stack.op_f[i].z / stack.stack_f.x);",
         "    }",
         "  }",
         "  for (int i = 0; i < STACK_N; ++i) {",

@@ -3,8 +3,9 @@
     python -m benchmarks.stack [--quick] [--out DIR]
 
 Operands built from generated closed meshes at level 8 (``--quick``: 6): a sphere, a torus, a cube, a cylinder.
-Scenes: two operands (a smooth union, blend 0.15) and four (the smooth union, a union with the cube, the
-cylinder cut out), the base object's space holding the sphere at the origin. Each scene is drawn live by the
+Scenes: the sphere alone as a one-operand stack (the stack tracer's own cost against the single-ADF tracer's),
+two operands (a smooth union, blend 0.15) and four (the smooth union, a union with the cube, the cylinder cut
+out), the base object's space holding the sphere at the origin. Each scene is drawn live by the
 stack tracer (``adf_addon/gl/stack_renderer.py``: the four packs in shared textures) and its bake
 (``fields.bake`` at the same level) by the single-ADF tracer, same camera, same run, 512^2 (``--quick``:
 192^2) on this machine's GL (Mesa llvmpipe here), from three views. The figures: the frame-time ratio
@@ -56,6 +57,7 @@ def scenes(adfs: dict) -> dict:
     cube = Operand(adfs["cube"], _moved(-0.9, 0.2, -0.3), "cube")
     cylinder = Operand(adfs["cylinder"], name="cylinder")
     return {
+        "1 operand: the sphere (no step)": Stack((sphere,), ()),
         "2 operands: sphere ∪ torus (blend 0.15)": Stack((sphere, torus), (Step("union", 1, blend=0.15),)),
         "4 operands: sphere ∪ torus (blend 0.15) ∪ cube − cylinder": Stack(
             (sphere, torus, cube, cylinder),
@@ -91,7 +93,8 @@ def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRe
                      "capped": int((a.status == 3).sum())})
         if view == "iso":
             picture = f"stack-{len(stack.operands)}-operands.png"
-            write_png(str(out / picture), a.color)
+            if len(stack.operands) > 1:
+                write_png(str(out / picture), a.color)
     live.release()
     baked.release()
     return {"scene": name, "operands": len(stack.operands), "steps": len(stack.steps), "rows": rows,
@@ -111,8 +114,29 @@ def report(doc: dict) -> str:
             lines.append(f"| {s['scene']} | {r['view']} | {r['stack_ms']:.1f} | {r['bake_ms']:.1f} | "
                          f"{r['sphere_alone_ms']:.1f} | {r['ratio_to_bake']:.2f}× | {r['ratio_to_sphere']:.2f}× | "
                          f"{r['iou']:.4f} | {r['stack_iterations']:.1f} / {r['bake_iterations']:.1f} | {r['capped']} |")
-    lines += ["", "Pictures (live, iso): " + ", ".join(f"![{s['scene']}]({s['picture']})" for s in doc["scenes"]),
-              ""]
+    four = [r for s in doc["scenes"] if s["operands"] == 4 for r in s["rows"]]
+    one = [r for s in doc["scenes"] if s["operands"] == 1 for r in s["rows"]]
+    worst = max(r["ratio_to_bake"] for r in four)
+    steps = [r["stack_iterations"] / r["bake_iterations"] for s in doc["scenes"] if s["operands"] > 1
+             for r in s["rows"]]
+    two = [r for s in doc["scenes"] if s["operands"] == 2 for r in s["rows"]]
+    four_over_two = sum(r["stack_ms"] for r in four) / sum(r["stack_ms"] for r in two)
+    lowest = min(r["iou"] for s in doc["scenes"] for r in s["rows"])
+    lines += ["", "Figures (issue 23):", "",
+              f"- 4 operands, frame time against one ADF's (the stack's bake, the same picture): worst "
+              f"**{worst:.2f}×**; the bar is 2.5× — {'met' if worst <= 2.5 else '**not met**'}.",
+              f"- Live against its bake, every scene and view: IoU ≥ **{lowest:.4f}** (bar 0.995) — "
+              f"{'met' if lowest >= 0.995 else '**not met**'}.",
+              f"- Why the frames cost more: the same ADF as a one-operand stack takes "
+              f"{min(r['ratio_to_sphere'] for r in one):.2f}–{max(r['ratio_to_sphere'] for r in one):.2f}× the "
+              "single-ADF tracer's frame at about the same iterations (the stack's per-step bookkeeping: bounds "
+              "of every operand, the loop of reads, the leaf solve's set-up), and the stacks take "
+              f"{min(steps):.1f}–{max(steps):.1f}× their bakes' iterations per hit, "
+              "where no single operand is the field (a blend's fillet, the cut's walls: sphere steps "
+              f"there). Reading only the operands a point depends on, 4 operands take {four_over_two:.2f}× the "
+              "frame of 2 (same views).", ""]
+    lines += ["Pictures (live, iso): " + ", ".join(f"![{s['scene']}]({s['picture']})" for s in doc["scenes"]
+                                               if s["operands"] > 1), ""]
     return "\n".join(lines)
 
 
