@@ -225,8 +225,8 @@ def report(doc: dict) -> str:
         f"Level-{doc['level']} surface ADFs at the default threshold; operands built from their meshes at the same "
         "level; errors are max |ADF − field| at 20,000 fresh points within two finest cells of the new surface. "
         "*Reference*: the same formula on the operands' exact signed distances. *Bound*: the bake's threshold plus "
-        "the operands' own largest error (the issue's figure). The live operation stack in the viewport is not "
-        "built yet (issue 23 stays open for it).",
+        "the operands' own largest error (the issue's figure). The live operation stack in the viewport is "
+        "measured in `stack.md`.",
         "",
         "| scene | leaves | threshold | finest cell | operands' own error | vs reference | p99 | vs field | bound "
         "| met | bake s | leaves the threshold missed at max level |",
