@@ -80,22 +80,8 @@ float stack_leaf_solve(StackSole one, vec3 ro, vec3 rd, float t, float t1, float
 void main()
 {
   vec3 ro, rd;
-  float t_far_plane;
-  camera_ray(ro, rd, t_far_plane);
-  float t_enter, t_exit;
-  if (!intersect_box(ro, rd, vec3(0.0), vec3(1.0), t_enter, t_exit)) {
-    discard;
-  }
-  float t0 = max(t_enter, 0.0);
-  float t1 = min(t_exit, t_far_plane);
-  float t_box_enter, t_box_exit;
-  if (intersect_box(ro, rd, params.box_lo.xyz, params.box_hi.xyz, t_box_enter, t_box_exit)) {
-    t0 = max(t0, t_box_enter);
-    t1 = min(t1, t_box_exit);
-  }
-  else {
-    t1 = t0;
-  }
+  float t0, t1;
+  tracer_ray(ro, rd, t0, t1); /* lib/ray.glsl */
   float size = stack.stack_f.x;
   float inv_size = 1.0 / size;
   float eps = max(params.eps, 4.0e-7 * size);
@@ -175,13 +161,7 @@ void main()
   float depth = clamp(0.5 * (clip.z / clip.w) + 0.5, 0.0, 1.0);
   bool drawn = status == STACK_HIT || (status == STACK_CAPPED && params.view_mode == 1);
   if (!drawn) {
-    if (params.keep_misses == 0) {
-      discard;
-    }
-    frag_color = vec4(0.0);
-    frag_stats = vec4(float(iterations), float(probes), 1.0, float(status));
-    frag_hit = vec4(p_hit, -1.0);
-    gl_FragDepth = 1.0;
+    tracer_miss(p_hit, iterations, probes, status); /* lib/ray.glsl */
     return;
   }
   /* The normal: where one operand's leaf is the field at the hit, that leaf's trilinear gradient (no fetch),

@@ -64,24 +64,8 @@ const float EPS_FLOOR_U = 4.0e-7;
 void main()
 {
   vec3 ro, rd;
-  float t_far_plane;
-  camera_ray(ro, rd, t_far_plane);
-  float t_enter, t_exit;
-  if (!intersect_box(ro, rd, vec3(0.0), vec3(1.0), t_enter, t_exit)) {
-    discard; /* the proxy's fragment grazes the box edge but the exact ray misses it */
-  }
-  float t0 = max(t_enter, 0.0);
-  float t1 = min(t_exit, t_far_plane);
-  /* The field exceeds c + eps outside params.box_lo..box_hi (the pack's sublevel box,
-   * adf_addon/gpu/trace_bounds.py): the ray starts where it enters that box, not at the padded cube. */
-  float t_box_enter, t_box_exit;
-  if (intersect_box(ro, rd, params.box_lo.xyz, params.box_hi.xyz, t_box_enter, t_box_exit)) {
-    t0 = max(t0, t_box_enter);
-    t1 = min(t1, t_box_exit);
-  }
-  else {
-    t1 = t0; /* the ray misses the box: a miss after no query */
-  }
+  float t0, t1;
+  tracer_ray(ro, rd, t0, t1); /* lib/ray.glsl */
 
   float inv_size = 1.0 / adf_size;
   float eps_u = max(params.eps * inv_size, EPS_FLOOR_U);
@@ -260,14 +244,7 @@ void main()
   float depth = clamp(0.5 * (clip.z / clip.w) + 0.5, 0.0, 1.0);
   bool drawn = status == STATUS_HIT || (status == STATUS_CAPPED && params.view_mode == VIEW_ITERATIONS);
   if (!drawn) {
-    if (params.keep_misses == 0) {
-      discard;
-    }
-    /* Headless statistics pass: record the ray without drawing it. */
-    frag_color = vec4(0.0);
-    frag_stats = vec4(float(iterations), float(probes), 1.0, float(status));
-    frag_hit = vec4(p_hit, -1.0);
-    gl_FragDepth = 1.0;
+    tracer_miss(p_hit, iterations, probes, status); /* lib/ray.glsl */
     return;
   }
 

@@ -135,14 +135,7 @@ void main()
   float depth = clamp(0.5 * (clip.z / clip.w) + 0.5, 0.0, 1.0);
   bool drawn = status == STATUS_HIT || (status == STATUS_CAPPED && params.view_mode == VIEW_ITERATIONS);
   if (!drawn) {
-    if (params.keep_misses == 0) {
-      discard;
-    }
-    /* Headless statistics pass: record the ray without drawing it. */
-    frag_color = vec4(0.0);
-    frag_stats = vec4(float(iterations), float(probes), 1.0, float(status));
-    frag_hit = vec4(p_hit, -1.0);
-    gl_FragDepth = 1.0;
+    tracer_miss(p_hit, iterations, probes, status); /* lib/ray.glsl */
     return;
   }
 

@@ -1,5 +1,6 @@
-/* The camera ray of a fragment and its slab test against a box: shared by the tracers (trace, stack_trace).
- * Both read params.clip_to_u and params.viewport of their TraceParams block. */
+/* The camera ray of a fragment, its slab test against a box, and the end of a ray that drew nothing: shared by
+ * the tracers (trace, stack_trace, the render benchmark's sphere march). They read params.clip_to_u,
+ * params.viewport and params.keep_misses of their TraceParams block and write the tracers' three outputs. */
 
 /* Ray through this fragment in u space: origin on the near plane, unit direction. */
 void camera_ray(out vec3 origin, out vec3 direction, out float t_far_plane)
@@ -26,4 +27,42 @@ bool intersect_box(vec3 origin, vec3 direction, vec3 lo, vec3 hi, out float t_en
   t_enter = max(max(near_t.x, near_t.y), near_t.z);
   t_exit = min(min(far_t.x, far_t.y), far_t.z);
   return t_exit > max(t_enter, 0.0);
+}
+
+/* A ray that drew nothing: discarded, or (params.keep_misses, the headless statistics pass) recorded without
+ * colour at the far depth. The caller returns right after. */
+void tracer_miss(vec3 p_end, int iterations, int probes, int status)
+{
+  if (params.keep_misses == 0) {
+    discard;
+  }
+  frag_color = vec4(0.0);
+  frag_stats = vec4(float(iterations), float(probes), 1.0, float(status));
+  frag_hit = vec4(p_end, -1.0);
+  gl_FragDepth = 1.0;
+}
+
+/* The fragment's ray and the part of it to search: within the unit cube, the far plane and params.box_lo..box_hi
+ * (outside that box the field exceeds the hit threshold: adf_addon/gpu/trace_bounds.py, or a stack's combined
+ * box), so a ray starts where it enters the box, not at the padded cube; t1 = t0 for a ray that misses the box
+ * (a miss after no query). Discards the fragment where the proxy grazes the cube's edge but the exact ray
+ * misses it. */
+void tracer_ray(out vec3 ro, out vec3 rd, out float t0, out float t1)
+{
+  float t_far_plane;
+  camera_ray(ro, rd, t_far_plane);
+  float t_enter, t_exit;
+  if (!intersect_box(ro, rd, vec3(0.0), vec3(1.0), t_enter, t_exit)) {
+    discard;
+  }
+  t0 = max(t_enter, 0.0);
+  t1 = min(t_exit, t_far_plane);
+  float t_box_enter, t_box_exit;
+  if (intersect_box(ro, rd, params.box_lo.xyz, params.box_hi.xyz, t_box_enter, t_box_exit)) {
+    t0 = max(t0, t_box_enter);
+    t1 = min(t1, t_box_exit);
+  }
+  else {
+    t1 = t0;
+  }
 }

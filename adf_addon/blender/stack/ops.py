@@ -54,17 +54,22 @@ class OBJECT_OT_adf_stack_add(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class OBJECT_OT_adf_stack_remove(bpy.types.Operator):
-    """Remove the active step of the ADF operation stack"""
+class _ActiveStep:
+    """An operator on the active step: available while the active object's stack has one."""
 
-    bl_idname = "object.adf_stack_remove"
-    bl_label = "Remove Stack Step"
     bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
         stack = _stack_of(context)
         return stack is not None and 0 <= stack.active < len(stack.steps)
+
+
+class OBJECT_OT_adf_stack_remove(_ActiveStep, bpy.types.Operator):
+    """Remove the active step of the ADF operation stack"""
+
+    bl_idname = "object.adf_stack_remove"
+    bl_label = "Remove Stack Step"
 
     def execute(self, context):
         stack = _stack_of(context)
@@ -73,18 +78,12 @@ class OBJECT_OT_adf_stack_remove(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class OBJECT_OT_adf_stack_move(bpy.types.Operator):
+class OBJECT_OT_adf_stack_move(_ActiveStep, bpy.types.Operator):
     """Move the active step up or down the ADF operation stack (the steps apply from the top)"""
 
     bl_idname = "object.adf_stack_move"
     bl_label = "Move Stack Step"
-    bl_options = {"REGISTER", "UNDO"}
     direction: EnumProperty(name="Direction", items=(("UP", "Up", ""), ("DOWN", "Down", "")))
-
-    @classmethod
-    def poll(cls, context):
-        stack = _stack_of(context)
-        return stack is not None and 0 <= stack.active < len(stack.steps)
 
     def execute(self, context):
         stack = _stack_of(context)
