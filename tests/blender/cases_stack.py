@@ -136,6 +136,12 @@ def case_stack_live_then_apply(tmp):
     _print(f"live vs baked, level {LEVEL}: IoU {score:.4f} ({int(live.sum())} px)")
     assert score >= 0.99, score
     assert state_of(sphere).state == status.BAKED
+    # The baked ADF survives a save and a reopen, still marked and drawn the same.
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    sphere, cam = bpy.data.objects["Sphere"], bpy.data.objects["overlay-camera"]
+    assert store.is_baked(store.read_header(sphere.data)) and len(sphere.adf_stack.steps) == 0
+    assert reference.iou(baked, _drawn(sphere, cam)) > 0.999
     from bpy_helpers import select_only
 
     select_only(sphere)
