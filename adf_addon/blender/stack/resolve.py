@@ -63,7 +63,10 @@ def relative_matrix(obj, operand) -> np.ndarray:
     """(4, 4) float64: the operand's object space into ``obj``'s."""
     world = np.array(obj.matrix_world, dtype=np.float64)
     other = np.array(operand.matrix_world, dtype=np.float64)
-    return np.linalg.solve(world, other)
+    try:
+        return np.linalg.solve(world, other)
+    except np.linalg.LinAlgError:
+        raise ParameterError(f"'{obj.name}' has a singular transform (a zero scale)") from None
 
 
 def resolve(obj, strict: bool = False, load=None) -> Resolved:
