@@ -1,4 +1,4 @@
-"""The ``combine``, ``offset``, ``shell`` and ``morph`` subcommands: field operations on ADF files, baked.
+"""The ``combine``, ``offset``, ``shell``, ``round`` and ``morph`` subcommands: field operations on ADF files, baked.
 
 Each reads its operand ADFs, checks every option before any work (a bad one
 is a one-line error and nothing is written), bakes the result into a new
@@ -46,6 +46,13 @@ def register(sub) -> None:
     s.add_argument("-o", "--output", required=True, help="output ADF .npz")
     _bake_options(s)
     s.set_defaults(func=shell_command)
+
+    r = sub.add_parser("round", help="round an ADF: out by a radius and back in (fills creases and gaps), baked")
+    r.add_argument("adf", help="ADF .npz")
+    r.add_argument("radius", type=float, help="rounding radius, mesh units (> 0)")
+    r.add_argument("-o", "--output", required=True, help="output ADF .npz")
+    _bake_options(r)
+    r.set_defaults(func=round_command)
 
     m = sub.add_parser("morph", help="blend two ADFs' fields, (1 - t) A + t B, baked")
     m.add_argument("a", help="ADF .npz at t = 0")
@@ -129,6 +136,21 @@ def shell_command(args) -> dict | None:
 
     (operand,) = _operands([args.adf], None)
     return _bake_and_write(shell(operand, args.thickness, args.side), operand.adf, args)
+
+
+def round_command(args) -> dict | None:
+    from ..fields import round_off
+
+    (operand,) = _operands([args.adf], None)
+    level = operand.adf.max_level if args.max_level is None else args.max_level
+    error = (operand.adf.info or {}).get("threshold") if args.error is None else args.error
+    _check_writable(args.output)
+    bar = ProgressBar()
+    try:
+        field = round_off(operand, args.radius, max_level=level, error=error, progress=bar)
+    finally:
+        bar.close()
+    return _bake_and_write(field, operand.adf, args)
 
 
 def morph_command(args) -> dict | None:

@@ -10,6 +10,7 @@ module             entry                                                  field
 :mod:`.boolean`    :func:`combine` union / intersection / difference      min / max, or smooth (blend)
 :mod:`.offset`     :func:`offset` grow (> 0) or shrink (< 0)              ``f - r``
 :mod:`.shell`      :func:`shell` hollow inward / outward / centred        slab around the surface
+:mod:`.round`      :func:`round_off` out by a radius and back in          the grown surface's distance
 :mod:`.morph`      :func:`morph` between two fields                       ``(1 - t) a + t b``
 :mod:`.bake`       :func:`bake` a field into a new adaptive ADF           the core builder's stages
 =================  =====================================================  ==========================
@@ -28,6 +29,7 @@ from .field import Field
 from .morph import morph
 from .offset import offset
 from .operand import Operand
+from .round import round_off
 from .shell import shell
 
-__all__ = ["Field", "Operand", "bake", "combine", "morph", "offset", "shell"]
+__all__ = ["Field", "Operand", "bake", "combine", "morph", "offset", "round_off", "shell"]
