@@ -104,9 +104,9 @@ def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRe
 
 def report(doc: dict) -> str:
     lines = [f"# The live stack's frames (issue 23){' — quick' if doc['quick'] else ''}", "",
-             f"Revision `{doc['revision']}`, {doc['machine'].get('cpus', '?')} cores; GL: {doc['gl']}. Level {doc['level']}, "
-             f"{doc['size'][0]}×{doc['size'][1]}, median of {REPEATS + 1} finish()-bracketed draws. "
-             "`python -m benchmarks.stack` (see its docstring).", "",
+             f"Revision `{doc['revision']}`, {doc['machine'].get('cpus', '?')} cores; GL: {doc['gl']}. "
+             f"Level {doc['level']}, {doc['size'][0]}×{doc['size'][1]}, median of {REPEATS + 1} "
+             "finish()-bracketed draws. `python -m benchmarks.stack` (see its docstring).", "",
              "| scene | view | stack ms | bake ms | sphere alone ms | stack / bake | stack / sphere | IoU vs bake "
              "| iterations (stack / bake) | capped |", "|---|---|---|---|---|---|---|---|---|---|"]
     for s in doc["scenes"]:
