@@ -95,15 +95,6 @@ def _safe_pack(pack_fn):
     return run
 
 
-def _holds_bake(mesh) -> bool:
-    """Whether ``mesh`` holds an operation stack's bake, which no build may overwrite. Damaged data is no bake:
-    a build replaces it, as before."""
-    try:
-        return store.is_baked(store.read_header(mesh))
-    except StorageError:
-        return False
-
-
 def _in_object_mode(cls, context, action: str) -> bool:
     """Operator poll: ADFs are written in Object Mode only (edit-mode undo would not restore the
     mesh's custom properties); elsewhere the button greys out with a reason."""
@@ -172,7 +163,7 @@ class BuildOperatorMixin(ModalJobMixin):
         mesh = obj.data
         if mesh.library is not None or mesh.override_library is not None:
             raise StorageError(f"mesh '{mesh.name}' is linked from a library; make it local to build its ADF")
-        if _holds_bake(mesh):
+        if store.holds_bake(mesh):  # no build overwrites a stack's bake; damaged data is none
             raise StorageError(f"'{obj.name}' holds an ADF baked from its operation stack, not built from its mesh: "
                                "Build ADF does not replace it (Delete ADF first to build from the mesh)")
         owner = mesh.adf_build if mesh.adf_build.use_mesh_settings else prefs

@@ -133,6 +133,22 @@ def is_baked(header: dict | None) -> bool:
     return isinstance(header, dict) and isinstance(header.get("settings"), dict) and BAKED_KEY in header["settings"]
 
 
+def holds_bake(idp) -> bool:
+    """Whether ``idp`` holds a stack's bake; damaged data is none (a build replaces it). Cheap where it is not
+    one: the header text is parsed and checked only when it names the key at all (live mode asks on every
+    depsgraph update, and a header with its stats is tens of kilobytes of JSON)."""
+    try:
+        raw = idp[KEY][HEADER_KEY] if has_adf(idp) else None
+    except (KeyError, TypeError):
+        return False
+    if not isinstance(raw, str) or f'"{BAKED_KEY}"' not in raw:
+        return False
+    try:
+        return is_baked(read_header(idp))
+    except StorageError:
+        return False
+
+
 # ------------------------------------------------------------------ encodings
 def encode(array) -> tuple[np.ndarray, dict]:
     """``(flat array to store, metadata)`` for any numeric numpy array."""

@@ -2,6 +2,18 @@
 
 import bpy
 
+#: ``dir(bpy.ops.<category>)`` once per category: it lists every operator (hundreds) and panels name several
+#: per draw, thousands of times in the fuzz case. Registering the add-on never removes an operator mid-case.
+_OPERATORS: dict = {}
+
+
+def _has_operator(idname: str) -> bool:
+    category, _, op = idname.partition(".")
+    names = _OPERATORS.get(category)
+    if names is None or op not in names:
+        names = _OPERATORS[category] = set(dir(getattr(bpy.ops, category)))  # refreshed on a miss
+    return op in names
+
 
 class StubLayout:
     """Records a panel's draw calls and checks every prop and operator it names exists."""
@@ -34,13 +46,11 @@ class StubLayout:
         self.calls.append(("template_list", list_type))
 
     def operator_menu_enum(self, idname, prop, **_kw):
-        category, _, op = idname.partition(".")
-        assert op in dir(getattr(bpy.ops, category)), f"no operator {idname}"
+        assert _has_operator(idname), f"no operator {idname}"
         self.calls.append(("operator_menu_enum", idname, prop))
 
     def operator(self, idname, **_kw):
-        category, _, op = idname.partition(".")
-        assert op in dir(getattr(bpy.ops, category)), f"no operator {idname}"
+        assert _has_operator(idname), f"no operator {idname}"
         self.calls.append(("operator", idname))
         return type("OperatorProps", (), {})()
 

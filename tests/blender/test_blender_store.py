@@ -319,3 +319,20 @@ def test_sample_textures_that_cannot_be_made_again(deep_adf, how, message):
     with pytest.raises(StorageError, match=message):
         store.load_pack(idp)
     assert store.load_adf(idp).leaf_count == deep_adf.leaf_count  # the ADF itself is untouched
+
+
+def test_a_stacks_bake_is_told_apart_cheaply(adf):
+    """``holds_bake``: the settings key of an operation stack's bake; a build's ADF, no ADF and damaged data are none."""
+    built, baked, empty = {}, {}, {}
+    _write(built, adf)
+    store.write_adf(baked, adf, geometry_hash="baked:x", settings={store.BAKED_KEY: {"operation": "union"}},
+                    source_hash="baked:x", stats={})
+    assert not store.holds_bake(built) and store.holds_bake(baked) and not store.holds_bake(empty)
+    assert store.is_baked(store.read_header(baked)) and not store.is_baked(store.read_header(built))
+    # A build's header naming the key elsewhere (an object called so) is parsed and found no bake.
+    named = {}
+    store.write_adf(named, adf, geometry_hash="g", settings={"max_level": 4}, source_hash="s",
+                    stats={"note": f'"{store.BAKED_KEY}"'})
+    assert not store.holds_bake(named)
+    baked[store.KEY][store.HEADER_KEY] = baked[store.KEY][store.HEADER_KEY][:-20]  # damaged: no bake, rebuilt
+    assert not store.holds_bake(baked)

@@ -20,7 +20,7 @@ import traceback
 import bpy
 from bpy.app.handlers import persistent
 
-from ...core.errors import ADFError, StorageError
+from ...core.errors import StorageError
 from .. import status, store
 from ..geometry import evaluated_triangles, updated_originals
 from ..operators import gpu_pack_function, write_result
@@ -40,12 +40,7 @@ def _is_live(mesh) -> bool:
     """Live mode rebuilds this mesh's ADF after edits: on, local, and not holding a stack's bake (which no
     edit of the mesh may overwrite)."""
     settings = getattr(mesh, "adf_build", None)
-    if not (settings is not None and settings.live and mesh.library is None):
-        return False
-    try:
-        return not store.is_baked(store.read_header(mesh))
-    except ADFError:
-        return True  # damaged data: live mode's build replaces it, as Build ADF would
+    return bool(settings is not None and settings.live and mesh.library is None) and not store.holds_bake(mesh)
 
 
 @persistent
