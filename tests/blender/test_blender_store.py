@@ -322,7 +322,7 @@ def test_sample_textures_that_cannot_be_made_again(deep_adf, how, message):
 
 
 def test_a_stacks_bake_is_told_apart_cheaply(adf):
-    """``holds_bake``: the settings key of an operation stack's bake; a build's ADF, no ADF and damaged data are none."""
+    """``holds_bake``: the settings key of a stack's bake; a build's ADF, no ADF and damaged data are none."""
     built, baked, empty = {}, {}, {}
     _write(built, adf)
     store.write_adf(baked, adf, geometry_hash="baked:x", settings={store.BAKED_KEY: {"operation": "union"}},
