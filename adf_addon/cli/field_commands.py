@@ -91,12 +91,17 @@ def _operands(paths: list[str], transforms: str | None) -> list:
     return [Operand(adf, m, name=Path(p).name) for adf, m, p in zip(adfs, matrices, paths, strict=True)]
 
 
+def _settings(first, args) -> tuple[int, float | None, str]:
+    """``(max level, error, kind)`` of a bake: the options given, else the first operand's."""
+    level = first.max_level if args.max_level is None else args.max_level
+    error = (first.info or {}).get("threshold") if args.error is None else args.error
+    return level, error, first.kind if args.kind is None else args.kind
+
+
 def _bake_and_write(field, first, args) -> dict | None:
     from ..fields import bake
 
-    level = first.max_level if args.max_level is None else args.max_level
-    error = (first.info or {}).get("threshold") if args.error is None else args.error
-    kind = first.kind if args.kind is None else args.kind
+    level, error, kind = _settings(first, args)
     _check_writable(args.output)
     bar = ProgressBar()
     try:
@@ -142,8 +147,7 @@ def round_command(args) -> dict | None:
     from ..fields import round_off
 
     (operand,) = _operands([args.adf], None)
-    level = operand.adf.max_level if args.max_level is None else args.max_level
-    error = (operand.adf.info or {}).get("threshold") if args.error is None else args.error
+    level, error, _kind = _settings(operand.adf, args)
     _check_writable(args.output)
     bar = ProgressBar()
     try:

@@ -256,6 +256,18 @@ class ADF:
         return int(len(self.rim_leaf))
 
     @cached_property
+    def surface_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo (3,), hi (3,))`` float64 mesh space: the box of the leaves that can hold the surface (the
+        builder's crossing test); the whole cube when none does. Found once per ADF: field operations, the
+        live stack and rounding read it at every use."""
+        from .crossing import crossing_boxes
+
+        lo, edge = crossing_boxes(self)
+        if not len(edge):
+            return self.origin.copy(), self.origin + self.size
+        return lo.min(axis=0), (lo + edge[:, None]).max(axis=0)
+
+    @cached_property
     def leaf_rim_index(self) -> np.ndarray:
         """(N,) int32 row of every leaf in ``rim_value``: -1 for a leaf without a rim (dense copy)."""
         out = np.full(self.leaf_count, -1, dtype=np.int32)

@@ -14,8 +14,6 @@ the ADF's cube the reconstruction adds the distance to the cube
 
 from __future__ import annotations
 
-from functools import cached_property
-
 import numpy as np
 
 from ..core.adf import ADF
@@ -50,6 +48,13 @@ def as_matrix(matrix) -> np.ndarray:
     return m
 
 
+def placed_box(lo, hi, matrix) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo (3,), hi (3,))``: the box around the box ``lo``..``hi`` (3,) once ``matrix`` (4, 4) places it."""
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    placed = corners @ matrix[:3, :3].T + matrix[:3, 3]
+    return placed.min(axis=0), placed.max(axis=0)
+
+
 class Operand(Field):
     """``adf`` placed by ``matrix`` (operand space -> combined space), named ``name`` in descriptions."""
 
@@ -69,20 +74,7 @@ class Operand(Field):
 
     def bounds(self):
         """The transformed box of the ADF's leaves that can hold its surface (crossing leaves)."""
-        lo, hi = self._surface_box
-        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        world = corners @ self.matrix[:3, :3].T + self.matrix[:3, 3]
-        return world.min(axis=0), world.max(axis=0)
-
-    @cached_property
-    def _surface_box(self) -> tuple[np.ndarray, np.ndarray]:
-        """The crossing leaves' box in the ADF's own space (the whole cube when none crosses); found once."""
-        from ..core.crossing import crossing_boxes
-
-        lo, edge = crossing_boxes(self.adf)
-        if not len(edge):
-            return self.adf.origin, self.adf.origin + self.adf.size
-        return lo.min(axis=0), (lo + edge[:, None]).max(axis=0)
+        return placed_box(*self.adf.surface_box, self.matrix)
 
     def description(self) -> dict:
         return {"operand": self.name, "max_level": self.adf.max_level, "kind": self.adf.kind,

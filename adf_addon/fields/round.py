@@ -19,7 +19,7 @@ from .offset import Offset
 from .operand import Operand
 
 
-def round_off(field: Field, radius: float, max_level: int = 8, error: float | None = None, kind: str = "surface",
+def round_off(field: Field, radius: float, max_level: int = 8, error: float | None = None,
               progress=None) -> Field:
     """``field`` closed by ``radius``: out by it, then back in by it (see the module docstring).
 
@@ -28,8 +28,6 @@ def round_off(field: Field, radius: float, max_level: int = 8, error: float | No
         radius: the closing radius, mesh units (> 0, below half the object's size).
         max_level, error: the settings of the bake (for a field) and of the grown surface's build, both global
             ADFs (the grown surface is read r away from the original one, and the result r inside the grown one).
-        kind: unused by the round itself (the caller's bake of the result takes its own kind); kept so that
-            ``round_off`` takes the options every operation does.
         progress: ``progress(phase, fraction)``; may raise to cancel.
 
     Returns:
@@ -74,13 +72,9 @@ def round_off(field: Field, radius: float, max_level: int = 8, error: float | No
 
 
 def _room(adf) -> tuple[np.ndarray, np.ndarray]:
-    """How far the surface's box is from the cube's faces, low and high side (mesh units)."""
-    from ..core.crossing import crossing_boxes
-
-    lo, edge = crossing_boxes(adf)
-    if not len(edge):
-        return np.zeros(3), np.zeros(3)
-    box_lo, box_hi = lo.min(axis=0), (lo + edge[:, None]).max(axis=0)
+    """How far the surface's box is from the cube's faces, low and high side (mesh units; none when no leaf
+    holds the surface: the box is then the cube)."""
+    box_lo, box_hi = adf.surface_box
     return box_lo - adf.origin, adf.origin + adf.size - box_hi
 
 

@@ -46,7 +46,9 @@ class StackRenderer(FrameRenderer):
         self.set_stack(stack)
 
     def set_stack(self, stack: Stack) -> None:
-        """Draw ``stack`` from now on: the same shape, other numbers (ParameterError for another shape)."""
+        """Draw ``stack`` from now on: the same shape, other numbers (ParameterError for another shape, or for a
+        step whose options do not fit)."""
+        stack.validate()
         if stack_shape(stack, [p.uniforms for p in self.packs]).key != self.shape.key:
             raise ParameterError("this stack has another shape (operations, operands or layouts) than the "
                                  "renderer was compiled for: make a new renderer")

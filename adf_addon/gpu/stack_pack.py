@@ -8,8 +8,8 @@ one shared texture:
   one below the other, each at a *row base*, as wide as the widest;
 - a 3D texture (index grid, brick atlas, brick normals) takes them one behind the other, at a *z base*.
 
-Each operand's copy of the query library (:mod:`adf_addon.shading.stack_program`) adds its bases to every
-texel it fetches and keeps its own widths and shifts, so no texel moves within its operand's block and the
+The stack's query library (:mod:`adf_addon.shading.stack_program`) adds an operand's bases to every texel it
+fetches for it and keeps the operand's own widths and shifts, so no texel moves within its operand's block and the
 packs are used as they are (their GPU stores, :mod:`.pack`), whatever their layouts. Mixed formats widen: a
 texture that is 16-bit in one pack and float in another is float in all (``q / 65535``, exact), and the channel
 count is the largest.
@@ -31,6 +31,16 @@ from .texture_layout import TextureLimitError
 SHARED = {name: "stack_" + name[len("adf_"):] for name in TEXTURE_NAMES}
 #: The textures that are 3D.
 VOLUMES = ("adf_grid", "adf_bricks", "adf_brick_normals")
+#: Each pack uniform the query library reads per operand: its ivec4 row of ``StackParams`` and component
+#: (None: the uniform is a whole ivec4 row). The generated library's macros read them from there.
+UNIFORM_SLOTS = {
+    "adf_max_level": ("op_a", 0), "adf_hash_size": ("op_a", 1), "adf_hash_width": ("op_a", 2),
+    "adf_hash_max_probes": ("op_a", 3), "adf_leaves_width": ("op_b", 0), "adf_grid_level": ("op_b", 1),
+    "adf_normal_mode": ("op_b", 2), "adf_normals_width": ("op_b", 3), "adf_brick_level": ("op_c", 0),
+    "adf_brick_shifts": ("op_c", 1), "adf_sheet_split": ("op_c", 2), "adf_sheet_table": ("op_c", 3),
+    "adf_rim_base": ("op_d", 0), "adf_coarse_count": ("op_d", 1), "adf_coarse_ends_lo": ("op_ends_lo", None),
+    "adf_coarse_ends_hi": ("op_ends_hi", None),
+}
 #: Where each texture's base is kept in the per-operand rows: (row name, component).
 BASES = {
     "adf_hash": ("op_rows", 0), "adf_leaves": ("op_rows", 1), "adf_normals": ("op_rows", 2),
@@ -51,13 +61,11 @@ class StackPack:
         textures: shared sampler name (``stack_*``) -> array, 2D (H, W, C) or 3D (D, H, W, C).
         rows: per operand, the UBO values of :data:`ROW_MEMBERS` (its uniforms and its bases), and its
             ``sheet_half`` (a float uniform, which ``StackParams.op_f`` holds).
-        layouts: per operand, its pack's layout.
         bytes: GPU bytes of the shared textures.
     """
 
     textures: dict[str, np.ndarray]
     rows: list[dict]
-    layouts: list[str]
     bytes: int
 
 
@@ -92,7 +100,7 @@ def stack_pack(packs: list[GPUPack], limits: dict | None = None) -> StackPack:
         for base, start in zip(bases, starts, strict=True):
             base[name] = start
     rows = [_rows(p.uniforms, base) for p, base in zip(packs, bases, strict=True)]
-    return StackPack(textures, rows, [p.layout for p in packs], int(sum(a.nbytes for a in textures.values())))
+    return StackPack(textures, rows, int(sum(a.nbytes for a in textures.values())))
 
 
 def _stack(arrays: list[np.ndarray]) -> tuple[np.ndarray, list[int]]:
@@ -112,16 +120,15 @@ def _stack(arrays: list[np.ndarray]) -> tuple[np.ndarray, list[int]]:
 
 
 def _rows(u: dict, base: dict) -> dict:
-    """One operand's :data:`ROW_MEMBERS` values from its pack's uniforms and its bases."""
-    return {
-        "op_a": [u["adf_max_level"], u["adf_hash_size"], u["adf_hash_width"], u["adf_hash_max_probes"]],
-        "op_b": [u["adf_leaves_width"], u["adf_grid_level"], u["adf_normal_mode"], u["adf_normals_width"]],
-        "op_c": [u["adf_brick_level"], u["adf_brick_shifts"], u["adf_sheet_split"], u["adf_sheet_table"]],
-        "op_d": [u["adf_rim_base"], u["adf_coarse_count"], 0, 0],
-        "op_ends_lo": list(u["adf_coarse_ends_lo"]),
-        "op_ends_hi": list(u["adf_coarse_ends_hi"]),
-        "op_rows": [base["adf_hash"], base["adf_leaves"], base["adf_normals"], base["adf_brick_info"]],
-        "op_bases": [base["adf_coarse_info"], base["adf_sheet_masks"], base["adf_grid"], base["adf_bricks"]],
-        "op_planes": [base["adf_brick_normals"], 0, 0, 0],
-        "sheet_half": float(u["adf_sheet_half"]),
-    }
+    """One operand's :data:`ROW_MEMBERS` values from its pack's uniforms (:data:`UNIFORM_SLOTS`) and its bases
+    (:data:`BASES`); unused components are 0."""
+    rows = {name: [0, 0, 0, 0] for name in ROW_MEMBERS}
+    for name, (row, component) in UNIFORM_SLOTS.items():
+        if component is None:
+            rows[row] = list(u[name])
+        else:
+            rows[row][component] = u[name]
+    for name, (row, component) in BASES.items():
+        rows[row][component] = base[name]
+    rows["sheet_half"] = float(u["adf_sheet_half"])
+    return rows

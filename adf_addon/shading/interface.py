@@ -162,8 +162,8 @@ class ProgramInterface:
     depth_write: str = "unchanged"
     includes: tuple[Path, ...] = ()
     description: str = ""
-    #: Fragment bodies made by the host, not read from a file (``(name, text)``; a stack's per-operand copies of
-    #: the query library, :mod:`.stack_program`): they go in before the last fragment body, which holds main().
+    #: Fragment bodies made by the host, not read from a file (``(name, text)``; a stack's query library for any
+    #: operand and its steps, :mod:`.stack_program`): they go in before the last fragment body, which holds main().
     generated_fragment: tuple[tuple[str, str], ...] = ()
 
     @property

@@ -12,6 +12,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from ..fields.operand import placed_box
 from ..fields.stack import Stack, skip_margins
 from ..gpu.stack_pack import MAX_OPERANDS, ROW_MEMBERS, StackPack
 from ..gpu.trace_bounds import box_for
@@ -22,8 +23,9 @@ from .trace_settings import MAX_ITER_LIMIT, TraceSettings, trace_block
 MAX_STEPS = 16
 #: The stack's cube is its field's box padded by this fraction of its largest side (as a mesh build's cube).
 CUBE_PAD = 0.05
-#: The stack tracer's iteration cap is this many times the settings' (the single-ADF tracer's): it has no leaf
-#: analysis, so a ray grazing a cut wall steps by its distance to the wall (measured on a 4-operand stack at level
+#: The stack tracer's iteration cap is this many times the settings' (the single-ADF tracer's): where no single
+#: operand is the field (a blend, a cut's wall seen along it) it takes sphere steps, and a ray grazing a cut wall
+#: steps by its distance to the wall (measured on a 4-operand stack at level
 #: 7 from above, 512^2: 1,103 rays capped at 64, 52 at 256, IoU against the bake 0.979 -> 0.996).
 STACK_ITERATIONS = 4
 #: A box that stands in for "never replace this operand": every point is inside it.
@@ -68,20 +70,22 @@ def operand_box(stack: Stack, index: int, bounds) -> tuple[np.ndarray, np.ndarra
     """The box (stack space) of operand ``index``'s surface, from its pack's ``trace_bounds`` rows."""
     operand = stack.operands[index]
     lo, hi = box_for(bounds, 0.0)
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    local = operand.adf.origin + corners * operand.adf.size
-    world = local @ operand.matrix[:3, :3].T + operand.matrix[:3, 3]
-    return world.min(axis=0), world.max(axis=0)
+    return placed_box(operand.adf.origin + lo * operand.adf.size, operand.adf.origin + hi * operand.adf.size,
+                      operand.matrix)
+
+
+def _padded(rows: list, fill, length: int) -> list:
+    """``rows`` and then ``fill`` up to ``length`` (a UBO array's unused elements)."""
+    return list(rows) + [fill] * (length - len(rows))
 
 
 def stack_frame(stack: Stack, shared: StackPack, bounds: list) -> StackFrame:
-    """The numbers of a draw of ``stack`` whose operands' packs are ``shared`` (their ``trace_bounds``:
-    ``bounds``, one list of rows per operand).
+    """The numbers of a draw of ``stack`` (its steps already checked: :meth:`.Stack.validate`) whose operands'
+    packs are ``shared`` (their ``trace_bounds``: ``bounds``, one list of rows per operand).
 
     Raises:
-        ParameterError: a step's options do not fit (:meth:`.Stack.validate`).
+        ParameterError: more steps than the program's block holds.
     """
-    stack.validate()
     if len(stack.steps) > MAX_STEPS:
         from ..core.errors import ParameterError
 
@@ -96,11 +100,7 @@ def stack_frame(stack: Stack, shared: StackPack, bounds: list) -> StackFrame:
     origin = 0.5 * (lo + hi) - 0.5 * side
     u_to_stack = cam.u_to_mesh(origin, side)
     margins = skip_margins(stack)
-    block = {name: [[0, 0, 0, 0]] * MAX_OPERANDS for name in ROW_MEMBERS}
-    block.update(op_f=[[0.0] * 4] * MAX_OPERANDS, op_box_lo=[[0.0] * 4] * MAX_OPERANDS,
-                 op_box_hi=[[0.0] * 4] * MAX_OPERANDS, op_to_u=[np.eye(4)] * MAX_OPERANDS)
-    for name in ROW_MEMBERS:
-        block[name] = [row[name] for row in shared.rows] + block[name][len(shared.rows):]
+    block = {name: _padded([row[name] for row in shared.rows], [0, 0, 0, 0], MAX_OPERANDS) for name in ROW_MEMBERS}
     finest = np.inf
     op_f, box_lo, box_hi, to_u = [], [], [], []
     for i, operand in enumerate(stack.operands):
@@ -119,13 +119,10 @@ def stack_frame(stack: Stack, shared: StackPack, bounds: list) -> StackFrame:
         box_lo.append([*box[0], 0.0])
         box_hi.append([*box[1], 0.0])
         finest = min(finest, adf.finest_cell * operand.scale)
-    pad = MAX_OPERANDS - len(stack.operands)
-    block["op_f"] = op_f + [[0.0] * 4] * pad
-    block["op_box_lo"] = box_lo + [[0.0] * 4] * pad
-    block["op_box_hi"] = box_hi + [[0.0] * 4] * pad
-    block["op_to_u"] = to_u + [np.eye(4)] * pad
-    steps = [[s.blend, s.distance, s.thickness, s.t] for s in stack.steps]
-    block["step_f"] = steps + [[0.0] * 4] * (MAX_STEPS - len(steps))
+    for name, rows in (("op_f", op_f), ("op_box_lo", box_lo), ("op_box_hi", box_hi)):
+        block[name] = _padded(rows, [0.0] * 4, MAX_OPERANDS)
+    block["op_to_u"] = _padded(to_u, np.eye(4), MAX_OPERANDS)
+    block["step_f"] = _padded([[s.blend, s.distance, s.thickness, s.t] for s in stack.steps], [0.0] * 4, MAX_STEPS)
     kind = "surface" if any(o.adf.kind == "surface" for o in stack.operands) else "global"
     # How fast an operand's value can change along a ray, mesh units per stack u: the cube's side, over the
     # safety the tracer's steps take for the kind (a surface ADF's field is bounded only relatively).

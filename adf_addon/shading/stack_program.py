@@ -25,6 +25,7 @@ import re
 from dataclasses import dataclass, replace
 
 from ..fields.stack import BOOLEANS, Stack, skip_margins
+from ..gpu.stack_pack import BASES, UNIFORM_SLOTS, VOLUMES
 from .glsl_scan import strip_comments
 from .interface import ProgramInterface, resolve, validate
 from .query_paths import query_defines
@@ -35,22 +36,10 @@ STEP_FUNCTIONS = {"union": "stack_union", "intersection": "stack_intersection", 
                   "offset": "stack_offset", "shell": "stack_shell", "morph": "stack_morph"}
 #: Shell sides in ``stack_shell``'s ``side`` argument.
 SHELL_SIDES = {"inward": 0, "outward": 1, "centred": 2}
-#: The per-operand uniforms of the query library and the ``StackParams`` expressions that hold them.
-UNIFORM_ROWS = {
-    "adf_max_level": ("op_a", "x"), "adf_hash_size": ("op_a", "y"), "adf_hash_width": ("op_a", "z"),
-    "adf_hash_max_probes": ("op_a", "w"), "adf_leaves_width": ("op_b", "x"), "adf_grid_level": ("op_b", "y"),
-    "adf_normal_mode": ("op_b", "z"), "adf_normals_width": ("op_b", "w"), "adf_brick_level": ("op_c", "x"),
-    "adf_brick_shifts": ("op_c", "y"), "adf_sheet_split": ("op_c", "z"), "adf_sheet_table": ("op_c", "w"),
-    "adf_rim_base": ("op_d", "x"), "adf_coarse_count": ("op_d", "y"), "adf_coarse_ends_lo": ("op_ends_lo", ""),
-    "adf_coarse_ends_hi": ("op_ends_hi", ""), "adf_size": ("op_f", "x"), "adf_sheet_half": ("op_f", "y"),
-}
-#: Each library texture: its shared sampler, its base's row and component, and its rank.
-TEXTURES = {
-    "adf_hash": ("op_rows", "x", 2), "adf_leaves": ("op_rows", "y", 2), "adf_normals": ("op_rows", "z", 2),
-    "adf_brick_info": ("op_rows", "w", 2), "adf_coarse_info": ("op_bases", "x", 2),
-    "adf_sheet_masks": ("op_bases", "y", 2), "adf_grid": ("op_bases", "z", 3), "adf_bricks": ("op_bases", "w", 3),
-    "adf_brick_normals": ("op_planes", "x", 3),
-}
+#: The per-operand uniforms of the query library and where ``StackParams`` holds them: the integer ones in
+#: the rows :mod:`adf_addon.gpu.stack_pack` fills, the two floats in ``op_f`` (size, sheet half thickness,
+#: then the scale and the stand-in level :mod:`.stack_params` writes).
+UNIFORM_ROWS = {**UNIFORM_SLOTS, "adf_size": ("op_f", 0), "adf_sheet_half": ("op_f", 1)}
 #: The program's name (``shaders/stack_trace.program.json``).
 STACK_PROGRAM = "stack_trace"
 #: A cutter's stand-in far from its box: larger than any distance, so ``max(f, -g)`` is ``f`` there.
@@ -134,14 +123,15 @@ def operand_library(text: str, defines: dict) -> str:
     text = re.sub(r"\b(" + "|".join(names) + r")\s*\(", r"\1(stack_op, ", text)
     text = re.sub(r"(adf_\w+)@\(", r"\1(int stack_op, ", text)
     text = re.sub(r"\((int stack_op|stack_op), \s*\)", r"(\1)", text)
-    for name in TEXTURES:
+    for name in BASES:
         text = re.sub(rf"\btexelFetch\(\s*{name}\s*,", f"adf_fetch_{name[4:]}(stack_op, ", text)
     head = [f"#define {k} {v}" for k, v in defines.items()]
     for name, (row, component) in UNIFORM_ROWS.items():
-        head.append(f"#define {name} (stack.{row}[stack_op]" + (f".{component})" if component else ")"))
-    for name, (row, component, rank) in TEXTURES.items():
-        offset = f"ivec2(0, stack.{row}[stack_op].{component})" if rank == 2 else \
-            f"ivec3(0, 0, stack.{row}[stack_op].{component})"
+        head.append(f"#define {name} (stack.{row}[stack_op]" + (f".{'xyzw'[component]})" if component is not None
+                                                               else ")"))
+    for name, (row, component) in BASES.items():
+        base = f"stack.{row}[stack_op].{'xyzw'[component]}"
+        rank, offset = (3, f"ivec3(0, 0, {base})") if name in VOLUMES else (2, f"ivec2(0, {base})")
         head.append(f"vec4 adf_fetch_{name[4:]}(int stack_op, ivec{rank} c, int lod) "
                     f"{{ return texelFetch(stack_{name[4:]}, c + {offset}, lod); }}")
     return "\n".join(head) + "\n" + text

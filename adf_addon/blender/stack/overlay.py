@@ -44,9 +44,9 @@ class StackEntry:
 
 #: object session uid -> StackEntry.
 _ENTRIES: dict = {}
-#: mesh key -> its stored ADF, and -> its surface box (``Operand.bounds`` reads it; found once per ADF).
+#: mesh key -> its stored ADF (so each draw's operands share the ADF objects, and what they find once, such as
+#: ``ADF.surface_box``).
 _ADFS: dict = {}
-_BOXES: dict = {}
 #: object session uid -> the messages the panel shows.
 _PROBLEMS: dict = {}
 #: shape key -> (interface, GPUShader).
@@ -55,7 +55,7 @@ _PROGRAMS: dict = {}
 
 def clear() -> None:
     """Drop every stack's textures and programs (unregister, file load)."""
-    for cache in (_ENTRIES, _ADFS, _BOXES, _PROBLEMS, _PROGRAMS):
+    for cache in (_ENTRIES, _ADFS, _PROBLEMS, _PROGRAMS):
         cache.clear()
 
 
@@ -74,7 +74,6 @@ def _cached_adf(mesh):
 
         if len(_ADFS) > 64:
             _ADFS.clear()
-            _BOXES.clear()
         hit = _ADFS[key] = store.load_adf(mesh)
     return hit
 
@@ -92,8 +91,9 @@ def stack_program(iface_shape):
     return compiled
 
 
-def _entry(obj, resolved, budget_bytes: float) -> StackEntry | None:
-    keys = tuple(mesh_key(m) for m in resolved.meshes)
+def _entry(obj, resolved, keys: tuple, budget_bytes: float) -> StackEntry | None:
+    """The object's entry for ``resolved`` (its operands' meshes' keys: ``keys``), made anew when they or the
+    stack's shape changed."""
     entry = _ENTRIES.get(obj.session_uid)
     packs = entry.packs if entry is not None and entry.key[0] == keys else [
         stored_pack(m, o.adf) for m, o in zip(resolved.meshes, resolved.stack.operands, strict=True)]
@@ -125,16 +125,11 @@ def draw_stack(obj, world, view, projection, viewport, budget_bytes: float, sett
     _PROBLEMS[obj.session_uid] = [message for _number, message in resolved.problems]
     if resolved.stack is None:
         return None
-    for operand, mesh in zip(resolved.stack.operands, resolved.meshes, strict=True):
-        key = mesh_key(mesh)
-        if key in _BOXES:
-            operand.__dict__["_surface_box"] = _BOXES[key]  # the cached_property's slot: found once per ADF
-        else:
-            _BOXES[key] = operand._surface_box
-    entry = _entry(obj, resolved, budget_bytes)
+    entry = _entry(obj, resolved, tuple(mesh_key(m) for m in resolved.meshes), budget_bytes)
     frame = stack_frame(resolved.stack, entry.shared, [p.trace_bounds for p in entry.packs])
+    # What placement() and settings_of() read of an entry: the stack's cube and finest cell.
     shim = SimpleNamespace(origin=frame.origin, size=frame.size, finest_cell=frame.finest,
-                           centre=frame.origin + 0.5 * frame.size, kind=frame.kind, max_level=0)
+                           centre=frame.origin + 0.5 * frame.size)
     display = obj.adf_display
     camera, depth_camera = placement(obj, world, display, shim, view, projection)
     _draw(entry, frame, camera, depth_camera, viewport, settings_of(display, shim))

@@ -34,13 +34,11 @@ class Resolved:
         stack: the stack of the usable steps (None: no ADF on the object itself, or no usable step).
         meshes: per operand, the mesh data-block its ADF is read from (``[0]``: the object's own).
         problems: ``(step number, message)`` of each step left out (live) — empty when strict.
-        used_steps: the step numbers (1-based) in :attr:`stack`.
     """
 
     stack: Stack | None
     meshes: list = field(default_factory=list)
     problems: list = field(default_factory=list)
-    used_steps: list = field(default_factory=list)
 
 
 def step_of(item, operand_index: int | None) -> Step:
@@ -86,10 +84,11 @@ def resolve(obj, strict: bool = False, load=None) -> Resolved:
         if strict:
             raise ParameterError(f"'{obj.name}' has no ADF: build it before applying its stack")
         return Resolved(None)
-    operands, meshes, steps, problems, used = [Operand(base, name=obj.name)], [obj.data], [], [], []
+    operands, meshes, steps, problems = [Operand(base, name=obj.name)], [obj.data], [], []
     index_of: dict = {}
     field = operands[0]
     for number, item in enabled_steps(obj):
+        kept = len(operands)
         try:
             index = None
             if item.operation in ("UNION", "INTERSECTION", "DIFFERENCE", "MORPH"):
@@ -101,12 +100,14 @@ def resolve(obj, strict: bool = False, load=None) -> Resolved:
             if strict:
                 raise ParameterError(message) from None
             problems.append((number, message))
+            # A left-out step's new operand goes too: nothing reads it, so nothing uploads or bounds it.
+            del operands[kept:], meshes[kept:]
+            index_of = {k: v for k, v in index_of.items() if v < kept}
             continue
         steps.append(step)
-        used.append(number)
     if not steps:
-        return Resolved(None, meshes[:1], problems, [])
-    return Resolved(Stack(tuple(operands), tuple(steps)), meshes, problems, used)
+        return Resolved(None, meshes[:1], problems)
+    return Resolved(Stack(tuple(operands), tuple(steps)), meshes, problems)
 
 
 def _operand_index(obj, item, operands, meshes, index_of, load) -> int:
