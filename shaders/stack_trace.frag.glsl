@@ -22,52 +22,35 @@ const int STACK_HIT = 1;
 const int STACK_MISS = 2;
 const int STACK_CAPPED = 3;
 
-/* The field at a point near the ray's end: bounded by the ray's last reads (t: a parameter at least as far
- * from each read as the point is), on copies of them, so the four points do not bound one another. */
-float stack_field_near(vec3 p, float t, int meets, inout int probes, float cv_in[STACK_N], float ct_in[STACK_N])
-{
-  float cv[STACK_N] = cv_in;
-  float ct[STACK_N] = ct_in;
-  int level;
-  StackSole one;
-  return stack_field(p, t, meets, probes, level, cv, ct, one);
-}
-
-/* Where the field is one operand's (a leaf of it, less a shift) along the ray from t: the first point in that
- * leaf, before the steps' decision may change (one.reach) and the ray's end (t1), where it reaches the hit
- * threshold g_hit (mesh units, iso + eps). Returns that point's parameter, or -1 and in t_clear the end of the
- * span, clear of any hit, and in g_clear the field there less iso. The single-ADF tracer's leaf solve (lib/adf_leaf.glsl). */
-float stack_leaf_solve(StackSole one, vec3 ro, vec3 rd, float t, float t1, float g_hit, float tol,
-                       out float t_clear, out float g_clear)
+/* Where the field is one operand's (its leaf, less a shift) along the ray from t: the first point in that leaf,
+ * before the steps' decision may change (one.reach) and the ray's end (t1), where it reaches the hit threshold
+ * g_hit (mesh units, iso + eps). Returns that point's parameter, or -1 and in t_clear the end of the span, clear
+ * of any hit, and in g_clear the field there less iso. The single-ADF tracer's leaf solve (lib/adf_leaf.glsl),
+ * on the leaf kept from the read (StackLeaf: no fetch, no set-up). */
+float stack_leaf_solve(StackSole one, float t, float t1, float g_hit, float tol, out float t_clear, out float g_clear)
 {
   int i = one.operand;
-  vec3 o = (stack.op_to_u[i] * vec4(ro, 1.0)).xyz;
-  vec3 d = (stack.op_to_u[i] * vec4(rd, 0.0)).xyz;
-  vec3 sgn = vec3(greaterThanEqual(d, vec3(0.0))) * 2.0 - 1.0;
-  vec3 inv_d = 1.0 / (sgn * max(abs(d), vec3(1e-20)));
-  float cells = float(1 << one.level);
-  vec3 u = o + t * d;
-  vec3 cell = vec3(adf_leaf_cell(i, u, one.level));
-  vec2 span = adf_cell_span(i, o, inv_d, cell / cells, 1.0 / cells);
-  float b = min(min(span.y, t + one.reach), t1);
+  StackLeaf leaf = one.leaf;
+  float b = min(min(leaf.tb, t + one.reach), t1);
   t_clear = -1.0;
   g_clear = 0.0;
-  if (b <= t || any(lessThan(u, vec3(0.0))) || any(greaterThan(u, vec3(1.0)))) {
-    return -1.0; /* no span (or outside the operand's cube, where its field is not the leaf's) */
+  if (b <= t) {
+    return -1.0; /* no span (a point read: outside the operand's cube, where its field is not the leaf's) */
   }
   float scale = stack.op_f[i].z;
   float level = (g_hit + one.shift) / scale; /* the operand's own field at the hit threshold */
-  vec3 tb = (o + b * d) * cells - cell;
-  vec4 lo = one.sign * one.lo; /* the field's own sign: a cutter's leaf negated */
-  vec4 hi = one.sign * one.hi;
+  vec3 ta = clamp(leaf.l0 + t * leaf.l1, 0.0, 1.0);
+  vec3 tb = clamp(leaf.l0 + b * leaf.l1, 0.0, 1.0);
+  vec4 lo = one.sign * leaf.lo; /* the field's own sign: a cutter's leaf negated */
+  vec4 hi = one.sign * leaf.hi;
   vec4 corner_min = min(lo, hi);
   if (min(min(corner_min.x, corner_min.y), min(corner_min.z, corner_min.w)) > level) {
     /* every corner above the threshold: nothing in this leaf (the trilinear is within its corners) */
     t_clear = b;
-    g_clear = trilinear(lo, hi, clamp(tb, 0.0, 1.0)) * scale - one.shift - params.iso;
+    g_clear = trilinear(lo, hi, tb) * scale - one.shift - params.iso;
     return -1.0;
   }
-  vec4 c = adf_leaf_cubic(i, lo, hi, u * cells - cell, tb);
+  vec4 c = adf_leaf_cubic(i, lo, hi, ta, tb);
   c.x -= level;
   float s = adf_cubic_first_root(i, c, tol / scale);
   if (s >= 0.0) {
@@ -87,12 +70,19 @@ void main()
   float inv_size = 1.0 / size;
   float eps = max(params.eps, 4.0e-7 * size);
   int meets = stack_begin_ray(ro, rd, t0, t1);
-  float cv[STACK_N]; /* each operand's last value along the ray, and where: stack_field's shortcut */
-  float ct[STACK_N];
+  vec4 span[STACK_N]; /* what the ray keeps of its reads: stack_trip */
   for (int k = 0; k < STACK_N; ++k) {
-    cv[k] = 0.0;
-    ct[k] = -1.0e30; /* never read: its bound is everything */
+    span[k] = vec4(0.0, 0.0, -STACK_BIG, -STACK_BIG); /* never read: its bound is everything */
   }
+  StackLeaf kept;
+  kept.lo = vec4(0.0);
+  kept.hi = vec4(0.0);
+  kept.l0 = vec3(0.0);
+  kept.l1 = vec3(0.0);
+  kept.ta = 1.0;
+  kept.tb = -1.0;
+  kept.level = 0;
+  kept.operand = 0;
   int probes = 0;
   int iterations = 0;
   int level = 0;
@@ -105,19 +95,24 @@ void main()
   bool relaxing = params.relax != 0;
   StackSole last; /* the last step's sole operand: a hit there takes its normal from that leaf */
   last.operand = -1;
+  last.leaf = kept;
   float t_prev = t;
   float g_prev = -1.0;
   float r_prev = 0.0;
   float step = 0.0;
-  for (int i = 0; i < params.max_iter; ++i) {
+  for (int trip = 0; trip < params.max_iter; ++trip) {
     if (t >= t1) {
       t = t1;
       status = STACK_MISS;
       break;
     }
-    iterations = i + 1;
     StackSole one;
-    float g = stack_field(ro + t * rd, t, meets, probes, level, cv, ct, one) - params.iso;
+    int pending;
+    float g = stack_trip(ro, rd, t, meets, probes, level, span, kept, one, pending) - params.iso;
+    if (pending != 0) {
+      continue; /* another operand to read at this point: the next trip */
+    }
+    iterations += 1;
     last = one;
     float r = params.step_scale * g * inv_size;
     if (step > r_prev * 1.0001 && (g < -eps || abs(r) + r_prev < step)) {
@@ -133,7 +128,7 @@ void main()
 #if STACK_LEAF_SOLVE
     if (one.operand >= 0) { /* one operand's leaf is the field here: solve it, as the single-ADF tracer does */
       float t_clear, g_clear;
-      float t_hit = stack_leaf_solve(one, ro, rd, t, t1, params.iso + eps, 0.01 * eps, t_clear, g_clear);
+      float t_hit = stack_leaf_solve(one, t, t1, params.iso + eps, 0.01 * eps, t_clear, g_clear);
       if (t_hit >= 0.0) {
         t = t_hit;
         status = STACK_HIT;
@@ -175,21 +170,29 @@ void main()
 #if STACK_LEAF_SOLVE
   if (last.operand >= 0 && evaluations > 0) {
     int i = last.operand;
-    vec3 u = (stack.op_to_u[i] * vec4(p_hit, 1.0)).xyz;
-    float cells = float(1 << last.level);
-    vec3 local = clamp(u * cells - vec3(adf_leaf_cell(i, u, last.level)), 0.0, 1.0);
-    n = last.sign * (transpose(mat3(stack.op_to_u[i])) * trilinear_gradient(last.lo, last.hi, local));
+    vec3 local = clamp(last.leaf.l0 + t * last.leaf.l1, 0.0, 1.0);
+    n = last.sign * (transpose(mat3(stack.op_to_u[i])) * trilinear_gradient(last.leaf.lo, last.leaf.hi, local));
     evaluations = 0;
   }
 #endif
   if (evaluations > 0) {
     n = vec3(0.0);
   }
+  /* the four points' bounds, from each operand's span (stack_trip): at the span's end nearest the hit, within
+   * its corners' range */
+  float cv[STACK_N];
+  float cr[STACK_N];
+  float ct[STACK_N];
+  for (int k = 0; k < STACK_N; ++k) {
+    ct[k] = clamp(t, span[k].z, max(span[k].w, span[k].z));
+    cv[k] = 0.5 * (span[k].x + span[k].y);
+    cr[k] = 0.5 * (span[k].y - span[k].x);
+  }
   float h = stack.stack_f.y; /* half the finest cell, stack u */
   for (int j = 0; j < evaluations; ++j) {
     vec3 k = j == 0 ? vec3(1.0, -1.0, -1.0) : (j == 1 ? vec3(-1.0, -1.0, 1.0) :
              (j == 2 ? vec3(-1.0, 1.0, -1.0) : vec3(1.0, 1.0, 1.0)));
-    n += k * stack_field_near(p_hit + k * h, t + 2.0 * h, meets, probes, cv, ct);
+    n += k * stack_field(p_hit + k * h, t + 2.0 * h, meets, probes, cv, cr, ct);
   }
   float len = length(n);
   n = len > 1e-20 ? n / len : -rd;

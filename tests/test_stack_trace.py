@@ -93,7 +93,10 @@ def test_one_library_copy_reads_any_operand(shapes):
     assert "float adf_distance(int stack_op, vec3 u" in library and "adf_query(stack_op, u, level, probes)" in library
     assert "#define adf_max_level (stack.op_a[stack_op].x)" in library
     steps = generated["stack operands and steps"]
-    assert "const int STACK_N = 2;" in steps and steps.count("stack_read(") == 2  # defined once, called once
+    # One read for any operand: defined once, called by the march's read (stack_read_leaf, once per trip) and
+    # by the normal's full evaluation; never once per operand.
+    assert "const int STACK_N = 2;" in steps and steps.count("stack_read(") == 3
+    assert steps.count("stack_read_leaf(") == 2
     names = [name for name, _ in iface.sources("fragment")]
     assert names[-1].name == "stack_trace.frag.glsl" and len(names) == 6 + 2
 

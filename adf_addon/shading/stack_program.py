@@ -92,7 +92,7 @@ def stack_interface(iface: ProgramInterface, shape: StackShape, search_path=None
     text = "".join(strip_comments(resolve(f"lib/{name}", paths, "library", iface.path.name).read_text(encoding="utf-8"))
                    for name in ("adf_query.glsl", "adf_leaf.glsl"))
     bodies = [("adf_query.glsl and adf_leaf.glsl for any operand", operand_library(text, shape_defines(shape))),
-              ("stack operands and steps", operand_functions(shape) + steps_function(shape))]
+              ("stack operands and steps", operand_functions(shape) + steps_function(shape) + trip_function(shape))]
     out = replace(iface, generated_fragment=tuple(bodies))
     validate(out)  # the generated bodies declare nothing either
     return out
@@ -149,10 +149,9 @@ def operand_functions(shape: StackShape) -> str:
 const int STACK_SKIPS = {skips};
 const int STACK_CUTTERS = {cutters};
 #define STACK_LEAF_SOLVE {leaf_solve}
-/* Operand i's field at p (stack units), and the leaf it read: its corners and level (the leaf solve's). */
-float stack_read(int i, vec3 p, inout int probes, out int leaf_level, out vec4 lo, out vec4 hi)
+/* Operand i's field at u (its own u space, in mesh units), and the leaf it read: its corners and level. */
+float stack_read(int i, vec3 u, inout int probes, out int leaf_level, out vec4 lo, out vec4 hi)
 {{
-  vec3 u = (stack.op_to_u[i] * vec4(p, 1.0)).xyz;
   int level = 1;
 #if STACK_LEAF_SOLVE  /* no sheet leaves: the field is the leaf's trilinear (as adf_distance computes it) */
   adf_leaf_at(i, u, level, probes, lo, hi);
@@ -165,12 +164,45 @@ float stack_read(int i, vec3 p, inout int probes, out int leaf_level, out vec4 l
 #endif
   return d * stack.op_f[i].z;
 }}
-vec3 stack_box_gap(int i, vec3 p)
+/* Operand i's field at ray parameter t of its ray (o, d in its u space), and its leaf there to keep along the
+ * ray (StackLeaf): the ray's span through the leaf's cell, and its coordinates in the cell along the ray. */
+float stack_read_leaf(int i, float t, vec3 o, vec3 d, inout int probes, out StackLeaf leaf)
 {{
-  vec3 u = (stack.op_to_u[i] * vec4(p, 1.0)).xyz;
+  vec3 u = o + t * d;
+  int level;
+  vec4 lo, hi;
+  float value = stack_read(i, u, probes, level, lo, hi);
+  leaf.level = level;
+  leaf.operand = i;
+  float own = value / stack.op_f[i].z;
+#if STACK_LEAF_SOLVE
+  float cells = float(1 << level);
+  vec3 cell = vec3(adf_leaf_cell(i, u, level));
+  vec3 sgn = vec3(greaterThanEqual(d, vec3(0.0))) * 2.0 - 1.0;
+  vec2 span = adf_cell_span(i, o, 1.0 / (sgn * max(abs(d), vec3(1e-20))), cell / cells, 1.0 / cells);
+  /* outside the operand's cube its field is not the leaf's trilinear: a point read */
+  bool point = any(lessThan(u, vec3(0.0))) || any(greaterThan(u, vec3(1.0)));
+  leaf.lo = point ? vec4(own) : lo;
+  leaf.hi = point ? vec4(own) : hi;
+  leaf.l0 = point ? vec3(0.0) : o * cells - cell;
+  leaf.l1 = point ? vec3(0.0) : d * cells;
+  leaf.ta = point ? t : min(span.x, t); /* t is in the cell; in its span too, whatever the rounding */
+  leaf.tb = point ? t : max(span.y, t);
+#else
+  leaf.lo = vec4(own);
+  leaf.hi = vec4(own);
+  leaf.l0 = vec3(0.0);
+  leaf.l1 = vec3(0.0);
+  leaf.ta = t;
+  leaf.tb = t;
+#endif
+  return value;
+}}
+vec3 stack_box_gap(int i, vec3 u)
+{{
   return max(max(stack.op_box_lo[i].xyz - u, u - stack.op_box_hi[i].xyz), vec3(0.0));
 }}
-/* q: stack_box_gap(i, p). */
+/* q: stack_box_gap(i, u). */
 bool stack_outside(int i, vec3 q, int meets)
 {{
   return ((STACK_SKIPS >> i) & 1) != 0 && (((meets >> i) & 1) == 0 || max(q.x, max(q.y, q.z)) > 0.0);
@@ -242,97 +274,153 @@ def _value_step(operation: str, k: int, s: int, side: int) -> str:
     return f"  f = stack_morph(f, v[{k}], {numbers}.w);"
 
 
+_DECLARATIONS = ["  float fl, fh, gl, gh, r, nl, nh, shift, sign, margin;", "  int need, sole;", "  bool keep, drop;"]
+
+
+def _bounds_pass(shape: StackShape) -> list[str]:
+    """The steps on the operands' bounds ``lo``/``hi``: ``need`` (the operands the result depends on), ``sole``
+    (the one it equals, times ``sign`` less ``shift``, or -1) and ``margin`` (how far that decision holds)."""
+    lines = ["  fl = lo[0];", "  fh = hi[0];", "  need = 1;", "  sole = 0;", "  shift = 0.0;", "  sign = 1.0;",
+             "  margin = STACK_BIG;"]
+    for s, (operation, operand, side) in enumerate(shape.steps):
+        lines += _bounds_step(operation, operand, s, side)
+    return lines
+
+
+def _value_steps(shape: StackShape, exact: str) -> list[str]:
+    """The steps on the values: the operands in ``exact`` (a GLSL mask) hold theirs, the rest any value within
+    their bounds (the result does not depend on them), so the field is what reading every operand would give."""
+    lines = ["  for (int i = 0; i < STACK_N; ++i) {",
+             "    v[i] = ((" + exact + ") >> i & 1) != 0 ? v[i] : clamp(0.0, lo[i], hi[i]);", "  }",
+             "  float f = v[0];"]
+    lines += [_value_step(operation, operand, s, side) for s, (operation, operand, side) in enumerate(shape.steps)]
+    return lines + ["  return f;", "}", ""]
+
+
 def steps_function(shape: StackShape) -> str:
-    """``stack_field(p, t, meets, probes, leaf_level, cv, ct)``: the combined field at ``p``, reading only the
-    operands it depends on.
+    """``stack_field(p, t, meets, probes, cv, ct)``: the combined field at ``p``, reading every operand it depends
+    on in one call (the normal's central differences at a hit; the march reads through :func:`trip_function`).
 
     1. Each operand's value is bounded without a fetch: far from its box (``stack_outside``) it is its stand-in
        (``stack_bound``, exact enough by :func:`adf_addon.fields.stack.skip_margins`); otherwise it lies within
-       ``cv[i] +- |t - ct[i]| * stack_f.z`` of its last read along the ray (its Lipschitz bound; never read:
-       unbounded).
+       ``cv[i] +- (cr[i] + |t - ct[i]| * stack_f.z)``: within ``cr[i]`` of ``cv[i]`` at ``ct[i]`` along the ray,
+       1-Lipschitz (never read: unbounded).
     2. The steps run on those bounds. A boolean whose operand's bounds show that it returns the running field
        unchanged drops the operand; one that returns the operand unchanged drops everything before it. Either
        way its result is the same for every value within the bounds. What is left is ``need``.
     3. The operands in ``need`` are read, in a loop as long as their number (the only fetches).
-    4. The bounds pass again, with the values read: whether one operand is the field here, and how far on.
-    5. The steps run on the values: read ones exact, the rest any value within their bounds (the result does not
-       depend on them): the field is exactly what reading every operand would give.
-    ``leaf_level`` is the level of the read operand nearest its own surface (the level view's colour). ``one``
-    names the operand the field equals (times ``one.sign``, less ``one.shift``) for a ray parameter
-    ``one.reach`` further on, where the steps say so (-1: none), and the leaf it read: ``stack_trace.frag.glsl``
-    then solves that leaf's cubic for the hit, as the single-ADF tracer does.
+    4. The steps run on the values (:func:`_value_steps`).
     """
-    lines = ["float stack_field(vec3 p, float t, int meets, inout int probes, out int leaf_level,",
-             "                  inout float cv[STACK_N], inout float ct[STACK_N], out StackSole one)", "{",
-             "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  int known = 0;",
-             "  float gap[STACK_N];",
+    lines = ["float stack_field(vec3 p, float t, int meets, inout int probes, float cv[STACK_N], float cr[STACK_N],",
+             "                  float ct[STACK_N])",
+             "{", "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  int known = 0;",
              "  for (int i = 0; i < STACK_N; ++i) {",
-             "    float d = min(abs(t - ct[i]) * stack.stack_f.z, STACK_BIG);",
-             "    vec3 q = stack_box_gap(i, p);",
-             "    gap[i] = length(q);",
+             "    float d = min(cr[i] + abs(t - ct[i]) * stack.stack_f.z, STACK_BIG);",
+             "    vec3 q = stack_box_gap(i, (stack.op_to_u[i] * vec4(p, 1.0)).xyz);",
              "    bool out_i = stack_outside(i, q, meets);",
-             "    v[i] = out_i ? stack_bound(i, q) : 0.0;",
+             "    v[i] = out_i ? stack_bound(i, q) : cv[i];",
              "    lo[i] = out_i ? v[i] : max(cv[i] - d, -STACK_BIG);",
              "    hi[i] = out_i ? v[i] : min(cv[i] + d, STACK_BIG);",
-             "    known |= out_i ? 1 << i : 0;", "  }",
-             "  float fl, fh, gl, gh, r, nl, nh, shift, sign, margin;", "  int need, sole;", "  bool keep, drop;"]
-    bounds = ["  fl = lo[0];", "  fh = hi[0];", "  need = 1;", "  sole = 0;", "  shift = 0.0;", "  sign = 1.0;",
-              "  margin = STACK_BIG;"]
-    for s, (operation, operand, side) in enumerate(shape.steps):
-        bounds += _bounds_step(operation, operand, s, side)
-    lines += bounds  # pass A: what the result depends on, from the bounds
+             "    known |= out_i ? 1 << i : 0;", "  }"] + _DECLARATIONS
+    lines += _bounds_pass(shape)
     lines += [
         "  need &= ~known;",
-        "  int read = need;",
         "  int list[STACK_N];",
         "  int count = 0;",
         "  for (int i = 0; i < STACK_N; ++i) {",
         "    list[count] = i;",
         "    count += (need >> i) & 1;",
         "  }",
-        "  leaf_level = -1;",
-        "  float nearest = STACK_BIG;",
-        "  vec4 c_lo[STACK_N];",
-        "  vec4 c_hi[STACK_N];",
-        "  int c_level[STACK_N];",
         "  for (int j = 0; j < count; ++j) {  /* the reads: as many trips as operands needed */",
         "    int i = list[j];",
         "    int lv;",
         "    vec4 a, b;",
-        "    float value = stack_read(i, p, probes, lv, a, b);",
-        "    v[i] = value;",
-        "    lo[i] = value;",
-        "    hi[i] = value;",
-        "    cv[i] = value;",
-        "    ct[i] = t;",
-        "    c_lo[i] = a;",
-        "    c_hi[i] = b;",
-        "    c_level[i] = lv;",
-        "    leaf_level = abs(value) < nearest ? lv : leaf_level;",
-        "    nearest = min(nearest, abs(value));",
+        "    v[i] = stack_read(i, (stack.op_to_u[i] * vec4(p, 1.0)).xyz, probes, lv, a, b);",
         "  }"]
-    lines += bounds  # pass B: the same on the values read, for the operand the field equals and how far
-    lines += [
-        "  one.operand = sole >= 0 && ((read >> sole) & 1) != 0 ? sole : -1;",
-        "  int o = max(one.operand, 0);",
-        "  one.level = c_level[o];",
-        "  one.lo = c_lo[o];",
-        "  one.hi = c_hi[o];",
-        "  one.shift = shift;",
-        "  one.sign = sign;",
-        "  one.reach = 0.5 * margin / stack.stack_f.z;",
-        "  for (int i = 0; i < STACK_N; ++i) {  /* a stand-in holds up to its box, where its operand starts */",
-        "    if (((known >> i) & 1) != 0) {",
-        "      one.reach = min(one.reach, gap[i] * stack.op_f[i].x * stack.op_f[i].z / stack.stack_f.x);",
-        "    }",
-        "  }",
-        "  for (int i = 0; i < STACK_N; ++i) {",
-        "    v[i] = (((read | known) >> i) & 1) != 0 ? v[i] : clamp(0.0, lo[i], hi[i]);",
-        "  }",
-        "  float f = v[0];"]
-    lines += [_value_step(operation, operand, s, side) for s, (operation, operand, side) in enumerate(shape.steps)]
-    lines += ["  return f;", "}", ""]
-    return "\n".join(lines)
+    return "\n".join(lines + _value_steps(shape, "need | known"))
+
+
+def _select(n: int, index: str, target: str, value: str) -> list[str]:
+    """GLSL writing ``value`` to ``target`` (with ``{k}`` for the element) at a runtime ``index``, without
+    indexing: each element by a compile-time index, so the arrays stay registers (llvmpipe spills a runtime-indexed
+    local array to memory)."""
+    return [f"  {target.format(k=k)} = {index} == {k} ? {value} : {target.format(k=k)};" for k in range(n)]
+
+
+def trip_function(shape: StackShape) -> str:
+    """``stack_trip(ro, rd, t, meets, probes, leaf_level, span, last, one, pending)``: the combined field at ray
+    parameter ``t`` (ray ``ro + t rd``, stack u) with one fetch.
+
+    What a ray keeps of its reads, small because llvmpipe carries a loop's state through memory once it outgrows
+    the registers (measured): per operand ``span[k]`` = (lowest corner, highest corner, t_in, t_out) of the leaf
+    read last (mesh units), which bounds the operand over the ray's span through that leaf, and beyond it widened by
+    the distance (1-Lipschitz); and ``last``, the whole leaf of the operand read last (``StackLeaf``), which gives
+    that operand's value over its span without a fetch. Far from its box an operand is its stand-in. The steps on
+    those bounds (:func:`_bounds_pass`) say what the result depends on; of those not known exactly, the first is
+    read (its leaf kept); ``pending`` names the ones still unknown (0: the value returned is the field). The march
+    calls it again at the same ``t`` until nothing is pending: its own loop carries the reads, for on llvmpipe a
+    loop of reads inside the march costs about as much again as a read (measured), and a read may settle that
+    the next operand is not needed after all.
+
+    ``one`` is the operand the field equals here, where the bounds say so and it is the one read (its leaf is at
+    hand then: the leaf solve's); ``leaf_level`` the level of the leaf read (the level view's colour).
+    """
+    n = len(shape.defines)
+    pick = f"(first >> {n - 1} & 1) != 0 ? {n - 1} : last.operand"
+    for k in reversed(range(n - 1)):
+        pick = f"(first >> {k} & 1) != 0 ? {k} : ({pick})"
+    lines = ["float stack_trip(vec3 ro, vec3 rd, float t, int meets, inout int probes, out int leaf_level,",
+             "                 inout vec4 span[STACK_N], inout StackLeaf last, out StackSole one, out int pending)",
+             "{", "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  float gap[STACK_N];",
+             "  vec3 p = ro + t * rd;",
+             "  int known = 0;",
+             "  /* the operand read last, exactly, where its leaf's span holds t */",
+             "  float kept = trilinear(last.lo, last.hi, clamp(last.l0 + t * last.l1, 0.0, 1.0));",
+             "  int exact = t >= last.ta && t <= last.tb ? 1 << last.operand : 0;"]
+    for k in range(n):  # unrolled here: every array index a constant, so the arrays stay registers
+        lines += [f"  {{  /* operand {k} */",
+                  f"    vec3 q = stack_box_gap({k}, (stack.op_to_u[{k}] * vec4(p, 1.0)).xyz);",
+                  f"    gap[{k}] = length(q);",
+                  f"    bool out_k = stack_outside({k}, q, meets);",
+                  f"    float d = min(max(max(span[{k}].z - t, t - span[{k}].w), 0.0) * stack.stack_f.z, STACK_BIG);",
+                  f"    bool exact_k = !out_k && ((exact >> {k}) & 1) != 0;",
+                  f"    v[{k}] = out_k ? stack_bound({k}, q) : kept * stack.op_f[{k}].z;",
+                  f"    lo[{k}] = out_k || exact_k ? v[{k}] : max(span[{k}].x - d, -STACK_BIG);",
+                  f"    hi[{k}] = out_k || exact_k ? v[{k}] : min(span[{k}].y + d, STACK_BIG);",
+                  f"    known |= out_k ? {1 << k} : 0;",
+                  "  }"]
+    lines += ["  exact &= ~known;"] + _DECLARATIONS
+    lines += _bounds_pass(shape)  # pass A: what the result depends on
+    lines += ["  need &= ~(known | exact);",
+              "  /* The operand to read: one needed and not known, the one read last only if no other is (the field",
+              "   * is likely to be the operand it was, and the leaf solve needs the leaf read last); where none is",
+              "   * needed, the one read last again (no change). */",
+              "  int others = need & ~(1 << last.operand);",
+              "  int first = others != 0 ? others : need;",
+              f"  int i = {pick};",
+              "  float value = stack_read_leaf(i, t, (stack.op_to_u[i] * vec4(ro, 1.0)).xyz,",
+              "                               (stack.op_to_u[i] * vec4(rd, 0.0)).xyz, probes, last);",
+              "  vec4 c_min = min(last.lo, last.hi);",
+              "  vec4 c_max = max(last.lo, last.hi);",
+              "  float scale = stack.op_f[i].z;",
+              "  vec4 kept_span = vec4(min(min(c_min.x, c_min.y), min(c_min.z, c_min.w)) * scale,",
+              "                        max(max(c_max.x, c_max.y), max(c_max.z, c_max.w)) * scale, last.ta, last.tb);",
+              "  /* known from here on */"]
+    lines += _select(n, "i", "span[{k}]", "kept_span")
+    lines += _select(n, "i", "v[{k}]", "value") + _select(n, "i", "lo[{k}]", "value")
+    lines += _select(n, "i", "hi[{k}]", "value")
+    lines += ["  exact |= 1 << i;", "  leaf_level = last.level;"]
+    lines += _bounds_pass(shape)  # pass B: on what is known now, for the operand the field equals and how far
+    lines += ["  pending = need & ~(known | exact);",
+              "  one.operand = sole == i ? sole : -1;",
+              "  one.leaf = last;",
+              "  one.shift = shift;", "  one.sign = sign;", "  one.reach = 0.5 * margin / stack.stack_f.z;",
+              "  float held;"]
+    for k in range(n):
+        lines += [f"  held = gap[{k}] * stack.op_f[{k}].x * stack.op_f[{k}].z / stack.stack_f.x;"
+                  "  /* a stand-in holds up to its box */",
+                  f"  one.reach = ((known >> {k}) & 1) != 0 ? min(one.reach, held) : one.reach;"]
+    return "\n".join(lines + _value_steps(shape, "exact | known"))
 
 
 def example_interfaces(iface: ProgramInterface, search_path=None) -> list[tuple[str, ProgramInterface]]:

@@ -31,17 +31,32 @@ float stack_shell(float f, float thickness, int side)
 
 float stack_morph(float f, float g, float t) { return (1.0 - t) * f + t * g; }
 
-/* The operand a stack's field equals near a point, where the steps say so (stack_field): the field is that
- * operand's times sign (-1: a cutter's), less shift, for reach (stack u) along the ray, and lo/hi/level are the corners and level of the leaf
- * it read there. operand -1: none (several operands shape the field here, or a shell or morph follows). */
+/* The leaf of one operand that a ray read last, kept along the ray (stack_trip): over the ray's span [ta, tb]
+ * through it the operand's field is the trilinear of its corners (lo, hi: the operand's own units) at the leaf
+ * coordinates l0 + t * l1, so reading it again there needs no fetch; beyond the span it lies within the corners'
+ * range, widened by the distance to the span (1-Lipschitz). A point read (outside the operand's cube, or an
+ * operand with sheets, whose field is not its corners' trilinear) has ta = tb = its t and every corner its
+ * value; an operand never read has ta = tb = -STACK_BIG (unbounded). */
+struct StackLeaf {
+  vec4 lo;
+  vec4 hi;
+  vec3 l0;
+  vec3 l1;
+  float ta;
+  float tb;
+  int level;
+  int operand;
+};
+
+/* The operand a stack's field equals near a point, where the steps say so (stack_trip): the field is that
+ * operand's times sign (-1: a cutter's), less shift, for reach (ray parameter) along the ray, and leaf is its
+ * leaf there. operand -1: none (several operands shape the field here, or a shell or morph follows). */
 struct StackSole {
   int operand;
   float sign;
   float shift;
   float reach;
-  int level;
-  vec4 lo;
-  vec4 hi;
+  StackLeaf leaf;
 };
 
 /* Bounds [lo, hi] of a step's result from bounds of its inputs (stack_field decides with them which operands it
