@@ -69,7 +69,8 @@ void main()
   float size = stack.stack_f.x;
   float inv_size = 1.0 / size;
   float eps = max(params.eps, 4.0e-7 * size);
-  int meets = stack_begin_ray(ro, rd, t0, t1);
+  vec2 enter[STACK_N]; /* where the ray enters and leaves each operand's box */
+  int meets = stack_begin_ray(ro, rd, t0, t1, enter);
   vec4 span[STACK_N]; /* what the ray keeps of its reads: stack_trip */
   for (int k = 0; k < STACK_N; ++k) {
     span[k] = vec4(0.0, 0.0, -STACK_BIG, -STACK_BIG); /* never read: its bound is everything */
@@ -95,6 +96,7 @@ void main()
   bool relaxing = params.relax != 0;
   StackSole last; /* the last step's sole operand: a hit there takes its normal from that leaf */
   last.operand = -1;
+  last.floor = -STACK_BIG;
   last.leaf = kept;
   float t_prev = t;
   float g_prev = -1.0;
@@ -108,7 +110,7 @@ void main()
     }
     StackSole one;
     int pending;
-    float g = stack_trip(ro, rd, t, meets, probes, level, span, kept, one, pending) - params.iso;
+    float g = stack_trip(ro, rd, t, meets, enter, probes, level, span, kept, one, pending) - params.iso;
     if (pending != 0) {
       continue; /* another operand to read at this point: the next trip */
     }
@@ -124,6 +126,15 @@ void main()
     if (g <= eps) {
       status = STACK_HIT;
       break;
+    }
+    if (one.floor - params.iso > eps && one.reach > 0.0) {
+      /* The field is a stand-in's, above any hit up to its box or until the decision changes: jump there (or
+       * take the sphere step, where it is longer). */
+      t += max(one.reach, params.step_scale * g * inv_size);
+      g_prev = -1.0;
+      r_prev = 0.0;
+      step = 0.0;
+      continue;
     }
 #if STACK_LEAF_SOLVE
     if (one.operand >= 0) { /* one operand's leaf is the field here: solve it, as the single-ADF tracer does */

@@ -137,6 +137,18 @@ def operand_library(text: str, defines: dict) -> str:
     return "\n".join(head) + "\n" + text
 
 
+def _begin_ray_operand(k: int, cutter: bool) -> str:
+    """``stack_begin_ray``'s lines for operand ``k`` (unrolled: constant indices keep the arrays in registers)."""
+    lines = [f"  meets = intersect_box((stack.op_to_u[{k}] * vec4(ro, 1.0)).xyz,",
+             f"                        (stack.op_to_u[{k}] * vec4(rd, 0.0)).xyz,",
+             f"                        stack.op_box_lo[{k}].xyz, stack.op_box_hi[{k}].xyz, a, b);",
+             f"  mask |= meets ? {1 << k} : 0;",
+             f"  enter[{k}] = meets ? vec2(a, b) : vec2(STACK_BIG);"]
+    if not cutter:  # the combined surface lies within the boxes of the operands that are not cutters
+        lines += ["  first = meets ? min(first, a) : first;", "  last = meets ? max(last, b) : last;"]
+    return "\n".join(lines) + "\n"
+
+
 def operand_functions(shape: StackShape) -> str:
     """``stack_read(i, p)``: operand ``i``'s field at a stack point (one query); ``stack_outside(i, q, meets)``
     and ``stack_bound(i, q)`` (``q``: the point's gap to the operand's box): where it may be stood in for, and
@@ -145,6 +157,7 @@ def operand_functions(shape: StackShape) -> str:
     skips = sum(1 << i for i, skip in enumerate(shape.skips) if skip)
     cutters = sum(1 << i for i, cutter in enumerate(shape.cutters) if cutter)
     leaf_solve = int(shape_defines(shape)["ADF_SHEETS"] == "0")
+    begin_ray_operands = "".join(_begin_ray_operand(k, shape.cutters[k]) for k in range(len(shape.defines)))
     return f"""const int STACK_N = {len(shape.defines)};
 const int STACK_SKIPS = {skips};
 const int STACK_CUTTERS = {cutters};
@@ -211,25 +224,18 @@ float stack_bound(int i, vec3 q)
 {{
   return ((STACK_CUTTERS >> i) & 1) != 0 ? {FAR} : (stack.op_f[i].w + length(q) * stack.op_f[i].x) * stack.op_f[i].z;
 }}
-int stack_begin_ray(vec3 ro, vec3 rd, inout float t0, inout float t1)
+int stack_begin_ray(vec3 ro, vec3 rd, inout float t0, inout float t1, out vec2 enter[STACK_N])
 {{
-  /* The operands whose boxes the ray meets; and where it can meet the surface at all: within the boxes of the
-   * operands that are not cutters (the combined surface lies in their union: every step keeps it there, and
-   * an operand with no box, one a morph reads, has the whole space as its box). */
+  /* The operands whose boxes the ray meets, and where it enters and leaves each (STACK_BIG: never); and where it
+   * can meet the surface at all: within the boxes of the operands that are not cutters (the combined surface
+   * lies in their union: every step keeps it there, and an operand with no box, one a morph reads, has the whole
+   * space as its box). */
   int mask = 0;
   float first = STACK_BIG;
   float last = -STACK_BIG;
-  for (int i = 0; i < STACK_N; ++i) {{
-    vec3 o = (stack.op_to_u[i] * vec4(ro, 1.0)).xyz;
-    vec3 d = (stack.op_to_u[i] * vec4(rd, 0.0)).xyz;
-    float a, b;
-    bool meets = intersect_box(o, d, stack.op_box_lo[i].xyz, stack.op_box_hi[i].xyz, a, b);
-    mask |= meets ? (1 << i) : 0;
-    bool positive = ((STACK_CUTTERS >> i) & 1) == 0;
-    first = meets && positive ? min(first, a) : first;
-    last = meets && positive ? max(last, b) : last;
-  }}
-  t0 = max(t0, first);
+  float a, b;
+  bool meets;
+{begin_ray_operands}  t0 = max(t0, first);
   t1 = min(t1, last);
   return mask;
 }}
@@ -369,8 +375,9 @@ def trip_function(shape: StackShape) -> str:
     pick = f"(first >> {n - 1} & 1) != 0 ? {n - 1} : last.operand"
     for k in reversed(range(n - 1)):
         pick = f"(first >> {k} & 1) != 0 ? {k} : ({pick})"
-    lines = ["float stack_trip(vec3 ro, vec3 rd, float t, int meets, inout int probes, out int leaf_level,",
-             "                 inout vec4 span[STACK_N], inout StackLeaf last, out StackSole one, out int pending)",
+    lines = ["float stack_trip(vec3 ro, vec3 rd, float t, int meets, vec2 enter[STACK_N], inout int probes,",
+             "                 out int leaf_level, inout vec4 span[STACK_N], inout StackLeaf last, out StackSole one,",
+             "                 out int pending)",
              "{", "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  float gap[STACK_N];",
              "  vec3 p = ro + t * rd;",
              "  int known = 0;",
@@ -415,11 +422,16 @@ def trip_function(shape: StackShape) -> str:
               "  one.operand = sole == i ? sole : -1;",
               "  one.leaf = last;",
               "  one.shift = shift;", "  one.sign = sign;", "  one.reach = 0.5 * margin / stack.stack_f.z;",
-              "  float held;"]
+              "  /* A stand-in the field may be: its box is ahead, where the ray enters it (from stack_begin_ray). */",
+              "  float ahead;"]
     for k in range(n):
-        lines += [f"  held = gap[{k}] * stack.op_f[{k}].x * stack.op_f[{k}].z / stack.stack_f.x;"
-                  "  /* a stand-in holds up to its box */",
-                  f"  one.reach = ((known >> {k}) & 1) != 0 ? min(one.reach, held) : one.reach;"]
+        lines += [f"  ahead = t <= enter[{k}].y ? max(enter[{k}].x - t, 0.0) : STACK_BIG;  /* past it: never */",
+                  f"  one.reach = ((known >> {k}) & 1) != 0 ? min(one.reach, ahead) : one.reach;"]
+    lines += ["  /* Where the field is a stand-in's, it is at least the stand-in's floor (the level at its box) less",
+              "   * the shift, until the decision changes or its box begins (one.reach): the march may jump there. */",
+              "  one.floor = -STACK_BIG;"]
+    lines += [f"  one.floor = sole == {k} && ((known >> {k}) & 1) != 0 && sign > 0.0 ? "
+              f"stack.op_f[{k}].w * stack.op_f[{k}].z - shift : one.floor;" for k in range(n) if not shape.cutters[k]]
     return "\n".join(lines + _value_steps(shape, "exact | known"))
 
 

@@ -50,12 +50,15 @@ struct StackLeaf {
 
 /* The operand a stack's field equals near a point, where the steps say so (stack_trip): the field is that
  * operand's times sign (-1: a cutter's), less shift, for reach (ray parameter) along the ray, and leaf is its
- * leaf there. operand -1: none (several operands shape the field here, or a shell or morph follows). */
+ * leaf there. operand -1: none (several operands shape the field here, or a shell or morph follows). floor: where
+ * the field is an operand's stand-in (far from its box), a lower bound of the field for reach on (-STACK_BIG
+ * elsewhere). */
 struct StackSole {
   int operand;
   float sign;
   float shift;
   float reach;
+  float floor;
   StackLeaf leaf;
 };
 
