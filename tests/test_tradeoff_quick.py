@@ -1,6 +1,6 @@
 """The trade-off benchmark's quick mode runs end to end, so the committed script never rots.
 
-It sweeps two meshes (suzanne, sphere) x 3 kinds x levels 5-6 x 2 thresholds,
+It sweeps two meshes (suzanne, sphere) x 3 kinds x levels 5-6 at one threshold,
 with the dense-grid and Blender peers, renders through the headless GL
 renderer (llvmpipe), and writes rows, plots and the report into a tmp dir.
 """

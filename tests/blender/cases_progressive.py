@@ -19,9 +19,10 @@ def _print(*parts):
 @draws
 @heavy
 def case_progressive_build(tmp):
-    """Suzanne, Spot and the bunny at level 8 (on today's Blender, 5.3 on Vulkan; Suzanne alone on the other runs:
-    the builds are the core's, the same everywhere, and took most of the suite's time): level 4 drawn first (time
-    printed), then 6, then 8 stored; the result is the plain build's (its time printed too); a cancel at level 6
+    """Suzanne and the bunny at level 8 (on today's Blender, 5.3 on Vulkan; Suzanne alone on the other runs: the
+    builds are the core's, the same everywhere, and took most of the suite's time; Spot, between the two in size,
+    added 15 s of Vulkan draws and nothing the two do not cover): level 4 drawn first (time printed), then 6, then
+    8 stored; the result is the plain build's (its time printed too); a cancel at level 6
     keeps the previous ADF and draws it again."""
     import os
     import time
@@ -40,7 +41,7 @@ def case_progressive_build(tmp):
     fresh_scene()
     cam = add_camera((2.6, -5.6, 2.0))
     today = bpy.app.version[:2] >= (5, 3) and os.environ.get("VK_ICD_FILENAMES") != "/none"
-    for filename in ("suzanne.obj", "spot.obj", "stanford-bunny.obj") if today else ("suzanne.obj",):
+    for filename in ("suzanne.obj", "stanford-bunny.obj") if today else ("suzanne.obj",):
         obj = add_shared_mesh(filename)
         lo, hi = np.array(obj.bound_box).min(axis=0), np.array(obj.bound_box).max(axis=0)
         from overlay_scene import aim
