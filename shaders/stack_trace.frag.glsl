@@ -72,8 +72,10 @@ void main()
   vec2 enter[STACK_N]; /* where the ray enters and leaves each operand's box */
   int meets = stack_begin_ray(ro, rd, t0, t1, enter);
   vec4 span[STACK_N]; /* what the ray keeps of its reads: stack_trip */
+  vec2 at[STACK_N];
   for (int k = 0; k < STACK_N; ++k) {
     span[k] = vec4(0.0, 0.0, -STACK_BIG, -STACK_BIG); /* never read: its bound is everything */
+    at[k] = vec2(0.0, -STACK_BIG);
   }
   StackLeaf kept;
   kept.lo = vec4(0.0);
@@ -110,7 +112,7 @@ void main()
     }
     StackSole one;
     int pending;
-    float g = stack_trip(ro, rd, t, meets, enter, probes, level, span, kept, one, pending) - params.iso;
+    float g = stack_trip(ro, rd, t, meets, enter, probes, level, span, at, kept, one, pending) - params.iso;
     if (pending != 0) {
       continue; /* another operand to read at this point: the next trip */
     }

@@ -354,14 +354,15 @@ def _select(n: int, index: str, target: str, value: str) -> list[str]:
 
 
 def trip_function(shape: StackShape) -> str:
-    """``stack_trip(ro, rd, t, meets, probes, leaf_level, span, last, one, pending)``: the combined field at ray
-    parameter ``t`` (ray ``ro + t rd``, stack u) with one fetch.
+    """``stack_trip(ro, rd, t, meets, enter, probes, leaf_level, span, at, last, one, pending)``: the combined field
+    at ray parameter ``t`` (ray ``ro + t rd``, stack u) with one fetch.
 
     What a ray keeps of its reads, small because llvmpipe carries a loop's state through memory once it outgrows
     the registers (measured): per operand ``span[k]`` = (lowest corner, highest corner, t_in, t_out) of the leaf
     read last (mesh units), which bounds the operand over the ray's span through that leaf, and beyond it widened by
-    the distance (1-Lipschitz); and ``last``, the whole leaf of the operand read last (``StackLeaf``), which gives
-    that operand's value over its span without a fetch. Far from its box an operand is its stand-in. The steps on
+    the distance (1-Lipschitz); ``at[k]`` = (value, t) of its last read, exact on a later trip at the same point;
+    and ``last``, the whole leaf of the operand read last (``StackLeaf``), which gives that operand's value over
+    its span without a fetch. Far from its box an operand is its stand-in. The steps on
     those bounds (:func:`_bounds_pass`) say what the result depends on; of those not known exactly, the first is
     read (its leaf kept); ``pending`` names the ones still unknown (0: the value returned is the field). The march
     calls it again at the same ``t`` until nothing is pending: its own loop carries the reads, for on llvmpipe a
@@ -376,8 +377,8 @@ def trip_function(shape: StackShape) -> str:
     for k in reversed(range(n - 1)):
         pick = f"(first >> {k} & 1) != 0 ? {k} : ({pick})"
     lines = ["float stack_trip(vec3 ro, vec3 rd, float t, int meets, vec2 enter[STACK_N], inout int probes,",
-             "                 out int leaf_level, inout vec4 span[STACK_N], inout StackLeaf last, out StackSole one,",
-             "                 out int pending)",
+             "                 out int leaf_level, inout vec4 span[STACK_N], inout vec2 at[STACK_N],",
+             "                 inout StackLeaf last, out StackSole one, out int pending)",
              "{", "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  float gap[STACK_N];",
              "  vec3 p = ro + t * rd;",
              "  int known = 0;",
@@ -390,15 +391,17 @@ def trip_function(shape: StackShape) -> str:
                   f"    gap[{k}] = length(q);",
                   f"    bool out_k = stack_outside({k}, q, meets);",
                   f"    float d = min(max(max(span[{k}].z - t, t - span[{k}].w), 0.0) * stack.stack_f.z, STACK_BIG);",
-                  f"    bool exact_k = !out_k && ((exact >> {k}) & 1) != 0;",
-                  f"    v[{k}] = out_k ? stack_bound({k}, q) : kept * stack.op_f[{k}].z;",
+                  f"    bool here = at[{k}].y == t;  /* read at this very point, on an earlier trip */",
+                  f"    bool exact_k = !out_k && (here || ((exact >> {k}) & 1) != 0);",
+                  f"    v[{k}] = out_k ? stack_bound({k}, q) : (here ? at[{k}].x : kept * stack.op_f[{k}].z);",
                   f"    lo[{k}] = out_k || exact_k ? v[{k}] : max(span[{k}].x - d, -STACK_BIG);",
                   f"    hi[{k}] = out_k || exact_k ? v[{k}] : min(span[{k}].y + d, STACK_BIG);",
                   f"    known |= out_k ? {1 << k} : 0;",
+                  f"    exact |= exact_k ? {1 << k} : 0;",
                   "  }"]
     lines += ["  exact &= ~known;"] + _DECLARATIONS
     lines += _bounds_pass(shape)  # pass A: what the result depends on
-    lines += ["  need &= ~(known | exact);",
+    lines += ["  need &= ~(known | exact);", "  int wanted = need;",
               "  /* The operand to read: one needed and not known, the one read last only if no other is (the field",
               "   * is likely to be the operand it was, and the leaf solve needs the leaf read last); where none is",
               "   * needed, the one read last again (no change). */",
@@ -413,12 +416,15 @@ def trip_function(shape: StackShape) -> str:
               "  vec4 kept_span = vec4(min(min(c_min.x, c_min.y), min(c_min.z, c_min.w)) * scale,",
               "                        max(max(c_max.x, c_max.y), max(c_max.z, c_max.w)) * scale, last.ta, last.tb);",
               "  /* known from here on */"]
-    lines += _select(n, "i", "span[{k}]", "kept_span")
+    lines += _select(n, "i", "span[{k}]", "kept_span") + _select(n, "i", "at[{k}]", "vec2(value, t)")
     lines += _select(n, "i", "v[{k}]", "value") + _select(n, "i", "lo[{k}]", "value")
     lines += _select(n, "i", "hi[{k}]", "value")
     lines += ["  exact |= 1 << i;", "  leaf_level = last.level;"]
     lines += _bounds_pass(shape)  # pass B: on what is known now, for the operand the field equals and how far
-    lines += ["  pending = need & ~(known | exact);",
+    # Pass B needs no operand pass A did not (its bounds are narrower; every step is monotone in them), but an
+    # operand kept exact across trips is its corners' trilinear again, which may differ from the read by an ulp
+    # and flip a decision made at its very edge: without the intersection two trips could undo each other.
+    lines += ["  pending = need & wanted & ~(known | exact);",
               "  one.operand = sole == i ? sole : -1;",
               "  one.leaf = last;",
               "  one.shift = shift;", "  one.sign = sign;", "  one.reach = 0.5 * margin / stack.stack_f.z;",
