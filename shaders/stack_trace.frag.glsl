@@ -1,22 +1,26 @@
 /* Tracing an ADF operation stack's combined field (adf_addon/fields/stack.py), live: each operand is its stored
  * pack in the shared textures (adf_addon/gpu/stack_pack.py), read in its own object space through
  * stack.op_to_u, so moving an operand or scrubbing a step's number redraws without a rebuild. The generated
- * bodies before this one (adf_addon/shading/stack_program.py) hold the query library for any operand and
- * stack_field(p), the steps unrolled, reading only the operands a point depends on.
+ * bodies before this one (adf_addon/shading/stack_program.py) hold the query library for any operand,
+ * stack_trip (the field at a point with at most one read: the steps unrolled, reading only the operands the
+ * value depends on) and stack_field (the same with every read at once, for normals).
  *
  * Space: the stack's u space, the unit cube of the combined field's bounding cube (stack.stack_f.x mesh units
  * across, in the base object's space); params is the single-ADF tracer's block, for that cube.
  *
  * The combined field is a lower bound of the distance to the combined surface (every step is 1-Lipschitz, and an
- * operand far from its box is replaced by a lower bound), so a sphere step params.step_scale * f is safe. Where
- * stack_field says one operand is the field for a stretch of the ray, that operand's leaf is solved for the hit
- * (stack_leaf_solve, the single-ADF tracer's leaf solve); elsewhere (a blend's fillet, a cut's wall) the ray
- * takes sphere steps, relaxed where the field falls slowly, and a ray grazing a wall takes many, so the host gives
- * the stack STACK_ITERATIONS times the iteration cap (adf_addon/shading/stack_params.py). A hit is where f - iso
- * comes within eps; a ray that starts inside (the near plane cuts the solid) hits at once. Rays search only the
- * boxes of the operands that are not cutters, and operands whose boxes a ray misses cost it no texture fetch
- * (stack_begin_ray). Views: shaded, iterations (the heat map), levels (the level of the leaf of the operand
- * nearest its own surface), normals (that leaf's gradient, or the combined field's central differences). */
+ * operand far from its box is replaced by a lower bound), so a sphere step params.step_scale * f is safe. Each
+ * trip of the loop reads at most one operand; while one the value depends on is unread, the next trip stays at
+ * the same point (a loop of reads inside this loop cost as much again as a read on llvmpipe). Where stack_trip
+ * says one operand is the field for a stretch of the ray, that operand's leaf, kept from its read, is solved for
+ * the hit (stack_leaf_solve, the single-ADF tracer's leaf solve); where a stand-in is the field, the ray jumps to
+ * the operand's box; elsewhere (a blend's fillet, a cut's wall) it takes sphere steps, relaxed where the field
+ * falls slowly, and a ray grazing a wall takes many, so the host gives the stack STACK_ITERATIONS times the
+ * iteration cap, counted in trips (adf_addon/shading/stack_params.py). A hit is where f - iso comes within eps;
+ * a ray that starts inside (the near plane cuts the solid) hits at once. Rays search only the boxes of the
+ * operands that are not cutters, and operands whose boxes a ray misses cost it no texture fetch
+ * (stack_begin_ray). Views: shaded, iterations (the heat map: field evaluations, not trips), levels (the level of
+ * the leaf the hit reads), normals (that leaf's gradient, or the combined field's central differences). */
 
 const int STACK_HIT = 1;
 const int STACK_MISS = 2;

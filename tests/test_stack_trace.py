@@ -276,3 +276,26 @@ def test_iterations_and_levels_views_on_a_stack(shapes):
     expected = np.array([iteration_color(c, 4 * 64) for c in counts[:200]])[:, :3] * 255
     assert np.abs(heat.color[hit][:200, :3].astype(float) - expected).max() <= 2
     live.release()
+
+
+def test_a_trip_reads_one_operand_and_no_ray_runs_out(shapes):
+    """The march reads at most one operand per trip, and calls the field again at the same point while an
+    operand it depends on is unread; three needed at once must not evict one another (a ray that did ran into
+    the trip cap, drawn as a miss), nor may an operand's value kept across trips, an ulp from its read, flip a
+    decision back and forth."""
+    require_gl()
+    from adf_addon.gl.stack_renderer import StackRenderer
+
+    ops = (Operand(shapes["sphere"]), Operand(shapes["torus"], _moved(0.8, 0.0, 0.2)),
+           Operand(shapes["box"], _moved(-0.9, 0.2, -0.3)), Operand(shapes["cylinder"]))
+    stacks = [Stack(ops[:2], (Step("union", 1, blend=0.15),)),
+              Stack(ops, (Step("union", 1, blend=0.15), Step("union", 2), Step("difference", 3)))]
+    for stack in stacks:
+        live = StackRenderer(stack)
+        for view in ("iso", "front", "top"):
+            image = live.render(_camera(live.frame, view), (256, 256))
+            assert not (image.status == 3).any(), (len(stack.operands), view)
+            seen = image.status > 0
+            # probes: one or two fetches per read of a brick pack; reads: at most one per trip
+            assert image.stats[..., 1][seen].sum() <= 3 * image.stats[..., 0][seen].sum() * len(stack.operands)
+        live.release()

@@ -9,10 +9,13 @@ numbers). What depends on the stack is generated here and goes in before ``stack
   union of the operands' query paths (:mod:`.query_paths`). One copy serves every operand: a CPU rasteriser
   (llvmpipe) runs both sides of every branch, so per-operand copies behind branches would all run at every
   step, while a loop runs only as often as some pixel of its group needs it;
-- ``stack_read`` (one operand's field at a stack point), ``stack_outside`` / ``stack_bound`` (where an operand
-  may be stood in for, and by what: :func:`adf_addon.fields.stack.skip_margins`), ``stack_begin_ray``;
-- ``stack_field(p)``: the steps, unrolled, first on bounds of the operands' values (which operands can change
-  the result here?), then, after reading only those, on the values (:func:`steps_function`).
+- ``stack_read`` / ``stack_read_leaf`` (one operand's field at a point, and the leaf to keep along the ray),
+  ``stack_outside`` / ``stack_bound`` (where an operand may be stood in for, and by what:
+  :func:`adf_addon.fields.stack.skip_margins`), ``stack_begin_ray`` (which boxes a ray meets, and where);
+- ``stack_trip``: the field at one point of the march with at most one read, the steps unrolled, first on bounds
+  of the operands' values (which operands can change the result here?), then on the values
+  (:func:`trip_function`); ``stack_field``: the same reading every needed operand in one call, for the normal's
+  central differences (:func:`steps_function`).
 
 The shape (the step operations, which operands they read, the operands' query paths) is compiled in; every
 number (matrices, blend radii, distances, thicknesses, t) is a uniform, so moving an operand or scrubbing t

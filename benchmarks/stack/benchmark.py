@@ -129,8 +129,8 @@ def report(doc: dict) -> str:
               f"{'met' if lowest >= 0.995 else '**not met**'}.",
               f"- Why the frames cost more: the same ADF as a one-operand stack takes "
               f"{min(r['ratio_to_sphere'] for r in one):.2f}–{max(r['ratio_to_sphere'] for r in one):.2f}× the "
-              "single-ADF tracer's frame at about the same iterations (the stack's per-step bookkeeping: bounds "
-              "of every operand, the loop of reads, the leaf solve's set-up), and the stacks take "
+              "single-ADF tracer's frame at about the same iterations (the stack's bookkeeping on every trip of "
+              "its march: bounds of every operand, one read, the leaf solve), and the stacks take "
               f"{min(steps):.1f}–{max(steps):.1f}× their bakes' iterations per hit, "
               "where no single operand is the field (a blend's fillet, the cut's walls: sphere steps "
               f"there). Reading only the operands a point depends on, 4 operands take {four_over_two:.2f}× the "
