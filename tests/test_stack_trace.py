@@ -299,3 +299,24 @@ def test_a_trip_reads_one_operand_and_no_ray_runs_out(shapes):
             # probes: one or two fetches per read of a brick pack; reads: at most one per trip
             assert image.stats[..., 1][seen].sum() <= 3 * image.stats[..., 0][seen].sum() * len(stack.operands)
         live.release()
+
+
+def test_a_sheet_operand_reads_points_and_draws_what_the_single_tracer_draws():
+    """An operand with sheet leaves has no leaf solve (its field is not its corners' trilinear): every read is a
+    point read, kept only at that point. Its one-operand stack draws the single-ADF tracer's picture."""
+    require_gl()
+    from adf_addon.gl.renderer import TraceRenderer
+    from adf_addon.gl.stack_renderer import StackRenderer
+    from benchmarks.sheets import scenes
+
+    disc = build(scenes.tilted_disc(), BuildParams(kind="surface", max_level=LEVEL))
+    assert disc.info["sheets"]["sheet_leaves"] > 0
+    live = StackRenderer(Stack((Operand(disc),), ()))
+    assert "#define STACK_LEAF_SOLVE 0" in dict(live.prog.iface.generated_fragment)["stack operands and steps"]
+    single = TraceRenderer(disc, layout="auto")
+    for view in ("iso", "front", "top"):
+        camera = _camera(live.frame, view)
+        image = live.render(camera, SIZE)
+        assert not (image.status == 3).any()
+        assert _iou(image.hit_mask, single.render(camera, SIZE).hit_mask) >= 0.99
+    live.release()
