@@ -32,27 +32,13 @@ def register(sub) -> None:
     _bake_options(c)
     c.set_defaults(func=combine_command)
 
-    o = sub.add_parser("offset", help="grow (positive) or shrink (negative) an ADF's surface, baked")
-    o.add_argument("adf", help="ADF .npz")
-    o.add_argument("distance", type=float, help="offset distance, mesh units (positive grows)")
-    o.add_argument("-o", "--output", required=True, help="output ADF .npz")
-    _bake_options(o)
-    o.set_defaults(func=offset_command)
-
-    s = sub.add_parser("shell", help="hollow an ADF to a wall thickness, baked")
-    s.add_argument("adf", help="ADF .npz")
-    s.add_argument("thickness", type=float, help="wall thickness, mesh units (> 0)")
+    _one_adf_parser(sub, "offset", "grow (positive) or shrink (negative) an ADF's surface, baked", "distance",
+                    "offset distance, mesh units (positive grows)", offset_command)
+    s = _one_adf_parser(sub, "shell", "hollow an ADF to a wall thickness, baked", "thickness",
+                        "wall thickness, mesh units (> 0)", shell_command)
     s.add_argument("--side", choices=["inward", "outward", "centred"], default="inward")
-    s.add_argument("-o", "--output", required=True, help="output ADF .npz")
-    _bake_options(s)
-    s.set_defaults(func=shell_command)
-
-    r = sub.add_parser("round", help="round an ADF: out by a radius and back in (fills creases and gaps), baked")
-    r.add_argument("adf", help="ADF .npz")
-    r.add_argument("radius", type=float, help="rounding radius, mesh units (> 0)")
-    r.add_argument("-o", "--output", required=True, help="output ADF .npz")
-    _bake_options(r)
-    r.set_defaults(func=round_command)
+    _one_adf_parser(sub, "round", "round an ADF: out by a radius and back in (fills creases and gaps), baked",
+                    "radius", "rounding radius, mesh units (> 0)", round_command)
 
     m = sub.add_parser("morph", help="blend two ADFs' fields, (1 - t) A + t B, baked")
     m.add_argument("a", help="ADF .npz at t = 0")
@@ -70,6 +56,17 @@ def _bake_options(p) -> None:
     p.add_argument("--kind", choices=["global", "boundary", "surface"], default=None,
                    help="ADF kind (default: the first operand's)")
     p.add_argument("--json", action="store_true", help="print the stats as JSON (with error_vs_field)")
+
+
+def _one_adf_parser(sub, name: str, help_text: str, value: str, value_help: str, func):
+    """A subcommand that reads one ADF and one number and writes the baked result; returns its parser."""
+    p = sub.add_parser(name, help=help_text)
+    p.add_argument("adf", help="ADF .npz")
+    p.add_argument(value, type=float, help=value_help)
+    p.add_argument("-o", "--output", required=True, help="output ADF .npz")
+    _bake_options(p)
+    p.set_defaults(func=func)
+    return p
 
 
 def _operands(paths: list[str], transforms: str | None) -> list:

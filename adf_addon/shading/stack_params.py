@@ -25,9 +25,9 @@ MAX_STEPS = 16
 CUBE_PAD = 0.05
 #: The stack tracer's iteration cap is this many times the settings' (the single-ADF tracer's): where no single
 #: operand is the field (a blend, a cut's wall seen along it) it takes sphere steps, and a ray grazing a cut wall
-#: steps by its distance to the wall (measured on a 4-operand stack at level
-#: 7 from above, 512^2: 1,103 rays capped at 64, 52 at 256, IoU against the bake 0.979 -> 0.996). The cap counts
-#: the march's trips: a step, or one more read at the same point.
+#: steps by its distance to the wall (measured on a 4-operand stack at level 7 from above, 512^2: 1,103 rays
+#: capped at 64, 52 at 256, IoU against the bake 0.979 -> 0.996). The cap counts the march's trips: a step, or
+#: one more read at the same point.
 STACK_ITERATIONS = 4
 #: A box that stands in for "never replace this operand": every point is inside it.
 NO_SKIP_BOX = (np.full(3, -1.0e30), np.full(3, 1.0e30))

@@ -382,7 +382,7 @@ def trip_function(shape: StackShape) -> str:
     lines = ["float stack_trip(vec3 ro, vec3 rd, float t, int meets, vec2 enter[STACK_N], inout int probes,",
              "                 out int leaf_level, inout vec4 span[STACK_N], inout vec2 at[STACK_N],",
              "                 inout StackLeaf last, out StackSole one, out int pending)",
-             "{", "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  float gap[STACK_N];",
+             "{", "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];",
              "  vec3 p = ro + t * rd;",
              "  int known = 0;",
              "  /* the operand read last, exactly, where its leaf's span holds t */",
@@ -391,7 +391,6 @@ def trip_function(shape: StackShape) -> str:
     for k in range(n):  # unrolled here: every array index a constant, so the arrays stay registers
         lines += [f"  {{  /* operand {k} */",
                   f"    vec3 q = stack_box_gap({k}, (stack.op_to_u[{k}] * vec4(p, 1.0)).xyz);",
-                  f"    gap[{k}] = length(q);",
                   f"    bool out_k = stack_outside({k}, q, meets);",
                   f"    float d = min(max(max(span[{k}].z - t, t - span[{k}].w), 0.0) * stack.stack_f.z, STACK_BIG);",
                   f"    bool here = at[{k}].y == t;  /* read at this very point, on an earlier trip */",

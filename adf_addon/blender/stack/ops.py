@@ -5,7 +5,7 @@ cannot be used is an error and nothing changes. It bakes in a worker thread with
 (nothing changes then either), like Build ADF; from a script or in background mode it bakes synchronously. The
 baked ADF replaces the object's own on its mesh, marked as baked (:data:`..store.BAKED_KEY` in its settings), and the
 steps are removed, as applying a modifier does. A baked ADF no longer matches the mesh: the status says so and
-Build ADF refuses to replace it (:func:`..store.is_baked`) until it is deleted.
+Build ADF refuses to replace it (:func:`..store.holds_bake`) until it is deleted.
 """
 
 from __future__ import annotations
