@@ -83,3 +83,38 @@ def test_two_pass_sign_is_the_exact_winding_numbers(real_meshes):
     print("reference signs the exact value overturned:", disagreed)
     print("points given the exact winding number:", rechecked)
     assert rechecked["stanford-bunny.obj"] > 0, "the second pass must be exercised by an open scan"
+
+
+def test_collinear_rim_edges_make_one_cap_triangle_and_the_same_winding_number():
+    """A mesh subdivided by midpoints has straight runs of rim edges: the caps fan each run as one triangle
+    (4 subdivided edges per original one, twice subdivided), and their winding number is the unmerged fan's
+    up to an integer (the only part the exact sign reads)."""
+    import trimesh
+
+    import adf_addon.core.winding_bound as wb
+
+    box = trimesh.creation.box()
+    faces = box.faces[2:]  # one square face removed: a rim of 4 edges
+    v, f = box.vertices, faces
+    for _ in range(2):
+        v, f = trimesh.remesh.subdivide(v, f)
+    bound = wb.WindingBound(np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int64))
+    assert len(bound.edges) == 16 and len(bound.rims.cap_faces) == 4
+    p = np.random.default_rng(5).uniform(-1.0, 1.0, (5000, 3))
+    merged = bound.cap_winding(p)
+    unmerged = wb.WindingBound(np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int64))
+    keep = wb._merge_collinear
+    try:
+        wb._merge_collinear = lambda vertices, start, stop, rim: (start, stop, rim)
+        plain = unmerged.cap_winding(p)
+    finally:
+        wb._merge_collinear = keep
+    assert len(unmerged.rims.cap_faces) == 16
+    gap = merged - plain
+    assert np.abs(gap - np.rint(gap)).max() < 1e-12
+    # A bent rim (not collinear) keeps its edges.
+    bent = np.asarray(v, dtype=np.float64).copy()
+    on_rim = np.unique(bound.edges)
+    midway = on_rim[(np.abs(np.abs(bent[on_rim]) - 0.5) > 1e-9).any(axis=1)][0]  # not one of the 4 corners
+    bent[midway] += 0.01 * (bent[midway] - bound.rims.centres[0])
+    assert len(wb.WindingBound(bent, np.asarray(f, dtype=np.int64)).rims.cap_faces) > 4

@@ -95,6 +95,55 @@ class Rims:
         return bound
 
 
+#: A rim vertex lies on the segment of its neighbours when the triangle they make has at most this area
+#: relative to the segment's squared length (rounding, not geometry: a subdivided edge's midpoints are
+#: about 1e-16 off).
+COLLINEAR = 1e-12
+
+
+def _merge_collinear(v: np.ndarray, start: np.ndarray, stop: np.ndarray, rim: np.ndarray):
+    """``(start, stop, rim)`` of directed rim edges (K,) with each run of collinear edges made one edge.
+
+    A cap's fan triangles over a straight run u → m → w are coplanar and together the triangle over
+    u → w, so they have the same winding number (up to the sliver a rounded midpoint makes, of relative
+    area :data:`COLLINEAR`; a jump of 1 across it is an integer, which :meth:`WindingBound.cap_winding`'s
+    caller discards). A mesh subdivided by midpoints has 2^k collinear edges per original rim edge: the
+    caps' cost per point falls by that. Only a vertex that starts exactly one edge and ends exactly one
+    is merged through.
+    """
+    n = len(v)
+    out_count = np.bincount(start, minlength=n)
+    in_count = np.bincount(stop, minlength=n)
+    out_edge = np.full(n, -1, dtype=np.int64)
+    in_edge = np.full(n, -1, dtype=np.int64)
+    out_edge[start] = np.arange(len(start))
+    in_edge[stop] = np.arange(len(stop))
+    candidate = np.flatnonzero((out_count == 1) & (in_count == 1))
+    u, w = start[in_edge[candidate]], stop[out_edge[candidate]]
+    ok = rim[in_edge[candidate]] == rim[out_edge[candidate]]
+    a, m, b = v[u], v[candidate], v[w]
+    chord = b - a
+    length2 = (chord * chord).sum(axis=1)
+    area2 = np.linalg.norm(np.cross(m - a, chord), axis=1)
+    ok &= (area2 <= COLLINEAR * length2) & (((m - a) * chord).sum(axis=1) > 0.0) & (((b - m) * chord).sum(axis=1) > 0.0)
+    through = np.zeros(n, dtype=bool)
+    through[candidate[ok]] = True
+    if not through.any():
+        return start, stop, rim
+    # Follow each edge's end through merged vertices to the first kept one (pointer jumping).
+    ahead = np.arange(n)
+    ahead[through] = stop[out_edge[through]]
+    for _ in range(64):
+        nxt = ahead[ahead]
+        if np.array_equal(nxt, ahead):
+            break
+        ahead = nxt
+    else:
+        return start, stop, rim  # a loop of merged vertices only: not a rim (kept as it is)
+    head = ~through[start]
+    return start[head], ahead[stop[head]], rim[head]
+
+
 def fan_areas(apex: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(E,) areas of the triangles (apex, a_i, b_i); ``apex`` (3,) or (E, 3), ``a`` and ``b`` (E, 3)."""
     return 0.5 * np.linalg.norm(np.cross(a - apex, b - apex), axis=1)
@@ -200,12 +249,14 @@ class WindingBound:
         np.maximum.at(radii, rim, np.linalg.norm(ends - centres[rim][:, None, :], axis=2).max(axis=1))
         apex = centres[rim]
         areas = np.bincount(rim, weights=self.weights * fan_areas(apex, ends[:, 0], ends[:, 1]), minlength=len(ids))
-        # The fan triangle of a net edge a → b is (apex, b, a), once per unit of multiplicity: the caps'
-        # boundary is minus the mesh's, so mesh and caps together are closed.
+        # The fan triangle of a net edge s → t (the mesh's direction) is (apex, t, s), once per unit of
+        # multiplicity: the caps' boundary is minus the mesh's, so mesh and caps together are closed.
         times = np.rint(self.weights).astype(np.int64)
-        forward = np.repeat(self._net > 0, times)[:, None]
-        a, b = np.repeat(ends[:, 0], times, axis=0), np.repeat(ends[:, 1], times, axis=0)
-        tri = np.stack([np.repeat(apex, times, axis=0), np.where(forward, b, a), np.where(forward, a, b)], axis=1)
+        start = np.where(self._net > 0, edges[:, 0], edges[:, 1])
+        stop = np.where(self._net > 0, edges[:, 1], edges[:, 0])
+        start, stop, rim = np.repeat(start, times), np.repeat(stop, times), np.repeat(rim, times)
+        start, stop, rim = _merge_collinear(v, start, stop, rim)
+        tri = np.stack([centres[rim], v[stop], v[start]], axis=1)
         return Rims(centres, radii, areas, np.ascontiguousarray(tri.reshape(-1, 3)),
                     np.arange(3 * len(tri), dtype=np.int64).reshape(-1, 3))
 
