@@ -461,12 +461,9 @@ def _classify_sheets(previous, previous_mesh, mesh, distance, match, reuse, para
     centroid = v[f].mean(axis=1)
     again = (match < 0) | ~reuse._same_field(centroid, offset, np.zeros(len(f)))
     idx = np.flatnonzero(again)
-    inside = np.ones((len(f), 2), dtype=bool)  # only the count and the faces are read downstream
     if len(idx):
-        probed = detect(Mesh(v, f[idx]), distance, offset)
-        faces[idx] = probed.faces
-        inside[idx] = probed.inside
-    sheets = Sheets(faces=faces, inside=inside, offset=float(offset))
+        faces[idx] = detect(Mesh(v, f[idx]), distance, offset).faces
+    sheets = Sheets(faces=faces, offset=float(offset))
     memo = distance.__dict__.setdefault("_sheet_fields", {})
     memo[(float(thickness), float(offset))] = (SheetField(distance, sheets, thickness) if sheets.count
                                                else distance, sheets)

@@ -64,13 +64,11 @@ class Sheets:
     """Which triangles of a mesh are sheets.
 
     Attributes:
-        faces: (F,) bool, True for a sheet triangle.
-        inside: (F, 2) bool: is the front / back probe inside (winding number > 0.5)?
+        faces: (F,) bool, True for a sheet triangle (neither of its two probes inside).
         offset: probe distance from the centroid along the normal, mesh units.
     """
 
     faces: np.ndarray
-    inside: np.ndarray
     offset: float
 
     @property
@@ -123,10 +121,15 @@ def detect(mesh: Mesh, distance: SignedDistance, offset: float) -> Sheets:
     normal = np.cross(b - a, c - a)
     normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
     centroid = (a + b + c) / 3.0
-    probes = np.concatenate([centroid + offset * normal, centroid - offset * normal])
-    # The oracle's own two-pass sign test (coarse winding number, reference accuracy near 0.5).
-    inside = distance.inside(distance._local(probes)).reshape(2, -1).T
-    return Sheets(faces=~inside.any(axis=1), inside=inside, offset=float(offset))
+    # The oracle's own two-pass sign test (coarse winding number, reference accuracy near 0.5). The back
+    # probe first: on a consistently oriented surface it is inside for nearly every triangle, which is then
+    # no sheet, and only the rest probe their front (half the winding numbers: 1.2 s of 2.4 s on 1.1 M
+    # triangles, measured).
+    sheet = ~distance.inside(distance._local(centroid - offset * normal))
+    ask = np.flatnonzero(sheet)
+    if len(ask):
+        sheet[ask] = ~distance.inside(distance._local(centroid[ask] + offset * normal[ask]))
+    return Sheets(faces=sheet, offset=float(offset))
 
 
 def resolve_thickness(thickness: float | None, finest_cell: float) -> float:

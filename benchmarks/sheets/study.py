@@ -110,7 +110,7 @@ def mixed_offset(mesh: Mesh, distance, adf) -> dict:
     """How far the shell moved the closed sphere: the field and the ADF at band points away from the sheet."""
     sheet = scenes.sheet_faces_of_mixed(mesh)
     field, sheets = sheet_field(distance, adf.info["sheets"]["thickness"], adf.finest_cell)
-    outside_sheet = sheet & ~sheets.inside.any(axis=1)  # the part of the sheet outside the sphere
+    outside_sheet = sheet & sheets.faces  # the part of the sheet outside the sphere (both probes outside)
     rng = np.random.default_rng(3)
     width = 2.0 * adf.finest_cell
     p = band_points(distance, width, 50_000, rng)
@@ -118,7 +118,7 @@ def mixed_offset(mesh: Mesh, distance, adf) -> dict:
     # Sphere points farther from every sheet triangle than the shell's half thickness plus the band.
     from adf_addon.core.sheets import SheetField
 
-    sheet_only = SheetField(distance, type(sheets)(sheet, sheets.inside, sheets.offset), 0.0)
+    sheet_only = SheetField(distance, type(sheets)(sheet, sheets.offset), 0.0)
     d_sheet = sheet_only.signed(p)  # min(d, d_sheet) — equals d_sheet where the sheet is nearer
     far = (np.abs(plain) <= width) & (np.abs(d_sheet - plain) < 1e-12) & (
         np.sqrt(sheet_only._sheet_tree.squared_distance(sheet_only._v, sheet_only._sheet_f, sheet_only._local(p))[0])
