@@ -1,10 +1,11 @@
 """One ADF build in a fresh process, for the core benchmark: prints one JSON row.
 
-Usage: ``python -m benchmarks.core.run_one MESH KIND LEVEL ERROR [--reference] [--no-error]``
+Usage: ``python -m benchmarks.core.run_one MESH KIND LEVEL ERROR [--reference] [--no-error] [--subdivide=N]``
 where MESH is a file or ``demo:NAME``; ``--reference`` computes every sign
 with the winding number (``SignedDistance(sign_inheritance=False)``, the
 builder before sign inheritance), ``--no-error`` skips the error measurement
-(speed runs). Peak memory is the process's peak RSS minus its RSS after the
+(speed runs), ``--subdivide=N`` subdivides the mesh N times by midpoints first (trimesh, in memory,
+float64: the large-input benchmark). Peak memory is the process's peak RSS minus its RSS after the
 mesh and the distance trees were loaded, so it is the build's own.
 """
 
@@ -27,6 +28,17 @@ def main(argv: list[str]) -> None:
     argv = [a for a in argv if not a.startswith("--")]
     spec, kind, level, error = argv[0], argv[1], int(argv[2]), float(argv[3])
     mesh = load_mesh(spec)
+    subdivide = [int(a.split("=", 1)[1]) for a in flags if a.startswith("--subdivide=")]
+    if subdivide:
+        # In memory, float64: a file would round the midpoints to its own precision (PLY: float32).
+        import trimesh
+
+        from adf_addon.core import Mesh
+
+        v, f = mesh.vertices, mesh.faces
+        for _ in range(subdivide[0]):
+            v, f = trimesh.remesh.subdivide(v, f)
+        mesh = Mesh.from_arrays(v, f)
     distance = SignedDistance(mesh, sign_inheritance="--reference" not in flags)
     base = rss_mb()
     t0 = time.perf_counter()
