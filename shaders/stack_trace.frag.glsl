@@ -69,7 +69,7 @@ void main()
 {
   vec3 ro, rd;
   float t0, t1;
-  tracer_ray(ro, rd, t0, t1); /* lib/ray.glsl */
+  tracer_ray(ro, rd, t0, t1); /* lib/miss.glsl */
   float size = stack.stack_f.x;
   float inv_size = 1.0 / size;
   float eps = max(params.eps, 4.0e-7 * size);
@@ -95,6 +95,12 @@ void main()
   int level = 0;
   int status = STACK_CAPPED;
   float t = t0;
+#if STACK_LEAF_SOLVE
+  /* Where the cone pass (stack_cone) found this pixel's block clear of the surface: the ray starts there (0, or
+   * less than t0: no start). Not with sheet operands (stack_program.uses_cone). */
+  ivec2 block = ivec2((gl_FragCoord.xy - params.viewport.xy) / float(STACK_BLOCK));
+  t = max(t0, texelFetch(stack_start, clamp(block, ivec2(0), textureSize(stack_start, 0) - 1), 0).x);
+#endif
   /* Relaxed steps where the field falls slowly along the ray (a grazing ray), after Keinert et al. 2014: the
    * step is omega times the sphere, omega from the slope seen over the last step (1 head-on, towards 1.9 when
    * grazing). A relaxed step stands only if the spheres at both of its ends cover it and it did not land inside
@@ -174,14 +180,16 @@ void main()
   float depth = clamp(0.5 * (clip.z / clip.w) + 0.5, 0.0, 1.0);
   bool drawn = status == STACK_HIT || (status == STACK_CAPPED && params.view_mode == 1);
   if (!drawn) {
-    tracer_miss(p_hit, iterations, probes, status); /* lib/ray.glsl */
+    tracer_miss(p_hit, iterations, probes, status); /* lib/miss.glsl */
     return;
   }
   /* The normal: where one operand's leaf is the field at the hit, that leaf's trilinear gradient (no fetch),
    * carried into stack space by the operand's matrix (transposed); elsewhere (a blend, a shell) the tetrahedron
    * of central differences, four evaluations from the hit's last reads (a point h * sqrt(3) from the hit is
    * within 2h of the ray's parameter there, for their bounds). Loops, not branches: a CPU rasteriser runs
-   * both sides of a branch, but a loop only as often as some pixel of its group needs. */
+   * both sides of a branch, but a loop only as often as some pixel of its group needs. Without sheet leaves (every
+ * operand's field its corners' trilinear) the differences give way to the operands' own gradients through the
+ * steps (stack_gradient). */
   vec3 n = -rd;
   int evaluations = params.view_mode == 1 ? 0 : 4;
 #if STACK_LEAF_SOLVE
@@ -205,6 +213,14 @@ void main()
     cv[k] = 0.5 * (span[k].x + span[k].y);
     cr[k] = 0.5 * (span[k].y - span[k].x);
   }
+#if STACK_LEAF_SOLVE
+  if (evaluations > 0) {
+    /* several operands shape the field at the hit (a blend, a seam): their leaves' gradients through the steps,
+     * one read each (stack_gradient), where central differences would read each four times */
+    n = stack_gradient(p_hit, t, meets, probes, cv, cr, ct).yzw;
+    evaluations = 0;
+  }
+#endif
   float h = stack.stack_f.y; /* half the finest cell, stack u */
   for (int j = 0; j < evaluations; ++j) {
     vec3 k = j == 0 ? vec3(1.0, -1.0, -1.0) : (j == 1 ? vec3(-1.0, -1.0, 1.0) :

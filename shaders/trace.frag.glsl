@@ -65,7 +65,7 @@ void main()
 {
   vec3 ro, rd;
   float t0, t1;
-  tracer_ray(ro, rd, t0, t1); /* lib/ray.glsl */
+  tracer_ray(ro, rd, t0, t1); /* lib/miss.glsl */
 
   float inv_size = 1.0 / adf_size;
   float eps_u = max(params.eps * inv_size, EPS_FLOOR_U);
@@ -244,7 +244,7 @@ void main()
   float depth = clamp(0.5 * (clip.z / clip.w) + 0.5, 0.0, 1.0);
   bool drawn = status == STATUS_HIT || (status == STATUS_CAPPED && params.view_mode == VIEW_ITERATIONS);
   if (!drawn) {
-    tracer_miss(p_hit, iterations, probes, status); /* lib/ray.glsl */
+    tracer_miss(p_hit, iterations, probes, status); /* lib/miss.glsl */
     return;
   }
 

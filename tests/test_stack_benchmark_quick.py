@@ -20,6 +20,7 @@ def test_stack_benchmark_quick(tmp_path):
         for row in scene["rows"]:
             assert row["stack_ms"] > 0 and row["bake_ms"] > 0
             assert row["ratio_to_bake"] == row["stack_ms"] / row["bake_ms"]
+            assert row["no_cone_ms"] > 0 and row["cone_same_hits"]  # the cone pass changes no hit
             assert row["iou"] >= 0.98  # level 6: the 0.995 is measured at level 8 in the report
     text = (tmp_path / "stack-quick.md").read_text()
     assert "| stack / bake |" in text and "4 operands, frame time against one ADF's" in text

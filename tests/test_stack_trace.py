@@ -93,12 +93,12 @@ def test_one_library_copy_reads_any_operand(shapes):
     assert "float adf_distance(int stack_op, vec3 u" in library and "adf_query(stack_op, u, level, probes)" in library
     assert "#define adf_max_level (stack.op_a[stack_op].x)" in library
     steps = generated["stack operands and steps"]
-    # One read for any operand: defined once, called by the march's read (stack_read_leaf, once per trip) and
-    # by the normal's full evaluation; never once per operand.
-    assert "const int STACK_N = 2;" in steps and steps.count("stack_read(") == 3
+    # One read for any operand: defined once, called by the march's read (stack_read_leaf, once per trip), by the
+    # normal's full evaluation and by its gradient; never once per operand.
+    assert "const int STACK_N = 2;" in steps and steps.count("stack_read(") == 4
     assert steps.count("stack_read_leaf(") == 2
     names = [name for name, _ in iface.sources("fragment")]
-    assert names[-1].name == "stack_trace.frag.glsl" and len(names) == 6 + 2
+    assert names[-1].name == "stack_trace.frag.glsl" and len(names) == 7 + 2
 
 
 # ------------------------------------------------------------------ shared textures
@@ -158,14 +158,14 @@ def test_skip_margins_follow_the_steps(shapes):
 
 
 # ------------------------------------------------------------------ pictures
-def _live_and_baked(stack, view="iso", level=LEVEL):
+def _live_and_baked(stack, settings=None, view="iso", level=LEVEL):
     from adf_addon.gl.renderer import TraceRenderer
     from adf_addon.gl.stack_renderer import StackRenderer
 
     live = StackRenderer(stack)
     camera = _camera(live.frame, view)
-    image = live.render(camera, SIZE)
-    baked = TraceRenderer(bake(stack.field(), max_level=level), layout="auto").render(camera, SIZE)
+    image = live.render(camera, SIZE, settings)
+    baked = TraceRenderer(bake(stack.field(), max_level=level), layout="auto").render(camera, SIZE, settings)
     live.release()
     return image, baked
 
@@ -313,10 +313,63 @@ def test_a_sheet_operand_reads_points_and_draws_what_the_single_tracer_draws():
     assert disc.info["sheets"]["sheet_leaves"] > 0
     live = StackRenderer(Stack((Operand(disc),), ()))
     assert "#define STACK_LEAF_SOLVE 0" in dict(live.prog.iface.generated_fragment)["stack operands and steps"]
+    assert live.cone is None  # no cone pass: a sheet's field between lattice planes bounds no distance
     single = TraceRenderer(disc, layout="auto")
     for view in ("iso", "front", "top"):
         camera = _camera(live.frame, view)
         image = live.render(camera, SIZE)
         assert not (image.status == 3).any()
         assert _iou(image.hit_mask, single.render(camera, SIZE).hit_mask) >= 0.99
+    live.release()
+
+
+def _tile_cost(image, k=4):
+    """Sum over k x k tiles of the longest ray's iterations, times k^2: what a CPU rasteriser pays, which runs a tile
+    as long as its slowest pixel (measured on llvmpipe: it tracks the frame time)."""
+    it = np.where(image.status > 0, image.stats[..., 0], 0)
+    h, w = it.shape
+    return float(it[:h // k * k, :w // k * k].reshape(h // k, k, w // k, k).max(axis=(1, 3)).sum() * k * k)
+
+
+def test_the_cone_pass_starts_rays_nearer_and_changes_no_hit(shapes):
+    """One cone per 4 x 4 block (shaders/stack_cone) finds how far all its rays are clear of the surface, and the
+    tracer starts them there: the same hits at the same points, and far fewer trips in the tiles."""
+    require_gl()
+    from adf_addon.gl.stack_renderer import StackRenderer
+
+    ops = (Operand(shapes["sphere"]), Operand(shapes["torus"], _moved(0.8, 0.0, 0.2)),
+           Operand(shapes["box"], _moved(-0.9, 0.2, -0.3)), Operand(shapes["cylinder"]))
+    stack = Stack(ops, (Step("union", 1, blend=0.15), Step("union", 2), Step("difference", 3)))
+    coned, plain = StackRenderer(stack), StackRenderer(stack, cone=False)
+    assert coned.cone is not None and plain.cone is None
+    for view in ("iso", "front", "top"):
+        camera = _camera(coned.frame, view)
+        a, b = coned.render(camera, (256, 256)), plain.render(camera, (256, 256))
+        assert np.array_equal(a.hit_mask, b.hit_mask), view
+        hit = a.hit_mask
+        assert np.abs(a.hit[..., :3][hit] - b.hit[..., :3][hit]).max() < 1.0 / (1 << LEVEL), view  # within a cell
+        assert _tile_cost(a) < 0.8 * _tile_cost(b), (view, _tile_cost(a), _tile_cost(b))
+    coned.release()
+    plain.release()
+
+
+def test_blend_normals_are_the_operands_gradients_through_the_steps(shapes):
+    """Where several operands shape the field at a hit (the fillet of a smooth union), its normal is their leaves'
+    gradients carried through the steps (stack_gradient: one read each), and agrees with the bake's normals."""
+    require_gl()
+    from adf_addon.gl.stack_renderer import StackRenderer
+    from adf_addon.shading.trace_settings import TraceSettings
+
+    stack = Stack((Operand(shapes["sphere"]), Operand(shapes["torus"], _moved(0.7, 0.0, 0.2))),
+                  (Step("union", 1, blend=0.3),))
+    live = StackRenderer(stack)
+    steps = dict(live.prog.iface.generated_fragment)["stack operands and steps"]
+    assert "vec4 stack_gradient(" in steps and "stack_union_d(f, vec4(v[1], g[1])" in steps
+    image, baked = _live_and_baked(stack, TraceSettings(mode="normals"))
+    both = image.hit_mask & baked.hit_mask
+    a = image.color[..., :3][both] / 127.5 - 1.0
+    b = baked.color[..., :3][both] / 127.5 - 1.0
+    cosine = (a * b).sum(axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+    angle = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+    assert np.median(angle) < 3.0 and np.percentile(angle, 95) < 10.0, (np.median(angle), np.percentile(angle, 95))
     live.release()

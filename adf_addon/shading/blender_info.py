@@ -138,7 +138,7 @@ def compile_all(search_path=None) -> dict:
     include the query library (:func:`.query_paths.every_variant`); name → ``"ok"`` or the error text."""
     from .interface import list_programs, load_program, with_defines
     from .query_paths import every_variant
-    from .stack_program import STACK_PROGRAM, example_interfaces
+    from .stack_program import CONE_PROGRAM, STACK_PROGRAM, example_interfaces
 
     results = {}
     for name in list_programs(search_path):
@@ -147,7 +147,7 @@ def compile_all(search_path=None) -> dict:
         except Exception as exc:  # report every program, not just the first failure
             results[name] = f"{type(exc).__name__}: {exc}"
             continue
-        if name == STACK_PROGRAM:  # compiled only with the bodies a stack's shape generates
+        if name in (STACK_PROGRAM, CONE_PROGRAM):  # compiled only with the bodies a stack's shape generates
             variants = example_interfaces(iface, search_path)
         else:
             variants = [(name if d is None else f"{name}[{','.join(f'{k}={v}' for k, v in d.items())}]",

@@ -47,6 +47,15 @@ UNIFORM_ROWS = {**UNIFORM_SLOTS, "adf_size": ("op_f", 0), "adf_sheet_half": ("op
 STACK_PROGRAM = "stack_trace"
 #: A cutter's stand-in far from its box: larger than any distance, so ``max(f, -g)`` is ``f`` there.
 FAR = "1.0e30"
+#: The cone pass (``shaders/stack_cone``): one ray per block of this many pixels a side starts the block's rays.
+CONE_BLOCK = 4
+#: Its trips at most (a block whose cone never nears the surface in as many starts its rays where it stopped).
+CONE_TRIPS = 32
+#: It stops where the field's ball is no larger than this many times the cone's radius (tuned: see
+#: ``docs/benchmarks/stack.md``).
+CONE_STOP = 1.5
+#: The cone pass's program (``shaders/stack_cone.program.json``).
+CONE_PROGRAM = "stack_cone"
 
 
 @dataclass(frozen=True)
@@ -95,10 +104,18 @@ def stack_interface(iface: ProgramInterface, shape: StackShape, search_path=None
     text = "".join(strip_comments(resolve(f"lib/{name}", paths, "library", iface.path.name).read_text(encoding="utf-8"))
                    for name in ("adf_query.glsl", "adf_leaf.glsl"))
     bodies = [("adf_query.glsl and adf_leaf.glsl for any operand", operand_library(text, shape_defines(shape))),
-              ("stack operands and steps", operand_functions(shape) + steps_function(shape) + trip_function(shape))]
+              ("stack operands and steps", operand_functions(shape) + steps_function(shape) + gradient_function(shape)
+               + trip_function(shape))]
     out = replace(iface, generated_fragment=tuple(bodies))
     validate(out)  # the generated bodies declare nothing either
     return out
+
+
+def uses_cone(shape: StackShape) -> bool:
+    """Whether the hosts run the cone pass for ``shape``: not with an operand of sheet leaves, whose field is no
+    lower bound of the distance to its shell between lattice planes (the tracer finds those sheets by the order of
+    its own steps, which a start elsewhere changes); the tracer then starts every ray at its box entry."""
+    return shape_defines(shape)["ADF_SHEETS"] == "0"
 
 
 def shape_defines(shape: StackShape) -> dict:
@@ -162,6 +179,9 @@ def operand_functions(shape: StackShape) -> str:
     leaf_solve = int(shape_defines(shape)["ADF_SHEETS"] == "0")
     begin_ray_operands = "".join(_begin_ray_operand(k, shape.cutters[k]) for k in range(len(shape.defines)))
     return f"""const int STACK_N = {len(shape.defines)};
+const int STACK_BLOCK = {CONE_BLOCK};
+const int STACK_CONE_TRIPS = {CONE_TRIPS};
+const float STACK_CONE_STOP = {CONE_STOP:.6f};
 const int STACK_SKIPS = {skips};
 const int STACK_CUTTERS = {cutters};
 #define STACK_LEAF_SOLVE {leaf_solve}
@@ -283,6 +303,18 @@ def _value_step(operation: str, k: int, s: int, side: int) -> str:
     return f"  f = stack_morph(f, v[{k}], {numbers}.w);"
 
 
+def _gradient_step(operation: str, k: int, s: int, side: int) -> str:
+    """:func:`_value_step` on a value with its gradient (``vec4``: ``stack_ops.glsl``'s ``*_d`` functions)."""
+    numbers = f"stack.step_f[{s}]"
+    if operation in BOOLEANS:
+        return f"  f = {STEP_FUNCTIONS[operation]}_d(f, vec4(v[{k}], g[{k}]), {numbers}.x);"
+    if operation == "offset":
+        return f"  f = stack_offset_d(f, {numbers}.y);"
+    if operation == "shell":
+        return f"  f = stack_shell_d(f, {numbers}.z, {side});"
+    return f"  f = stack_morph_d(f, vec4(v[{k}], g[{k}]), {numbers}.w);"
+
+
 _DECLARATIONS = ["  float fl, fh, gl, gh, r, nl, nh, shift, sign, margin;", "  int need, sole;", "  bool keep, drop;"]
 
 
@@ -320,7 +352,21 @@ def steps_function(shape: StackShape) -> str:
     3. The operands in ``need`` are read, in a loop as long as their number (the only fetches).
     4. The steps run on the values (:func:`_value_steps`).
     """
-    lines = ["float stack_field(vec3 p, float t, int meets, inout int probes, float cv[STACK_N], float cr[STACK_N],",
+    return _field_function(shape, "float stack_field", gradient=False)
+
+
+def gradient_function(shape: StackShape) -> str:
+    """``stack_gradient(p, t, meets, probes, cv, cr, ct)``: :func:`steps_function`'s field at ``p`` with its gradient
+    (``vec4``: value, then the gradient in stack u, mesh units per u), for a hit's normal where several operands
+    shape the field: each needed operand read once, its leaf's trilinear gradient carried into stack space by its
+    matrix (transposed) and through the steps by the chain rule (``stack_ops.glsl``'s ``*_d``). Central
+    differences need four such evaluations of every operand; this one read each. Without a leaf solve (an operand
+    with sheet leaves, whose field is not its corners' trilinear) the normal keeps the differences."""
+    return _field_function(shape, "vec4 stack_gradient", gradient=True)
+
+
+def _field_function(shape: StackShape, signature: str, gradient: bool) -> str:
+    lines = [f"{signature}(vec3 p, float t, int meets, inout int probes, float cv[STACK_N], float cr[STACK_N],",
              "                  float ct[STACK_N])",
              "{", "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  int known = 0;",
              "  for (int i = 0; i < STACK_N; ++i) {",
@@ -344,9 +390,23 @@ def steps_function(shape: StackShape) -> str:
         "    int i = list[j];",
         "    int lv;",
         "    vec4 a, b;",
-        "    v[i] = stack_read(i, (stack.op_to_u[i] * vec4(p, 1.0)).xyz, probes, lv, a, b);",
-        "  }"]
-    return "\n".join(lines + _value_steps(shape, "need | known"))
+        "    vec3 u = (stack.op_to_u[i] * vec4(p, 1.0)).xyz;",
+        "    v[i] = stack_read(i, u, probes, lv, a, b);"]
+    if gradient:  # d(own)/d(local) * 2^level per operand u, times the scale; into stack u by the matrix
+        lines = lines[:lines.index("  int list[STACK_N];")] + ["  vec3 g[STACK_N];",
+                                                               "  for (int i = 0; i < STACK_N; ++i) {",
+                                                               "    g[i] = vec3(0.0);", "  }"] + \
+            lines[lines.index("  int list[STACK_N];"):]
+        lines += ["    g[i] = stack.op_f[i].z * float(1 << lv) * (transpose(mat3(stack.op_to_u[i]))",
+                  "           * trilinear_gradient(a, b, adf_local(i, u, lv)));"]
+    lines += ["  }"]
+    if not gradient:
+        return "\n".join(lines + _value_steps(shape, "need | known"))
+    lines += ["  for (int i = 0; i < STACK_N; ++i) {",
+              "    v[i] = ((need | known) >> i & 1) != 0 ? v[i] : clamp(0.0, lo[i], hi[i]);", "  }",
+              "  vec4 f = vec4(v[0], g[0]);"]
+    lines += [_gradient_step(operation, operand, s, side) for s, (operation, operand, side) in enumerate(shape.steps)]
+    return "\n".join(lines + ["  return f;", "}", ""])
 
 
 def _select(n: int, index: str, target: str, value: str) -> list[str]:
@@ -457,6 +517,6 @@ def example_interfaces(iface: ProgramInterface, search_path=None) -> list[tuple[
         group += variants[:4 - len(group)]
         shape = StackShape(tuple(tuple(sorted(d.items())) for d in group), steps, (True, True, False, True),
                            (False, False, True, False))
-        label = f"{STACK_PROGRAM}[operands {start}..{start + 3} of the query variants, every step]"
+        label = f"{iface.name}[operands {start}..{start + 3} of the query variants, every step]"
         out.append((label, stack_interface(iface, shape, search_path)))
     return out

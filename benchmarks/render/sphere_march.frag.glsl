@@ -135,7 +135,7 @@ void main()
   float depth = clamp(0.5 * (clip.z / clip.w) + 0.5, 0.0, 1.0);
   bool drawn = status == STATUS_HIT || (status == STATUS_CAPPED && params.view_mode == VIEW_ITERATIONS);
   if (!drawn) {
-    tracer_miss(p_hit, iterations, probes, status); /* lib/ray.glsl */
+    tracer_miss(p_hit, iterations, probes, status); /* lib/miss.glsl */
     return;
   }
 

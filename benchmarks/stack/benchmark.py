@@ -37,7 +37,8 @@ from ..common.provenance import git_revision, machine, versions
 from ..common.report_files import write_report
 
 VIEWS = ("iso", "front", "top")
-REPEATS = 5
+#: Timed draws of each renderer per view, interleaved (the figure is the best).
+ROUNDS = 6
 
 
 def _moved(x, y, z):
@@ -69,10 +70,25 @@ def _ms(image) -> float:
     return 1e3 * float(image.gpu_seconds)
 
 
+def _interleaved(renderers, camera, size):
+    """One image per renderer, its ``gpu_seconds`` the best of ROUNDS finish()-bracketed draws taken in turn with
+    the others' (this machine is shared: load only ever adds time, and a burst of it falls on every renderer
+    alike, not on one of them; a first draw compiles nothing then, each renderer having drawn before)."""
+    images = [r.render(camera, size) for r in renderers]  # warm: llvmpipe compiles a program on its first draw
+    best = [float("inf")] * len(renderers)
+    for _ in range(ROUNDS):
+        for k, r in enumerate(renderers):
+            best[k] = min(best[k], r.render(camera, size).gpu_seconds)
+    for image, seconds in zip(images, best, strict=True):
+        image.gpu_seconds = seconds
+    return images
+
+
 def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRenderer) -> dict:
     t = time.perf_counter()
     live = StackRenderer(stack)
     setup = time.perf_counter() - t
+    plain = StackRenderer(stack, cone=False)  # every ray from its box entry: what the cone pass saves
     t = time.perf_counter()
     baked_adf = bake(stack.field(), max_level=level)
     bake_seconds = time.perf_counter() - t
@@ -82,11 +98,10 @@ def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRe
     for view in VIEWS:
         camera = cam.frame_bounds(frame.origin + frame.box[0] * frame.size,
                                   frame.origin + frame.box[1] * frame.size, view)
-        a = live.render(camera, size, timing_repeats=REPEATS)
-        b = baked.render(camera, size, timing_repeats=REPEATS)
-        c = alone.render(camera, size, timing_repeats=REPEATS)
+        a, b, c, p = _interleaved((live, baked, alone, plain), camera, size)
         iou = float((a.hit_mask & b.hit_mask).sum() / max((a.hit_mask | b.hit_mask).sum(), 1))
         rows.append({"view": view, "stack_ms": _ms(a), "bake_ms": _ms(b), "sphere_alone_ms": _ms(c),
+                     "no_cone_ms": _ms(p), "cone_same_hits": bool(np.array_equal(a.hit_mask, p.hit_mask)),
                      "ratio_to_bake": _ms(a) / _ms(b), "ratio_to_sphere": _ms(a) / _ms(c), "iou": iou,
                      "stack_iterations": float(a.stats[..., 0][a.hit_mask].mean()),
                      "bake_iterations": float(b.stats[..., 0][b.hit_mask].mean()),
@@ -96,6 +111,7 @@ def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRe
             if len(stack.operands) > 1:
                 write_png(str(out / picture), a.color)
     live.release()
+    plain.release()
     baked.release()
     return {"scene": name, "operands": len(stack.operands), "steps": len(stack.steps), "rows": rows,
             "renderer_setup_seconds": setup, "bake_seconds": bake_seconds, "bake_leaves": baked_adf.leaf_count,
@@ -105,13 +121,16 @@ def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRe
 def report(doc: dict) -> str:
     lines = [f"# The live stack's frames (issue 23){' — quick' if doc['quick'] else ''}", "",
              f"Revision `{doc['revision']}`, {doc['machine'].get('cpus', '?')} cores; GL: {doc['gl']}. "
-             f"Level {doc['level']}, {doc['size'][0]}×{doc['size'][1]}, median of {REPEATS + 1} "
-             "finish()-bracketed draws. `python -m benchmarks.stack` (see its docstring).", "",
-             "| scene | view | stack ms | bake ms | sphere alone ms | stack / bake | stack / sphere | IoU vs bake "
-             "| iterations (stack / bake) | capped |", "|---|---|---|---|---|---|---|---|---|---|"]
+             f"Level {doc['level']}, {doc['size'][0]}×{doc['size'][1]}, best of {ROUNDS} "
+             "finish()-bracketed draws, the renderers' draws interleaved. `python -m benchmarks.stack` (see its "
+             "docstring).", "",
+             "| scene | view | stack ms | without the cone pass ms | bake ms | sphere alone ms | stack / bake "
+             "| stack / sphere | IoU vs bake | iterations (stack / bake) | capped |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in doc["scenes"]:
         for r in s["rows"]:
-            lines.append(f"| {s['scene']} | {r['view']} | {r['stack_ms']:.1f} | {r['bake_ms']:.1f} | "
+            lines.append(f"| {s['scene']} | {r['view']} | {r['stack_ms']:.1f} | {r['no_cone_ms']:.1f} | "
+                         f"{r['bake_ms']:.1f} | "
                          f"{r['sphere_alone_ms']:.1f} | {r['ratio_to_bake']:.2f}× | {r['ratio_to_sphere']:.2f}× | "
                          f"{r['iou']:.4f} | {r['stack_iterations']:.1f} / {r['bake_iterations']:.1f} | {r['capped']} |")
     four = [r for s in doc["scenes"] if s["operands"] == 4 for r in s["rows"]]
@@ -122,11 +141,17 @@ def report(doc: dict) -> str:
     two = [r for s in doc["scenes"] if s["operands"] == 2 for r in s["rows"]]
     four_over_two = sum(r["stack_ms"] for r in four) / sum(r["stack_ms"] for r in two)
     lowest = min(r["iou"] for s in doc["scenes"] for r in s["rows"])
+    saved = [1.0 - r["stack_ms"] / r["no_cone_ms"] for r in four]
+    same = all(r["cone_same_hits"] for s in doc["scenes"] for r in s["rows"])
     lines += ["", "Figures (issue 23):", "",
               f"- 4 operands, frame time against one ADF's (the stack's bake, the same picture): worst "
               f"**{worst:.2f}×**; the bar is 2.5× — {'met' if worst <= 2.5 else '**not met**'}.",
               f"- Live against its bake, every scene and view: IoU ≥ **{lowest:.4f}** (bar 0.995) — "
               f"{'met' if lowest >= 0.995 else '**not met**'}.",
+              f"- The cone pass (one cone per 4 × 4 block finds how far its rays are clear, `shaders/stack_cone`) "
+              f"takes {100 * min(saved):.0f}–{100 * max(saved):.0f}% off the 4-operand frames, its own draw "
+              f"included; hits {'identical to' if same else '**not** identical to'} the tracer's without it, every "
+              "scene and view.",
               f"- Why the frames cost more: the same ADF as a one-operand stack takes "
               f"{min(r['ratio_to_sphere'] for r in one):.2f}–{max(r['ratio_to_sphere'] for r in one):.2f}× the "
               "single-ADF tracer's frame at about the same iterations (the stack's bookkeeping on every trip of "

@@ -1,17 +1,25 @@
-/* The camera ray of a fragment, its slab test against a box, and the end of a ray that drew nothing: shared by
- * the tracers (trace, stack_trace, the render benchmark's sphere march). They read params.clip_to_u,
- * params.viewport and params.keep_misses of their TraceParams block and write the tracers' three outputs. */
+/* The camera ray of a fragment and its slab test against a box: shared by the tracers (trace, stack_trace, the
+ * render benchmark's sphere march) and the stack's cone pass (stack_cone). They read params.clip_to_u,
+ * params.viewport and params.box_lo/box_hi of their TraceParams block; lib/miss.glsl ends a ray that drew
+ * nothing. */
 
-/* Ray through this fragment in u space: origin on the near plane, unit direction. */
-void camera_ray(out vec3 origin, out vec3 direction, out float t_far_plane)
+/* Ray through the window point frag (pixels, as gl_FragCoord) in u space: origin on the near plane, unit
+ * direction. */
+void camera_ray_at(vec2 frag, out vec3 origin, out vec3 direction, out float t_far_plane)
 {
-  vec2 ndc = 2.0 * (gl_FragCoord.xy - params.viewport.xy) / params.viewport.zw - 1.0;
+  vec2 ndc = 2.0 * (frag - params.viewport.xy) / params.viewport.zw - 1.0;
   vec4 near_h = params.clip_to_u * vec4(ndc, -1.0, 1.0);
   vec4 far_h = params.clip_to_u * vec4(ndc, 1.0, 1.0);
   origin = near_h.xyz / near_h.w;
   vec3 span = far_h.xyz / far_h.w - origin;
   t_far_plane = length(span);
   direction = span / t_far_plane;
+}
+
+/* Ray through this fragment. */
+void camera_ray(out vec3 origin, out vec3 direction, out float t_far_plane)
+{
+  camera_ray_at(gl_FragCoord.xy, origin, direction, t_far_plane);
 }
 
 /* Slab test against the box [lo, hi]: INTERSECT_AABB of Algorithm 4.1. */
@@ -27,19 +35,6 @@ bool intersect_box(vec3 origin, vec3 direction, vec3 lo, vec3 hi, out float t_en
   t_enter = max(max(near_t.x, near_t.y), near_t.z);
   t_exit = min(min(far_t.x, far_t.y), far_t.z);
   return t_exit > max(t_enter, 0.0);
-}
-
-/* A ray that drew nothing: discarded, or (params.keep_misses, the headless statistics pass) recorded without
- * colour at the far depth. The caller returns right after. */
-void tracer_miss(vec3 p_end, int iterations, int probes, int status)
-{
-  if (params.keep_misses == 0) {
-    discard;
-  }
-  frag_color = vec4(0.0);
-  frag_stats = vec4(float(iterations), float(probes), 1.0, float(status));
-  frag_hit = vec4(p_end, -1.0);
-  gl_FragDepth = 1.0;
 }
 
 /* The fragment's ray and the part of it to search: within the unit cube, the far plane and params.box_lo..box_hi

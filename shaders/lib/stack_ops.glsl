@@ -31,6 +31,38 @@ float stack_shell(float f, float thickness, int side)
 
 float stack_morph(float f, float g, float t) { return (1.0 - t) * f + t * g; }
 
+/* The same on values with their gradients (x: the value, yzw: its gradient), for a hit's normal where several
+ * operands shape the field: the chain rule through each step, so the normal needs one read per operand, not
+ * four per operand for central differences. The smooth minimum's derivatives are 1 - h/2 and h/2. */
+vec4 stack_smin_d(vec4 a, vec4 b, float r)
+{
+  vec4 lo = a.x <= b.x ? a : b;
+  vec4 hi = a.x <= b.x ? b : a;
+  if (r <= 0.0) {
+    return lo;
+  }
+  float h = max(r - (hi.x - lo.x), 0.0) / r;
+  return vec4(lo.x - 0.25 * r * h * h, (1.0 - 0.5 * h) * lo.yzw + 0.5 * h * hi.yzw);
+}
+
+vec4 stack_union_d(vec4 f, vec4 g, float blend) { return stack_smin_d(f, g, blend); }
+vec4 stack_intersection_d(vec4 f, vec4 g, float blend) { return -stack_smin_d(-f, -g, blend); }
+vec4 stack_difference_d(vec4 f, vec4 g, float blend) { return -stack_smin_d(-f, g, blend); }
+vec4 stack_offset_d(vec4 f, float distance) { return vec4(f.x - distance, f.yzw); }
+
+vec4 stack_shell_d(vec4 f, float thickness, int side)
+{
+  if (side == 0) {
+    return f.x >= -f.x - thickness ? f : vec4(-f.x - thickness, -f.yzw);
+  }
+  if (side == 1) {
+    return -f.x >= f.x - thickness ? -f : vec4(f.x - thickness, f.yzw);
+  }
+  return vec4(abs(f.x) - 0.5 * thickness, (f.x >= 0.0 ? 1.0 : -1.0) * f.yzw);
+}
+
+vec4 stack_morph_d(vec4 f, vec4 g, float t) { return (1.0 - t) * f + t * g; }
+
 /* The leaf of one operand that a ray read last, kept along the ray (stack_trip): over the ray's span [ta, tb]
  * through it the operand's field is the trilinear of its corners (lo, hi: the operand's own units) at the leaf
  * coordinates l0 + t * l1, so reading it again there needs no fetch; beyond the span it lies within the corners'

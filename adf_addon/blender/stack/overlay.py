@@ -6,10 +6,15 @@ in the panel, the rest draws), and keeps one :class:`StackEntry` — the operand
 ADF, the set of operands or the shape changes. Everything else (matrices, blend radii, distances, thicknesses,
 t) is read at every draw into the uniform blocks, so moving an operand or scrubbing t redraws at once, with no
 upload and no compile. A draw never raises: problems go to :func:`report` for the panel.
+
+Each draw is two: the cone pass (``shaders/stack_cone``) into an offscreen float target of one texel per block of
+:data:`~adf_addon.shading.stack_program.CONE_BLOCK` pixels a side, kept per viewport size, then the tracer, whose
+rays start where their block's cone found them clear of the surface (the same picture, fewer trips).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 
@@ -17,8 +22,16 @@ import numpy as np
 
 from ...core.errors import ADFError
 from ...gpu.stack_pack import stack_pack
+from ...shading import camera as cam
 from ...shading.stack_params import stack_frame
-from ...shading.stack_program import STACK_PROGRAM, stack_interface, stack_shape
+from ...shading.stack_program import (
+    CONE_BLOCK,
+    CONE_PROGRAM,
+    STACK_PROGRAM,
+    stack_interface,
+    stack_shape,
+    uses_cone,
+)
 from ...shading.ubo import pack_block
 from ..overlay import programs
 from ..overlay.cache import mesh_key
@@ -49,13 +62,15 @@ _ENTRIES: dict = {}
 _ADFS: dict = {}
 #: object session uid -> the messages the panel shows.
 _PROBLEMS: dict = {}
-#: shape key -> (interface, GPUShader).
+#: shape key -> ((interface, GPUShader) of the tracer, (interface, GPUShader) of its cone pass).
 _PROGRAMS: dict = {}
+#: (width, height) in blocks -> the cone pass's target (a few viewport sizes at most); "none" -> the 1 x 1 no-start.
+_STARTS: dict = {}
 
 
 def clear() -> None:
-    """Drop every stack's textures and programs (unregister, file load)."""
-    for cache in (_ENTRIES, _ADFS, _PROBLEMS, _PROGRAMS):
+    """Drop every stack's textures, programs and cone targets (unregister, file load)."""
+    for cache in (_ENTRIES, _ADFS, _PROBLEMS, _PROGRAMS, _STARTS):
         cache.clear()
 
 
@@ -79,16 +94,46 @@ def _cached_adf(mesh):
 
 
 def stack_program(iface_shape):
-    """``(interface, GPUShader)`` of the stack tracer for a shape, compiled once per shape."""
+    """``((interface, GPUShader) of the tracer, the same of its cone pass)`` for a shape, compiled once per shape."""
     compiled = _PROGRAMS.get(iface_shape.key)
     if compiled is None:
         from ...shading.blender_info import create_shader
         from ...shading.interface import load_program
 
-        iface = stack_interface(load_program(STACK_PROGRAM, programs.search_path()), iface_shape,
-                                programs.search_path())
-        compiled = _PROGRAMS[iface_shape.key] = (iface, create_shader(iface))
+        pair = []
+        for name in (STACK_PROGRAM, CONE_PROGRAM) if uses_cone(iface_shape) else (STACK_PROGRAM,):
+            iface = stack_interface(load_program(name, programs.search_path()), iface_shape, programs.search_path())
+            pair.append((iface, create_shader(iface)))
+        compiled = _PROGRAMS[iface_shape.key] = (pair[0], pair[1] if len(pair) > 1 else None)
     return compiled
+
+
+def _no_start():
+    """A 1 x 1 start of 0 for the tracer's start sampler where no cone pass runs (every ray from its box entry)."""
+    import gpu
+
+    texture = _STARTS.get("none")
+    if texture is None:
+        texture = _STARTS["none"] = gpu.types.GPUTexture((1, 1), format="RGBA32F",
+                                                         data=gpu.types.Buffer("FLOAT", 4, [0.0] * 4))
+    return texture
+
+
+def _start_target(viewport):
+    """``(size, texture, framebuffer)``: the cone pass's target for ``viewport`` (x, y, width, height), one texel
+    per block. A framebuffer of its own, not a GPUOffScreen: leaving an offscreen's ``bind()`` does not bring back
+    the offscreen the overlay itself may be drawing into (measured: the snapshot's frames came back empty)."""
+    import gpu
+
+    size = (max(1, math.ceil(viewport[2] / CONE_BLOCK)), max(1, math.ceil(viewport[3] / CONE_BLOCK)))
+    target = _STARTS.get(size)
+    if target is None:
+        if len(_STARTS) >= 5:  # windows resized: keep the newest few
+            for key in [k for k in _STARTS if k != "none"]:
+                _STARTS.pop(key)
+        texture = gpu.types.GPUTexture(size, format="RGBA32F")
+        target = _STARTS[size] = (size, texture, gpu.types.GPUFrameBuffer(color_slots=(texture,)))
+    return target
 
 
 def _entry(obj, resolved, keys: tuple, budget_bytes: float) -> StackEntry | None:
@@ -136,20 +181,51 @@ def draw_stack(obj, world, view, projection, viewport, budget_bytes: float, sett
     return True
 
 
+def _cone_pass(entry: StackEntry, frame, depth_camera, viewport, ubo, stack_ubo):
+    """Draw the cone pass into its offscreen target; returns the target's texture (the starts)."""
+    import gpu
+    from gpu_extras.batch import batch_for_shader
+
+    _iface, shader = entry.program[1]
+    size, starts, target = _start_target(viewport)
+    quad = batch_for_shader(shader, "TRI_STRIP", {"pos": cam.screen_quad_u(depth_camera, frame.origin, frame.size)})
+    region = gpu.state.viewport_get()
+    with target.bind():  # the framebuffer drawn into before comes back after
+        target.clear(color=(0.0, 0.0, 0.0, 0.0))
+        gpu.state.viewport_set(0, 0, size[0], size[1])
+        gpu.state.depth_test_set("NONE")
+        gpu.state.depth_mask_set(False)
+        gpu.state.face_culling_set("NONE")
+        shader.bind()
+        for name, texture in entry.textures.items():
+            shader.uniform_sampler(name, texture)
+        shader.uniform_block("params", ubo)
+        shader.uniform_block("stack", stack_ubo)
+        quad.draw(shader)
+    gpu.state.viewport_set(*region)
+    return starts
+
+
 def _draw(entry: StackEntry, frame, camera, depth_camera, viewport, settings) -> None:
     import gpu
 
-    iface, shader = entry.program
+    iface, shader = entry.program[0]
     batch, proxy = proxy_batch(shader, depth_camera, frame)
     params = frame.trace_block(settings, camera, viewport, depth_camera=depth_camera)
     ubo = gpu.types.GPUUniformBuf(pack_block(iface.block("params"), params))
     stack_ubo = gpu.types.GPUUniformBuf(pack_block(iface.block("stack"), frame.stack_block))
+    depth_test = gpu.state.depth_test_get()
+    depth_mask = gpu.state.depth_mask_get()
+    starts = _cone_pass(entry, frame, depth_camera, viewport, ubo, stack_ubo) if entry.program[1] else _no_start()
+    gpu.state.depth_test_set(depth_test)
+    gpu.state.depth_mask_set(depth_mask)
     gpu.state.face_culling_set("NONE" if proxy == "screen" else ("BACK" if proxy == "front" else "FRONT"))
     gpu.state.front_facing_set(bool(np.linalg.det(params["u_to_clip"]) > 0))
     try:
         shader.bind()
         for name, texture in entry.textures.items():
             shader.uniform_sampler(name, texture)
+        shader.uniform_sampler("stack_start", starts)
         shader.uniform_block("params", ubo)
         shader.uniform_block("stack", stack_ubo)
         batch.draw(shader)
