@@ -34,21 +34,10 @@ void main()
   float t_begin = 0.0;
   vec2 enter[STACK_N];
   int meets = stack_begin_ray(ro, rd, t_begin, t1, enter);
-  vec4 span[STACK_N];
+  vec4 span[STACK_N]; /* what the ray keeps of its reads: stack_trip */
   vec2 at[STACK_N];
-  for (int k = 0; k < STACK_N; ++k) {
-    span[k] = vec4(0.0, 0.0, -STACK_BIG, -STACK_BIG);
-    at[k] = vec2(0.0, -STACK_BIG);
-  }
   StackLeaf kept;
-  kept.lo = vec4(0.0);
-  kept.hi = vec4(0.0);
-  kept.l0 = vec3(0.0);
-  kept.l1 = vec3(0.0);
-  kept.ta = 1.0;
-  kept.tb = -1.0;
-  kept.level = 0;
-  kept.operand = 0;
+  stack_empty_state(span, at, kept);
   int probes = 0;
   int level = 0;
   /* From the near plane: the cube's entry is the central ray's, not every ray's. Outside every operand's box the

@@ -69,7 +69,7 @@ void main()
 {
   vec3 ro, rd;
   float t0, t1;
-  tracer_ray(ro, rd, t0, t1); /* lib/miss.glsl */
+  tracer_ray(ro, rd, t0, t1); /* lib/ray.glsl */
   float size = stack.stack_f.x;
   float inv_size = 1.0 / size;
   float eps = max(params.eps, 4.0e-7 * size);
@@ -77,19 +77,8 @@ void main()
   int meets = stack_begin_ray(ro, rd, t0, t1, enter);
   vec4 span[STACK_N]; /* what the ray keeps of its reads: stack_trip */
   vec2 at[STACK_N];
-  for (int k = 0; k < STACK_N; ++k) {
-    span[k] = vec4(0.0, 0.0, -STACK_BIG, -STACK_BIG); /* never read: its bound is everything */
-    at[k] = vec2(0.0, -STACK_BIG);
-  }
   StackLeaf kept;
-  kept.lo = vec4(0.0);
-  kept.hi = vec4(0.0);
-  kept.l0 = vec3(0.0);
-  kept.l1 = vec3(0.0);
-  kept.ta = 1.0;
-  kept.tb = -1.0;
-  kept.level = 0;
-  kept.operand = 0;
+  stack_empty_state(span, at, kept);
   int probes = 0;
   int iterations = 0;
   int level = 0;

@@ -65,7 +65,7 @@ void main()
 {
   vec3 ro, rd;
   float t0, t1;
-  tracer_ray(ro, rd, t0, t1); /* lib/miss.glsl */
+  tracer_ray(ro, rd, t0, t1); /* lib/ray.glsl */
 
   float inv_size = 1.0 / adf_size;
   float eps_u = max(params.eps * inv_size, EPS_FLOOR_U);

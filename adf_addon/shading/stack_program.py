@@ -185,6 +185,22 @@ const float STACK_CONE_STOP = {CONE_STOP:.6f};
 const int STACK_SKIPS = {skips};
 const int STACK_CUTTERS = {cutters};
 #define STACK_LEAF_SOLVE {leaf_solve}
+/* What a ray keeps of its reads before the first (stack_trip): every operand unbounded, no leaf kept. */
+void stack_empty_state(out vec4 span[STACK_N], out vec2 at[STACK_N], out StackLeaf kept)
+{{
+  for (int k = 0; k < STACK_N; ++k) {{
+    span[k] = vec4(0.0, 0.0, -STACK_BIG, -STACK_BIG);
+    at[k] = vec2(0.0, -STACK_BIG);
+  }}
+  kept.lo = vec4(0.0);
+  kept.hi = vec4(0.0);
+  kept.l0 = vec3(0.0);
+  kept.l1 = vec3(0.0);
+  kept.ta = 1.0;
+  kept.tb = -1.0;
+  kept.level = 0;
+  kept.operand = 0;
+}}
 /* Operand i's field at u (its own u space, in mesh units), and the leaf it read: its corners and level. */
 float stack_read(int i, vec3 u, inout int probes, out int leaf_level, out vec4 lo, out vec4 hi)
 {{
@@ -292,27 +308,18 @@ def _bounds_step(operation: str, k: int, s: int, side: int) -> list[str]:
     return [f"  need |= {1 << k};", f"  stack_morph_bounds(fl, fh, lo[{k}], hi[{k}], {numbers}.w);", "  sole = -1;"]
 
 
-def _value_step(operation: str, k: int, s: int, side: int) -> str:
+def _value_step(operation: str, k: int, s: int, side: int, gradient: bool = False) -> str:
+    """GLSL of one step on the running value ``f`` (``gradient``: a ``vec4`` of the value and its gradient, through
+    ``stack_ops.glsl``'s ``*_d`` functions, the operand's as ``vec4(v[k], g[k])``)."""
     numbers = f"stack.step_f[{s}]"
+    d, operand = ("_d", f"vec4(v[{k}], g[{k}])") if gradient else ("", f"v[{k}]")
     if operation in BOOLEANS:
-        return f"  f = {STEP_FUNCTIONS[operation]}(f, v[{k}], {numbers}.x);"
+        return f"  f = {STEP_FUNCTIONS[operation]}{d}(f, {operand}, {numbers}.x);"
     if operation == "offset":
-        return f"  f = stack_offset(f, {numbers}.y);"
+        return f"  f = stack_offset{d}(f, {numbers}.y);"
     if operation == "shell":
-        return f"  f = stack_shell(f, {numbers}.z, {side});"
-    return f"  f = stack_morph(f, v[{k}], {numbers}.w);"
-
-
-def _gradient_step(operation: str, k: int, s: int, side: int) -> str:
-    """:func:`_value_step` on a value with its gradient (``vec4``: ``stack_ops.glsl``'s ``*_d`` functions)."""
-    numbers = f"stack.step_f[{s}]"
-    if operation in BOOLEANS:
-        return f"  f = {STEP_FUNCTIONS[operation]}_d(f, vec4(v[{k}], g[{k}]), {numbers}.x);"
-    if operation == "offset":
-        return f"  f = stack_offset_d(f, {numbers}.y);"
-    if operation == "shell":
-        return f"  f = stack_shell_d(f, {numbers}.z, {side});"
-    return f"  f = stack_morph_d(f, vec4(v[{k}], g[{k}]), {numbers}.w);"
+        return f"  f = stack_shell{d}(f, {numbers}.z, {side});"
+    return f"  f = stack_morph{d}(f, {operand}, {numbers}.w);"
 
 
 _DECLARATIONS = ["  float fl, fh, gl, gh, r, nl, nh, shift, sign, margin;", "  int need, sole;", "  bool keep, drop;"]
@@ -405,7 +412,8 @@ def _field_function(shape: StackShape, signature: str, gradient: bool) -> str:
     lines += ["  for (int i = 0; i < STACK_N; ++i) {",
               "    v[i] = ((need | known) >> i & 1) != 0 ? v[i] : clamp(0.0, lo[i], hi[i]);", "  }",
               "  vec4 f = vec4(v[0], g[0]);"]
-    lines += [_gradient_step(operation, operand, s, side) for s, (operation, operand, side) in enumerate(shape.steps)]
+    lines += [_value_step(operation, operand, s, side, gradient=True)
+              for s, (operation, operand, side) in enumerate(shape.steps)]
     return "\n".join(lines + ["  return f;", "}", ""])
 
 

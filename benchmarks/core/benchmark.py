@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 from ..common import provenance
+from ..common.json_run import run_json
 from . import speed
 from .inputs import ROOT, mesh_extent
 
@@ -46,13 +47,7 @@ def _python() -> str:
 
 
 def _run_json(args: list[str], timeout: float, cwd: Path = ROOT) -> dict:
-    proc = subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=timeout)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(args)} failed: {proc.stderr.strip().splitlines()[-1:]}")
-    lines = proc.stdout.strip().splitlines()
-    # The JSON document is the output's tail: one line, or an indented block starting with "{".
-    start = max(i for i, line in enumerate(lines) if line.startswith("{"))
-    return json.loads("\n".join(lines[start:]))
+    return run_json(args, timeout, cwd)
 
 
 def _analytic_obj(tmp: Path) -> str:

@@ -19,7 +19,6 @@ Writes ``large-input[-quick].json`` and ``.md`` into ``--out`` (default ``docs/b
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import subprocess
@@ -30,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.arguments import provenance
+from ..common.json_run import run_json
 from ..common.report_files import write_report
 from ..core.benchmark import RELATIVE_ERROR
 from ..tradeoff.shapes import ROOT, SHARED
@@ -52,13 +52,7 @@ def subdivided(name: str, times: int, folder: Path) -> tuple[Path, int, float]:
 
 
 def _json_row(args: list, cwd: Path) -> dict:
-    env = {**os.environ, "PYTHONPATH": str(cwd)}
-    proc = subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=3600, env=env)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(map(str, args))} failed: {proc.stderr.strip().splitlines()[-3:]}")
-    lines = proc.stdout.strip().splitlines()
-    start = max(i for i, line in enumerate(lines) if line.startswith("{"))
-    return json.loads("\n".join(lines[start:]))
+    return run_json(args, 3600, cwd, {**os.environ, "PYTHONPATH": str(cwd)})
 
 
 def ours(name: str, times: int, level: int, extent: float, cwd: Path) -> dict:

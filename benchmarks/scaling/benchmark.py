@@ -15,14 +15,13 @@ Writes ``scaling[-quick].json`` and ``.md`` into ``--out`` (default ``docs/bench
 
 from __future__ import annotations
 
-import json
 import os
-import subprocess
 import sys
 
 import numpy as np
 
 from ..common.arguments import provenance, rounds_arguments
+from ..common.json_run import run_json
 from ..common.report_files import write_report
 from ..core.benchmark import RELATIVE_ERROR
 from ..core.inputs import mesh_extent
@@ -36,12 +35,7 @@ def _run(args: list, one_core: bool) -> dict:
     if one_core:
         env["IGL_NUM_THREADS"] = "1"
         args = ["taskset", "-c", "0", *args]
-    proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=1800, env=env)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(args)} failed: {proc.stderr.strip().splitlines()[-1:]}")
-    lines = proc.stdout.strip().splitlines()
-    start = max(i for i, line in enumerate(lines) if line.startswith("{"))
-    return json.loads("\n".join(lines[start:]))
+    return run_json(args, 1800, ROOT, env)
 
 
 def ours(path: str, level: int, one_core: bool) -> float:
