@@ -64,7 +64,7 @@ _ADFS: dict = {}
 _PROBLEMS: dict = {}
 #: shape key -> ((interface, GPUShader) of the tracer, (interface, GPUShader) of its cone pass).
 _PROGRAMS: dict = {}
-#: (width, height) in blocks -> the cone pass's target (a few viewport sizes at most); "none" -> the 1 x 1 no-start.
+#: (width, height) in blocks -> the cone pass's texture (a few viewport sizes at most); "none" -> the 1 x 1 no-start.
 _STARTS: dict = {}
 
 
@@ -122,18 +122,19 @@ def _no_start():
 def _start_target(viewport):
     """``(size, texture, framebuffer)``: the cone pass's target for ``viewport`` (x, y, width, height), one texel
     per block. A framebuffer of its own, not a GPUOffScreen: leaving an offscreen's ``bind()`` does not bring back
-    the offscreen the overlay itself may be drawing into (measured: the snapshot's frames came back empty)."""
+    the offscreen the overlay itself may be drawing into (measured: the snapshot's frames came back empty). The
+    texture is kept per size; the framebuffer is made for this draw, for a framebuffer belongs to the GPU context
+    of the window it was made in, and each window draws in its own."""
     import gpu
 
     size = (max(1, math.ceil(viewport[2] / CONE_BLOCK)), max(1, math.ceil(viewport[3] / CONE_BLOCK)))
-    target = _STARTS.get(size)
-    if target is None:
+    texture = _STARTS.get(size)
+    if texture is None:
         if len(_STARTS) >= 5:  # windows resized: keep the newest few
             for key in [k for k in _STARTS if k != "none"]:
                 _STARTS.pop(key)
-        texture = gpu.types.GPUTexture(size, format="RGBA32F")
-        target = _STARTS[size] = (size, texture, gpu.types.GPUFrameBuffer(color_slots=(texture,)))
-    return target
+        texture = _STARTS[size] = gpu.types.GPUTexture(size, format="RGBA32F")
+    return size, texture, gpu.types.GPUFrameBuffer(color_slots=(texture,))
 
 
 def _entry(obj, resolved, keys: tuple, budget_bytes: float) -> StackEntry | None:
