@@ -7,9 +7,9 @@ ADF, the set of operands or the shape changes. Everything else (matrices, blend 
 t) is read at every draw into the uniform blocks, so moving an operand or scrubbing t redraws at once, with no
 upload and no compile. A draw never raises: problems go to :func:`report` for the panel.
 
-Each draw is two: the cone pass (``shaders/stack_cone``) into an offscreen float target of one texel per block of
-:data:`~adf_addon.shading.stack_program.CONE_BLOCK` pixels a side, kept per viewport size, then the tracer, whose
-rays start where their block's cone found them clear of the surface (the same picture, fewer trips).
+Each draw is two: the cone pass (``shaders/stack_cone``) into a float target of one texel per block of
+:data:`~adf_addon.shading.stack_program.CONE_BLOCK` pixels a side (a texture kept per viewport size), then the
+tracer, whose rays start where their block's cone found them clear of the surface (the same picture, fewer trips).
 """
 
 from __future__ import annotations
