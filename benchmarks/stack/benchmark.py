@@ -37,7 +37,7 @@ from ..common.provenance import git_revision, machine, versions
 from ..common.report_files import write_report
 
 VIEWS = ("iso", "front", "top")
-#: Timed draws of each renderer per view, interleaved (the figure is the best).
+#: Timed draws of each renderer per view, interleaved (the figure is the best; ``--quick``: one).
 ROUNDS = 6
 
 
@@ -70,13 +70,13 @@ def _ms(image) -> float:
     return 1e3 * float(image.gpu_seconds)
 
 
-def _interleaved(renderers, camera, size):
-    """One image per renderer, its ``gpu_seconds`` the best of ROUNDS finish()-bracketed draws taken in turn with
+def _interleaved(renderers, camera, size, rounds: int):
+    """One image per renderer, its ``gpu_seconds`` the best of ``rounds`` finish()-bracketed draws taken in turn with
     the others' (this machine is shared: load only ever adds time, and a burst of it falls on every renderer
     alike, not on one of them; a first draw compiles nothing then, each renderer having drawn before)."""
     images = [r.render(camera, size) for r in renderers]  # warm: llvmpipe compiles a program on its first draw
     best = [float("inf")] * len(renderers)
-    for _ in range(ROUNDS):
+    for _ in range(rounds):
         for k, r in enumerate(renderers):
             best[k] = min(best[k], r.render(camera, size).gpu_seconds)
     for image, seconds in zip(images, best, strict=True):
@@ -84,7 +84,7 @@ def _interleaved(renderers, camera, size):
     return images
 
 
-def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRenderer) -> dict:
+def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRenderer, rounds: int = ROUNDS) -> dict:
     t = time.perf_counter()
     live = StackRenderer(stack)
     setup = time.perf_counter() - t
@@ -98,7 +98,7 @@ def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRe
     for view in VIEWS:
         camera = cam.frame_bounds(frame.origin + frame.box[0] * frame.size,
                                   frame.origin + frame.box[1] * frame.size, view)
-        a, b, c, p = _interleaved((live, baked, alone, plain), camera, size)
+        a, b, c, p = _interleaved((live, baked, alone, plain), camera, size, rounds)
         iou = float((a.hit_mask & b.hit_mask).sum() / max((a.hit_mask | b.hit_mask).sum(), 1))
         rows.append({"view": view, "stack_ms": _ms(a), "bake_ms": _ms(b), "sphere_alone_ms": _ms(c),
                      "no_cone_ms": _ms(p), "cone_same_hits": bool(np.array_equal(a.hit_mask, p.hit_mask)),
@@ -121,7 +121,7 @@ def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRe
 def report(doc: dict) -> str:
     lines = [f"# The live stack's frames (issue 23){' — quick' if doc['quick'] else ''}", "",
              f"Revision `{doc['revision']}`, {doc['machine'].get('cpus', '?')} cores; GL: {doc['gl']}. "
-             f"Level {doc['level']}, {doc['size'][0]}×{doc['size'][1]}, best of {ROUNDS} "
+             f"Level {doc['level']}, {doc['size'][0]}×{doc['size'][1]}, best of {doc.get('rounds', ROUNDS)} "
              "finish()-bracketed draws, the renderers' draws interleaved. `python -m benchmarks.stack` (see its "
              "docstring).", "",
              "| scene | view | stack ms | without the cone pass ms | bake ms | sphere alone ms | stack / bake "
@@ -177,7 +177,9 @@ def main(argv=None) -> None:
     alone = TraceRenderer(adfs["sphere"], layout="auto")
     doc = {"quick": args.quick, "level": level, "size": list(size), "revision": git_revision(), "machine": machine(),
            "versions": versions(), "gl": alone.ctx.info["GL_RENDERER"],
-           "scenes": [measure(name, stack, level, size, out, alone) for name, stack in scenes(adfs).items()]}
+           "rounds": 1 if args.quick else ROUNDS,
+           "scenes": [measure(name, stack, level, size, out, alone, 1 if args.quick else ROUNDS)
+                      for name, stack in scenes(adfs).items()]}
     stem = "stack-quick" if args.quick else "stack"
     write_report(out, stem, doc, report(doc))
     print(report(doc))
