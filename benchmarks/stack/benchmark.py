@@ -154,11 +154,11 @@ def report(doc: dict) -> str:
               "scene and view.",
               f"- Why the frames cost more: the same ADF as a one-operand stack takes "
               f"{min(r['ratio_to_sphere'] for r in one):.2f}–{max(r['ratio_to_sphere'] for r in one):.2f}× the "
-              "single-ADF tracer's frame at about the same iterations (the stack's bookkeeping on every trip of "
-              "its march: bounds of every operand, one read, the leaf solve), and the stacks take "
-              f"{min(steps):.1f}–{max(steps):.1f}× their bakes' iterations per hit, "
-              "where no single operand is the field (a blend's fillet, the cut's walls: sphere steps "
-              f"there). Reading only the operands a point depends on, 4 operands take {four_over_two:.2f}× the "
+              "single-ADF tracer's frame, and the stacks of 2 and 4 take "
+              f"{min(steps):.1f}–{max(steps):.1f}× their bakes' iterations per hit (counted from where the cone pass "
+              "starts them): what they pay for is the trip, not the number of trips — the bounds of every operand, "
+              "two passes of the steps, one read through a library indexed by the operand at run time, the leaf "
+              f"solve. Reading only the operands a point depends on, 4 operands take {four_over_two:.2f}× the "
               "frame of 2 (same views).", ""]
     lines += ["Pictures (live, iso): " + ", ".join(f"![{s['scene']}]({s['picture']})" for s in doc["scenes"]
                                                if s["operands"] > 1), ""]
