@@ -176,9 +176,9 @@ void main()
    * carried into stack space by the operand's matrix (transposed); elsewhere (a blend, a shell) the tetrahedron
    * of central differences, four evaluations from the hit's last reads (a point h * sqrt(3) from the hit is
    * within 2h of the ray's parameter there, for their bounds). Loops, not branches: a CPU rasteriser runs
-   * both sides of a branch, but a loop only as often as some pixel of its group needs. Without sheet leaves (every
- * operand's field its corners' trilinear) the differences give way to the operands' own gradients through the
- * steps (stack_gradient). */
+   * both sides of a branch, but a loop only as often as some pixel of its group needs. Without sheet leaves
+   * (every operand's field its corners' trilinear) the differences give way to the operands' own gradients
+   * through the steps (stack_gradient). */
   vec3 n = -rd;
   int evaluations = params.view_mode == 1 ? 0 : 4;
 #if STACK_LEAF_SOLVE

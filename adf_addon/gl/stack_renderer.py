@@ -12,15 +12,13 @@ their block's cone found them clear of the surface.
 
 from __future__ import annotations
 
-import math
-
 from ..core.errors import ParameterError
 from ..fields.stack import Stack
 from ..gpu.stack_pack import stack_pack
 from ..shading import camera as cam
 from ..shading.interface import load_program
 from ..shading.stack_params import stack_frame
-from ..shading.stack_program import CONE_BLOCK, CONE_PROGRAM, stack_interface, stack_shape, uses_cone
+from ..shading.stack_program import CONE_PROGRAM, cone_target_size, stack_interface, stack_shape, uses_cone
 from ..shading.trace_settings import TraceSettings
 from .adf_textures import make_pack
 from .context import get_context
@@ -85,7 +83,7 @@ class StackRenderer(FrameRenderer):
     def _cone_pass(self, camera: cam.Camera, viewport, block: dict):
         """Draw the cone pass for ``viewport`` into its target; returns the target's texture."""
         ctx, frame = self.ctx, self.frame
-        size = (max(1, math.ceil(viewport[2] / CONE_BLOCK)), max(1, math.ceil(viewport[3] / CONE_BLOCK)))
+        size = cone_target_size(viewport)
         if self._starts is None or self._starts[0] != size:
             self._release_starts()
             texture = ctx.texture(size, 4, dtype="f4")

@@ -24,6 +24,7 @@ redraws without a compile.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, replace
 
@@ -111,11 +112,22 @@ def stack_interface(iface: ProgramInterface, shape: StackShape, search_path=None
     return out
 
 
+def without_sheets(shape: StackShape) -> bool:
+    """Whether no operand of ``shape`` has sheet leaves: every operand's field is then its corners' trilinear (the
+    leaf solve, gradient normals) and a lower bound of the distance to its surface (the cone pass)."""
+    return shape_defines(shape)["ADF_SHEETS"] == "0"
+
+
 def uses_cone(shape: StackShape) -> bool:
     """Whether the hosts run the cone pass for ``shape``: not with an operand of sheet leaves, whose field is no
     lower bound of the distance to its shell between lattice planes (the tracer finds those sheets by the order of
     its own steps, which a start elsewhere changes); the tracer then starts every ray at its box entry."""
-    return shape_defines(shape)["ADF_SHEETS"] == "0"
+    return without_sheets(shape)
+
+
+def cone_target_size(viewport) -> tuple[int, int]:
+    """(width, height) of the cone pass's target for ``viewport`` (x, y, width, height): one texel per block."""
+    return max(1, math.ceil(viewport[2] / CONE_BLOCK)), max(1, math.ceil(viewport[3] / CONE_BLOCK))
 
 
 def shape_defines(shape: StackShape) -> dict:
@@ -176,7 +188,7 @@ def operand_functions(shape: StackShape) -> str:
     bit mask of the operands whose boxes a ray meets."""
     skips = sum(1 << i for i, skip in enumerate(shape.skips) if skip)
     cutters = sum(1 << i for i, cutter in enumerate(shape.cutters) if cutter)
-    leaf_solve = int(shape_defines(shape)["ADF_SHEETS"] == "0")
+    leaf_solve = int(without_sheets(shape))
     begin_ray_operands = "".join(_begin_ray_operand(k, shape.cutters[k]) for k in range(len(shape.defines)))
     return f"""const int STACK_N = {len(shape.defines)};
 const int STACK_BLOCK = {CONE_BLOCK};
@@ -335,13 +347,15 @@ def _bounds_pass(shape: StackShape) -> list[str]:
     return lines
 
 
-def _value_steps(shape: StackShape, exact: str) -> list[str]:
+def _value_steps(shape: StackShape, exact: str, gradient: bool = False) -> list[str]:
     """The steps on the values: the operands in ``exact`` (a GLSL mask) hold theirs, the rest any value within
-    their bounds (the result does not depend on them), so the field is what reading every operand would give."""
+    their bounds (the result does not depend on them), so the field is what reading every operand would give
+    (``gradient``: with the gradients ``g``, :func:`_value_step`)."""
     lines = ["  for (int i = 0; i < STACK_N; ++i) {",
              "    v[i] = ((" + exact + ") >> i & 1) != 0 ? v[i] : clamp(0.0, lo[i], hi[i]);", "  }",
-             "  float f = v[0];"]
-    lines += [_value_step(operation, operand, s, side) for s, (operation, operand, side) in enumerate(shape.steps)]
+             "  vec4 f = vec4(v[0], g[0]);" if gradient else "  float f = v[0];"]
+    lines += [_value_step(operation, operand, s, side, gradient)
+              for s, (operation, operand, side) in enumerate(shape.steps)]
     return lines + ["  return f;", "}", ""]
 
 
@@ -385,8 +399,10 @@ def _field_function(shape: StackShape, signature: str, gradient: bool) -> str:
              "    hi[i] = out_i ? v[i] : min(cv[i] + d, STACK_BIG);",
              "    known |= out_i ? 1 << i : 0;", "  }"] + _DECLARATIONS
     lines += _bounds_pass(shape)
+    # the gradients, where asked: d(own)/d(local) * 2^level per operand u, times the scale; into stack u by the matrix
+    lines += ["  need &= ~known;"] + (["  vec3 g[STACK_N];", "  for (int i = 0; i < STACK_N; ++i) {",
+                                       "    g[i] = vec3(0.0);", "  }"] if gradient else [])
     lines += [
-        "  need &= ~known;",
         "  int list[STACK_N];",
         "  int count = 0;",
         "  for (int i = 0; i < STACK_N; ++i) {",
@@ -399,22 +415,10 @@ def _field_function(shape: StackShape, signature: str, gradient: bool) -> str:
         "    vec4 a, b;",
         "    vec3 u = (stack.op_to_u[i] * vec4(p, 1.0)).xyz;",
         "    v[i] = stack_read(i, u, probes, lv, a, b);"]
-    if gradient:  # d(own)/d(local) * 2^level per operand u, times the scale; into stack u by the matrix
-        lines = lines[:lines.index("  int list[STACK_N];")] + ["  vec3 g[STACK_N];",
-                                                               "  for (int i = 0; i < STACK_N; ++i) {",
-                                                               "    g[i] = vec3(0.0);", "  }"] + \
-            lines[lines.index("  int list[STACK_N];"):]
+    if gradient:
         lines += ["    g[i] = stack.op_f[i].z * float(1 << lv) * (transpose(mat3(stack.op_to_u[i]))",
                   "           * trilinear_gradient(a, b, adf_local(i, u, lv)));"]
-    lines += ["  }"]
-    if not gradient:
-        return "\n".join(lines + _value_steps(shape, "need | known"))
-    lines += ["  for (int i = 0; i < STACK_N; ++i) {",
-              "    v[i] = ((need | known) >> i & 1) != 0 ? v[i] : clamp(0.0, lo[i], hi[i]);", "  }",
-              "  vec4 f = vec4(v[0], g[0]);"]
-    lines += [_value_step(operation, operand, s, side, gradient=True)
-              for s, (operation, operand, side) in enumerate(shape.steps)]
-    return "\n".join(lines + ["  return f;", "}", ""])
+    return "\n".join(lines + ["  }"] + _value_steps(shape, "need | known", gradient))
 
 
 def _select(n: int, index: str, target: str, value: str) -> list[str]:

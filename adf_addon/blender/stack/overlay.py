@@ -14,7 +14,6 @@ tracer, whose rays start where their block's cone found them clear of the surfac
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 
@@ -25,9 +24,9 @@ from ...gpu.stack_pack import stack_pack
 from ...shading import camera as cam
 from ...shading.stack_params import stack_frame
 from ...shading.stack_program import (
-    CONE_BLOCK,
     CONE_PROGRAM,
     STACK_PROGRAM,
+    cone_target_size,
     stack_interface,
     stack_shape,
     uses_cone,
@@ -64,13 +63,15 @@ _ADFS: dict = {}
 _PROBLEMS: dict = {}
 #: shape key -> ((interface, GPUShader) of the tracer, (interface, GPUShader) of its cone pass).
 _PROGRAMS: dict = {}
-#: (width, height) in blocks -> the cone pass's texture (a few viewport sizes at most); "none" -> the 1 x 1 no-start.
+#: (width, height) in blocks -> the cone pass's texture (a few viewport sizes at most).
 _STARTS: dict = {}
+#: The 1 x 1 start of 0 (:func:`_no_start`), made once.
+_NO_START: list = []
 
 
 def clear() -> None:
     """Drop every stack's textures, programs and cone targets (unregister, file load)."""
-    for cache in (_ENTRIES, _ADFS, _PROBLEMS, _PROGRAMS, _STARTS):
+    for cache in (_ENTRIES, _ADFS, _PROBLEMS, _PROGRAMS, _STARTS, _NO_START):
         cache.clear()
 
 
@@ -112,11 +113,9 @@ def _no_start():
     """A 1 x 1 start of 0 for the tracer's start sampler where no cone pass runs (every ray from its box entry)."""
     import gpu
 
-    texture = _STARTS.get("none")
-    if texture is None:
-        texture = _STARTS["none"] = gpu.types.GPUTexture((1, 1), format="RGBA32F",
-                                                         data=gpu.types.Buffer("FLOAT", 4, [0.0] * 4))
-    return texture
+    if not _NO_START:
+        _NO_START.append(gpu.types.GPUTexture((1, 1), format="RGBA32F", data=gpu.types.Buffer("FLOAT", 4, [0.0] * 4)))
+    return _NO_START[0]
 
 
 def _start_target(viewport):
@@ -127,12 +126,11 @@ def _start_target(viewport):
     of the window it was made in, and each window draws in its own."""
     import gpu
 
-    size = (max(1, math.ceil(viewport[2] / CONE_BLOCK)), max(1, math.ceil(viewport[3] / CONE_BLOCK)))
+    size = cone_target_size(viewport)
     texture = _STARTS.get(size)
     if texture is None:
-        if len(_STARTS) >= 5:  # windows resized: keep the newest few
-            for key in [k for k in _STARTS if k != "none"]:
-                _STARTS.pop(key)
+        if len(_STARTS) >= 4:  # windows resized: start again
+            _STARTS.clear()
         texture = _STARTS[size] = gpu.types.GPUTexture(size, format="RGBA32F")
     return size, texture, gpu.types.GPUFrameBuffer(color_slots=(texture,))
 
