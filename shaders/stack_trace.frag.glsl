@@ -197,11 +197,7 @@ void main()
   float cv[STACK_N];
   float cr[STACK_N];
   float ct[STACK_N];
-  for (int k = 0; k < STACK_N; ++k) {
-    ct[k] = clamp(t, span[k].z, max(span[k].w, span[k].z));
-    cv[k] = 0.5 * (span[k].x + span[k].y);
-    cr[k] = 0.5 * (span[k].y - span[k].x);
-  }
+  stack_hit_bounds(t, span, cv, cr, ct);
 #if STACK_LEAF_SOLVE
   if (evaluations > 0) {
     /* several operands shape the field at the hit (a blend, a seam): their leaves' gradients through the steps,

@@ -189,7 +189,13 @@ def operand_functions(shape: StackShape) -> str:
     skips = sum(1 << i for i, skip in enumerate(shape.skips) if skip)
     cutters = sum(1 << i for i, cutter in enumerate(shape.cutters) if cutter)
     leaf_solve = int(without_sheets(shape))
-    begin_ray_operands = "".join(_begin_ray_operand(k, shape.cutters[k]) for k in range(len(shape.defines)))
+    n = len(shape.defines)
+    begin_ray_operands = "".join(_begin_ray_operand(k, shape.cutters[k]) for k in range(n))
+    empty_operands = "".join(f"  span[{k}] = vec4(0.0, 0.0, -STACK_BIG, -STACK_BIG);\n"
+                             f"  at[{k}] = vec2(0.0, -STACK_BIG);\n" for k in range(n))
+    hit_bounds = "".join(f"  ct[{k}] = clamp(t, span[{k}].z, max(span[{k}].w, span[{k}].z));\n"
+                         f"  cv[{k}] = 0.5 * (span[{k}].x + span[{k}].y);\n"
+                         f"  cr[{k}] = 0.5 * (span[{k}].y - span[{k}].x);\n" for k in range(n))
     return f"""const int STACK_N = {len(shape.defines)};
 const int STACK_BLOCK = {CONE_BLOCK};
 const int STACK_CONE_TRIPS = {CONE_TRIPS};
@@ -200,11 +206,7 @@ const int STACK_CUTTERS = {cutters};
 /* What a ray keeps of its reads before the first (stack_trip): every operand unbounded, no leaf kept. */
 void stack_empty_state(out vec4 span[STACK_N], out vec2 at[STACK_N], out StackLeaf kept)
 {{
-  for (int k = 0; k < STACK_N; ++k) {{
-    span[k] = vec4(0.0, 0.0, -STACK_BIG, -STACK_BIG);
-    at[k] = vec2(0.0, -STACK_BIG);
-  }}
-  kept.lo = vec4(0.0);
+{empty_operands}  kept.lo = vec4(0.0);
   kept.hi = vec4(0.0);
   kept.l0 = vec3(0.0);
   kept.l1 = vec3(0.0);
@@ -213,6 +215,11 @@ void stack_empty_state(out vec4 span[STACK_N], out vec2 at[STACK_N], out StackLe
   kept.level = 0;
   kept.operand = 0;
 }}
+/* The bounds of every operand at a hit, from its span (stack_trip), for the normal (stack_gradient, stack_field):
+ * each operand's value at ct[k], the span's end nearest t, lies within cr[k] of cv[k] (its corners' range). */
+void stack_hit_bounds(float t, vec4 span[STACK_N], out float cv[STACK_N], out float cr[STACK_N], out float ct[STACK_N])
+{{
+{hit_bounds}}}
 /* Operand i's field at u (its own u space, in mesh units), and the leaf it read: its corners and level. */
 float stack_read(int i, vec3 u, inout int probes, out int leaf_level, out vec4 lo, out vec4 hi)
 {{
@@ -351,9 +358,9 @@ def _value_steps(shape: StackShape, exact: str, gradient: bool = False) -> list[
     """The steps on the values: the operands in ``exact`` (a GLSL mask) hold theirs, the rest any value within
     their bounds (the result does not depend on them), so the field is what reading every operand would give
     (``gradient``: with the gradients ``g``, :func:`_value_step`)."""
-    lines = ["  for (int i = 0; i < STACK_N; ++i) {",
-             "    v[i] = ((" + exact + ") >> i & 1) != 0 ? v[i] : clamp(0.0, lo[i], hi[i]);", "  }",
-             "  vec4 f = vec4(v[0], g[0]);" if gradient else "  float f = v[0];"]
+    lines = [f"  v[{k}] = (({exact}) >> {k} & 1) != 0 ? v[{k}] : clamp(0.0, lo[{k}], hi[{k}]);"
+             for k in range(len(shape.defines))]
+    lines.append("  vec4 f = vec4(v[0], g[0]);" if gradient else "  float f = v[0];")
     lines += [_value_step(operation, operand, s, side, gradient)
               for s, (operation, operand, side) in enumerate(shape.steps)]
     return lines + ["  return f;", "}", ""]
@@ -387,44 +394,55 @@ def gradient_function(shape: StackShape) -> str:
 
 
 def _field_function(shape: StackShape, signature: str, gradient: bool) -> str:
+    n = len(shape.defines)
     lines = [f"{signature}(vec3 p, float t, int meets, inout int probes, float cv[STACK_N], float cr[STACK_N],",
              "                  float ct[STACK_N])",
-             "{", "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  int known = 0;",
-             "  for (int i = 0; i < STACK_N; ++i) {",
-             "    float d = min(cr[i] + abs(t - ct[i]) * stack.stack_f.z, STACK_BIG);",
-             "    vec3 q = stack_box_gap(i, (stack.op_to_u[i] * vec4(p, 1.0)).xyz);",
-             "    bool out_i = stack_outside(i, q, meets);",
-             "    v[i] = out_i ? stack_bound(i, q) : cv[i];",
-             "    lo[i] = out_i ? v[i] : max(cv[i] - d, -STACK_BIG);",
-             "    hi[i] = out_i ? v[i] : min(cv[i] + d, STACK_BIG);",
-             "    known |= out_i ? 1 << i : 0;", "  }"] + _DECLARATIONS
-    lines += _bounds_pass(shape)
+             "{", "  float lo[STACK_N];", "  float hi[STACK_N];", "  float v[STACK_N];", "  int known = 0;"]
+    for k in range(n):  # unrolled, as everywhere an array is indexed (see _select)
+        lines += [f"  {{  /* operand {k} */",
+                  f"    float d = min(cr[{k}] + abs(t - ct[{k}]) * stack.stack_f.z, STACK_BIG);",
+                  f"    vec3 q = stack_box_gap({k}, (stack.op_to_u[{k}] * vec4(p, 1.0)).xyz);",
+                  f"    bool out_k = stack_outside({k}, q, meets);",
+                  f"    v[{k}] = out_k ? stack_bound({k}, q) : cv[{k}];",
+                  f"    lo[{k}] = out_k ? v[{k}] : max(cv[{k}] - d, -STACK_BIG);",
+                  f"    hi[{k}] = out_k ? v[{k}] : min(cv[{k}] + d, STACK_BIG);",
+                  f"    known |= out_k ? {1 << k} : 0;", "  }"]
+    lines += _DECLARATIONS + _bounds_pass(shape)
     # the gradients, where asked: d(own)/d(local) * 2^level per operand u, times the scale; into stack u by the matrix
-    lines += ["  need &= ~known;"] + (["  vec3 g[STACK_N];", "  for (int i = 0; i < STACK_N; ++i) {",
-                                       "    g[i] = vec3(0.0);", "  }"] if gradient else [])
+    lines += ["  need &= ~known;"] + (["  vec3 g[STACK_N];"] + [f"  g[{k}] = vec3(0.0);" for k in range(n)]
+                                      if gradient else [])
     lines += [
-        "  int list[STACK_N];",
-        "  int count = 0;",
-        "  for (int i = 0; i < STACK_N; ++i) {",
-        "    list[count] = i;",
-        "    count += (need >> i) & 1;",
-        "  }",
-        "  for (int j = 0; j < count; ++j) {  /* the reads: as many trips as operands needed */",
-        "    int i = list[j];",
+        "  int rest = need;",
+        "  for (int j = 0; j < STACK_N && rest != 0; ++j) {  /* the reads: as many trips as operands needed */",
+        f"    int i = {_lowest(n, 'rest', str(n - 1))};",
+        "    rest &= rest - 1;",
         "    int lv;",
         "    vec4 a, b;",
         "    vec3 u = (stack.op_to_u[i] * vec4(p, 1.0)).xyz;",
-        "    v[i] = stack_read(i, u, probes, lv, a, b);"]
+        "    float value = stack_read(i, u, probes, lv, a, b);"]
+    lines += ["  " + line for line in _select(n, "i", "v[{k}]", "value")]
     if gradient:
-        lines += ["    g[i] = stack.op_f[i].z * float(1 << lv) * (transpose(mat3(stack.op_to_u[i]))",
-                  "           * trilinear_gradient(a, b, adf_local(i, u, lv)));"]
+        lines += ["    vec3 grad = stack.op_f[i].z * float(1 << lv) * (transpose(mat3(stack.op_to_u[i]))",
+                  "                * trilinear_gradient(a, b, adf_local(i, u, lv)));"]
+        lines += ["  " + line for line in _select(n, "i", "g[{k}]", "grad")]
     return "\n".join(lines + ["  }"] + _value_steps(shape, "need | known", gradient))
+
+
+def _lowest(n: int, mask: str, otherwise: str) -> str:
+    """A GLSL expression: the index of ``mask``'s lowest set bit of the first ``n``, else ``otherwise``, with no
+    array (``_select``)."""
+    pick = f"({mask} >> {n - 1} & 1) != 0 ? {n - 1} : {otherwise}"
+    for k in reversed(range(n - 1)):
+        pick = f"({mask} >> {k} & 1) != 0 ? {k} : ({pick})"
+    return pick
 
 
 def _select(n: int, index: str, target: str, value: str) -> list[str]:
     """GLSL writing ``value`` to ``target`` (with ``{k}`` for the element) at a runtime ``index``, without
-    indexing: each element by a compile-time index, so the arrays stay registers (llvmpipe spills a runtime-indexed
-    local array to memory)."""
+    indexing: each element by a compile-time index, so the arrays stay registers. llvmpipe keeps a local array that
+    is indexed at run time anywhere (a loop counter included: it does not unroll these loops) in memory for its
+    whole life, every access a gather or scatter of the lanes; with every loop over the operands unrolled, the
+    4-operand frame took 22 % less (``docs/benchmarks/stack.md``)."""
     return [f"  {target.format(k=k)} = {index} == {k} ? {value} : {target.format(k=k)};" for k in range(n)]
 
 
@@ -448,9 +466,6 @@ def trip_function(shape: StackShape) -> str:
     hand then: the leaf solve's); ``leaf_level`` the level of the leaf read (the level view's colour).
     """
     n = len(shape.defines)
-    pick = f"(first >> {n - 1} & 1) != 0 ? {n - 1} : last.operand"
-    for k in reversed(range(n - 1)):
-        pick = f"(first >> {k} & 1) != 0 ? {k} : ({pick})"
     lines = ["float stack_trip(vec3 ro, vec3 rd, float t, int meets, vec2 enter[STACK_N], inout int probes,",
              "                 out int leaf_level, inout vec4 span[STACK_N], inout vec2 at[STACK_N],",
              "                 inout StackLeaf last, out StackSole one, out int pending)",
@@ -481,7 +496,7 @@ def trip_function(shape: StackShape) -> str:
               "   * needed, the one read last again (no change). */",
               "  int others = need & ~(1 << last.operand);",
               "  int first = others != 0 ? others : need;",
-              f"  int i = {pick};",
+              f"  int i = {_lowest(n, 'first', 'last.operand')};",
               "  float value = stack_read_leaf(i, t, (stack.op_to_u[i] * vec4(ro, 1.0)).xyz,",
               "                               (stack.op_to_u[i] * vec4(rd, 0.0)).xyz, probes, last);",
               "  vec4 c_min = min(last.lo, last.hi);",
