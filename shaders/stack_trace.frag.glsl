@@ -30,11 +30,11 @@ const int STACK_CAPPED = 3;
  * before the steps' decision may change (one.reach) and the ray's end (t1), where it reaches the hit threshold
  * g_hit (mesh units, iso + eps). Returns that point's parameter, or -1 and in t_clear the end of the span, clear
  * of any hit, and in g_clear the field there less iso. The single-ADF tracer's leaf solve (lib/adf_leaf.glsl),
- * on the leaf kept from the read (StackLeaf: no fetch, no set-up). */
-float stack_leaf_solve(StackSole one, float t, float t1, float g_hit, float tol, out float t_clear, out float g_clear)
+ * on the leaf kept from the read (leaf, one.operand's: no fetch, no set-up). */
+float stack_leaf_solve(StackSole one, StackLeaf leaf, float t, float t1, float g_hit, float tol, out float t_clear,
+                       out float g_clear)
 {
   int i = one.operand;
-  StackLeaf leaf = one.leaf;
   float b = min(min(leaf.tb, t + one.reach), t1);
   t_clear = -1.0;
   g_clear = 0.0;
@@ -95,10 +95,10 @@ void main()
    * grazing). A relaxed step stands only if the spheres at both of its ends cover it and it did not land inside
    * the solid; otherwise the ray goes back to the plain step's end and takes plain steps from there on. */
   bool relaxing = params.relax != 0;
-  StackSole last; /* the last step's sole operand: a hit there takes its normal from that leaf */
-  last.operand = -1;
-  last.floor = -STACK_BIG;
-  last.leaf = kept;
+  /* The last step's sole operand and its sign: a hit there takes its normal from that operand's leaf, the one
+   * kept (a hit ends the trip that read it). */
+  int last_operand = -1;
+  float last_sign = 1.0;
   float t_prev = t;
   float g_prev = -1.0;
   float r_prev = 0.0;
@@ -116,7 +116,8 @@ void main()
       continue; /* another operand to read at this point: the next trip */
     }
     iterations += 1;
-    last = one;
+    last_operand = one.operand;
+    last_sign = one.sign;
     float r = params.step_scale * g * inv_size;
     if (step > r_prev * 1.0001 && (g < -eps || abs(r) + r_prev < step)) {
       t = t_prev + r_prev; /* the relaxed step was not safe: back to the plain step's end */
@@ -140,7 +141,7 @@ void main()
 #if STACK_LEAF_SOLVE
     if (one.operand >= 0) { /* one operand's leaf is the field here: solve it, as the single-ADF tracer does */
       float t_clear, g_clear;
-      float t_hit = stack_leaf_solve(one, t, t1, params.iso + eps, 0.01 * eps, t_clear, g_clear);
+      float t_hit = stack_leaf_solve(one, kept, t, t1, params.iso + eps, 0.01 * eps, t_clear, g_clear);
       if (t_hit >= 0.0) {
         t = t_hit;
         status = STACK_HIT;
@@ -182,10 +183,10 @@ void main()
   vec3 n = -rd;
   int evaluations = params.view_mode == 1 ? 0 : 4;
 #if STACK_LEAF_SOLVE
-  if (last.operand >= 0 && evaluations > 0) {
-    int i = last.operand;
-    vec3 local = clamp(last.leaf.l0 + t * last.leaf.l1, 0.0, 1.0);
-    n = last.sign * (transpose(mat3(stack.op_to_u[i])) * trilinear_gradient(last.leaf.lo, last.leaf.hi, local));
+  if (last_operand >= 0 && evaluations > 0) {
+    int i = last_operand;
+    vec3 local = clamp(kept.l0 + t * kept.l1, 0.0, 1.0);
+    n = last_sign * (transpose(mat3(stack.op_to_u[i])) * trilinear_gradient(kept.lo, kept.hi, local));
     evaluations = 0;
   }
 #endif
@@ -199,12 +200,12 @@ void main()
   float ct[STACK_N];
   stack_hit_bounds(t, span, cv, cr, ct);
 #if STACK_LEAF_SOLVE
-  if (evaluations > 0) {
+  for (int once = 0; once < (evaluations > 0 ? 1 : 0); ++once) {
     /* several operands shape the field at the hit (a blend, a seam): their leaves' gradients through the steps,
      * one read each (stack_gradient), where central differences would read each four times */
     n = stack_gradient(p_hit, t, meets, probes, cv, cr, ct).yzw;
-    evaluations = 0;
   }
+  evaluations = 0;
 #endif
   float h = stack.stack_f.y; /* half the finest cell, stack u */
   for (int j = 0; j < evaluations; ++j) {

@@ -515,7 +515,6 @@ def trip_function(shape: StackShape) -> str:
     # and flip a decision made at its very edge: without the intersection two trips could undo each other.
     lines += ["  pending = need & wanted & ~(known | exact);",
               "  one.operand = sole == i ? sole : -1;",
-              "  one.leaf = last;",
               "  one.shift = shift;", "  one.sign = sign;", "  one.reach = 0.5 * margin / stack.stack_f.z;",
               "  /* A stand-in the field may be: its box is ahead, where the ray enters it (from stack_begin_ray). */",
               "  float ahead;"]

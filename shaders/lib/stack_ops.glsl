@@ -81,17 +81,17 @@ struct StackLeaf {
 };
 
 /* The operand a stack's field equals near a point, where the steps say so (stack_trip): the field is that
- * operand's times sign (-1: a cutter's), less shift, for reach (ray parameter) along the ray, and leaf is its
- * leaf there. operand -1: none (several operands shape the field here, or a shell or morph follows). floor: where
- * the field is an operand's stand-in (far from its box), a lower bound of the field for reach on (-STACK_BIG
- * elsewhere). */
+ * operand's times sign (-1: a cutter's), less shift, for reach (ray parameter) along the ray; its leaf there is
+ * the one the trip read and kept (StackLeaf: not copied here, for a march carries what it keeps from trip to trip
+ * and llvmpipe pays for every value of it). operand -1: none (several operands shape the field here, or a shell
+ * or morph follows). floor: where the field is an operand's stand-in (far from its box), a lower bound of the
+ * field for reach on (-STACK_BIG elsewhere). */
 struct StackSole {
   int operand;
   float sign;
   float shift;
   float reach;
   float floor;
-  StackLeaf leaf;
 };
 
 /* Bounds [lo, hi] of a step's result from bounds of its inputs (stack_field decides with them which operands it
