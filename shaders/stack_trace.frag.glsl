@@ -174,45 +174,40 @@ void main()
     return;
   }
   /* The normal: where one operand's leaf is the field at the hit, that leaf's trilinear gradient (no fetch),
-   * carried into stack space by the operand's matrix (transposed); elsewhere (a blend, a shell) the tetrahedron
-   * of central differences, four evaluations from the hit's last reads (a point h * sqrt(3) from the hit is
-   * within 2h of the ray's parameter there, for their bounds). Loops, not branches: a CPU rasteriser runs
-   * both sides of a branch, but a loop only as often as some pixel of its group needs. Without sheet leaves
-   * (every operand's field its corners' trilinear) the differences give way to the operands' own gradients
-   * through the steps (stack_gradient). */
+   * carried into stack space by the operand's matrix (transposed). Elsewhere (a blend, a seam) the operands'
+   * own gradients through the steps, one read each (stack_gradient); with sheet operands, whose field is not
+   * their corners' trilinear, the tetrahedron of central differences instead, four evaluations from the hit's
+   * last reads (a point h * sqrt(3) from the hit is within 2h of the ray's parameter there, for their bounds).
+   * Loops, not branches: a CPU rasteriser runs both sides of a branch, but a loop only as often as some pixel
+   * of its group needs. And only one of the two compiled in: llvmpipe pays for code it never runs (the
+   * differences, compiled in beside the gradients, cost 12 % of a 4-operand frame; measured). */
   vec3 n = -rd;
-  int evaluations = params.view_mode == 1 ? 0 : 4;
-#if STACK_LEAF_SOLVE
-  if (last_operand >= 0 && evaluations > 0) {
-    int i = last_operand;
-    vec3 local = clamp(kept.l0 + t * kept.l1, 0.0, 1.0);
-    n = last_sign * (transpose(mat3(stack.op_to_u[i])) * trilinear_gradient(kept.lo, kept.hi, local));
-    evaluations = 0;
-  }
-#endif
-  if (evaluations > 0) {
-    n = vec3(0.0);
-  }
-  /* the four points' bounds, from each operand's span (stack_trip): at the span's end nearest the hit, within
-   * its corners' range */
+  bool shade = params.view_mode != 1;
+  /* the bounds of every operand near the hit, from its span (stack_trip): at the span's end nearest the hit,
+   * within its corners' range */
   float cv[STACK_N];
   float cr[STACK_N];
   float ct[STACK_N];
   stack_hit_bounds(t, span, cv, cr, ct);
 #if STACK_LEAF_SOLVE
-  for (int once = 0; once < (evaluations > 0 ? 1 : 0); ++once) {
-    /* several operands shape the field at the hit (a blend, a seam): their leaves' gradients through the steps,
-     * one read each (stack_gradient), where central differences would read each four times */
+  if (shade && last_operand >= 0) {
+    int i = last_operand;
+    vec3 local = clamp(kept.l0 + t * kept.l1, 0.0, 1.0);
+    n = last_sign * (transpose(mat3(stack.op_to_u[i])) * trilinear_gradient(kept.lo, kept.hi, local));
+  }
+  for (int once = 0; once < (shade && last_operand < 0 ? 1 : 0); ++once) {
     n = stack_gradient(p_hit, t, meets, probes, cv, cr, ct).yzw;
   }
-  evaluations = 0;
-#endif
+#else
+  int evaluations = shade ? 4 : 0;
+  n = shade ? vec3(0.0) : n;
   float h = stack.stack_f.y; /* half the finest cell, stack u */
   for (int j = 0; j < evaluations; ++j) {
     vec3 k = j == 0 ? vec3(1.0, -1.0, -1.0) : (j == 1 ? vec3(-1.0, -1.0, 1.0) :
              (j == 2 ? vec3(-1.0, 1.0, -1.0) : vec3(1.0, 1.0, 1.0)));
     n += k * stack_field(p_hit + k * h, t + 2.0 * h, meets, probes, cv, cr, ct);
   }
+#endif
   float len = length(n);
   n = len > 1e-20 ? n / len : -rd;
   vec3 color;
