@@ -101,6 +101,70 @@ def test_one_library_copy_reads_any_operand(shapes):
     assert names[-1].name == "stack_trace.frag.glsl" and len(names) == 7 + 2
 
 
+def _stack_sources(shape) -> dict:
+    """name -> text of every source of the stack's two programs: the generated bodies and the fragment bodies."""
+    from adf_addon.shading.stack_program import CONE_PROGRAM
+    out = {}
+    for name in ("stack_trace", CONE_PROGRAM):
+        iface = stack_interface(load_program(name), shape)
+        out.update(dict(iface.generated_fragment))
+        out.update({path.name: text for path, text in iface.sources("fragment")})
+    return out
+
+
+def test_no_operand_array_is_indexed_at_run_time(shapes):
+    """Every array of the operands (``[STACK_N]``) is indexed by a literal only: llvmpipe keeps an array indexed at
+    run time anywhere (a loop counter included) in memory for its whole life, every access a gather, which cost the
+    4-operand frame about a fifth of its time (docs/benchmarks/stack.md)."""
+    import re
+
+    from adf_addon.shading.glsl_scan import strip_comments
+
+    packs = [pack(shapes[k]) for k in ("sphere", "torus", "box", "cylinder")]
+    stack = Stack(tuple(Operand(shapes[k], _moved(0.3 * i)) for i, k in enumerate(("sphere", "torus", "box",
+                                                                                  "cylinder"))),
+                  (Step("union", 1, blend=0.1), Step("difference", 2), Step("intersection", 3), Step("offset", None,
+                                                                                                    distance=0.01)))
+    sources = _stack_sources(stack_shape(stack, [p.uniforms for p in packs]))
+    text = "\n".join(strip_comments(t) for t in sources.values())
+    arrays = set(re.findall(r"\b(?:float|int|[iu]?vec[234])\s+(\w+)\[STACK_N\]", text))
+    assert {"span", "at", "enter", "v", "lo", "hi", "cv", "cr", "ct", "g"} <= arrays, arrays
+    indices = [(name, index) for name, index in re.findall(r"(?<![.\w])(\w+)\[([^\]]*)\]", text) if name in arrays]
+    assert indices and all(re.fullmatch(r"\d+|STACK_N", index) for _, index in indices), \
+        sorted({(n, i) for n, i in indices if not re.fullmatch(r"\d+|STACK_N", i)})
+
+
+def _compiled(text: str, leaf_solve: bool) -> str:
+    """``text`` with its ``#if STACK_LEAF_SOLVE`` / ``#if !STACK_LEAF_SOLVE`` blocks resolved (other directives
+    kept)."""
+    kept, stack = [], []
+    for line in text.splitlines():
+        word = line.strip().split(" ")[0] if line.strip().startswith("#") else ""
+        if word == "#if":
+            cond = line.split("/*")[0].split()[1]
+            stack.append({"STACK_LEAF_SOLVE": leaf_solve, "!STACK_LEAF_SOLVE": not leaf_solve}.get(cond))
+            continue
+        if word == "#else" and stack:
+            stack[-1] = None if stack[-1] is None else not stack[-1]
+            continue
+        if word == "#endif" and stack:
+            stack.pop()
+            continue
+        if all(c is not False for c in stack):
+            kept.append(line)
+    return "\n".join(kept)
+
+
+def test_one_normal_path_is_compiled_in():
+    """The tracer compiles either the gradients through the steps (no sheet operands) or the central differences
+    (sheet operands), never both: llvmpipe paid about 12 % of a 4-operand frame for the differences' code beside
+    the gradients, though it never ran."""
+    body = load_program("stack_trace").sources("fragment")[-1][1]
+    with_solve, without = _compiled(body, True), _compiled(body, False)
+    assert "stack_gradient(" in with_solve and "stack_field(" not in with_solve
+    assert "stack_field(" in without and "stack_gradient(" not in without
+
+
 # ------------------------------------------------------------------ shared textures
 def test_shared_textures_hold_each_pack_at_its_base(shapes):
     packs = [pack(shapes["sphere"]), pack(shapes["torus"], layout="grid"), pack(shapes["box"], layout="hash")]
