@@ -152,14 +152,16 @@ def report(doc: dict) -> str:
               f"takes {100 * min(saved):.0f}–{100 * max(saved):.0f}% off the 4-operand frames, its own draw "
               f"included; hits {'identical to' if same else '**not** identical to'} the tracer's without it, every "
               "scene and view.",
-              f"- Why the frames cost more: the same ADF as a one-operand stack takes "
+              f"- What the frames pay for: the same ADF as a one-operand stack takes "
               f"{min(r['ratio_to_sphere'] for r in one):.2f}–{max(r['ratio_to_sphere'] for r in one):.2f}× the "
               "single-ADF tracer's frame, and the stacks of 2 and 4 take "
               f"{min(steps):.1f}–{max(steps):.1f}× their bakes' iterations per hit (counted from where the cone pass "
-              "starts them): what they pay for is the trip, not the number of trips — the bounds of every operand, "
-              "two passes of the steps, one read through a library indexed by the operand at run time, the leaf "
-              f"solve. Reading only the operands a point depends on, 4 operands take {four_over_two:.2f}× the "
-              "frame of 2 (same views).", ""]
+              "starts them), so the rest is the cost of a trip, not the number of trips: the bounds of every "
+              "operand, two passes of the steps, one read through a library indexed by the operand at run time, "
+              "and at a seam the gradients of the operands there for the normal. Reading only the operands a point "
+              f"depends on, 4 operands take {four_over_two:.2f}× the frame of 2 (same views). What llvmpipe "
+              "charges for beyond the arithmetic (arrays indexed at run time, code compiled in but never run): "
+              "`docs/architecture.md`, the live operation stack.", ""]
     lines += ["Pictures (live, iso): " + ", ".join(f"![{s['scene']}]({s['picture']})" for s in doc["scenes"]
                                                if s["operands"] > 1), ""]
     return "\n".join(lines)
