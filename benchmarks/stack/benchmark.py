@@ -38,7 +38,7 @@ from ..common.report_files import write_report
 
 VIEWS = ("iso", "front", "top")
 #: Timed draws of each renderer per view, interleaved (the figure is the best; ``--quick``: one).
-ROUNDS = 6
+ROUNDS = 10
 
 
 def _moved(x, y, z):
