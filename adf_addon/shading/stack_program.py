@@ -442,7 +442,7 @@ def _select(n: int, index: str, target: str, value: str) -> list[str]:
     indexing: each element by a compile-time index, so the arrays stay registers. llvmpipe keeps a local array that
     is indexed at run time anywhere (a loop counter included: it does not unroll these loops) in memory for its
     whole life, every access a gather or scatter of the lanes; with every loop over the operands unrolled, the
-    4-operand frame took 22 % less (``docs/benchmarks/stack.md``)."""
+    4-operand frame took about a fifth less (``docs/architecture.md``, the live operation stack)."""
     return [f"  {target.format(k=k)} = {index} == {k} ? {value} : {target.format(k=k)};" for k in range(n)]
 
 
