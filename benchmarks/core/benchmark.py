@@ -46,10 +46,6 @@ def _python() -> str:
     return sys.executable
 
 
-def _run_json(args: list[str], timeout: float, cwd: Path = ROOT) -> dict:
-    return run_json(args, timeout, cwd)
-
-
 def _analytic_obj(tmp: Path) -> str:
     """A 102,400-triangle torus written to a temporary .obj (Blender reads files)."""
     import trimesh
@@ -62,7 +58,7 @@ def _analytic_obj(tmp: Path) -> str:
 
 def _blender_peer(mesh_path: str, voxels: int, repeats: int) -> dict:
     args = [_python(), "benchmarks/peers/blender_sdf_grid.py", mesh_path, "--voxels", str(voxels), "--band", "3"]
-    return _run_json(args + ["--repeats", str(repeats)], timeout=1200)
+    return run_json(args + ["--repeats", str(repeats)], timeout=1200)
 
 
 def _versions() -> dict:
@@ -87,7 +83,7 @@ def sweep(quick: bool, baseline=None) -> dict:
             for level in levels:
                 if kind == "global" and level > GLOBAL_MAX_LEVEL:
                     continue
-                row = _run_json([_python(), "-m", "benchmarks.core.run_one", path, kind, str(level), repr(error)], 3600)
+                row = run_json([_python(), "-m", "benchmarks.core.run_one", path, kind, str(level), repr(error)], 3600)
                 row.update(name=name, error_param=error)
                 rows.append(row)
                 print(f"{name:11s} {kind:8s} L{level:<2d} {row['build_wall_seconds']:7.2f}s "
@@ -99,7 +95,7 @@ def sweep(quick: bool, baseline=None) -> dict:
             peers.append(peer)
             print(f"{name:11s} Mesh to SDF Grid {voxels}: {peer['seconds']:.2f}s area ratio {peer['area_ratio']:.4g}",
                   file=sys.stderr)
-    speed_entries = speed.run(SHARED, _run_json, _python(), _blender_peer, quick, baseline=baseline)
+    speed_entries = speed.run(SHARED, run_json, _python(), _blender_peer, quick, baseline=baseline)
     return {
         "generated": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
         "speed": speed_entries,
@@ -252,7 +248,7 @@ def main() -> None:
         path = args.out / "core.json"
         data = json.loads(path.read_text())
         load_before = _load()
-        data["speed"] = speed.run(SHARED, _run_json, _python(), _blender_peer, quick=False, baseline=baseline)
+        data["speed"] = speed.run(SHARED, run_json, _python(), _blender_peer, quick=False, baseline=baseline)
         data["speed_generated"] = {
             "time": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "git": _git_revision(), "load": _load(),
             "load_before": load_before, "baseline": baseline[1] if baseline else None,
