@@ -196,7 +196,7 @@ def operand_functions(shape: StackShape) -> str:
     hit_bounds = "".join(f"  ct[{k}] = clamp(t, span[{k}].z, max(span[{k}].w, span[{k}].z));\n"
                          f"  cv[{k}] = 0.5 * (span[{k}].x + span[{k}].y);\n"
                          f"  cr[{k}] = 0.5 * (span[{k}].y - span[{k}].x);\n" for k in range(n))
-    return f"""const int STACK_N = {len(shape.defines)};
+    return f"""const int STACK_N = {n};
 const int STACK_BLOCK = {CONE_BLOCK};
 const int STACK_CONE_TRIPS = {CONE_TRIPS};
 const float STACK_CONE_STOP = {CONE_STOP:.6f};
