@@ -110,12 +110,13 @@ def measure(name: str, stack: Stack, level: int, size, out: Path, alone: TraceRe
             picture = f"stack-{len(stack.operands)}-operands.png"
             if len(stack.operands) > 1:
                 write_png(str(out / picture), a.color)
+    shared_bytes = live.shared.bytes
     live.release()
     plain.release()
     baked.release()
     return {"scene": name, "operands": len(stack.operands), "steps": len(stack.steps), "rows": rows,
             "renderer_setup_seconds": setup, "bake_seconds": bake_seconds, "bake_leaves": baked_adf.leaf_count,
-            "picture": picture, "shared_texture_bytes": StackRenderer(stack).shared.bytes}
+            "picture": picture, "shared_texture_bytes": shared_bytes}
 
 
 def report(doc: dict) -> str:
